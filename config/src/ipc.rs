@@ -1,0 +1,114 @@
+//! The iceoryx2 configuration of one run: its own prefix and root, limits sized for the swarm.
+//!
+//! iceoryx2's defaults (2 publishers, 8 subscribers, 20 nodes per service, no history) are too
+//! small for sixteen agents, and a service's limits are fixed by whoever creates it, so every
+//! process of a run builds its configuration with [`run_config`] from the same inputs.
+
+use iceoryx2::config::Config;
+use iceoryx2::prelude::{FileName, Path, SemanticString};
+
+/// Extra processes beyond the agents that may join a run: world, launcher, restarted agents,
+/// tools such as `swarm kill`, and test probes.
+pub const EXTRA_PARTICIPANTS: usize = 16;
+
+/// The limits every service of a run is created with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RunLimits {
+    /// Publishers per service.
+    pub max_publishers: usize,
+    /// Subscribers per service.
+    pub max_subscribers: usize,
+    /// Nodes per service.
+    pub max_nodes: usize,
+    /// Samples a subscriber buffers before the oldest is overwritten.
+    pub subscriber_max_buffer_size: usize,
+    /// Notifiers and listeners per event service.
+    pub max_event_ports: usize,
+}
+
+impl RunLimits {
+    /// Limits for a swarm of `agents` vehicles.
+    pub fn for_agents(agents: usize) -> RunLimits {
+        let participants = agents + EXTRA_PARTICIPANTS;
+        RunLimits {
+            max_publishers: participants,
+            max_subscribers: participants,
+            max_nodes: participants,
+            // Enough for a full second of 40 ms broadcasts from one sender between two reads.
+            subscriber_max_buffer_size: 32,
+            max_event_ports: participants,
+        }
+    }
+}
+
+/// Why a run's iceoryx2 configuration could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum RunConfigError {
+    /// The run id cannot be part of a file name.
+    #[error("run id '{0}' must be 1-64 letters, digits, '-' or '_'")]
+    InvalidRunId(String),
+    /// The root directory cannot be an iceoryx2 path.
+    #[error("iceoryx2 root '{0}' is not a valid absolute path")]
+    InvalidRoot(String),
+}
+
+/// Whether `run` can serve as a run id (and so inside file and service names).
+pub fn is_valid_run_id(run: &str) -> bool {
+    (1..=64).contains(&run.len())
+        && run
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_')
+}
+
+/// The iceoryx2 configuration shared by every process of run `run`.
+///
+/// The prefix isolates the run's shared memory from every other run; `root` (absolute, ends
+/// with '/') holds its service and node files so a finished run can be cleaned by one removal.
+pub fn run_config(run: &str, root: &str, limits: RunLimits) -> Result<Config, RunConfigError> {
+    if !is_valid_run_id(run) {
+        return Err(RunConfigError::InvalidRunId(run.to_string()));
+    }
+    let mut config = Config::default();
+    let prefix = format!("us_{run}_");
+    config.global.prefix =
+        FileName::new(prefix.as_bytes()).map_err(|_| RunConfigError::InvalidRunId(run.to_string()))?;
+    let root_path = Path::new(root.as_bytes()).map_err(|_| RunConfigError::InvalidRoot(root.to_string()))?;
+    if !root.starts_with('/') {
+        return Err(RunConfigError::InvalidRoot(root.to_string()));
+    }
+    config.global.set_root_path(&root_path);
+
+    let ps = &mut config.defaults.publish_subscribe;
+    ps.max_publishers = limits.max_publishers;
+    ps.max_subscribers = limits.max_subscribers;
+    ps.max_nodes = limits.max_nodes;
+    ps.subscriber_max_buffer_size = limits.subscriber_max_buffer_size;
+    // History lets a late joiner (a restarted agent) read the map, its plan and its assignment.
+    ps.publisher_history_size = limits.subscriber_max_buffer_size;
+    let ev = &mut config.defaults.event;
+    ev.max_listeners = limits.max_event_ports;
+    ev.max_notifiers = limits.max_event_ports;
+    ev.max_nodes = limits.max_nodes;
+    Ok(config)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn run_config_sets_prefix_root_and_limits_from_swarm_size() {
+        let config = run_config("t-1", "/tmp/urban-swarm-test/", RunLimits::for_agents(16)).unwrap();
+        assert_eq!(config.global.prefix.as_str(), "us_t-1_");
+        assert_eq!(config.defaults.publish_subscribe.max_subscribers, 32);
+        assert_eq!(config.defaults.publish_subscribe.max_nodes, 32);
+        assert_eq!(config.defaults.event.max_listeners, 32);
+    }
+
+    #[test]
+    fn run_ids_that_cannot_be_file_names_are_refused() {
+        assert!(run_config("a/b", "/tmp/x/", RunLimits::for_agents(4)).is_err());
+        assert!(run_config("", "/tmp/x/", RunLimits::for_agents(4)).is_err());
+        assert!(run_config("ok", "relative/", RunLimits::for_agents(4)).is_err());
+    }
+}

@@ -1,0 +1,18 @@
+//! The contract every urban-swarm process agrees on: the scenario file (schema, validation,
+//! derived layout), the building map and its queries, the wire message types, the service
+//! names and the iceoryx2 configuration of a run. No process logic lives here.
+
+pub mod cells;
+pub mod ipc;
+pub mod layout;
+pub mod load;
+pub mod map;
+pub mod scenario;
+pub mod services;
+mod validate;
+pub mod wire;
+
+pub use load::{ScenarioError, load_scenario, parse_scenario};
+pub use map::Map;
+pub use scenario::Scenario;
+pub use services::ServiceNames;

@@ -1,0 +1,493 @@
+//! Building map geometry and the queries every process needs: inside a building, nearest
+//! building surfaces (the replanner's wall term), clearance of a point or a segment.
+//!
+//! Buildings are vertical prisms over simple polygons standing on the ground (z = 0). A
+//! uniform grid over the plane indexes them so a query touches only the buildings near it.
+
+use nalgebra::{Vector2, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::scenario::{BuildingSpec, MapSpec};
+
+/// Side of one spatial-index cell (m): about a street block, so a 30 m query reads few cells.
+const INDEX_CELL_M: f64 = 20.0;
+
+/// A building: a prism from the ground to `height_m` over `footprint_m`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Building {
+    /// Name from the scenario file.
+    pub name: String,
+    /// Footprint polygon, counter-clockwise (m).
+    pub footprint_m: Vec<[f64; 2]>,
+    /// Roof height (m).
+    pub height_m: f64,
+    /// Footprint bounding box: south-west corner (m).
+    pub bbox_min_m: [f64; 2],
+    /// Footprint bounding box: north-east corner (m).
+    pub bbox_max_m: [f64; 2],
+}
+
+/// The point of a building surface nearest to a query point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SurfacePoint {
+    /// Index of the building in [`Map::buildings`].
+    pub building: usize,
+    /// The nearest surface point (m).
+    pub point_m: Vector3<f64>,
+    /// Signed distance from the query point: negative inside the building (m).
+    pub distance_m: f64,
+}
+
+/// The building map with its spatial index.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Map {
+    /// South-west-bottom corner of the simulated volume (m).
+    pub min_m: [f64; 3],
+    /// North-east-top corner of the simulated volume (m).
+    pub max_m: [f64; 3],
+    /// All buildings.
+    pub buildings: Vec<Building>,
+    index: GridIndex,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct GridIndex {
+    origin_m: [f64; 2],
+    columns: usize,
+    rows: usize,
+    /// Building ids per cell, row-major.
+    cells: Vec<Vec<u32>>,
+}
+
+impl Building {
+    /// Builds a building from its scenario entry; `None` when it has no valid footprint form.
+    pub fn from_spec(spec: &BuildingSpec) -> Option<Building> {
+        let mut footprint = match (&spec.footprint_m, spec.center_m, spec.size_m) {
+            (Some(poly), None, None) => poly.clone(),
+            (None, Some(c), Some(s)) => {
+                let (hx, hy) = (s[0] / 2.0, s[1] / 2.0);
+                vec![
+                    [c[0] - hx, c[1] - hy],
+                    [c[0] + hx, c[1] - hy],
+                    [c[0] + hx, c[1] + hy],
+                    [c[0] - hx, c[1] + hy],
+                ]
+            }
+            _ => return None,
+        };
+        if signed_area(&footprint) < 0.0 {
+            footprint.reverse();
+        }
+        let mut bbox_min = [f64::INFINITY; 2];
+        let mut bbox_max = [f64::NEG_INFINITY; 2];
+        for v in &footprint {
+            for k in 0..2 {
+                bbox_min[k] = bbox_min[k].min(v[k]);
+                bbox_max[k] = bbox_max[k].max(v[k]);
+            }
+        }
+        Some(Building {
+            name: spec.name.clone(),
+            footprint_m: footprint,
+            height_m: spec.height_m,
+            bbox_min_m: bbox_min,
+            bbox_max_m: bbox_max,
+        })
+    }
+
+    /// Footprint area (m²).
+    pub fn area_m2(&self) -> f64 {
+        signed_area(&self.footprint_m).abs()
+    }
+
+    /// Whether the horizontal point lies inside the footprint (boundary counts as inside).
+    pub fn footprint_contains(&self, p: Vector2<f64>) -> bool {
+        if p.x < self.bbox_min_m[0]
+            || p.x > self.bbox_max_m[0]
+            || p.y < self.bbox_min_m[1]
+            || p.y > self.bbox_max_m[1]
+        {
+            return false;
+        }
+        if self.nearest_edge_point(p).1 == 0.0 {
+            return true;
+        }
+        polygon_contains(&self.footprint_m, p)
+    }
+
+    /// Nearest point of the footprint boundary and its distance.
+    fn nearest_edge_point(&self, p: Vector2<f64>) -> (Vector2<f64>, f64) {
+        let n = self.footprint_m.len();
+        let mut best = (p, f64::INFINITY);
+        for i in 0..n {
+            let a = Vector2::from(self.footprint_m[i]);
+            let b = Vector2::from(self.footprint_m[(i + 1) % n]);
+            let q = nearest_on_segment(a, b, p);
+            let d = (p - q).norm();
+            if d < best.1 {
+                best = (q, d);
+            }
+        }
+        best
+    }
+
+    /// Nearest surface point of this building to `p`, with signed distance (negative inside).
+    pub fn nearest_surface(&self, p: Vector3<f64>) -> (Vector3<f64>, f64) {
+        let pxy = p.xy();
+        let (q, d_h) = self.nearest_edge_point(pxy);
+        let h = self.height_m;
+        if polygon_contains(&self.footprint_m, pxy) || d_h == 0.0 {
+            if p.z >= h {
+                return (Vector3::new(pxy.x, pxy.y, h), p.z - h);
+            }
+            // Inside the volume: the nearest way out is a wall or the roof.
+            let to_roof = h - p.z;
+            if d_h <= to_roof {
+                (Vector3::new(q.x, q.y, p.z), -d_h)
+            } else {
+                (Vector3::new(pxy.x, pxy.y, h), -to_roof)
+            }
+        } else {
+            let z = p.z.clamp(0.0, h);
+            let nearest = Vector3::new(q.x, q.y, z);
+            (nearest, (p - nearest).norm())
+        }
+    }
+
+    /// Lower bound of the distance from `p` to this building, from its bounding box.
+    fn bbox_distance(&self, p: Vector3<f64>) -> f64 {
+        let dx = (self.bbox_min_m[0] - p.x).max(p.x - self.bbox_max_m[0]).max(0.0);
+        let dy = (self.bbox_min_m[1] - p.y).max(p.y - self.bbox_max_m[1]).max(0.0);
+        let dz = (p.z - self.height_m).max(0.0);
+        (dx * dx + dy * dy + dz * dz).sqrt()
+    }
+}
+
+impl Map {
+    /// Builds the map of a validated scenario; buildings without a valid footprint are skipped
+    /// (validation reports them before this is called).
+    pub fn from_spec(spec: &MapSpec) -> Map {
+        let buildings: Vec<Building> = spec.buildings.iter().filter_map(Building::from_spec).collect();
+        let index = GridIndex::build(
+            [spec.min_m[0], spec.min_m[1]],
+            [spec.max_m[0], spec.max_m[1]],
+            &buildings,
+        );
+        Map {
+            min_m: spec.min_m,
+            max_m: spec.max_m,
+            buildings,
+            index,
+        }
+    }
+
+    /// Whether `p` lies inside the simulated volume.
+    pub fn in_bounds(&self, p: Vector3<f64>) -> bool {
+        (0..3).all(|k| p[k] >= self.min_m[k] && p[k] <= self.max_m[k])
+    }
+
+    /// The building that contains `p`, if any (its surface counts as inside).
+    pub fn building_at(&self, p: Vector3<f64>) -> Option<usize> {
+        let mut found = None;
+        self.index.for_each_near(p.xy(), 0.0, &self.buildings, |i| {
+            let b = &self.buildings[i];
+            if found.is_none() && p.z >= 0.0 && p.z <= b.height_m && b.footprint_contains(p.xy()) {
+                found = Some(i);
+            }
+        });
+        found
+    }
+
+    /// Calls `visit` with the nearest surface point of every building within `radius_m` of `p`.
+    ///
+    /// Allocation-free, so the replanner can call it every solve.
+    pub fn for_each_surface_within(
+        &self,
+        p: Vector3<f64>,
+        radius_m: f64,
+        mut visit: impl FnMut(SurfacePoint),
+    ) {
+        self.index.for_each_near(p.xy(), radius_m, &self.buildings, |i| {
+            let b = &self.buildings[i];
+            if b.bbox_distance(p) > radius_m {
+                return;
+            }
+            let (point_m, distance_m) = b.nearest_surface(p);
+            if distance_m <= radius_m {
+                visit(SurfacePoint {
+                    building: i,
+                    point_m,
+                    distance_m,
+                });
+            }
+        });
+    }
+
+    /// Signed distance from `p` to the nearest building (negative inside), and which building;
+    /// `None` when no building lies within `search_m`.
+    pub fn clearance(&self, p: Vector3<f64>, search_m: f64) -> Option<SurfacePoint> {
+        let mut best: Option<SurfacePoint> = None;
+        self.for_each_surface_within(p, search_m, |s| {
+            if best.is_none_or(|b| s.distance_m < b.distance_m) {
+                best = Some(s);
+            }
+        });
+        best
+    }
+
+    /// Smallest clearance along the segment a→b, sampled every `step_m` (and at both ends);
+    /// `None` when nothing lies within `search_m` of any sample.
+    pub fn segment_clearance(
+        &self,
+        a: Vector3<f64>,
+        b: Vector3<f64>,
+        step_m: f64,
+        search_m: f64,
+    ) -> Option<SurfacePoint> {
+        let length = (b - a).norm();
+        let samples = (length / step_m.max(1e-3)).ceil().max(1.0) as usize;
+        let mut best: Option<SurfacePoint> = None;
+        for k in 0..=samples {
+            let p = a + (b - a) * (k as f64 / samples as f64);
+            if let Some(s) = self.clearance(p, search_m)
+                && best.is_none_or(|b| s.distance_m < b.distance_m)
+            {
+                best = Some(s);
+            }
+        }
+        best
+    }
+
+    /// Height of the tallest roof (m); 0 without buildings.
+    pub fn tallest_roof_m(&self) -> f64 {
+        self.buildings.iter().map(|b| b.height_m).fold(0.0, f64::max)
+    }
+}
+
+impl GridIndex {
+    fn build(min: [f64; 2], max: [f64; 2], buildings: &[Building]) -> GridIndex {
+        let columns = (((max[0] - min[0]) / INDEX_CELL_M).ceil() as usize).max(1);
+        let rows = (((max[1] - min[1]) / INDEX_CELL_M).ceil() as usize).max(1);
+        let mut cells = vec![Vec::new(); columns * rows];
+        for (i, b) in buildings.iter().enumerate() {
+            let (c0, r0) = cell_of(min, columns, rows, b.bbox_min_m);
+            let (c1, r1) = cell_of(min, columns, rows, b.bbox_max_m);
+            for r in r0..=r1 {
+                for c in c0..=c1 {
+                    cells[r * columns + c].push(i as u32);
+                }
+            }
+        }
+        GridIndex {
+            origin_m: min,
+            columns,
+            rows,
+            cells,
+        }
+    }
+
+    /// Calls `visit` once for each building whose box touches a cell within `radius_m` of `p`.
+    fn for_each_near(
+        &self,
+        p: Vector2<f64>,
+        radius_m: f64,
+        buildings: &[Building],
+        mut visit: impl FnMut(usize),
+    ) {
+        let (c0, r0) = cell_of(
+            self.origin_m,
+            self.columns,
+            self.rows,
+            [p.x - radius_m, p.y - radius_m],
+        );
+        let (c1, r1) = cell_of(
+            self.origin_m,
+            self.columns,
+            self.rows,
+            [p.x + radius_m, p.y + radius_m],
+        );
+        for r in r0..=r1 {
+            for c in c0..=c1 {
+                for &i in &self.cells[r * self.columns + c] {
+                    // Report a building only from the first window cell it occupies, so that
+                    // a building spanning several cells is visited once, with no scratch set.
+                    let b = &buildings[i as usize];
+                    let (bc, br) = cell_of(self.origin_m, self.columns, self.rows, b.bbox_min_m);
+                    if c == bc.max(c0) && r == br.max(r0) {
+                        visit(i as usize);
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn cell_of(origin: [f64; 2], columns: usize, rows: usize, p: [f64; 2]) -> (usize, usize) {
+    let c = ((p[0] - origin[0]) / INDEX_CELL_M).floor();
+    let r = ((p[1] - origin[1]) / INDEX_CELL_M).floor();
+    let clamp = |v: f64, n: usize| {
+        if v.is_nan() || v < 0.0 {
+            0
+        } else {
+            (v as usize).min(n - 1)
+        }
+    };
+    (clamp(c, columns), clamp(r, rows))
+}
+
+/// Signed area of a polygon: positive when counter-clockwise.
+pub fn signed_area(poly: &[[f64; 2]]) -> f64 {
+    let n = poly.len();
+    (0..n)
+        .map(|i| {
+            let (a, b) = (poly[i], poly[(i + 1) % n]);
+            a[0] * b[1] - b[0] * a[1]
+        })
+        .sum::<f64>()
+        / 2.0
+}
+
+/// Whether two segments a-b and c-d cross at a point interior to both.
+pub fn segments_cross(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> bool {
+    let orient =
+        |p: [f64; 2], q: [f64; 2], r: [f64; 2]| (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0]);
+    let (d1, d2) = (orient(c, d, a), orient(c, d, b));
+    let (d3, d4) = (orient(a, b, c), orient(a, b, d));
+    d1 * d2 < 0.0 && d3 * d4 < 0.0
+}
+
+fn polygon_contains(poly: &[[f64; 2]], p: Vector2<f64>) -> bool {
+    // Even-odd ray casting towards +x.
+    let n = poly.len();
+    let mut inside = false;
+    let mut j = n - 1;
+    for i in 0..n {
+        let (a, b) = (poly[i], poly[j]);
+        if (a[1] > p.y) != (b[1] > p.y) {
+            let x = a[0] + (p.y - a[1]) * (b[0] - a[0]) / (b[1] - a[1]);
+            if p.x < x {
+                inside = !inside;
+            }
+        }
+        j = i;
+    }
+    inside
+}
+
+fn nearest_on_segment(a: Vector2<f64>, b: Vector2<f64>, p: Vector2<f64>) -> Vector2<f64> {
+    let ab = b - a;
+    let len2 = ab.norm_squared();
+    if len2 == 0.0 {
+        return a;
+    }
+    let t = ((p - a).dot(&ab) / len2).clamp(0.0, 1.0);
+    a + ab * t
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn box_spec(name: &str, c: [f64; 2], s: [f64; 2], h: f64) -> BuildingSpec {
+        BuildingSpec {
+            name: name.into(),
+            height_m: h,
+            footprint_m: None,
+            center_m: Some(c),
+            size_m: Some(s),
+        }
+    }
+
+    fn two_box_map() -> Map {
+        Map::from_spec(&MapSpec {
+            min_m: [0.0, 0.0, 0.0],
+            max_m: [100.0, 100.0, 40.0],
+            buildings: vec![
+                box_spec("a", [20.0, 20.0], [10.0, 10.0], 8.0),
+                box_spec("b", [60.0, 20.0], [30.0, 4.0], 12.0),
+            ],
+        })
+    }
+
+    #[test]
+    fn point_inside_box_is_found_and_outside_is_not() {
+        let map = two_box_map();
+        assert_eq!(map.building_at(Vector3::new(20.0, 20.0, 4.0)), Some(0));
+        assert_eq!(map.building_at(Vector3::new(20.0, 20.0, 8.5)), None);
+        assert_eq!(map.building_at(Vector3::new(50.0, 21.0, 11.0)), Some(1));
+        assert_eq!(map.building_at(Vector3::new(50.0, 23.0, 11.0)), None);
+    }
+
+    #[test]
+    fn nearest_surface_distances_match_geometry() {
+        let map = two_box_map();
+        let beside = map.clearance(Vector3::new(28.0, 20.0, 3.0), 30.0).unwrap();
+        assert_eq!(beside.building, 0);
+        assert!((beside.distance_m - 3.0).abs() < 1e-12);
+        assert!((beside.point_m - Vector3::new(25.0, 20.0, 3.0)).norm() < 1e-12);
+        let above = map.clearance(Vector3::new(20.0, 20.0, 10.0), 30.0).unwrap();
+        assert!((above.distance_m - 2.0).abs() < 1e-12);
+        let inside = map.clearance(Vector3::new(24.0, 20.0, 3.0), 30.0).unwrap();
+        assert!((inside.distance_m + 1.0).abs() < 1e-12);
+        let corner = map.clearance(Vector3::new(28.0, 28.0, 11.0), 30.0).unwrap();
+        assert!((corner.distance_m - (9.0f64 + 9.0 + 9.0).sqrt()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn surfaces_within_radius_visit_each_building_once() {
+        let map = two_box_map();
+        let mut seen = Vec::new();
+        map.for_each_surface_within(Vector3::new(40.0, 20.0, 5.0), 30.0, |s| seen.push(s.building));
+        seen.sort();
+        assert_eq!(seen, vec![0, 1]);
+        let mut far = 0;
+        map.for_each_surface_within(Vector3::new(90.0, 90.0, 5.0), 10.0, |_| far += 1);
+        assert_eq!(far, 0);
+    }
+
+    #[test]
+    fn segment_through_a_building_has_negative_clearance() {
+        let map = two_box_map();
+        let through = map
+            .segment_clearance(
+                Vector3::new(5.0, 20.0, 3.0),
+                Vector3::new(35.0, 20.0, 3.0),
+                0.5,
+                10.0,
+            )
+            .unwrap();
+        assert!(through.distance_m < 0.0);
+        let beside = map
+            .segment_clearance(
+                Vector3::new(5.0, 30.0, 3.0),
+                Vector3::new(35.0, 30.0, 3.0),
+                0.5,
+                10.0,
+            )
+            .unwrap();
+        assert!((beside.distance_m - 5.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn clockwise_polygon_is_normalised_and_l_shape_contains_correctly() {
+        let spec = BuildingSpec {
+            name: "L".into(),
+            height_m: 10.0,
+            footprint_m: Some(vec![
+                [0.0, 0.0],
+                [0.0, 20.0],
+                [10.0, 20.0],
+                [10.0, 10.0],
+                [20.0, 10.0],
+                [20.0, 0.0],
+            ]),
+            center_m: None,
+            size_m: None,
+        };
+        let b = Building::from_spec(&spec).unwrap();
+        assert!(signed_area(&b.footprint_m) > 0.0);
+        assert!((b.area_m2() - 300.0).abs() < 1e-9);
+        assert!(b.footprint_contains(Vector2::new(5.0, 15.0)));
+        assert!(!b.footprint_contains(Vector2::new(15.0, 15.0)));
+    }
+}

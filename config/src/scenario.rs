@@ -1,0 +1,256 @@
+//! The scenario file schema: what a user writes in TOML, exactly as it is parsed.
+//!
+//! Every struct denies unknown fields so a typo is an error, not a silently ignored option.
+//! Units are in the field names (SI, right-handed ENU: x east, y north, z up).
+
+use serde::{Deserialize, Serialize};
+
+/// A whole scenario: map, cells, vehicles, teams, radio, replanner, clock and mission end.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Short name, used in run summaries.
+    pub name: String,
+    /// Seed of every random choice in a run (radio impairments, random kills).
+    pub seed: u64,
+    /// The known building map.
+    pub map: MapSpec,
+    /// The numbered cells that partition the area.
+    pub cells: CellGrid,
+    /// The vehicles: size, limits and start formation.
+    pub vehicles: VehicleSpec,
+    /// The teams: members, altitude band, designated cells, split point.
+    pub teams: Vec<TeamSpec>,
+    /// The state broadcast between vehicles.
+    pub radio: RadioSpec,
+    /// The model predictive replanner run on every vehicle.
+    pub replanner: ReplannerSpec,
+    /// How simulated time advances.
+    pub clock: ClockSpec,
+    /// When a mission ends.
+    pub mission: MissionSpec,
+}
+
+/// Bounds of the simulated volume and the buildings in it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MapSpec {
+    /// South-west-bottom corner of the simulated volume (m).
+    pub min_m: [f64; 3],
+    /// North-east-top corner of the simulated volume (m).
+    pub max_m: [f64; 3],
+    /// The buildings, each a prism over a footprint.
+    pub buildings: Vec<BuildingSpec>,
+}
+
+/// One building: a vertical prism from the ground to `height_m` over a footprint.
+///
+/// Give either `footprint_m` (a simple polygon, counter-clockwise or clockwise) or a box as
+/// `center_m` + `size_m` (axis-aligned), never both.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BuildingSpec {
+    /// Name shown in tables, pictures and error messages.
+    pub name: String,
+    /// Roof height above the ground (m).
+    pub height_m: f64,
+    /// Footprint polygon vertices (m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub footprint_m: Option<Vec<[f64; 2]>>,
+    /// Centre of an axis-aligned box footprint (m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub center_m: Option<[f64; 2]>,
+    /// East-west and north-south size of a box footprint (m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub size_m: Option<[f64; 2]>,
+}
+
+/// A regular grid of numbered square cells; cell 1 is the south-west one, numbers run east
+/// along a row, then north row by row.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CellGrid {
+    /// South-west corner of cell 1 (m).
+    pub origin_m: [f64; 2],
+    /// Side of one square cell (m).
+    pub size_m: f64,
+    /// Cells along x (east).
+    pub columns: u32,
+    /// Cells along y (north).
+    pub rows: u32,
+}
+
+/// The vehicles of the swarm; all alike.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleSpec {
+    /// Number of vehicles; their ids are 0..count.
+    pub count: u32,
+    /// Radius of the sphere that contains a vehicle with its rotor (m).
+    pub radius_m: f64,
+    /// Cruise speed along the reference path (m/s).
+    pub cruise_speed_mps: f64,
+    /// Horizontal speed limit (m/s).
+    pub max_speed_mps: f64,
+    /// Vertical speed limit (m/s).
+    pub max_climb_mps: f64,
+    /// Acceleration limit per axis (m/s²).
+    pub max_accel_mps2: f64,
+    /// Where the vehicles start.
+    pub formation: FormationSpec,
+}
+
+/// A rectangular start formation; vehicle ids run along a rank (across the heading), then rank
+/// by rank from the front.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FormationSpec {
+    /// Centre of the formation (m).
+    pub center_m: [f64; 3],
+    /// Vehicles across the heading in one rank.
+    pub columns: u32,
+    /// Ranks along the heading.
+    pub rows: u32,
+    /// Distance between neighbouring vehicles (m).
+    pub spacing_m: f64,
+    /// Direction of flight, counter-clockwise from east (deg).
+    pub heading_deg: f64,
+    /// Initial speed along the heading (m/s).
+    pub speed_mps: f64,
+}
+
+/// Where a team flies relative to the roofs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AltitudeBand {
+    /// Between the buildings, under the roof line.
+    BelowRoofLine,
+    /// Over every roof.
+    AboveRoofs,
+}
+
+/// One team: its members fly one common reference to the split, then each its own leg.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TeamSpec {
+    /// Team name ("A", "B", ...).
+    pub name: String,
+    /// Below the roof line or above the roofs.
+    pub band: AltitudeBand,
+    /// Lowest altitude of the band (m).
+    pub altitude_min_m: f64,
+    /// Highest altitude of the band (m).
+    pub altitude_max_m: f64,
+    /// Vehicle ids in the team, in priority order.
+    pub members: Vec<u32>,
+    /// Designated cell of each member, same order; the order is also the cells' priority.
+    pub cells: Vec<u32>,
+    /// End of the team's common reference, where members take their own legs (m).
+    pub split_m: [f64; 3],
+}
+
+/// The inter-vehicle state broadcast and its impairments (applied by the receiver).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RadioSpec {
+    /// Period of each vehicle's state broadcast (ms).
+    pub broadcast_period_ms: u32,
+    /// A broadcast is heard only within this distance (m).
+    pub sensing_range_m: f64,
+    /// Fixed delivery latency (ms).
+    #[serde(default)]
+    pub latency_ms: u32,
+    /// Probability that one message is lost, independently.
+    #[serde(default)]
+    pub loss_probability: f64,
+}
+
+/// Which optimiser solves the replanning problem.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SolverKind {
+    /// The paper's projected gradient descent on the input box.
+    ProjectedGradient,
+    /// PANOC from optimization_engine, fed the same cost and gradient.
+    Panoc,
+}
+
+/// When the collision penalty P(x, η) of Eq. 7 is active.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PenaltyGate {
+    /// Everywhere: keep as far from obstacles as possible (§II-B case 1).
+    Always,
+    /// Only closer than σ_min: arbitrarily close as long as no conflict (§II-B case 2).
+    SigmaMin,
+}
+
+/// The model predictive replanner (paper §II-A), its weights and its budget.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReplannerSpec {
+    /// Prediction step (s).
+    pub dt_s: f64,
+    /// Horizon length N (steps).
+    pub horizon: u32,
+    /// Replan period (ms); a multiple of the clock tick.
+    pub period_ms: u32,
+    /// Q on position error, per axis.
+    pub q_position: [f64; 3],
+    /// Q on velocity error, per axis.
+    pub q_velocity: [f64; 3],
+    /// R on the acceleration command, per axis.
+    pub r_accel: [f64; 3],
+    /// Weight of S(x), the penalty on states outside the allowed set.
+    pub s_weight: f64,
+    /// Terminal weight F, a multiple of Q.
+    pub terminal_weight: f64,
+    /// G of Eq. 7 for other vehicles, per axis (1/m²).
+    pub vehicle_g: [f64; 3],
+    /// ε of Eq. 7 for other vehicles.
+    pub vehicle_epsilon: f64,
+    /// G of Eq. 7 for building walls, per axis (1/m²).
+    pub wall_g: [f64; 3],
+    /// ε of Eq. 7 for building walls.
+    pub wall_epsilon: f64,
+    /// Minimum safety distance σ_min between vehicles (m).
+    pub sigma_min_m: f64,
+    /// When P(x, η) is active.
+    pub gate: PenaltyGate,
+    /// Which optimiser.
+    pub solver: SolverKind,
+    /// Iteration cap of one solve.
+    pub max_iterations: u32,
+    /// Wall-time budget of one solve (ms).
+    pub time_budget_ms: f64,
+}
+
+/// Lockstep (deterministic, as fast as possible) or wall-clock pacing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ClockMode {
+    /// The world issues ticks; every live agent steps once per tick.
+    Lockstep,
+    /// Every agent paces itself on the monotonic clock.
+    Wall,
+}
+
+/// How simulated time advances.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClockSpec {
+    /// Lockstep or wall.
+    pub mode: ClockMode,
+    /// One simulation tick (ms).
+    pub tick_ms: u32,
+}
+
+/// When a mission ends and what counts as arrived.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MissionSpec {
+    /// A vehicle has arrived when its centre is this close to its designated point (m).
+    pub arrival_radius_m: f64,
+    /// The mission ends at this simulated time at the latest (s).
+    pub time_limit_s: f64,
+}

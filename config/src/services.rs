@@ -1,0 +1,68 @@
+//! Names of the iceoryx2 services of one run, all under a per-run prefix.
+
+/// Builds the service names of one run; two runs with different prefixes never share one.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ServiceNames {
+    run: String,
+}
+
+impl ServiceNames {
+    /// Names for the run called `run` (letters, digits, `-` and `_`).
+    pub fn new(run: &str) -> ServiceNames {
+        ServiceNames { run: run.to_string() }
+    }
+
+    /// The run's identifier.
+    pub fn run(&self) -> &str {
+        &self.run
+    }
+
+    /// Radio broadcasts of the vehicles inside horizontal radio cell (ix, iy).
+    pub fn radio_cell(&self, ix: i32, iy: i32) -> String {
+        format!("urban-swarm/{}/radio/cell/{ix}/{iy}", self.run)
+    }
+
+    /// Ground-truth telemetry of all vehicles.
+    pub fn telemetry(&self) -> String {
+        format!("urban-swarm/{}/telemetry", self.run)
+    }
+
+    /// Lockstep clock ticks from the world.
+    pub fn clock(&self) -> String {
+        format!("urban-swarm/{}/clock", self.run)
+    }
+
+    /// Agents' step reports to the world.
+    pub fn step_reports(&self) -> String {
+        format!("urban-swarm/{}/step-reports", self.run)
+    }
+
+    /// Mission assignments from the world.
+    pub fn assignments(&self) -> String {
+        format!("urban-swarm/{}/assignments", self.run)
+    }
+
+    /// The building map, as a byte slice.
+    pub fn map(&self) -> String {
+        format!("urban-swarm/{}/map", self.run)
+    }
+
+    /// The reference path of one vehicle, as a byte slice.
+    pub fn plan(&self, vehicle: u32) -> String {
+        format!("urban-swarm/{}/plan/{vehicle}", self.run)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_of_two_runs_never_collide() {
+        let (a, b) = (ServiceNames::new("r1"), ServiceNames::new("r2"));
+        assert_ne!(a.clock(), b.clock());
+        assert_ne!(a.radio_cell(-1, 2), b.radio_cell(-1, 2));
+        assert_ne!(a.radio_cell(-1, 2), a.radio_cell(2, -1));
+        assert!(a.plan(3).starts_with("urban-swarm/r1/"));
+    }
+}

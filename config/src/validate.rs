@@ -1,0 +1,524 @@
+//! Semantic checks of a parsed scenario: every number in range, every reference resolvable,
+//! every place reachable. The first failure is reported with the field's dotted path.
+
+use std::collections::BTreeMap;
+
+use nalgebra::Vector3;
+
+use crate::load::FieldError;
+use crate::map::{Building, Map, segments_cross, signed_area};
+use crate::scenario::{AltitudeBand, Scenario};
+
+type Check = Result<(), FieldError>;
+
+fn fail(field: impl Into<String>, reason: impl Into<String>) -> Check {
+    Err(FieldError {
+        field: field.into(),
+        reason: reason.into(),
+    })
+}
+
+fn positive(field: &str, value: f64) -> Check {
+    if !value.is_finite() {
+        return fail(field, format!("must be a finite number, got {value}"));
+    }
+    if value <= 0.0 {
+        return fail(field, format!("must be greater than zero, got {value}"));
+    }
+    Ok(())
+}
+
+fn non_negative(field: &str, value: f64) -> Check {
+    if !value.is_finite() || value < 0.0 {
+        return fail(field, format!("must be a finite number ≥ 0, got {value}"));
+    }
+    Ok(())
+}
+
+fn finite(field: &str, values: &[f64]) -> Check {
+    match values.iter().find(|v| !v.is_finite()) {
+        Some(v) => fail(field, format!("must be finite numbers, got {v}")),
+        None => Ok(()),
+    }
+}
+
+fn all_positive(field: &str, values: &[f64]) -> Check {
+    for (k, &v) in values.iter().enumerate() {
+        positive(&format!("{field}[{k}]"), v)?;
+    }
+    Ok(())
+}
+
+fn nonzero_ms(field: &str, value: u32) -> Check {
+    if value == 0 {
+        fail(field, "must be greater than zero")
+    } else {
+        Ok(())
+    }
+}
+
+/// Checks `s`; `Ok` means every process may rely on it without further checks.
+pub fn check(s: &Scenario) -> Check {
+    if s.name.trim().is_empty() {
+        return fail("name", "must not be empty");
+    }
+    check_map(s)?;
+    check_cells(s)?;
+    check_vehicles(s)?;
+    check_timing(s)?;
+    check_replanner(s)?;
+    let map = Map::from_spec(&s.map);
+    check_start_positions(s, &map)?;
+    check_teams(s, &map)
+}
+
+fn check_map(s: &Scenario) -> Check {
+    let m = &s.map;
+    finite("map.min_m", &m.min_m)?;
+    finite("map.max_m", &m.max_m)?;
+    for k in 0..3 {
+        if m.max_m[k] <= m.min_m[k] {
+            return fail(
+                "map.max_m",
+                format!(
+                    "must exceed map.min_m on every axis (axis {k}: {} ≤ {})",
+                    m.max_m[k], m.min_m[k]
+                ),
+            );
+        }
+    }
+    if m.min_m[2] != 0.0 {
+        return fail("map.min_m", "the volume must start at the ground: min_m[2] = 0");
+    }
+    let mut names = BTreeMap::new();
+    for (i, b) in m.buildings.iter().enumerate() {
+        let field = |f: &str| format!("map.buildings[{i}].{f}");
+        if b.name.trim().is_empty() {
+            return fail(field("name"), "must not be empty");
+        }
+        if let Some(first) = names.insert(b.name.as_str(), i) {
+            return fail(
+                field("name"),
+                format!("'{}' is already the name of map.buildings[{first}]", b.name),
+            );
+        }
+        positive(&field("height_m"), b.height_m)?;
+        if b.height_m >= m.max_m[2] {
+            return fail(
+                field("height_m"),
+                format!("{} m reaches the top of the map ({} m)", b.height_m, m.max_m[2]),
+            );
+        }
+        match (&b.footprint_m, b.center_m, b.size_m) {
+            (Some(poly), None, None) => check_polygon(&field("footprint_m"), poly)?,
+            (None, Some(c), Some(size)) => {
+                finite(&field("center_m"), &c)?;
+                all_positive(&field("size_m"), &size)?;
+            }
+            (Some(_), _, _) => {
+                return fail(
+                    field("footprint_m"),
+                    "give either footprint_m or center_m + size_m, not both",
+                );
+            }
+            (None, None, _) => {
+                return fail(
+                    field("center_m"),
+                    "missing: give footprint_m, or center_m with size_m",
+                );
+            }
+            (None, Some(_), None) => {
+                return fail(field("size_m"), "missing: a box needs size_m beside center_m");
+            }
+        }
+        // Validated above, so the footprint form is known to be valid.
+        let Some(building) = Building::from_spec(b) else {
+            return fail(field("footprint_m"), "no valid footprint");
+        };
+        let inside = building
+            .footprint_m
+            .iter()
+            .all(|v| v[0] >= m.min_m[0] && v[0] <= m.max_m[0] && v[1] >= m.min_m[1] && v[1] <= m.max_m[1]);
+        if !inside {
+            return fail(
+                field("footprint_m"),
+                format!("building '{}' reaches outside the map bounds", b.name),
+            );
+        }
+    }
+    Ok(())
+}
+
+fn check_polygon(field: &str, poly: &[[f64; 2]]) -> Check {
+    if poly.len() < 3 {
+        return fail(
+            field,
+            format!("a footprint needs at least 3 vertices, got {}", poly.len()),
+        );
+    }
+    for v in poly {
+        finite(field, v)?;
+    }
+    if signed_area(poly).abs() < 1e-6 {
+        return fail(field, "the footprint has zero area");
+    }
+    let n = poly.len();
+    for i in 0..n {
+        for j in i + 1..n {
+            if segments_cross(poly[i], poly[(i + 1) % n], poly[j], poly[(j + 1) % n]) {
+                return fail(
+                    field,
+                    format!("edges {i} and {j} cross: the footprint must be a simple polygon"),
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
+fn check_cells(s: &Scenario) -> Check {
+    let c = &s.cells;
+    finite("cells.origin_m", &c.origin_m)?;
+    positive("cells.size_m", c.size_m)?;
+    if c.columns == 0 {
+        return fail("cells.columns", "must be at least 1");
+    }
+    if c.rows == 0 {
+        return fail("cells.rows", "must be at least 1");
+    }
+    let (lo, hi) = c.extent_m();
+    if lo[0] < s.map.min_m[0] || lo[1] < s.map.min_m[1] || hi[0] > s.map.max_m[0] || hi[1] > s.map.max_m[1] {
+        return fail(
+            "cells",
+            format!("the grid [{:?} .. {:?}] reaches outside the map bounds", lo, hi),
+        );
+    }
+    Ok(())
+}
+
+fn check_vehicles(s: &Scenario) -> Check {
+    let v = &s.vehicles;
+    if v.count == 0 {
+        return fail("vehicles.count", "must be at least 1");
+    }
+    positive("vehicles.radius_m", v.radius_m)?;
+    positive("vehicles.cruise_speed_mps", v.cruise_speed_mps)?;
+    positive("vehicles.max_speed_mps", v.max_speed_mps)?;
+    positive("vehicles.max_climb_mps", v.max_climb_mps)?;
+    positive("vehicles.max_accel_mps2", v.max_accel_mps2)?;
+    if v.cruise_speed_mps > v.max_speed_mps {
+        return fail(
+            "vehicles.cruise_speed_mps",
+            format!(
+                "{} m/s exceeds max_speed_mps {} m/s",
+                v.cruise_speed_mps, v.max_speed_mps
+            ),
+        );
+    }
+    let f = &v.formation;
+    finite("vehicles.formation.center_m", &f.center_m)?;
+    finite("vehicles.formation.heading_deg", &[f.heading_deg])?;
+    non_negative("vehicles.formation.speed_mps", f.speed_mps)?;
+    if f.speed_mps > v.max_speed_mps {
+        return fail(
+            "vehicles.formation.speed_mps",
+            format!(
+                "{} m/s exceeds max_speed_mps {} m/s",
+                f.speed_mps, v.max_speed_mps
+            ),
+        );
+    }
+    if f.columns == 0 || f.rows == 0 {
+        return fail("vehicles.formation", "columns and rows must be at least 1");
+    }
+    if (f.columns * f.rows) < v.count {
+        return fail(
+            "vehicles.formation",
+            format!("{}×{} places cannot hold {} vehicles", f.rows, f.columns, v.count),
+        );
+    }
+    positive("vehicles.formation.spacing_m", f.spacing_m)?;
+    if f.spacing_m <= 2.0 * v.radius_m {
+        return fail(
+            "vehicles.formation.spacing_m",
+            format!(
+                "{} m makes neighbours touch (vehicle diameter {} m)",
+                f.spacing_m,
+                2.0 * v.radius_m
+            ),
+        );
+    }
+    Ok(())
+}
+
+fn check_timing(s: &Scenario) -> Check {
+    nonzero_ms("clock.tick_ms", s.clock.tick_ms)?;
+    let tick = s.clock.tick_ms;
+    nonzero_ms("radio.broadcast_period_ms", s.radio.broadcast_period_ms)?;
+    if !s.radio.broadcast_period_ms.is_multiple_of(tick) {
+        return fail(
+            "radio.broadcast_period_ms",
+            format!(
+                "{} ms is not a multiple of clock.tick_ms ({tick} ms)",
+                s.radio.broadcast_period_ms
+            ),
+        );
+    }
+    if !s.radio.latency_ms.is_multiple_of(tick) {
+        return fail(
+            "radio.latency_ms",
+            format!(
+                "{} ms is not a multiple of clock.tick_ms ({tick} ms)",
+                s.radio.latency_ms
+            ),
+        );
+    }
+    positive("radio.sensing_range_m", s.radio.sensing_range_m)?;
+    let loss = s.radio.loss_probability;
+    if !(0.0..=1.0).contains(&loss) {
+        return fail(
+            "radio.loss_probability",
+            format!("must lie in [0, 1], got {loss}"),
+        );
+    }
+    positive("mission.arrival_radius_m", s.mission.arrival_radius_m)?;
+    positive("mission.time_limit_s", s.mission.time_limit_s)?;
+    nonzero_ms("replanner.period_ms", s.replanner.period_ms)?;
+    if !s.replanner.period_ms.is_multiple_of(tick) {
+        return fail(
+            "replanner.period_ms",
+            format!(
+                "{} ms is not a multiple of clock.tick_ms ({tick} ms)",
+                s.replanner.period_ms
+            ),
+        );
+    }
+    Ok(())
+}
+
+fn check_replanner(s: &Scenario) -> Check {
+    let r = &s.replanner;
+    positive("replanner.dt_s", r.dt_s)?;
+    if r.horizon == 0 {
+        return fail("replanner.horizon", "must be at least 1 step");
+    }
+    all_positive("replanner.q_position", &r.q_position)?;
+    all_positive("replanner.q_velocity", &r.q_velocity)?;
+    all_positive("replanner.r_accel", &r.r_accel)?;
+    positive("replanner.s_weight", r.s_weight)?;
+    positive("replanner.terminal_weight", r.terminal_weight)?;
+    all_positive("replanner.vehicle_g", &r.vehicle_g)?;
+    positive("replanner.vehicle_epsilon", r.vehicle_epsilon)?;
+    all_positive("replanner.wall_g", &r.wall_g)?;
+    positive("replanner.wall_epsilon", r.wall_epsilon)?;
+    positive("replanner.sigma_min_m", r.sigma_min_m)?;
+    let diameter = 2.0 * s.vehicles.radius_m;
+    if r.sigma_min_m <= diameter {
+        return fail(
+            "replanner.sigma_min_m",
+            format!(
+                "{} m does not exceed the collision distance (2 × radius = {diameter} m)",
+                r.sigma_min_m
+            ),
+        );
+    }
+    if r.max_iterations == 0 {
+        return fail("replanner.max_iterations", "must be at least 1");
+    }
+    positive("replanner.time_budget_ms", r.time_budget_ms)
+}
+
+/// A point the vehicle sphere may occupy: inside the map and clear of every building.
+fn check_free_point(field: &str, what: &str, p: [f64; 3], s: &Scenario, map: &Map) -> Check {
+    finite(field, &p)?;
+    let pv = Vector3::from(p);
+    if !map.in_bounds(pv) {
+        return fail(
+            field,
+            format!(
+                "{what} {p:?} lies outside the map bounds {:?} .. {:?}",
+                map.min_m, map.max_m
+            ),
+        );
+    }
+    let radius = s.vehicles.radius_m;
+    if p[2] < radius {
+        return fail(
+            field,
+            format!("{what} {p:?} is closer to the ground than the vehicle radius {radius} m"),
+        );
+    }
+    if let Some(c) = map.clearance(pv, radius + 1.0)
+        && c.distance_m < radius
+    {
+        let name = &map.buildings[c.building].name;
+        let how = if c.distance_m < 0.0 {
+            "inside".to_string()
+        } else {
+            format!("{:.2} m from", c.distance_m)
+        };
+        return fail(
+            field,
+            format!("{what} {p:?} is {how} building '{name}' (vehicle radius {radius} m)"),
+        );
+    }
+    Ok(())
+}
+
+fn check_start_positions(s: &Scenario, map: &Map) -> Check {
+    for id in 0..s.vehicles.count {
+        let start = s.start_state(id);
+        check_free_point(
+            "vehicles.formation",
+            &format!("the start of vehicle {id}"),
+            start.position_m,
+            s,
+            map,
+        )?;
+    }
+    Ok(())
+}
+
+fn check_teams(s: &Scenario, map: &Map) -> Check {
+    if s.teams.is_empty() {
+        return fail("teams", "at least one team is needed");
+    }
+    let mut team_of: BTreeMap<u32, usize> = BTreeMap::new();
+    let mut cell_of: BTreeMap<u32, (usize, usize)> = BTreeMap::new();
+    let mut names = BTreeMap::new();
+    let tallest = map.tallest_roof_m();
+    let radius = s.vehicles.radius_m;
+    for (t, team) in s.teams.iter().enumerate() {
+        let field = |f: &str| format!("teams[{t}].{f}");
+        if team.name.trim().is_empty() {
+            return fail(field("name"), "must not be empty");
+        }
+        if let Some(first) = names.insert(team.name.as_str(), t) {
+            return fail(
+                field("name"),
+                format!("'{}' is already the name of teams[{first}]", team.name),
+            );
+        }
+        finite(&field("altitude_min_m"), &[team.altitude_min_m])?;
+        finite(&field("altitude_max_m"), &[team.altitude_max_m])?;
+        if team.altitude_max_m <= team.altitude_min_m {
+            return fail(
+                field("altitude_max_m"),
+                format!(
+                    "{} m must exceed altitude_min_m {} m",
+                    team.altitude_max_m, team.altitude_min_m
+                ),
+            );
+        }
+        if team.altitude_min_m < radius {
+            return fail(
+                field("altitude_min_m"),
+                format!(
+                    "{} m puts the vehicle into the ground (radius {radius} m)",
+                    team.altitude_min_m
+                ),
+            );
+        }
+        if team.altitude_max_m > s.map.max_m[2] - radius {
+            return fail(
+                field("altitude_max_m"),
+                format!(
+                    "{} m reaches the top of the map ({} m)",
+                    team.altitude_max_m, s.map.max_m[2]
+                ),
+            );
+        }
+        match team.band {
+            AltitudeBand::AboveRoofs => {
+                // Over the roofs means over every roof: a band below one would fly into it.
+                if let Some(b) = map
+                    .buildings
+                    .iter()
+                    .find(|b| team.altitude_min_m < b.height_m + radius)
+                {
+                    return fail(
+                        field("altitude_min_m"),
+                        format!(
+                            "{} m of an above_roofs band does not clear the roof of '{}' ({} m) by the vehicle radius {radius} m",
+                            team.altitude_min_m, b.name, b.height_m
+                        ),
+                    );
+                }
+            }
+            AltitudeBand::BelowRoofLine => {
+                if !map.buildings.is_empty() && team.altitude_min_m >= tallest {
+                    return fail(
+                        field("altitude_min_m"),
+                        format!(
+                            "{} m of a below_roof_line band lies above every roof (tallest {tallest} m)",
+                            team.altitude_min_m
+                        ),
+                    );
+                }
+            }
+        }
+        if team.members.is_empty() {
+            return fail(field("members"), "a team needs at least one member");
+        }
+        if team.members.len() != team.cells.len() {
+            return fail(
+                field("cells"),
+                format!(
+                    "{} cells for {} members: give one designated cell per member",
+                    team.cells.len(),
+                    team.members.len()
+                ),
+            );
+        }
+        for (k, &id) in team.members.iter().enumerate() {
+            if id >= s.vehicles.count {
+                return fail(
+                    format!("teams[{t}].members[{k}]"),
+                    format!(
+                        "vehicle {id} does not exist (vehicles.count = {})",
+                        s.vehicles.count
+                    ),
+                );
+            }
+            if let Some(other) = team_of.insert(id, t) {
+                return fail(
+                    format!("teams[{t}].members[{k}]"),
+                    format!("vehicle {id} is already in team '{}'", s.teams[other].name),
+                );
+            }
+        }
+        for (k, &cell) in team.cells.iter().enumerate() {
+            let cfield = format!("teams[{t}].cells[{k}]");
+            if !s.cells.contains_cell(cell) {
+                return fail(
+                    cfield,
+                    format!("cell {cell} does not exist (cells are 1..={})", s.cells.count()),
+                );
+            }
+            if let Some((ot, ok)) = cell_of.insert(cell, (t, k)) {
+                return fail(
+                    cfield,
+                    format!(
+                        "cell {cell} is already designated to vehicle {} of team '{}'",
+                        s.teams[ot].members[ok], s.teams[ot].name
+                    ),
+                );
+            }
+            let Some(point) = s.designated_point(team, cell) else {
+                return fail(cfield, format!("cell {cell} has no centre"));
+            };
+            check_free_point(
+                &cfield,
+                &format!("the designated point of cell {cell}"),
+                point,
+                s,
+                map,
+            )?;
+        }
+        check_free_point(&field("split_m"), "the split point", team.split_m, s, map)?;
+    }
+    if let Some(id) = (0..s.vehicles.count).find(|id| !team_of.contains_key(id)) {
+        return fail("teams", format!("vehicle {id} is in no team"));
+    }
+    Ok(())
+}

@@ -1,0 +1,147 @@
+//! The messages that cross process boundaries: fixed-size `repr(C)` types sent zero-copy.
+//!
+//! Field order puts 8-byte fields first so no type has hidden padding; a test pins every
+//! size and alignment. Every type name carries a version so a mismatched peer cannot open
+//! the service. Enumerations travel as `u32` so a malformed value is a checkable number,
+//! never an invalid Rust enum.
+
+use iceoryx2::prelude::ZeroCopySend;
+
+/// What a vehicle is doing, as carried in [`VehicleState::mode`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u32)]
+pub enum VehicleMode {
+    /// Flying its reference path.
+    Cruise = 0,
+    /// Within the arrival radius of its designated point, holding there.
+    Arrived = 1,
+    /// Holding position because the world is gone.
+    Holding = 2,
+}
+
+impl VehicleMode {
+    /// Decodes a wire value; `None` for a value no peer should send.
+    pub fn from_wire(value: u32) -> Option<VehicleMode> {
+        match value {
+            0 => Some(VehicleMode::Cruise),
+            1 => Some(VehicleMode::Arrived),
+            2 => Some(VehicleMode::Holding),
+            _ => None,
+        }
+    }
+}
+
+/// One vehicle's broadcast state on the radio (paper §III: position shared every 40 ms).
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("urban_swarm::VehicleState@1")]
+pub struct VehicleState {
+    /// Broadcast sequence number of this sender, from 0.
+    pub sequence: u64,
+    /// Simulation tick at which the state was measured.
+    pub tick: u64,
+    /// Simulated time of the measurement (s).
+    pub time_s: f64,
+    /// Position (m, ENU).
+    pub position_m: [f64; 3],
+    /// Velocity (m/s, ENU).
+    pub velocity_mps: [f64; 3],
+    /// Sender's vehicle id.
+    pub id: u32,
+    /// A [`VehicleMode`] value.
+    pub mode: u32,
+}
+
+/// Ground truth of one vehicle for the referee and the flight log; never impaired.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("urban_swarm::TelemetrySample@1")]
+pub struct TelemetrySample {
+    /// Simulation tick of the sample.
+    pub tick: u64,
+    /// Simulated time (s).
+    pub time_s: f64,
+    /// True position (m, ENU).
+    pub position_m: [f64; 3],
+    /// True velocity (m/s, ENU).
+    pub velocity_mps: [f64; 3],
+    /// Roll, pitch, yaw (rad).
+    pub attitude_rad: [f64; 3],
+    /// The reference path's position at this time (m).
+    pub reference_m: [f64; 3],
+    /// Vehicle id.
+    pub id: u32,
+    /// A [`VehicleMode`] value.
+    pub mode: u32,
+}
+
+/// What the world's clock tells the agents, as carried in [`ClockTick::command`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u32)]
+pub enum ClockCommand {
+    /// Step once to this tick.
+    Step = 0,
+    /// The mission is over: exit.
+    Stop = 1,
+}
+
+/// One lockstep clock tick from the world.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("urban_swarm::ClockTick@1")]
+pub struct ClockTick {
+    /// Tick number, from 0.
+    pub tick: u64,
+    /// Simulated time at the end of this tick (s).
+    pub time_s: f64,
+    /// A [`ClockCommand`] value.
+    pub command: u32,
+    /// Explicit padding, always zero.
+    pub reserved: u32,
+}
+
+/// An agent's report after one step: the lockstep barrier and the run's statistics.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("urban_swarm::StepReport@1")]
+pub struct StepReport {
+    /// The tick this step completed.
+    pub tick: u64,
+    /// Wall time of the last replanner solve (ns); 0 when no solve ran this step.
+    pub solve_time_ns: u64,
+    /// Reporting vehicle id.
+    pub id: u32,
+    /// Solver iterations of the last solve.
+    pub iterations: u32,
+    /// Radio messages sent so far.
+    pub messages_sent: u32,
+    /// Radio messages accepted from neighbours in range so far.
+    pub messages_received: u32,
+    /// Radio messages discarded as out of range so far.
+    pub messages_filtered: u32,
+    /// Radio messages rejected as malformed so far.
+    pub messages_rejected: u32,
+    /// Wall-mode steps that missed their deadline so far.
+    pub deadline_misses: u32,
+    /// Explicit padding, always zero.
+    pub reserved: u32,
+}
+
+/// The world's assignment of a vehicle to a designated cell.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("urban_swarm::Assignment@1")]
+pub struct Assignment {
+    /// Increases with every new assignment of this vehicle.
+    pub version: u64,
+    /// Designated point in the cell (m).
+    pub target_m: [f64; 3],
+    /// Vehicle id.
+    pub id: u32,
+    /// Designated cell number.
+    pub cell: u32,
+    /// Index of the team in the scenario.
+    pub team: u32,
+    /// Explicit padding, always zero.
+    pub reserved: u32,
+}

@@ -1,0 +1,159 @@
+//! Command-line interface of `swarm`: parsing, dispatch, and turning errors into one line.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Exit code for bad input (a bad flag, a bad scenario file, an unwritable output).
+pub const EXIT_BAD_INPUT: u8 = 2;
+
+/// The default scenario, relative to the workspace root.
+pub const DEFAULT_SCENARIO: &str = "config/scenarios/fort_benning.toml";
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "swarm",
+    version,
+    about = "Sixteen rotorcraft UAVs into a cluttered urban area, as a real distributed system."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Check, show or draw a scenario file.
+    Scenario {
+        #[command(subcommand)]
+        action: ScenarioAction,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum ScenarioAction {
+    /// Validate a scenario file: exit 0, or one line naming the file, field and reason and exit 2.
+    Check {
+        /// The scenario file (TOML).
+        file: PathBuf,
+    },
+    /// Print the scenario as tables: buildings, cells, teams, vehicles.
+    Show {
+        /// The scenario file (TOML).
+        file: PathBuf,
+    },
+    /// Draw the scenario's top view as SVG.
+    Plot {
+        /// The scenario file (TOML).
+        file: PathBuf,
+        /// Where to write the picture.
+        #[arg(long, default_value = "map.svg")]
+        out: PathBuf,
+    },
+}
+
+/// A failure a person should read: one line, and the exit code it maps to.
+#[derive(Debug)]
+pub struct CliError {
+    /// The line to print after "error: ".
+    pub message: String,
+    /// Process exit code.
+    pub code: u8,
+}
+
+impl CliError {
+    fn bad_input(message: impl Into<String>) -> CliError {
+        CliError {
+            message: message.into(),
+            code: EXIT_BAD_INPUT,
+        }
+    }
+}
+
+/// Parses `args` and runs the command; errors are printed as one line on stderr.
+pub fn main_with_args(args: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode {
+    let cli = match Cli::try_parse_from(args) {
+        Ok(cli) => cli,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
+                let _ = e.print();
+                return ExitCode::SUCCESS;
+            }
+            // clap's first line says what is wrong; its usage block is help, not the error.
+            let text = e.render().to_string();
+            let first = text
+                .lines()
+                .next()
+                .unwrap_or("invalid arguments")
+                .trim_start_matches("error: ");
+            eprintln!("error: {first} (see 'swarm --help')");
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
+    };
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {}", e.message);
+            ExitCode::from(e.code)
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<(), CliError> {
+    match cli.command {
+        None => {
+            // Until the mission flies end to end, the default command shows the default scenario.
+            let scenario = load(Path::new(DEFAULT_SCENARIO))?;
+            print!("{}", crate::scenario_table::scenario_tables(&scenario));
+            Ok(())
+        }
+        Some(Command::Scenario { action }) => match action {
+            ScenarioAction::Check { file } => {
+                let s = load(&file)?;
+                println!(
+                    "{}: ok — '{}', {} buildings, {} cells, {} vehicles in {} teams",
+                    file.display(),
+                    s.name,
+                    s.map.buildings.len(),
+                    s.cells.count(),
+                    s.vehicles.count,
+                    s.teams.len()
+                );
+                Ok(())
+            }
+            ScenarioAction::Show { file } => {
+                let s = load(&file)?;
+                print!("{}", crate::scenario_table::scenario_tables(&s));
+                Ok(())
+            }
+            ScenarioAction::Plot { file, out } => {
+                let s = load(&file)?;
+                let svg = crate::map_plot::scenario_svg(&s);
+                write_file(&out, svg.as_bytes())?;
+                println!("wrote {}", out.display());
+                Ok(())
+            }
+        },
+    }
+}
+
+fn load(path: &Path) -> Result<config::Scenario, CliError> {
+    config::load_scenario(path).map_err(|e| CliError::bad_input(e.to_string()))
+}
+
+/// Writes `bytes` to `path` through a temporary file and a rename, so a reader never sees
+/// half a file.
+pub fn write_file(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
+    let tmp = path.with_extension(format!(
+        "{}.tmp",
+        path.extension().and_then(|e| e.to_str()).unwrap_or("out")
+    ));
+    std::fs::write(&tmp, bytes)
+        .and_then(|()| std::fs::rename(&tmp, path))
+        .map_err(|e| {
+            let _ = std::fs::remove_file(&tmp);
+            CliError::bad_input(format!("{}: cannot write: {e}", path.display()))
+        })
+}

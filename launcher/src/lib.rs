@@ -1,0 +1,7 @@
+//! The `swarm` command's library: argument handling and the commands it wires together.
+//! The logic of each command lives in the crates it calls; this crate stays thin.
+
+pub mod cli;
+pub mod map_plot;
+pub mod scenario_table;
+pub mod svg;

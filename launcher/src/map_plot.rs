@@ -1,0 +1,340 @@
+//! The top-view picture of a scenario: buildings shaded by height, numbered cells, start
+//! formation, designated cells and split points in team colours, with a legend.
+
+use config::Scenario;
+use config::map::Map;
+use config::scenario::AltitudeBand;
+
+use crate::svg::{Svg, View};
+
+/// Team colours (Tableau 10), cycled when there are more teams.
+pub const TEAM_COLOURS: [&str; 6] = ["#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2"];
+
+const MARGIN_LEFT_PX: f64 = 60.0;
+const MARGIN_TOP_PX: f64 = 56.0;
+const MARGIN_BOTTOM_PX: f64 = 50.0;
+const LEGEND_PX: f64 = 250.0;
+/// Pixels per metre of the plot: a 200 m village is about 500 px.
+const SCALE_PX_PER_M: f64 = 2.6;
+
+/// Colour of a team by its index.
+pub fn team_colour(team: usize) -> &'static str {
+    TEAM_COLOURS[team % TEAM_COLOURS.len()]
+}
+
+/// Grey of a roof: taller is darker, so heights read at a glance.
+pub fn roof_fill(height_m: f64, tallest_m: f64) -> String {
+    let t = if tallest_m > 0.0 {
+        (height_m / tallest_m).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let level = (225.0 - 150.0 * t).round() as u8;
+    format!("rgb({level},{level},{})", level.saturating_add(8))
+}
+
+/// A plot frame for the whole map: the canvas, its view, and the map drawn on it.
+pub struct MapCanvas {
+    /// The document.
+    pub svg: Svg,
+    /// World → pixel mapping.
+    pub view: View,
+    /// Right edge of the plot area (px): the legend starts here.
+    pub legend_left_px: f64,
+}
+
+/// Draws the map (ground, cells, buildings, axes) and leaves room for overlays and a legend.
+pub fn map_canvas(scenario: &Scenario, map: &Map, title: &str) -> MapCanvas {
+    let (w_m, h_m) = (map.max_m[0] - map.min_m[0], map.max_m[1] - map.min_m[1]);
+    let plot_w = w_m * SCALE_PX_PER_M;
+    let plot_h = h_m * SCALE_PX_PER_M;
+    let width = MARGIN_LEFT_PX + plot_w + LEGEND_PX;
+    let height = (MARGIN_TOP_PX + plot_h + MARGIN_BOTTOM_PX).max(460.0);
+    let view = View {
+        x0_m: map.min_m[0],
+        y1_m: map.max_m[1],
+        scale_px_per_m: SCALE_PX_PER_M,
+        left_px: MARGIN_LEFT_PX,
+        top_px: MARGIN_TOP_PX,
+    };
+    let mut svg = Svg::new(width, height);
+    svg.text(
+        (MARGIN_LEFT_PX, 24.0),
+        title,
+        "font-size=\"16\" font-weight=\"bold\"",
+    );
+    svg.rect(
+        MARGIN_LEFT_PX,
+        MARGIN_TOP_PX,
+        plot_w,
+        plot_h,
+        "fill=\"#f3f0e8\" stroke=\"#888\"",
+    );
+    draw_cells(&mut svg, &view, scenario);
+    draw_buildings(&mut svg, &view, map);
+    draw_axes(&mut svg, &view, map);
+    MapCanvas {
+        svg,
+        view,
+        legend_left_px: MARGIN_LEFT_PX + plot_w + 16.0,
+    }
+}
+
+fn draw_cells(svg: &mut Svg, view: &View, s: &Scenario) {
+    let c = &s.cells;
+    let (lo, hi) = c.extent_m();
+    for k in 0..=c.columns {
+        let x = lo[0] + k as f64 * c.size_m;
+        svg.line(
+            view.px(x, lo[1]),
+            view.px(x, hi[1]),
+            "stroke=\"#c9c4b8\" stroke-width=\"0.8\"",
+        );
+    }
+    for k in 0..=c.rows {
+        let y = lo[1] + k as f64 * c.size_m;
+        svg.line(
+            view.px(lo[0], y),
+            view.px(hi[0], y),
+            "stroke=\"#c9c4b8\" stroke-width=\"0.8\"",
+        );
+    }
+    let font = (view.len(c.size_m) * 0.22).clamp(6.0, 11.0);
+    for cell in 1..=c.count() {
+        let Some(centre) = c.center_m(cell) else { continue };
+        let (x, y) = view.px(centre[0] - c.size_m / 2.0, centre[1] + c.size_m / 2.0);
+        svg.text(
+            (x + 2.0, y + font + 1.0),
+            &cell.to_string(),
+            &format!("font-size=\"{font:.1}\" fill=\"#8a8474\""),
+        );
+    }
+}
+
+fn draw_buildings(svg: &mut Svg, view: &View, map: &Map) {
+    let tallest = map.tallest_roof_m();
+    for b in &map.buildings {
+        let pts: Vec<(f64, f64)> = b.footprint_m.iter().map(|v| view.px(v[0], v[1])).collect();
+        let style = format!(
+            "fill=\"{}\" stroke=\"#3c3c3c\" stroke-width=\"1\"",
+            roof_fill(b.height_m, tallest)
+        );
+        svg.polygon(&pts, &style);
+        let cx = (b.bbox_min_m[0] + b.bbox_max_m[0]) / 2.0;
+        let cy = (b.bbox_min_m[1] + b.bbox_max_m[1]) / 2.0;
+        let (x, y) = view.px(cx, cy);
+        let ink = if b.height_m / tallest.max(1e-9) > 0.55 {
+            "#fff"
+        } else {
+            "#222"
+        };
+        svg.text(
+            (x, y - 6.0),
+            &format!("{:.0} m", b.height_m),
+            &format!("font-size=\"11\" font-weight=\"bold\" text-anchor=\"middle\" fill=\"{ink}\""),
+        );
+    }
+}
+
+fn draw_axes(svg: &mut Svg, view: &View, map: &Map) {
+    let step = 50.0;
+    let (x_lo, x_hi, y_lo, y_hi) = (map.min_m[0], map.max_m[0], map.min_m[1], map.max_m[1]);
+    let mut x = (x_lo / step).ceil() * step;
+    while x <= x_hi {
+        let (px, py) = view.px(x, y_lo);
+        svg.line((px, py), (px, py + 5.0), "stroke=\"#555\"");
+        svg.text(
+            (px, py + 18.0),
+            &format!("{:.0}", x + 0.0),
+            "font-size=\"11\" text-anchor=\"middle\" fill=\"#444\"",
+        );
+        x += step;
+    }
+    let mut y = (y_lo / step).ceil() * step;
+    while y <= y_hi {
+        let (px, py) = view.px(x_lo, y);
+        svg.line((px - 5.0, py), (px, py), "stroke=\"#555\"");
+        svg.text(
+            (px - 8.0, py + 4.0),
+            &format!("{:.0}", y + 0.0),
+            "font-size=\"11\" text-anchor=\"end\" fill=\"#444\"",
+        );
+        y += step;
+    }
+    let (_, bottom) = view.px(x_lo, y_lo);
+    svg.text(
+        (view.left_px + view.len(x_hi - x_lo) / 2.0, bottom + 38.0),
+        "x east (m)",
+        "font-size=\"12\" text-anchor=\"middle\" fill=\"#444\"",
+    );
+    let (left, top) = view.px(x_lo, y_hi);
+    svg.text(
+        (left - 44.0, top - 8.0),
+        "y north (m)",
+        "font-size=\"12\" fill=\"#444\"",
+    );
+}
+
+/// Draws the legend column: teams, roof heights and the given marker explanations.
+pub fn draw_legend(canvas: &mut MapCanvas, scenario: &Scenario, map: &Map, markers: &[(&str, &str)]) {
+    let x = canvas.legend_left_px;
+    let svg = &mut canvas.svg;
+    let mut y = MARGIN_TOP_PX + 8.0;
+    svg.text((x, y), "Teams", "font-size=\"13\" font-weight=\"bold\"");
+    y += 20.0;
+    for (t, team) in scenario.teams.iter().enumerate() {
+        svg.rect(x, y - 11.0, 14.0, 14.0, &format!("fill=\"{}\"", team_colour(t)));
+        let band = match team.band {
+            AltitudeBand::BelowRoofLine => "below roofs",
+            AltitudeBand::AboveRoofs => "above roofs",
+        };
+        svg.text(
+            (x + 20.0, y),
+            &format!("{} — {} vehicles", team.name, team.members.len()),
+            "font-size=\"12\"",
+        );
+        svg.text(
+            (x + 20.0, y + 15.0),
+            &format!("{band}, {:.0}–{:.0} m", team.altitude_min_m, team.altitude_max_m),
+            "font-size=\"11\" fill=\"#555\"",
+        );
+        y += 36.0;
+    }
+    y += 6.0;
+    svg.text((x, y), "Roof height", "font-size=\"13\" font-weight=\"bold\"");
+    y += 8.0;
+    let tallest = map.tallest_roof_m();
+    let mut heights: Vec<f64> = map.buildings.iter().map(|b| b.height_m).collect();
+    heights.sort_by(f64::total_cmp);
+    heights.dedup();
+    for h in heights {
+        svg.rect(
+            x,
+            y,
+            22.0,
+            12.0,
+            &format!("fill=\"{}\" stroke=\"#3c3c3c\"", roof_fill(h, tallest)),
+        );
+        svg.text((x + 28.0, y + 10.5), &format!("{h:.0} m"), "font-size=\"11\"");
+        y += 15.0;
+    }
+    y += 14.0;
+    svg.text((x, y), "Symbols", "font-size=\"13\" font-weight=\"bold\"");
+    y += 6.0;
+    for (marker, label) in markers {
+        svg.raw(&format!(
+            "<g transform=\"translate({:.1},{:.1})\">{marker}</g>",
+            x + 10.0,
+            y + 10.0
+        ));
+        svg.text((x + 26.0, y + 14.0), label, "font-size=\"11\"");
+        y += 22.0;
+    }
+    // Scale bar and north arrow under the legend.
+    y += 12.0;
+    let bar = canvas.view.len(50.0);
+    svg.line((x, y), (x + bar, y), "stroke=\"#222\" stroke-width=\"3\"");
+    svg.text(
+        (x + bar / 2.0, y + 15.0),
+        "50 m",
+        "font-size=\"11\" text-anchor=\"middle\"",
+    );
+    let (nx, ny) = (x + bar + 40.0, y + 8.0);
+    svg.polygon(
+        &[(nx, ny - 26.0), (nx - 7.0, ny), (nx + 7.0, ny)],
+        "fill=\"#222\"",
+    );
+    svg.text(
+        (nx, ny + 14.0),
+        "N",
+        "font-size=\"12\" font-weight=\"bold\" text-anchor=\"middle\"",
+    );
+}
+
+/// Marker for a start position.
+pub const START_MARKER: &str = "<circle r=\"5\" fill=\"#777\" stroke=\"#222\"/>";
+/// Marker for a team's split point.
+pub const SPLIT_MARKER: &str = "<polygon points=\"0,-7 7,0 0,7 -7,0\" fill=\"#777\" stroke=\"#222\"/>";
+/// Marker for a designated cell.
+pub const CELL_MARKER: &str = "<rect x=\"-8\" y=\"-8\" width=\"16\" height=\"16\" fill=\"#7772\" stroke=\"#777\" stroke-width=\"2.5\"/>";
+
+/// The scenario's top view as an SVG document.
+pub fn scenario_svg(scenario: &Scenario) -> String {
+    let map = Map::from_spec(&scenario.map);
+    let title = format!(
+        "{} — {} buildings, {} cells, {} vehicles in {} teams",
+        scenario.name,
+        map.buildings.len(),
+        scenario.cells.count(),
+        scenario.vehicles.count,
+        scenario.teams.len()
+    );
+    let mut canvas = map_canvas(scenario, &map, &title);
+    let view = canvas.view;
+    let svg = &mut canvas.svg;
+    let size = scenario.cells.size_m;
+    for (t, team) in scenario.teams.iter().enumerate() {
+        let colour = team_colour(t);
+        for (&id, &cell) in team.members.iter().zip(&team.cells) {
+            let Some(c) = scenario.cells.center_m(cell) else {
+                continue;
+            };
+            let (x, y) = view.px(c[0] - size / 2.0, c[1] + size / 2.0);
+            svg.rect(
+                x + 1.5,
+                y + 1.5,
+                view.len(size) - 3.0,
+                view.len(size) - 3.0,
+                &format!("fill=\"{colour}\" fill-opacity=\"0.18\" stroke=\"{colour}\" stroke-width=\"2.5\""),
+            );
+            let (cx, cy) = view.px(c[0], c[1]);
+            // A white halo keeps the label readable over a roof and its height label.
+            svg.text((cx, cy + 5.0), &format!("v{id}"), &format!("font-size=\"13\" font-weight=\"bold\" text-anchor=\"middle\" fill=\"{colour}\" stroke=\"white\" stroke-width=\"3\" paint-order=\"stroke\""));
+        }
+        let (sx, sy) = view.px(team.split_m[0], team.split_m[1]);
+        svg.polygon(
+            &[(sx, sy - 8.0), (sx + 8.0, sy), (sx, sy + 8.0), (sx - 8.0, sy)],
+            &format!("fill=\"{colour}\" stroke=\"#222\""),
+        );
+        svg.text(
+            (sx, sy - 12.0),
+            &format!("split {} ({:.0} m)", team.name, team.split_m[2]),
+            "font-size=\"11\" text-anchor=\"middle\"",
+        );
+    }
+    for id in 0..scenario.vehicles.count {
+        let start = scenario.start_state(id);
+        let colour = scenario.team_of(id).map_or("#777", |(t, _)| team_colour(t));
+        let (x, y) = view.px(start.position_m[0], start.position_m[1]);
+        svg.circle((x, y), 5.5, &format!("fill=\"{colour}\" stroke=\"#222\""));
+        svg.text(
+            (x, y - 8.0),
+            &id.to_string(),
+            "font-size=\"10\" text-anchor=\"middle\"",
+        );
+    }
+    let f = &scenario.vehicles.formation;
+    let (fx, fy) = view.px(
+        f.center_m[0],
+        f.center_m[1] - f.spacing_m * f.columns as f64 / 2.0 - 6.0,
+    );
+    svg.text(
+        (fx, fy + 10.0),
+        &format!(
+            "start: {}×{} at {:.0} m, {:.0} m/s",
+            f.rows, f.columns, f.center_m[2], f.speed_mps
+        ),
+        "font-size=\"11\" text-anchor=\"middle\"",
+    );
+    draw_legend(
+        &mut canvas,
+        scenario,
+        &map,
+        &[
+            (START_MARKER, "start position (id)"),
+            (SPLIT_MARKER, "team split point"),
+            (CELL_MARKER, "designated cell (vehicle)"),
+        ],
+    );
+    canvas.svg.finish()
+}
