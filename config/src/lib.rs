@@ -7,6 +7,7 @@ pub mod ipc;
 pub mod layout;
 pub mod load;
 pub mod map;
+pub mod reference;
 pub mod scenario;
 pub mod services;
 mod validate;
@@ -14,5 +15,6 @@ pub mod wire;
 
 pub use load::{ScenarioError, load_scenario, parse_scenario};
 pub use map::Map;
+pub use reference::ReferencePath;
 pub use scenario::Scenario;
 pub use services::ServiceNames;
