@@ -92,6 +92,48 @@ pub fn run_config(run: &str, root: &str, limits: RunLimits) -> Result<Config, Ru
     Ok(config)
 }
 
+/// Removes every file run `run` left in shared memory and its iceoryx2 root directory;
+/// returns how many shared-memory files were removed.
+///
+/// iceoryx2 removes a service's segments with its last port, but keeps a per-prefix
+/// management segment; a run's prefix is its own, so everything under it can go once every
+/// process of the run has ended (or died).
+pub fn remove_run_files(run: &str, root: &str) -> std::io::Result<usize> {
+    if !is_valid_run_id(run) {
+        return Ok(0);
+    }
+    let prefix = format!("us_{run}_");
+    let mut removed = 0;
+    if let Ok(entries) = std::fs::read_dir("/dev/shm") {
+        for entry in entries.flatten() {
+            if entry.file_name().to_string_lossy().starts_with(&prefix) {
+                std::fs::remove_file(entry.path())?;
+                removed += 1;
+            }
+        }
+    }
+    match std::fs::remove_dir_all(root) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(e),
+        _ => {}
+    }
+    Ok(removed)
+}
+
+/// Shared-memory files of run `run` that still exist.
+pub fn leftover_run_files(run: &str) -> Vec<String> {
+    let prefix = format!("us_{run}_");
+    let mut left: Vec<String> = std::fs::read_dir("/dev/shm")
+        .map(|d| {
+            d.flatten()
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .collect()
+        })
+        .unwrap_or_default();
+    left.retain(|n| n.starts_with(&prefix));
+    left.sort();
+    left
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -33,7 +33,7 @@ impl ReferencePath {
             return ([0.0; 3], [0.0; 3]);
         }
         let u = (t_s - self.start_time_s) / self.step_s;
-        if !(u > 0.0) {
+        if u.is_nan() || u <= 0.0 {
             return (self.positions_m[0], self.velocities_mps[0]);
         }
         if u >= (n - 1) as f64 {

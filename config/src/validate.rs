@@ -159,9 +159,6 @@ fn check_polygon(field: &str, poly: &[[f64; 2]]) -> Check {
     for v in poly {
         finite(field, v)?;
     }
-    if signed_area(poly).abs() < 1e-6 {
-        return fail(field, "the footprint has zero area");
-    }
     let n = poly.len();
     for i in 0..n {
         for j in i + 1..n {
@@ -172,6 +169,9 @@ fn check_polygon(field: &str, poly: &[[f64; 2]]) -> Check {
                 );
             }
         }
+    }
+    if signed_area(poly).abs() < 1e-6 {
+        return fail(field, "the footprint has zero area");
     }
     Ok(())
 }
@@ -329,6 +329,11 @@ fn check_replanner(s: &Scenario) -> Check {
 }
 
 /// A point the vehicle sphere may occupy: inside the map and clear of every building.
+/// A point as people write it: `(50.0, 70.0, 4.0)`.
+fn show_point(p: [f64; 3]) -> String {
+    format!("({:.1}, {:.1}, {:.1})", p[0], p[1], p[2])
+}
+
 fn check_free_point(field: &str, what: &str, p: [f64; 3], s: &Scenario, map: &Map) -> Check {
     finite(field, &p)?;
     let pv = Vector3::from(p);
@@ -345,7 +350,10 @@ fn check_free_point(field: &str, what: &str, p: [f64; 3], s: &Scenario, map: &Ma
     if p[2] < radius {
         return fail(
             field,
-            format!("{what} {p:?} is closer to the ground than the vehicle radius {radius} m"),
+            format!(
+                "{what} {} is closer to the ground than the vehicle radius {radius} m",
+                show_point(p)
+            ),
         );
     }
     if let Some(c) = map.clearance(pv, radius + 1.0)
@@ -359,7 +367,10 @@ fn check_free_point(field: &str, what: &str, p: [f64; 3], s: &Scenario, map: &Ma
         };
         return fail(
             field,
-            format!("{what} {p:?} is {how} building '{name}' (vehicle radius {radius} m)"),
+            format!(
+                "{what} {} is {how} building '{name}' (vehicle radius {radius} m)",
+                show_point(p)
+            ),
         );
     }
     Ok(())
@@ -431,11 +442,11 @@ fn check_teams(s: &Scenario, map: &Map) -> Check {
         match team.band {
             AltitudeBand::AboveRoofs => {
                 // Over the roofs means over every roof: a band below one would fly into it.
-                if let Some(b) = map
+                let tallest_building = map
                     .buildings
                     .iter()
-                    .find(|b| team.altitude_min_m < b.height_m + radius)
-                {
+                    .max_by(|a, b| a.height_m.total_cmp(&b.height_m));
+                if let Some(b) = tallest_building.filter(|b| team.altitude_min_m < b.height_m + radius) {
                     return fail(
                         field("altitude_min_m"),
                         format!(

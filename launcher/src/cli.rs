@@ -29,6 +29,14 @@ enum Command {
         #[command(subcommand)]
         action: ScenarioAction,
     },
+    /// Plan every vehicle's reference path; write paths.csv and plan.svg.
+    Plan {
+        /// The scenario file (TOML).
+        file: PathBuf,
+        /// Directory for paths.csv and plan.svg.
+        #[arg(long, default_value = "plan")]
+        out: PathBuf,
+    },
 }
 
 #[derive(Debug, Subcommand)]
@@ -109,6 +117,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
             print!("{}", crate::scenario_table::scenario_tables(&scenario));
             Ok(())
         }
+        Some(Command::Plan { file, out }) => crate::plan_cmd::run(&file, &load(&file)?, &out),
         Some(Command::Scenario { action }) => match action {
             ScenarioAction::Check { file } => {
                 let s = load(&file)?;

@@ -3,5 +3,6 @@
 
 pub mod cli;
 pub mod map_plot;
+pub mod plan_cmd;
 pub mod scenario_table;
 pub mod svg;

@@ -1,1 +1,10 @@
-//! world
+//! The world: global planner, mission manager, referee and flight recorder of an urban-swarm
+//! run. The map and its queries live in `config` (the agents need them too).
+
+#![warn(missing_docs)]
+
+pub mod events;
+pub mod mission;
+pub mod planner;
+pub mod recorder;
+pub mod referee;

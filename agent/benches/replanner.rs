@@ -1,0 +1,148 @@
+//! Solve time per solver at N = 30 and 60 with 0, 5 and 15 neighbours and walls nearby (the
+//! vehicle at the mouth of the Fort Benning 5 m alley). Run: `cargo bench -p agent`.
+
+use std::hint::black_box;
+use std::path::PathBuf;
+
+use agent::replanner::HorizonProblem;
+use agent::{NeighbourTable, Panoc, ProjectedGradient, Replanner, Solver};
+use config::scenario::SolverKind;
+use config::{Map, ReferencePath, Scenario};
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use nalgebra::Vector3;
+
+fn scenario(horizon: u32) -> Scenario {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../config/scenarios/fort_benning.toml");
+    let mut s = match config::load_scenario(&path) {
+        Ok(s) => s,
+        Err(e) => panic!("{e}"),
+    };
+    // The replanner values proposed for the scenario (see docs/PERFORMANCE.md).
+    let r = &mut s.replanner;
+    r.vehicle_g = [0.0005, 0.0005, 0.001];
+    r.vehicle_epsilon = 0.0001;
+    r.wall_g = [0.05; 3];
+    r.wall_epsilon = 0.002;
+    r.q_position = [0.5, 0.5, 1.0];
+    r.gate = config::scenario::PenaltyGate::SigmaMin;
+    r.horizon = horizon;
+    r.solver = SolverKind::ProjectedGradient;
+    s
+}
+
+/// The problem at the alley mouth with `count` neighbours ahead and around, flying towards us.
+fn problem(horizon: u32, count: usize) -> (Scenario, HorizonProblem) {
+    let s = scenario(horizon);
+    let map = Map::from_spec(&s.map);
+    let speed = 10.0;
+    let reference = ReferencePath {
+        start_time_s: 0.0,
+        step_s: 0.1,
+        positions_m: (0..80)
+            .map(|k| [101.0, 110.0 + speed * 0.1 * k as f64, 4.0])
+            .collect(),
+        velocities_mps: vec![[0.0, speed, 0.0]; 80],
+    };
+    let mut table = NeighbourTable::new(1.0, agent::Prediction::ConstantVelocity);
+    for j in 0..count {
+        // In the street and the alley ahead, 6–27 m away, at three altitudes.
+        let p = Vector3::new(
+            101.0 + [-1.5, 0.0, 1.5][j % 3],
+            116.0 + 1.5 * j as f64,
+            3.0 + (j % 3) as f64,
+        );
+        table.update(j as u32 + 1, 0.0, p, Vector3::new(0.0, -5.0, 0.0));
+    }
+    let mut replanner = match Replanner::new(&s) {
+        Ok(r) => r,
+        Err(e) => panic!("{e}"),
+    };
+    replanner.prepare(
+        0.0,
+        Vector3::new(101.0, 110.0, 4.0),
+        Vector3::new(0.0, speed, 0.0),
+        &reference,
+        &map,
+        Some((3.0, 5.0)),
+        &table,
+    );
+    (s, replanner.problem().clone())
+}
+
+fn bench_solvers(c: &mut Criterion) {
+    let mut group = c.benchmark_group("replanner_solve");
+    for horizon in [30u32, 60] {
+        for count in [0usize, 5, 15] {
+            let (s, pr) = problem(horizon, count);
+            let n = pr.decision_len();
+            let limits = agent::replanner::SolveLimits {
+                max_iterations: s.replanner.max_iterations,
+                time_budget: std::time::Duration::from_secs_f64(s.replanner.time_budget_ms / 1000.0),
+                max_accel_mps2: s.vehicles.max_accel_mps2,
+                tolerance: 1e-4,
+            };
+            let walls: usize = pr.wall_counts[..=pr.horizon].iter().sum();
+            let per_step = walls as f64 / (pr.horizon + 1) as f64;
+            let label = format!("N{horizon}_nb{}_walls{per_step:.1}perstep", pr.neighbour_count);
+            let mut pg = ProjectedGradient::default();
+            let mut panoc = Panoc::new(pr.horizon, s.vehicles.max_accel_mps2, 1e-4);
+            // Warm start: the converged answer shifted by one step, as in the closed loop.
+            let mut solved = vec![0.0; n];
+            let mut converge = limits;
+            converge.max_iterations = 2000;
+            converge.time_budget = std::time::Duration::from_secs(1);
+            if let Err(e) = panoc.solve(&pr, &mut solved, &converge) {
+                panic!("{e}");
+            }
+            let mut warm = vec![0.0; n];
+            warm[..n - 3].copy_from_slice(&solved[3..]);
+            warm[n - 3..].copy_from_slice(&solved[n - 3..]);
+            let mut u = vec![0.0; n];
+            for (start, name) in [(&vec![0.0; n], "cold"), (&warm, "warm")] {
+                for (solver, which) in [
+                    (&mut pg as &mut dyn Solver, "projected_gradient"),
+                    (&mut panoc, "panoc"),
+                ] {
+                    u.copy_from_slice(start);
+                    match solver.solve(&pr, &mut u, &limits) {
+                        Ok(r) => eprintln!(
+                            "{label} {which}_{name}: {} iterations, cost {:.3}, exit {:?}",
+                            r.iterations, r.cost, r.exit
+                        ),
+                        Err(e) => eprintln!("{label} {which}_{name}: {e}"),
+                    }
+                }
+                group.bench_with_input(
+                    BenchmarkId::new(format!("projected_gradient_{name}"), &label),
+                    &pr,
+                    |b, pr| {
+                        b.iter(|| {
+                            u.copy_from_slice(start);
+                            black_box(pg.solve(pr, &mut u, &limits).map(|r| r.cost).unwrap_or(f64::NAN))
+                        })
+                    },
+                );
+                group.bench_with_input(BenchmarkId::new(format!("panoc_{name}"), &label), &pr, |b, pr| {
+                    b.iter(|| {
+                        u.copy_from_slice(start);
+                        black_box(
+                            panoc
+                                .solve(pr, &mut u, &limits)
+                                .map(|r| r.cost)
+                                .unwrap_or(f64::NAN),
+                        )
+                    })
+                });
+            }
+        }
+    }
+    group.finish();
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(30).warm_up_time(std::time::Duration::from_millis(500))
+        .measurement_time(std::time::Duration::from_secs(2));
+    targets = bench_solvers
+}
+criterion_main!(benches);

@@ -1,0 +1,259 @@
+//! The neighbour table: the latest state heard from each neighbour, its age, its prediction over
+//! the horizon, and expiry after a configurable silence.
+//!
+//! A silent neighbour (no message since its last report) is kept and predicted from its last
+//! state by Eq. 8 (constant velocity, extrapolated from the report's time) until its age passes
+//! `expiry_s`; then it is dropped. With [`Prediction::Kalman`] each report updates a
+//! constant-velocity Kalman filter and the prediction uses the filtered position and velocity.
+
+use nalgebra::{Matrix2, Vector2, Vector3};
+
+/// Capacity of the table.
+pub const MAX_NEIGHBOURS: usize = 64;
+
+/// Default silence after which a neighbour is forgotten (s).
+pub const DEFAULT_EXPIRY_S: f64 = 0.5;
+
+/// How neighbours are predicted over the horizon.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Prediction {
+    /// Eq. 8: the last reported position and velocity, extrapolated.
+    ConstantVelocity,
+    /// A constant-velocity Kalman filter per axis on the reports.
+    Kalman {
+        /// White-acceleration process noise spectral density (m²/s³).
+        process_noise_m2ps3: f64,
+        /// Standard deviation of a reported position (m).
+        position_sigma_m: f64,
+        /// Standard deviation of a reported velocity (m/s).
+        velocity_sigma_mps: f64,
+    },
+}
+
+/// One neighbour's latest estimate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Neighbour {
+    /// Vehicle id.
+    pub id: u32,
+    /// Position estimate at `time_s` (m).
+    pub position_m: Vector3<f64>,
+    /// Velocity estimate at `time_s` (m/s).
+    pub velocity_mps: Vector3<f64>,
+    /// Simulated time of the last report (s).
+    pub time_s: f64,
+    covariance: [Matrix2<f64>; 3],
+}
+
+impl Neighbour {
+    /// Seconds since the last report at simulated time `now_s`.
+    pub fn age_s(&self, now_s: f64) -> f64 {
+        now_s - self.time_s
+    }
+
+    /// Predicted position at simulated time `t_s` (Eq. 8).
+    pub fn predicted_position_m(&self, t_s: f64) -> Vector3<f64> {
+        self.position_m + self.velocity_mps * (t_s - self.time_s)
+    }
+}
+
+/// Fixed-capacity table of neighbours, at most [`MAX_NEIGHBOURS`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct NeighbourTable {
+    entries: [Option<Neighbour>; MAX_NEIGHBOURS],
+    /// Silence after which a neighbour is dropped (s).
+    pub expiry_s: f64,
+    /// Prediction model.
+    pub prediction: Prediction,
+}
+
+impl Default for NeighbourTable {
+    fn default() -> NeighbourTable {
+        NeighbourTable::new(DEFAULT_EXPIRY_S, Prediction::ConstantVelocity)
+    }
+}
+
+impl NeighbourTable {
+    /// An empty table.
+    pub fn new(expiry_s: f64, prediction: Prediction) -> NeighbourTable {
+        NeighbourTable {
+            entries: [None; MAX_NEIGHBOURS],
+            expiry_s,
+            prediction,
+        }
+    }
+
+    /// Records a report. Older-than-known reports are ignored; when the table is full the
+    /// stalest entry is replaced.
+    pub fn update(&mut self, id: u32, time_s: f64, position_m: Vector3<f64>, velocity_mps: Vector3<f64>) {
+        let prediction = self.prediction;
+        if let Some(e) = self.entries.iter_mut().flatten().find(|e| e.id == id) {
+            if time_s < e.time_s {
+                return;
+            }
+            match prediction {
+                Prediction::ConstantVelocity => {
+                    e.position_m = position_m;
+                    e.velocity_mps = velocity_mps;
+                }
+                Prediction::Kalman {
+                    process_noise_m2ps3,
+                    position_sigma_m,
+                    velocity_sigma_mps,
+                } => {
+                    let dt = time_s - e.time_s;
+                    let q = process_noise_m2ps3;
+                    let process =
+                        Matrix2::new(q * dt.powi(3) / 3.0, q * dt * dt / 2.0, q * dt * dt / 2.0, q * dt);
+                    let noise = Matrix2::new(position_sigma_m.powi(2), 0.0, 0.0, velocity_sigma_mps.powi(2));
+                    let f = Matrix2::new(1.0, dt, 0.0, 1.0);
+                    for axis in 0..3 {
+                        let x = f * Vector2::new(e.position_m[axis], e.velocity_mps[axis]);
+                        let p = f * e.covariance[axis] * f.transpose() + process;
+                        // H = I: both position and velocity are reported.
+                        let s = p + noise;
+                        let gain = match s.try_inverse() {
+                            Some(inv) => p * inv,
+                            None => Matrix2::identity(),
+                        };
+                        let z = Vector2::new(position_m[axis], velocity_mps[axis]);
+                        let x = x + gain * (z - x);
+                        e.covariance[axis] = (Matrix2::identity() - gain) * p;
+                        e.position_m[axis] = x.x;
+                        e.velocity_mps[axis] = x.y;
+                    }
+                }
+            }
+            e.time_s = time_s;
+            return;
+        }
+        let initial_covariance = match prediction {
+            Prediction::ConstantVelocity => Matrix2::zeros(),
+            Prediction::Kalman {
+                position_sigma_m,
+                velocity_sigma_mps,
+                ..
+            } => Matrix2::new(position_sigma_m.powi(2), 0.0, 0.0, velocity_sigma_mps.powi(2)),
+        };
+        let fresh = Neighbour {
+            id,
+            position_m,
+            velocity_mps,
+            time_s,
+            covariance: [initial_covariance; 3],
+        };
+        let slot = match self.entries.iter().position(Option::is_none) {
+            Some(free) => free,
+            None => self
+                .entries
+                .iter()
+                .enumerate()
+                .min_by(|a, b| {
+                    let ta = a.1.map_or(f64::NEG_INFINITY, |e| e.time_s);
+                    let tb = b.1.map_or(f64::NEG_INFINITY, |e| e.time_s);
+                    ta.total_cmp(&tb)
+                })
+                .map_or(0, |(i, _)| i),
+        };
+        self.entries[slot] = Some(fresh);
+    }
+
+    /// Drops every neighbour silent for longer than `expiry_s` at simulated time `now_s`.
+    pub fn expire(&mut self, now_s: f64) {
+        let expiry = self.expiry_s;
+        for slot in &mut self.entries {
+            if slot.is_some_and(|e| e.age_s(now_s) > expiry) {
+                *slot = None;
+            }
+        }
+    }
+
+    /// Removes neighbour `id` (e.g. when it is known to be lost).
+    pub fn remove(&mut self, id: u32) {
+        for slot in &mut self.entries {
+            if slot.is_some_and(|e| e.id == id) {
+                *slot = None;
+            }
+        }
+    }
+
+    /// The neighbour with this id, if known.
+    pub fn get(&self, id: u32) -> Option<&Neighbour> {
+        self.entries.iter().flatten().find(|e| e.id == id)
+    }
+
+    /// Iterates the known neighbours (in slot order).
+    pub fn iter(&self) -> impl Iterator<Item = &Neighbour> {
+        self.entries.iter().flatten()
+    }
+
+    /// Number of known neighbours.
+    pub fn len(&self) -> usize {
+        self.iter().count()
+    }
+
+    /// Whether no neighbour is known.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn silent_neighbour_is_predicted_then_expires() {
+        let mut table = NeighbourTable::default();
+        table.update(3, 1.0, Vector3::new(0.0, 0.0, 5.0), Vector3::new(10.0, 0.0, 0.0));
+        let n = table.get(3).copied().unwrap();
+        assert!((n.predicted_position_m(1.3).x - 3.0).abs() < 1e-12);
+        assert!((n.age_s(1.3) - 0.3).abs() < 1e-12);
+        table.expire(1.4);
+        assert_eq!(table.len(), 1);
+        table.expire(1.6);
+        assert!(table.is_empty());
+    }
+
+    #[test]
+    fn full_table_replaces_the_stalest_entry() {
+        let mut table = NeighbourTable::new(10.0, Prediction::ConstantVelocity);
+        for id in 0..MAX_NEIGHBOURS as u32 {
+            table.update(id, 1.0 + id as f64, Vector3::zeros(), Vector3::zeros());
+        }
+        table.update(999, 100.0, Vector3::zeros(), Vector3::zeros());
+        assert_eq!(table.len(), MAX_NEIGHBOURS);
+        assert!(table.get(0).is_none());
+        assert!(table.get(999).is_some());
+    }
+
+    #[test]
+    fn kalman_filter_converges_to_a_constant_velocity_track() {
+        let mut table = NeighbourTable::new(
+            1.0,
+            Prediction::Kalman {
+                process_noise_m2ps3: 1.0,
+                position_sigma_m: 0.5,
+                velocity_sigma_mps: 0.5,
+            },
+        );
+        for k in 0..50 {
+            let t = k as f64 * 0.04;
+            // Alternating ±0.3 m measurement error on a 10 m/s track.
+            let noise = if k % 2 == 0 { 0.3 } else { -0.3 };
+            table.update(
+                1,
+                t,
+                Vector3::new(10.0 * t + noise, 0.0, 4.0),
+                Vector3::new(10.0, 0.0, 0.0),
+            );
+        }
+        let n = table.get(1).copied().unwrap();
+        let truth = 10.0 * 49.0 * 0.04;
+        assert!(
+            (n.position_m.x - truth).abs() < 0.3,
+            "filtered {} vs {truth}",
+            n.position_m.x
+        );
+        assert!((n.velocity_mps.x - 10.0).abs() < 0.5);
+    }
+}

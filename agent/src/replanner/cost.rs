@@ -1,0 +1,218 @@
+//! The terms of the stage cost L (paper Eq. 5) and the collision penalty (Eq. 7), each with its
+//! gradient beside it.
+
+use config::scenario::{PenaltyGate, ReplannerSpec, VehicleSpec};
+use nalgebra::Vector3;
+
+/// The gated vehicle penalty plans with σ_min times this margin, so that the flown trajectory,
+/// which lags the plan by the tracking error, still keeps σ_min.
+pub const SIGMA_MIN_PLANNING_FACTOR: f64 = 2.0;
+
+/// The weights and limits of Eq. 5, taken from the scenario.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CostWeights {
+    /// Q on position error, per axis.
+    pub q_position: Vector3<f64>,
+    /// Q on velocity error, per axis.
+    pub q_velocity: Vector3<f64>,
+    /// R on the acceleration command, per axis.
+    pub r_accel: Vector3<f64>,
+    /// Weight of S(x).
+    pub s_weight: f64,
+    /// F = terminal_weight × tracking at step N.
+    pub terminal_weight: f64,
+    /// G of Eq. 7 for vehicles (1/m²).
+    pub vehicle_g: Vector3<f64>,
+    /// ε of Eq. 7 for vehicles.
+    pub vehicle_epsilon: f64,
+    /// G of Eq. 7 for walls (1/m²).
+    pub wall_g: Vector3<f64>,
+    /// ε of Eq. 7 for walls.
+    pub wall_epsilon: f64,
+    /// Gate of the vehicle penalty.
+    pub vehicle_gate: Gate,
+    /// Horizontal speed limit (m/s).
+    pub max_speed_mps: f64,
+    /// Vertical speed limit (m/s).
+    pub max_climb_mps: f64,
+    /// Vehicle radius: the lowest allowed altitude (m).
+    pub radius_m: f64,
+}
+
+/// When the collision penalty is active, in the G-metric d² = (x−η)ᵀG(x−η).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Gate {
+    /// Eq. 7 everywhere.
+    Always,
+    /// Only while d² < `d2_threshold`; the value and the slope at the threshold are subtracted,
+    /// so the gated penalty is continuous, continuously differentiable (no kink for the solvers)
+    /// and zero outside.
+    Inside {
+        /// Threshold of d² (dimensionless).
+        d2_threshold: f64,
+    },
+}
+
+impl CostWeights {
+    /// The weights of a scenario. With [`PenaltyGate::SigmaMin`] the vehicle penalty is active
+    /// inside the G-ellipsoid whose semi-axis along the weakest G axis is
+    /// σ_min × [`SIGMA_MIN_PLANNING_FACTOR`].
+    pub fn from_spec(replanner: &ReplannerSpec, vehicles: &VehicleSpec) -> CostWeights {
+        let vehicle_g = Vector3::from(replanner.vehicle_g);
+        let vehicle_gate = match replanner.gate {
+            PenaltyGate::Always => Gate::Always,
+            PenaltyGate::SigmaMin => {
+                let sigma = replanner.sigma_min_m * SIGMA_MIN_PLANNING_FACTOR;
+                Gate::Inside {
+                    d2_threshold: sigma * sigma * vehicle_g.min(),
+                }
+            }
+        };
+        CostWeights {
+            q_position: Vector3::from(replanner.q_position),
+            q_velocity: Vector3::from(replanner.q_velocity),
+            r_accel: Vector3::from(replanner.r_accel),
+            s_weight: replanner.s_weight,
+            terminal_weight: replanner.terminal_weight,
+            vehicle_g,
+            vehicle_epsilon: replanner.vehicle_epsilon,
+            wall_g: Vector3::from(replanner.wall_g),
+            wall_epsilon: replanner.wall_epsilon,
+            vehicle_gate,
+            max_speed_mps: vehicles.max_speed_mps,
+            max_climb_mps: vehicles.max_climb_mps,
+            radius_m: vehicles.radius_m,
+        }
+    }
+}
+
+/// ½(pʳ−p)ᵀQ_p(pʳ−p) + ½(vʳ−v)ᵀQ_v(vʳ−v).
+pub fn tracking(
+    p: &Vector3<f64>,
+    v: &Vector3<f64>,
+    pr: &Vector3<f64>,
+    vr: &Vector3<f64>,
+    w: &CostWeights,
+) -> f64 {
+    let ep = p - pr;
+    let ev = v - vr;
+    0.5 * (ep.component_mul(&w.q_position).dot(&ep) + ev.component_mul(&w.q_velocity).dot(&ev))
+}
+
+/// ∂tracking/∂p and ∂tracking/∂v.
+pub fn tracking_gradient(
+    p: &Vector3<f64>,
+    v: &Vector3<f64>,
+    pr: &Vector3<f64>,
+    vr: &Vector3<f64>,
+    w: &CostWeights,
+) -> (Vector3<f64>, Vector3<f64>) {
+    (
+        (p - pr).component_mul(&w.q_position),
+        (v - vr).component_mul(&w.q_velocity),
+    )
+}
+
+/// ½uᵀRu.
+pub fn effort(u: &Vector3<f64>, w: &CostWeights) -> f64 {
+    0.5 * u.component_mul(&w.r_accel).dot(u)
+}
+
+/// ∂effort/∂u = R u.
+pub fn effort_gradient(u: &Vector3<f64>, w: &CostWeights) -> Vector3<f64> {
+    u.component_mul(&w.r_accel)
+}
+
+/// ½ max(0, a)²: the smooth one-sided quadratic every S(x) term uses.
+fn hinge2(a: f64) -> f64 {
+    if a > 0.0 { 0.5 * a * a } else { 0.0 }
+}
+
+/// d/da of [`hinge2`].
+fn hinge2_slope(a: f64) -> f64 {
+    a.max(0.0)
+}
+
+/// S(x): s_weight × [horizontal speed over max, climb over max, altitude outside the band
+/// (when active), altitude below the vehicle radius], each a one-sided quadratic.
+pub fn state_penalty(p: &Vector3<f64>, v: &Vector3<f64>, band: Option<(f64, f64)>, w: &CostWeights) -> f64 {
+    let speed = v.xy().norm();
+    let mut s = hinge2(speed - w.max_speed_mps) + hinge2(v.z.abs() - w.max_climb_mps);
+    if let Some((lo, hi)) = band {
+        s += hinge2(lo - p.z) + hinge2(p.z - hi);
+    }
+    s += hinge2(w.radius_m - p.z);
+    w.s_weight * s
+}
+
+/// ∂S/∂p and ∂S/∂v.
+pub fn state_penalty_gradient(
+    p: &Vector3<f64>,
+    v: &Vector3<f64>,
+    band: Option<(f64, f64)>,
+    w: &CostWeights,
+) -> (Vector3<f64>, Vector3<f64>) {
+    let mut gp = Vector3::zeros();
+    let mut gv = Vector3::zeros();
+    let speed = v.xy().norm();
+    let over = hinge2_slope(speed - w.max_speed_mps);
+    if over > 0.0 && speed > 0.0 {
+        gv.x += over * v.x / speed;
+        gv.y += over * v.y / speed;
+    }
+    gv.z += hinge2_slope(v.z.abs() - w.max_climb_mps) * v.z.signum();
+    if let Some((lo, hi)) = band {
+        gp.z += -hinge2_slope(lo - p.z) + hinge2_slope(p.z - hi);
+    }
+    gp.z -= hinge2_slope(w.radius_m - p.z);
+    (gp * w.s_weight, gv * w.s_weight)
+}
+
+/// P(x, η) = 1/((x−η)ᵀG(x−η) + ε) of Eq. 7, gated by `gate`.
+pub fn collision_penalty(
+    p: &Vector3<f64>,
+    eta: &Vector3<f64>,
+    g: &Vector3<f64>,
+    epsilon: f64,
+    gate: Gate,
+) -> f64 {
+    let d = p - eta;
+    let d2 = d.component_mul(g).dot(&d);
+    match gate {
+        Gate::Always => 1.0 / (d2 + epsilon),
+        Gate::Inside { d2_threshold: s } => {
+            if d2 >= s {
+                0.0
+            } else {
+                let ps = 1.0 / (s + epsilon);
+                1.0 / (d2 + epsilon) - ps + (d2 - s) * ps * ps
+            }
+        }
+    }
+}
+
+/// ∂P/∂x (position part; P does not depend on velocity).
+pub fn collision_penalty_gradient(
+    p: &Vector3<f64>,
+    eta: &Vector3<f64>,
+    g: &Vector3<f64>,
+    epsilon: f64,
+    gate: Gate,
+) -> Vector3<f64> {
+    let d = p - eta;
+    let gd = d.component_mul(g);
+    let d2 = gd.dot(&d);
+    let inv = 1.0 / (d2 + epsilon);
+    // dP/d(d²), then d(d²)/dp = 2 G d.
+    let slope = match gate {
+        Gate::Always => -inv * inv,
+        Gate::Inside { d2_threshold: s } => {
+            if d2 >= s {
+                return Vector3::zeros();
+            }
+            let ps = 1.0 / (s + epsilon);
+            -inv * inv + ps * ps
+        }
+    };
+    gd * (2.0 * slope)
+}

@@ -1,0 +1,355 @@
+//! The model predictive trajectory replanner of paper §II (Eq. 3–8), run on every vehicle.
+//!
+//! Each solve: sample the reference at the N+1 step times; take the nearest neighbours within
+//! the sensing range and predict them by Eq. 8; shift the last solution one period forward as
+//! the warm start, roll it out, and fix the nearest building surface points of each *warm-start*
+//! predicted position for the whole solve (one map query per step per solve rather than per
+//! iteration; the points move with the plan from one solve to the next); then minimise V over the
+//! input box with the configured solver, bounded by an iteration cap and a wall-time budget.
+
+pub mod cost;
+pub mod model;
+mod panoc;
+pub mod problem;
+pub mod solver;
+
+pub use cost::{CostWeights, Gate};
+pub use model::{MAX_DECISION, MAX_HORIZON, TranslationalState};
+pub use panoc::Panoc;
+pub use problem::{HorizonProblem, MAX_PROBLEM_NEIGHBOURS, MAX_WALLS_PER_STEP, NeighbourPrediction, Rollout};
+pub use solver::{ProjectedGradient, SolveExit, SolveLimits, SolveReport, Solver};
+
+use std::time::Duration;
+
+use config::scenario::SolverKind;
+use config::{Map, ReferencePath, Scenario};
+use nalgebra::Vector3;
+
+use crate::controller::TrackingSetpoint;
+use crate::error::AgentError;
+use crate::neighbours::NeighbourTable;
+
+/// Tolerance on the projected-gradient norm that ends a solve early.
+const SOLVE_TOLERANCE: f64 = 1e-4;
+
+/// The optimiser the replanner owns.
+#[derive(Debug)]
+enum SolverChoice {
+    ProjectedGradient(Box<ProjectedGradient>),
+    Panoc(Box<Panoc>),
+}
+
+/// The plan of the last solve: inputs and predicted states from its start time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    /// Simulated time of x_0 (s).
+    pub start_time_s: f64,
+    /// Prediction step (s).
+    pub dt_s: f64,
+    /// Horizon N.
+    pub horizon: usize,
+    /// Predicted states x_0..x_N.
+    pub rollout: Rollout,
+    /// Inputs u_0..u_{N−1}, flat (m/s²).
+    pub inputs_mps2: [f64; MAX_DECISION],
+}
+
+impl Plan {
+    /// Position, velocity and acceleration of the plan at simulated time `t_s` (exact on the
+    /// double integrator between steps; holds the end state with zero acceleration past N).
+    pub fn setpoint_at(&self, t_s: f64) -> TrackingSetpoint {
+        let s = ((t_s - self.start_time_s) / self.dt_s).max(0.0);
+        let k = (s.floor() as usize).min(self.horizon);
+        if k >= self.horizon {
+            let x = &self.rollout.states[self.horizon];
+            return TrackingSetpoint {
+                position_m: x.position_m,
+                velocity_mps: x.velocity_mps,
+                accel_mps2: Vector3::zeros(),
+                yaw_rad: 0.0,
+            };
+        }
+        let tau = (s - k as f64) * self.dt_s;
+        let x = &self.rollout.states[k];
+        let a = model::input_at(&self.inputs_mps2, k);
+        TrackingSetpoint {
+            position_m: x.position_m + x.velocity_mps * tau + a * (0.5 * tau * tau),
+            velocity_mps: x.velocity_mps + a * tau,
+            accel_mps2: a,
+            yaw_rad: 0.0,
+        }
+    }
+}
+
+/// The replanner of one vehicle.
+#[derive(Debug)]
+pub struct Replanner {
+    solver: SolverChoice,
+    problem: Box<HorizonProblem>,
+    plan: Box<Plan>,
+    warm: [f64; MAX_DECISION],
+    has_plan: bool,
+    /// Iteration cap, time budget, box and tolerance of each solve.
+    pub limits: SolveLimits,
+    /// Replan period (s).
+    pub period_s: f64,
+    /// Neighbours and walls farther than this are ignored (m).
+    pub sensing_range_m: f64,
+    /// Rules-of-the-air tie-breaker: each neighbour's predicted track is displaced this far to
+    /// the left of the relative velocity, so both vehicles of a head-on pair pass on the right
+    /// instead of braking in a mirror-symmetric stalemate (m; 0 disables it).
+    pub pass_right_bias_m: f64,
+}
+
+/// Default of [`Replanner::pass_right_bias_m`] (m).
+pub const DEFAULT_PASS_RIGHT_BIAS_M: f64 = 1.0;
+
+impl Replanner {
+    /// The replanner a scenario describes.
+    pub fn new(scenario: &Scenario) -> Result<Replanner, AgentError> {
+        let spec = &scenario.replanner;
+        if spec.horizon as usize > MAX_HORIZON {
+            return Err(AgentError::HorizonTooLong {
+                horizon: spec.horizon,
+                max: MAX_HORIZON,
+            });
+        }
+        if spec.horizon == 0 || spec.dt_s.is_nan() || spec.dt_s <= 0.0 {
+            return Err(AgentError::InvalidHorizon {
+                horizon: spec.horizon,
+                dt_s: spec.dt_s,
+            });
+        }
+        let n = spec.horizon as usize;
+        let weights = CostWeights::from_spec(spec, &scenario.vehicles);
+        let max_accel = scenario.vehicles.max_accel_mps2;
+        let solver = match spec.solver {
+            SolverKind::ProjectedGradient => SolverChoice::ProjectedGradient(Box::default()),
+            SolverKind::Panoc => SolverChoice::Panoc(Box::new(Panoc::new(n, max_accel, SOLVE_TOLERANCE))),
+        };
+        Ok(Replanner {
+            solver,
+            problem: Box::new(HorizonProblem::new(n, spec.dt_s, weights)),
+            plan: Box::new(Plan {
+                start_time_s: 0.0,
+                dt_s: spec.dt_s,
+                horizon: n,
+                rollout: Rollout::default(),
+                inputs_mps2: [0.0; MAX_DECISION],
+            }),
+            warm: [0.0; MAX_DECISION],
+            has_plan: false,
+            limits: SolveLimits {
+                max_iterations: spec.max_iterations,
+                time_budget: Duration::from_secs_f64(spec.time_budget_ms.max(0.0) / 1000.0),
+                max_accel_mps2: max_accel,
+                tolerance: SOLVE_TOLERANCE,
+            },
+            period_s: spec.period_ms as f64 / 1000.0,
+            sensing_range_m: scenario.radio.sensing_range_m,
+            pass_right_bias_m: DEFAULT_PASS_RIGHT_BIAS_M,
+        })
+    }
+
+    /// Whether a new solve is due at simulated time `time_s`.
+    pub fn due(&self, time_s: f64) -> bool {
+        !self.has_plan || time_s - self.plan.start_time_s >= self.period_s - 1e-9
+    }
+
+    /// The last plan, if any.
+    pub fn plan(&self) -> Option<&Plan> {
+        self.has_plan.then_some(&*self.plan)
+    }
+
+    /// The problem of the last solve (for recording and tests).
+    pub fn problem(&self) -> &HorizonProblem {
+        &self.problem
+    }
+
+    /// Fills the problem for a solve at `time_s` from the measured state (no solve).
+    #[allow(clippy::too_many_arguments)]
+    pub fn prepare(
+        &mut self,
+        time_s: f64,
+        position_m: Vector3<f64>,
+        velocity_mps: Vector3<f64>,
+        reference: &ReferencePath,
+        map: &Map,
+        band: Option<(f64, f64)>,
+        neighbours: &NeighbourTable,
+    ) {
+        let pr = &mut *self.problem;
+        let n = pr.horizon;
+        let dt = pr.dt_s;
+        pr.initial = TranslationalState {
+            position_m,
+            velocity_mps,
+        };
+        pr.band = band;
+        for k in 0..=n {
+            let (p, v) = reference.at(time_s + k as f64 * dt);
+            pr.reference_position_m[k] = Vector3::from(p);
+            pr.reference_velocity_mps[k] = Vector3::from(v);
+        }
+        select_neighbours(
+            pr,
+            time_s,
+            &pr_initial_state(position_m, velocity_mps),
+            neighbours,
+            self.sensing_range_m,
+            self.pass_right_bias_m,
+        );
+        // Warm start: the last inputs shifted by the steps elapsed since that solve.
+        if self.has_plan {
+            let shift = ((time_s - self.plan.start_time_s) / dt).round().max(0.0) as usize;
+            let shift = shift.min(n);
+            let last = model::input_at(&self.plan.inputs_mps2, n - 1);
+            for k in 0..n {
+                let src = k + shift;
+                let uk = if src < n {
+                    model::input_at(&self.plan.inputs_mps2, src)
+                } else {
+                    last
+                };
+                self.warm[3 * k..3 * k + 3].copy_from_slice(uk.as_slice());
+            }
+        } else {
+            self.warm[..3 * n].fill(0.0);
+        }
+        // Wall points from the warm-start trajectory, fixed during the solve.
+        pr.rollout(&self.warm[..3 * n], &mut self.plan.rollout);
+        let range = self.sensing_range_m;
+        for k in 0..=n {
+            let p = self.plan.rollout.states[k].position_m;
+            let mut points = [Vector3::zeros(); MAX_WALLS_PER_STEP];
+            let mut dists = [f64::INFINITY; MAX_WALLS_PER_STEP];
+            let mut count = 0;
+            map.for_each_surface_within(p, range, |s| {
+                insert_nearest(&mut points, &mut dists, &mut count, s.point_m, s.distance_m);
+            });
+            pr.walls[k] = points;
+            pr.wall_counts[k] = count;
+        }
+    }
+
+    /// Prepares and solves at `time_s`; the plan then starts at `time_s`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn replan(
+        &mut self,
+        time_s: f64,
+        position_m: Vector3<f64>,
+        velocity_mps: Vector3<f64>,
+        reference: &ReferencePath,
+        map: &Map,
+        band: Option<(f64, f64)>,
+        neighbours: &NeighbourTable,
+    ) -> Result<SolveReport, AgentError> {
+        self.prepare(time_s, position_m, velocity_mps, reference, map, band, neighbours);
+        self.solve_prepared(time_s)
+    }
+
+    /// Solves the prepared problem from the prepared warm start.
+    pub fn solve_prepared(&mut self, time_s: f64) -> Result<SolveReport, AgentError> {
+        let n = self.problem.horizon;
+        let u = &mut self.warm[..3 * n];
+        let report = match &mut self.solver {
+            SolverChoice::ProjectedGradient(s) => s.solve(&self.problem, u, &self.limits),
+            SolverChoice::Panoc(s) => s.solve(&self.problem, u, &self.limits),
+        }?;
+        self.plan.start_time_s = time_s;
+        self.plan.inputs_mps2[..3 * n].copy_from_slice(&self.warm[..3 * n]);
+        self.problem.rollout(&self.warm[..3 * n], &mut self.plan.rollout);
+        self.has_plan = true;
+        Ok(report)
+    }
+
+    /// The setpoint the controller tracks at `time_s`: the plan, or hold the given state.
+    pub fn setpoint_at(&self, time_s: f64) -> Option<TrackingSetpoint> {
+        self.plan().map(|p| p.setpoint_at(time_s))
+    }
+}
+
+/// Keeps the `MAX_WALLS_PER_STEP` nearest points, sorted by distance (insertion, no heap).
+fn insert_nearest(
+    points: &mut [Vector3<f64>; MAX_WALLS_PER_STEP],
+    dists: &mut [f64; MAX_WALLS_PER_STEP],
+    count: &mut usize,
+    point: Vector3<f64>,
+    dist: f64,
+) {
+    let mut i = *count;
+    if i == MAX_WALLS_PER_STEP {
+        if dist >= dists[MAX_WALLS_PER_STEP - 1] {
+            return;
+        }
+        i = MAX_WALLS_PER_STEP - 1;
+    } else {
+        *count += 1;
+    }
+    while i > 0 && dists[i - 1] > dist {
+        dists[i] = dists[i - 1];
+        points[i] = points[i - 1];
+        i -= 1;
+    }
+    dists[i] = dist;
+    points[i] = point;
+}
+
+fn pr_initial_state(position_m: Vector3<f64>, velocity_mps: Vector3<f64>) -> TranslationalState {
+    TranslationalState {
+        position_m,
+        velocity_mps,
+    }
+}
+
+/// The nearest live neighbours within range, predicted to `time_s` by Eq. 8 and displaced by
+/// the pass-right bias.
+fn select_neighbours(
+    pr: &mut HorizonProblem,
+    time_s: f64,
+    own: &TranslationalState,
+    table: &NeighbourTable,
+    range_m: f64,
+    bias_m: f64,
+) {
+    let own_m = own.position_m;
+    let mut dists = [f64::INFINITY; MAX_PROBLEM_NEIGHBOURS];
+    let mut count = 0;
+    for nb in table.iter() {
+        if nb.age_s(time_s) > table.expiry_s {
+            continue;
+        }
+        let p = nb.predicted_position_m(time_s);
+        let d = (p - own_m).norm();
+        if d > range_m {
+            continue;
+        }
+        let mut i = count;
+        if i == MAX_PROBLEM_NEIGHBOURS {
+            if d >= dists[MAX_PROBLEM_NEIGHBOURS - 1] {
+                continue;
+            }
+            i = MAX_PROBLEM_NEIGHBOURS - 1;
+        } else {
+            count += 1;
+        }
+        while i > 0 && dists[i - 1] > d {
+            dists[i] = dists[i - 1];
+            pr.neighbours[i] = pr.neighbours[i - 1];
+            i -= 1;
+        }
+        dists[i] = d;
+        let rel = own.velocity_mps - nb.velocity_mps;
+        let rel_h = rel.xy().norm();
+        let left = if rel_h > 1e-6 {
+            Vector3::new(-rel.y, rel.x, 0.0) / rel_h
+        } else {
+            Vector3::zeros()
+        };
+        pr.neighbours[i] = NeighbourPrediction {
+            position_m: p + left * bias_m,
+            velocity_mps: nb.velocity_mps,
+        };
+    }
+    pr.neighbour_count = count;
+}

@@ -1,0 +1,108 @@
+//! PANOC from `optimization_engine` 0.12, fed the same cost and costate gradient as the
+//! projected gradient. The PANOC cache and the box bounds are built once per replanner.
+//!
+//! One caveat measured, not hidden: optimization_engine 0.12's `PANOCEngine::init` builds a
+//! `LipschitzEstimator` that allocates one workspace `Vec` of 3N floats per solve. Our code
+//! allocates nothing per solve; that one allocation is inside the library.
+
+use std::cell::RefCell;
+use std::time::Instant;
+
+use optimization_engine::constraints::Rectangle;
+use optimization_engine::core::ExitStatus;
+use optimization_engine::panoc::{PANOCCache, PANOCOptimizer};
+use optimization_engine::{Problem, SolverError};
+
+use super::problem::{HorizonProblem, Rollout};
+use super::solver::{SolveExit, SolveLimits, SolveReport, Solver};
+use crate::error::AgentError;
+
+/// L-BFGS memory of the PANOC cache.
+const LBFGS_MEMORY: usize = 10;
+
+/// PANOC over the input box.
+pub struct Panoc {
+    cache: PANOCCache,
+    decision_len: usize,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    bound_mps2: f64,
+    rollout: RefCell<Rollout>,
+}
+
+impl std::fmt::Debug for Panoc {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Panoc")
+            .field("decision_len", &self.decision_len)
+            .finish()
+    }
+}
+
+impl Panoc {
+    /// A PANOC solver for horizon N (decision length 3N), box |u_i| ≤ `max_accel_mps2`.
+    pub fn new(horizon: usize, max_accel_mps2: f64, tolerance: f64) -> Panoc {
+        let n = 3 * horizon;
+        Panoc {
+            cache: PANOCCache::new(n, tolerance, LBFGS_MEMORY),
+            decision_len: n,
+            lower: vec![-max_accel_mps2; n],
+            upper: vec![max_accel_mps2; n],
+            bound_mps2: max_accel_mps2,
+            rollout: RefCell::new(Rollout::default()),
+        }
+    }
+}
+
+impl Solver for Panoc {
+    fn solve(
+        &mut self,
+        problem: &HorizonProblem,
+        u: &mut [f64],
+        limits: &SolveLimits,
+    ) -> Result<SolveReport, AgentError> {
+        let start = Instant::now();
+        let n = problem.decision_len();
+        if n != self.decision_len {
+            return Err(AgentError::SolveFailed {
+                reason: format!("PANOC built for {} decisions, problem has {n}", self.decision_len),
+            });
+        }
+        if limits.max_accel_mps2 != self.bound_mps2 {
+            self.lower.fill(-limits.max_accel_mps2);
+            self.upper.fill(limits.max_accel_mps2);
+            self.bound_mps2 = limits.max_accel_mps2;
+        }
+        let u = &mut u[..n];
+        u.iter_mut()
+            .for_each(|x| *x = x.clamp(-self.bound_mps2, self.bound_mps2));
+        let rollout = &self.rollout;
+        let cost = |x: &[f64], c: &mut f64| -> Result<(), SolverError> {
+            *c = problem.cost(x);
+            Ok(())
+        };
+        let gradient = |x: &[f64], g: &mut [f64]| -> Result<(), SolverError> {
+            problem.gradient(x, g, &mut rollout.borrow_mut());
+            Ok(())
+        };
+        let bounds = Rectangle::new(Some(&self.lower[..]), Some(&self.upper[..]));
+        let definition = Problem::new(&bounds, gradient, cost);
+        let mut optimizer = PANOCOptimizer::new(definition, &mut self.cache)
+            .with_tolerance(limits.tolerance)
+            .with_max_iter(limits.max_iterations.max(1) as usize)
+            .with_max_duration(limits.time_budget);
+        let status = optimizer.solve(u).map_err(|e| AgentError::SolveFailed {
+            reason: format!("PANOC: {e}"),
+        })?;
+        let exit = match status.exit_status() {
+            ExitStatus::Converged => SolveExit::Converged,
+            ExitStatus::NotConvergedIterations => SolveExit::IterationCap,
+            ExitStatus::NotConvergedOutOfTime => SolveExit::TimeBudget,
+        };
+        Ok(SolveReport {
+            iterations: status.iterations() as u32,
+            solve_time_s: start.elapsed().as_secs_f64(),
+            cost: status.cost_value(),
+            exit,
+        })
+    }
+}

@@ -1,0 +1,225 @@
+//! One replanning problem over the horizon (paper Eq. 3–5) with fixed-capacity obstacle sets,
+//! its cost V(u) and the costate gradient ∂V/∂u.
+//!
+//! ```text
+//! V = Σ_{k=0}^{N−1} L(x_k, u_k) + F(x_N)
+//! L = tracking + effort + S + Σ_j P_vehicle(x_k, η_j(k)) + Σ_w P_wall(x_k, w_k)
+//! F = terminal_weight · tracking(x_N) + S(x_N) + Σ P(x_N, ·)
+//! ```
+//!
+//! F also carries S and P at the end state so the last predicted state is not left unguarded.
+//! Terms at x_0 are constant (x_0 is the measured state) and only enter the reported cost.
+//!
+//! Costates: λ_N = F_x(x_N), λ_k = L_x(x_k) + f_xᵀ λ_{k+1}, ∂V/∂u_k = L_u(u_k) + f_uᵀ λ_{k+1}.
+
+use nalgebra::Vector3;
+
+use super::cost::{self, CostWeights, Gate};
+use super::model::{self, MAX_HORIZON, TranslationalState};
+
+/// Largest number of neighbours one problem tracks (the nearest ones are kept).
+pub const MAX_PROBLEM_NEIGHBOURS: usize = 16;
+
+/// Largest number of building surface points per horizon step (the nearest ones are kept).
+pub const MAX_WALLS_PER_STEP: usize = 8;
+
+/// A neighbour's predicted motion over the horizon: η(k) = position + k Δt velocity (Eq. 8,
+/// written in time since the solve's start so a stale report is extrapolated to now).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct NeighbourPrediction {
+    /// Predicted position at the solve's start time (m).
+    pub position_m: Vector3<f64>,
+    /// Velocity (m/s).
+    pub velocity_mps: Vector3<f64>,
+}
+
+/// The predicted trajectory of one decision vector: states x_0..x_N.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rollout {
+    /// States x_0..x_N.
+    pub states: [TranslationalState; MAX_HORIZON + 1],
+}
+
+impl Default for Rollout {
+    fn default() -> Rollout {
+        Rollout {
+            states: [TranslationalState::default(); MAX_HORIZON + 1],
+        }
+    }
+}
+
+/// Everything one solve needs, in fixed-capacity arrays.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HorizonProblem {
+    /// Horizon N.
+    pub horizon: usize,
+    /// Prediction step Δt (s).
+    pub dt_s: f64,
+    /// Measured state x_0.
+    pub initial: TranslationalState,
+    /// Reference position at each step 0..N (m).
+    pub reference_position_m: [Vector3<f64>; MAX_HORIZON + 1],
+    /// Reference velocity at each step 0..N (m/s).
+    pub reference_velocity_mps: [Vector3<f64>; MAX_HORIZON + 1],
+    /// Neighbours tracked in this solve.
+    pub neighbours: [NeighbourPrediction; MAX_PROBLEM_NEIGHBOURS],
+    /// How many entries of `neighbours` are used.
+    pub neighbour_count: usize,
+    /// Building surface points per step, fixed during the solve (m).
+    pub walls: [[Vector3<f64>; MAX_WALLS_PER_STEP]; MAX_HORIZON + 1],
+    /// How many entries of `walls[k]` are used.
+    pub wall_counts: [usize; MAX_HORIZON + 1],
+    /// Altitude band [lo, hi] when active (m).
+    pub band: Option<(f64, f64)>,
+    /// Weights and limits.
+    pub weights: CostWeights,
+}
+
+impl HorizonProblem {
+    /// An empty problem (no obstacles, zero reference) with these weights.
+    pub fn new(horizon: usize, dt_s: f64, weights: CostWeights) -> HorizonProblem {
+        HorizonProblem {
+            horizon: horizon.min(MAX_HORIZON),
+            dt_s,
+            initial: TranslationalState::default(),
+            reference_position_m: [Vector3::zeros(); MAX_HORIZON + 1],
+            reference_velocity_mps: [Vector3::zeros(); MAX_HORIZON + 1],
+            neighbours: [NeighbourPrediction::default(); MAX_PROBLEM_NEIGHBOURS],
+            neighbour_count: 0,
+            walls: [[Vector3::zeros(); MAX_WALLS_PER_STEP]; MAX_HORIZON + 1],
+            wall_counts: [0; MAX_HORIZON + 1],
+            band: None,
+            weights,
+        }
+    }
+
+    /// Length of the decision vector, 3N.
+    pub fn decision_len(&self) -> usize {
+        3 * self.horizon
+    }
+
+    /// Predicted position of neighbour `j` at step `k`.
+    #[inline]
+    pub fn neighbour_at(&self, j: usize, k: usize) -> Vector3<f64> {
+        let n = &self.neighbours[j];
+        n.position_m + n.velocity_mps * (k as f64 * self.dt_s)
+    }
+
+    /// S(x) + Σ P(x, η) at step k: the state-dependent terms shared by L and F.
+    fn obstacle_and_state_cost(&self, k: usize, x: &TranslationalState) -> f64 {
+        let w = &self.weights;
+        let p = &x.position_m;
+        let mut c = cost::state_penalty(p, &x.velocity_mps, self.band, w);
+        for j in 0..self.neighbour_count {
+            c += cost::collision_penalty(
+                p,
+                &self.neighbour_at(j, k),
+                &w.vehicle_g,
+                w.vehicle_epsilon,
+                w.vehicle_gate,
+            );
+        }
+        for wall in &self.walls[k][..self.wall_counts[k]] {
+            c += cost::collision_penalty(p, wall, &w.wall_g, w.wall_epsilon, Gate::Always);
+        }
+        c
+    }
+
+    /// Gradient of [`Self::obstacle_and_state_cost`] w.r.t. position and velocity.
+    fn obstacle_and_state_gradient(&self, k: usize, x: &TranslationalState) -> (Vector3<f64>, Vector3<f64>) {
+        let w = &self.weights;
+        let p = &x.position_m;
+        let (mut gp, gv) = cost::state_penalty_gradient(p, &x.velocity_mps, self.band, w);
+        for j in 0..self.neighbour_count {
+            gp += cost::collision_penalty_gradient(
+                p,
+                &self.neighbour_at(j, k),
+                &w.vehicle_g,
+                w.vehicle_epsilon,
+                w.vehicle_gate,
+            );
+        }
+        for wall in &self.walls[k][..self.wall_counts[k]] {
+            gp += cost::collision_penalty_gradient(p, wall, &w.wall_g, w.wall_epsilon, Gate::Always);
+        }
+        (gp, gv)
+    }
+
+    /// Weight of the tracking term at step k: 1 inside the horizon, terminal_weight at N.
+    fn tracking_weight(&self, k: usize) -> f64 {
+        if k == self.horizon {
+            self.weights.terminal_weight
+        } else {
+            1.0
+        }
+    }
+
+    /// Forward rollout of `u` from x_0 into `rollout`.
+    pub fn rollout(&self, u: &[f64], rollout: &mut Rollout) {
+        rollout.states[0] = self.initial;
+        for k in 0..self.horizon {
+            rollout.states[k + 1] = model::step(&rollout.states[k], &model::input_at(u, k), self.dt_s);
+        }
+    }
+
+    /// V(u), Eq. 4; allocation-free, rolls out on the fly.
+    pub fn cost(&self, u: &[f64]) -> f64 {
+        let w = &self.weights;
+        let mut x = self.initial;
+        let mut total = 0.0;
+        for k in 0..=self.horizon {
+            total += self.tracking_weight(k)
+                * cost::tracking(
+                    &x.position_m,
+                    &x.velocity_mps,
+                    &self.reference_position_m[k],
+                    &self.reference_velocity_mps[k],
+                    w,
+                );
+            total += self.obstacle_and_state_cost(k, &x);
+            if k < self.horizon {
+                let uk = model::input_at(u, k);
+                total += cost::effort(&uk, w);
+                x = model::step(&x, &uk, self.dt_s);
+            }
+        }
+        total
+    }
+
+    /// ∂V/∂u by costates into `gradient` (length 3N); returns V. `rollout` is scratch.
+    pub fn gradient(&self, u: &[f64], gradient: &mut [f64], rollout: &mut Rollout) -> f64 {
+        self.rollout(u, rollout);
+        let w = &self.weights;
+        let n = self.horizon;
+        let state_gradient = |k: usize| -> (Vector3<f64>, Vector3<f64>) {
+            let x = &rollout.states[k];
+            let (tp, tv) = cost::tracking_gradient(
+                &x.position_m,
+                &x.velocity_mps,
+                &self.reference_position_m[k],
+                &self.reference_velocity_mps[k],
+                w,
+            );
+            let (sp, sv) = self.obstacle_and_state_gradient(k, x);
+            let tw = self.tracking_weight(k);
+            (tp * tw + sp, tv * tw + sv)
+        };
+        // λ_N = F_x(x_N).
+        let (mut lp, mut lv) = state_gradient(n);
+        for k in (0..n).rev() {
+            let uk = model::input_at(u, k);
+            let du = cost::effort_gradient(&uk, w) + model::input_sensitivity(&lp, &lv, self.dt_s);
+            gradient[3 * k] = du.x;
+            gradient[3 * k + 1] = du.y;
+            gradient[3 * k + 2] = du.z;
+            if k > 0 {
+                // λ_k = L_x(x_k) + f_xᵀ λ_{k+1}.
+                let (ap, av) = model::costate_transition(&lp, &lv, self.dt_s);
+                let (sp, sv) = state_gradient(k);
+                lp = ap + sp;
+                lv = av + sv;
+            }
+        }
+        self.cost(u)
+    }
+}

@@ -1,0 +1,163 @@
+//! The solver trait, its limits and report, and the paper's projected gradient descent on the
+//! input box (Eq. 6) with Armijo backtracking on the projected step, which cannot diverge: every
+//! accepted iterate lowers V.
+
+use std::time::{Duration, Instant};
+
+use super::model::MAX_DECISION;
+use super::problem::{HorizonProblem, Rollout};
+use crate::error::AgentError;
+
+/// Bounds of one solve.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolveLimits {
+    /// Iteration cap.
+    pub max_iterations: u32,
+    /// Wall-time budget.
+    pub time_budget: Duration,
+    /// Input box |u_i| ≤ this (m/s²), Eq. 6.
+    pub max_accel_mps2: f64,
+    /// Stop when the projected-gradient step norm falls below this.
+    pub tolerance: f64,
+}
+
+/// Why a solve stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SolveExit {
+    /// The optimality measure fell below the tolerance.
+    Converged,
+    /// The iteration cap was reached.
+    IterationCap,
+    /// The wall-time budget ran out.
+    TimeBudget,
+    /// No step lowered the cost any more (numerically stationary).
+    Stalled,
+}
+
+/// What one solve did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolveReport {
+    /// Iterations taken.
+    pub iterations: u32,
+    /// Wall time of the solve (s).
+    pub solve_time_s: f64,
+    /// Cost V at the returned inputs.
+    pub cost: f64,
+    /// Why it stopped.
+    pub exit: SolveExit,
+}
+
+/// An optimiser of a [`HorizonProblem`] over the input box.
+pub trait Solver {
+    /// Improves `u` (length 3N, warm start in, solution out, inside the box) within `limits`.
+    fn solve(
+        &mut self,
+        problem: &HorizonProblem,
+        u: &mut [f64],
+        limits: &SolveLimits,
+    ) -> Result<SolveReport, AgentError>;
+}
+
+/// Projected gradient descent with Armijo backtracking.
+#[derive(Debug, Clone)]
+pub struct ProjectedGradient {
+    step: f64,
+    gradient: [f64; MAX_DECISION],
+    candidate: [f64; MAX_DECISION],
+    rollout: Rollout,
+}
+
+impl Default for ProjectedGradient {
+    fn default() -> ProjectedGradient {
+        ProjectedGradient {
+            step: 0.1,
+            gradient: [0.0; MAX_DECISION],
+            candidate: [0.0; MAX_DECISION],
+            rollout: Rollout::default(),
+        }
+    }
+}
+
+/// Halvings tried before a step is declared stalled.
+const MAX_BACKTRACKS: u32 = 40;
+
+impl Solver for ProjectedGradient {
+    fn solve(
+        &mut self,
+        problem: &HorizonProblem,
+        u: &mut [f64],
+        limits: &SolveLimits,
+    ) -> Result<SolveReport, AgentError> {
+        let start = Instant::now();
+        let n = problem.decision_len();
+        let u = &mut u[..n];
+        let box_max = limits.max_accel_mps2;
+        u.iter_mut().for_each(|x| *x = x.clamp(-box_max, box_max));
+        let mut cost = problem.gradient(u, &mut self.gradient[..n], &mut self.rollout);
+        check_finite(cost)?;
+        // Let the step grow back from the last solve, but start from something sane.
+        let mut step = (self.step * 4.0).clamp(1e-6, 10.0);
+        let mut iterations = 0;
+        let mut exit = SolveExit::IterationCap;
+        while iterations < limits.max_iterations {
+            if start.elapsed() > limits.time_budget {
+                exit = SolveExit::TimeBudget;
+                break;
+            }
+            let mut accepted = false;
+            let mut step_norm2 = 0.0;
+            for _ in 0..MAX_BACKTRACKS {
+                let mut decrease = 0.0;
+                step_norm2 = 0.0;
+                for ((cand, &ui), &gi) in self.candidate[..n]
+                    .iter_mut()
+                    .zip(u.iter())
+                    .zip(&self.gradient[..n])
+                {
+                    let c = (ui - step * gi).clamp(-box_max, box_max);
+                    let d = c - ui;
+                    *cand = c;
+                    decrease += gi * d;
+                    step_norm2 += d * d;
+                }
+                let c_new = problem.cost(&self.candidate[..n]);
+                // Sufficient decrease of the projected step (upper quadratic model holds).
+                if c_new.is_finite() && c_new <= cost + decrease + step_norm2 / (2.0 * step) {
+                    accepted = true;
+                    break;
+                }
+                step *= 0.5;
+            }
+            iterations += 1;
+            if !accepted {
+                exit = SolveExit::Stalled;
+                break;
+            }
+            u.copy_from_slice(&self.candidate[..n]);
+            cost = problem.gradient(u, &mut self.gradient[..n], &mut self.rollout);
+            check_finite(cost)?;
+            if step_norm2.sqrt() / step < limits.tolerance {
+                exit = SolveExit::Converged;
+                break;
+            }
+            step *= 1.5;
+        }
+        self.step = step;
+        Ok(SolveReport {
+            iterations,
+            solve_time_s: start.elapsed().as_secs_f64(),
+            cost,
+            exit,
+        })
+    }
+}
+
+fn check_finite(cost: f64) -> Result<(), AgentError> {
+    if cost.is_finite() {
+        Ok(())
+    } else {
+        Err(AgentError::SolveFailed {
+            reason: format!("non-finite cost {cost}"),
+        })
+    }
+}

@@ -1,0 +1,190 @@
+//! One vehicle: plant, tracking controller, replanner and neighbour table, stepped together.
+
+use config::{Map, ReferencePath, Scenario};
+use nalgebra::Vector3;
+
+use crate::controller::{ControllerGains, TrackingController, TrackingSetpoint};
+use crate::error::AgentError;
+use crate::neighbours::NeighbourTable;
+use crate::plant::{HelicopterParams, HelicopterPlant, Plant, PointMassPlant, RotorInputs};
+use crate::replanner::{Replanner, SolveReport};
+
+/// Which plant a vehicle flies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PlantKind {
+    /// The fifteen-state helicopter (default).
+    #[default]
+    Helicopter,
+    /// The point mass (faster, for sweeps).
+    PointMass,
+}
+
+/// What one step produced.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepOutput {
+    /// Simulated time at the end of the step (s).
+    pub time_s: f64,
+    /// Position at the end of the step (m).
+    pub position_m: Vector3<f64>,
+    /// Velocity at the end of the step (m/s).
+    pub velocity_mps: Vector3<f64>,
+    /// Euler angles [φ, θ, ψ] at the end of the step (rad).
+    pub attitude_rad: Vector3<f64>,
+    /// The setpoint tracked during the step.
+    pub setpoint: TrackingSetpoint,
+    /// Rotor inputs applied during the step.
+    pub rotor: RotorInputs,
+    /// The solve of this step, if one was due.
+    pub solve: Option<SolveReport>,
+}
+
+/// One UAV's agent.
+pub struct Vehicle {
+    /// Vehicle id.
+    pub id: u32,
+    plant: Box<dyn Plant + Send>,
+    controller: TrackingController,
+    replanner: Replanner,
+    neighbours: NeighbourTable,
+    yaw_rad: f64,
+}
+
+impl std::fmt::Debug for Vehicle {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Vehicle")
+            .field("id", &self.id)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Vehicle {
+    /// Vehicle `id` of `scenario` with the helicopter plant at its formation start state.
+    pub fn new(scenario: &Scenario, id: u32) -> Result<Vehicle, AgentError> {
+        if id >= scenario.vehicles.count {
+            return Err(AgentError::UnknownVehicle {
+                id,
+                count: scenario.vehicles.count,
+            });
+        }
+        let start = scenario.start_state(id);
+        Vehicle::at(
+            scenario,
+            id,
+            PlantKind::Helicopter,
+            start.position_m.into(),
+            start.velocity_mps.into(),
+        )
+    }
+
+    /// Vehicle `id` with the chosen plant at an explicit start state (heading along the velocity,
+    /// east when hovering).
+    pub fn at(
+        scenario: &Scenario,
+        id: u32,
+        kind: PlantKind,
+        position_m: Vector3<f64>,
+        velocity_mps: Vector3<f64>,
+    ) -> Result<Vehicle, AgentError> {
+        let params = HelicopterParams::default();
+        let yaw_rad = if velocity_mps.xy().norm() > 0.1 {
+            velocity_mps.y.atan2(velocity_mps.x)
+        } else {
+            0.0
+        };
+        let plant: Box<dyn Plant + Send> = match kind {
+            PlantKind::Helicopter => {
+                Box::new(HelicopterPlant::new(params, position_m, velocity_mps, yaw_rad))
+            }
+            PlantKind::PointMass => Box::new(PointMassPlant::new(position_m, velocity_mps)),
+        };
+        let gains = ControllerGains {
+            max_accel_mps2: ControllerGains::default()
+                .max_accel_mps2
+                .max(scenario.vehicles.max_accel_mps2),
+            ..ControllerGains::default()
+        };
+        Ok(Vehicle {
+            id,
+            plant,
+            controller: TrackingController::new(gains, params),
+            replanner: Replanner::new(scenario)?,
+            neighbours: NeighbourTable::default(),
+            yaw_rad,
+        })
+    }
+
+    /// The neighbour table, to record received states.
+    pub fn neighbours_mut(&mut self) -> &mut NeighbourTable {
+        &mut self.neighbours
+    }
+
+    /// The neighbour table.
+    pub fn neighbours(&self) -> &NeighbourTable {
+        &self.neighbours
+    }
+
+    /// The replanner.
+    pub fn replanner(&self) -> &Replanner {
+        &self.replanner
+    }
+
+    /// The replanner, to change its limits.
+    pub fn replanner_mut(&mut self) -> &mut Replanner {
+        &mut self.replanner
+    }
+
+    /// The plant.
+    pub fn plant(&self) -> &dyn Plant {
+        &*self.plant
+    }
+
+    /// Position (m).
+    pub fn position_m(&self) -> Vector3<f64> {
+        self.plant.position_m()
+    }
+
+    /// Velocity (m/s).
+    pub fn velocity_mps(&self) -> Vector3<f64> {
+        self.plant.velocity_mps()
+    }
+
+    /// Advances from `time_s` by `dt_s`: expire silent neighbours, replan when due, track the
+    /// plan, integrate the plant.
+    pub fn step(
+        &mut self,
+        time_s: f64,
+        dt_s: f64,
+        reference: &ReferencePath,
+        map: &Map,
+        band: Option<(f64, f64)>,
+    ) -> Result<StepOutput, AgentError> {
+        self.neighbours.expire(time_s);
+        let (p, v) = (self.plant.position_m(), self.plant.velocity_mps());
+        let solve = if self.replanner.due(time_s) {
+            Some(
+                self.replanner
+                    .replan(time_s, p, v, reference, map, band, &self.neighbours)?,
+            )
+        } else {
+            None
+        };
+        let mut setpoint = self.replanner.setpoint_at(time_s).unwrap_or(TrackingSetpoint {
+            position_m: p,
+            velocity_mps: v,
+            accel_mps2: Vector3::zeros(),
+            yaw_rad: self.yaw_rad,
+        });
+        setpoint.yaw_rad = self.yaw_rad;
+        let command = self.controller.command(&*self.plant, &setpoint);
+        self.plant.step(dt_s, &command);
+        Ok(StepOutput {
+            time_s: time_s + dt_s,
+            position_m: self.plant.position_m(),
+            velocity_mps: self.plant.velocity_mps(),
+            attitude_rad: self.plant.attitude_rad(),
+            setpoint,
+            rotor: command.rotor,
+            solve,
+        })
+    }
+}

@@ -1,0 +1,94 @@
+//! The costate gradient of the replanning cost against central finite differences.
+
+mod common;
+
+use agent::replanner::{
+    CostWeights, Gate, HorizonProblem, MAX_PROBLEM_NEIGHBOURS, MAX_WALLS_PER_STEP, NeighbourPrediction,
+    Rollout, TranslationalState,
+};
+use nalgebra::Vector3;
+use proptest::prelude::*;
+
+fn vec3(r: std::ops::Range<f64>) -> impl Strategy<Value = Vector3<f64>> {
+    (r.clone(), r.clone(), r).prop_map(|(x, y, z)| Vector3::new(x, y, z))
+}
+
+/// A random problem: state, reference, neighbours, walls, band and gate.
+fn problem_strategy() -> impl Strategy<Value = (HorizonProblem, Vec<f64>)> {
+    let n = 12usize;
+    (
+        vec3(-5.0..5.0),
+        vec3(-12.0..12.0),
+        prop::collection::vec(vec3(-4.0..4.0), 3 * n),
+        prop::collection::vec((vec3(-15.0..15.0), vec3(-10.0..10.0)), 0..=MAX_PROBLEM_NEIGHBOURS),
+        prop::collection::vec(
+            prop::collection::vec(vec3(-12.0..12.0), 0..=MAX_WALLS_PER_STEP),
+            n + 1,
+        ),
+        any::<bool>(),
+        any::<bool>(),
+        vec3(-3.0..3.0),
+    )
+        .prop_map(move |(p0, v0, u, nbs, walls, band, gated, drift)| {
+            let s = common::scenario();
+            let mut w = CostWeights::from_spec(&s.replanner, &s.vehicles);
+            if gated {
+                w.vehicle_gate = Gate::Inside {
+                    d2_threshold: 16.0 * w.vehicle_g.min(),
+                };
+            }
+            let mut pr = HorizonProblem::new(n, 0.1, w);
+            pr.initial = TranslationalState {
+                position_m: p0 + Vector3::new(0.0, 0.0, 4.0),
+                velocity_mps: v0,
+            };
+            for k in 0..=n {
+                pr.reference_position_m[k] = Vector3::new(10.0 * k as f64 * 0.1, 0.0, 4.0) + drift;
+                pr.reference_velocity_mps[k] = Vector3::new(10.0, 0.0, 0.0);
+            }
+            for (j, (p, v)) in nbs.iter().enumerate() {
+                pr.neighbours[j] = NeighbourPrediction {
+                    position_m: p0 + p,
+                    velocity_mps: *v,
+                };
+            }
+            pr.neighbour_count = nbs.len();
+            for (k, ws) in walls.iter().enumerate() {
+                for (i, q) in ws.iter().enumerate() {
+                    pr.walls[k][i] = p0 + q;
+                }
+                pr.wall_counts[k] = ws.len();
+            }
+            pr.band = band.then_some((3.0, 5.0));
+            let flat: Vec<f64> = u.iter().flat_map(|x| [x.x, x.y, x.z]).collect();
+            (pr, flat)
+        })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, failure_persistence: None, .. ProptestConfig::default() })]
+
+    #[test]
+    fn costate_gradient_equals_central_differences_to_1e_5_relative((pr, u) in problem_strategy()) {
+        let n = pr.decision_len();
+        let mut g = vec![0.0; n];
+        let mut rollout = Rollout::default();
+        let v = pr.gradient(&u, &mut g, &mut rollout);
+        prop_assert!((v - pr.cost(&u)).abs() <= 1e-12 * v.abs().max(1.0));
+        let scale = g.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+        let mut probe = u.clone();
+        for i in 0..n {
+            let h = 1e-6 * u[i].abs().max(1.0);
+            probe[i] = u[i] + h;
+            let up = pr.cost(&probe);
+            probe[i] = u[i] - h;
+            let down = pr.cost(&probe);
+            probe[i] = u[i];
+            let fd = (up - down) / (2.0 * h);
+            prop_assert!(
+                (fd - g[i]).abs() <= 1e-5 * scale,
+                "component {i}: costate {} vs finite difference {fd} (scale {scale})", g[i]
+            );
+        }
+    }
+}

@@ -1,0 +1,115 @@
+//! Both solvers reach the same cost on problems recorded from closed-loop encounters.
+
+mod common;
+
+use std::time::Duration;
+
+use agent::replanner::{HorizonProblem, SolveLimits};
+use agent::{Panoc, ProjectedGradient, Solver};
+use common::{flyer, map, open_air, polyline_reference, scenario};
+
+/// Records the problem vehicle 0 solves at every replan of a head-on encounter.
+fn recorded_problems(alley: bool) -> Vec<HorizonProblem> {
+    let s = scenario();
+    let m = if alley { map(&s) } else { open_air(&s) };
+    let speed = s.vehicles.cruise_speed_mps;
+    let (a, b) = if alley {
+        ([101.0, 105.0, 4.0], [101.0, 155.0, 4.0])
+    } else {
+        ([0.0, 0.0, 10.0], [120.0, 0.0, 10.0])
+    };
+    let mut flyers = [
+        flyer(&s, 0, polyline_reference(0.0, &[a, b], speed)),
+        flyer(&s, 1, polyline_reference(0.0, &[b, a], speed)),
+    ];
+    let band = alley.then_some((3.0, 5.0));
+    let mut problems = Vec::new();
+    let dt = 0.02;
+    for tick in 0..400 {
+        let t = tick as f64 * dt;
+        if tick % 2 == 0 {
+            let states: Vec<_> = flyers
+                .iter()
+                .map(|f| (f.vehicle.id, f.vehicle.position_m(), f.vehicle.velocity_mps()))
+                .collect();
+            for f in flyers.iter_mut() {
+                for &(id, p, v) in &states {
+                    if id != f.vehicle.id {
+                        f.vehicle.neighbours_mut().update(id, t, p, v);
+                    }
+                }
+            }
+        }
+        for f in flyers.iter_mut() {
+            let out = f.vehicle.step(t, dt, &f.reference, &m, band).expect("step");
+            if f.vehicle.id == 0 && out.solve.is_some() && f.vehicle.replanner().problem().neighbour_count > 0
+            {
+                problems.push(f.vehicle.replanner().problem().clone());
+            }
+        }
+    }
+    problems
+}
+
+#[test]
+fn both_solvers_reach_the_same_cost_within_1_percent_on_recorded_problems() {
+    let s = scenario();
+    let limits = SolveLimits {
+        max_iterations: 5000,
+        time_budget: Duration::from_secs(2),
+        max_accel_mps2: s.vehicles.max_accel_mps2,
+        tolerance: 1e-7,
+    };
+    let mut worst: f64 = 0.0;
+    let mut count = 0;
+    let mut local_splits = 0;
+    for alley in [false, true] {
+        for pr in recorded_problems(alley).iter().step_by(3) {
+            let n = pr.decision_len();
+            let mut pg = ProjectedGradient::default();
+            let mut panoc = Panoc::new(pr.horizon, s.vehicles.max_accel_mps2, 1e-7);
+            let mut u1 = vec![0.0; n];
+            let mut u2 = vec![0.0; n];
+            let r1 = pg.solve(pr, &mut u1, &limits).expect("pg");
+            let r2 = panoc.solve(pr, &mut u2, &limits).expect("panoc");
+            let (c1, c2) = (pr.cost(&u1), pr.cost(&u2));
+            let rel = (c1 - c2).abs() / c1.min(c2).max(1e-9);
+            println!(
+                "alley {alley}: PG {c1:.6} ({} it, {:.2} ms), PANOC {c2:.6} ({} it, {:.2} ms), rel diff {rel:.2e}",
+                r1.iterations,
+                r1.solve_time_s * 1e3,
+                r2.iterations,
+                r2.solve_time_s * 1e3
+            );
+            count += 1;
+            if rel >= 0.01 {
+                // The problem is non-convex (pass left, right or over): check that the two answers
+                // are distinct local minima, i.e. each solver, started at the other's answer,
+                // stays at the other's cost.
+                let mut from_panoc = u2.clone();
+                pg.solve(pr, &mut from_panoc, &limits).expect("pg restart");
+                let mut from_pg = u1.clone();
+                panoc.solve(pr, &mut from_pg, &limits).expect("panoc restart");
+                let back1 = (pr.cost(&from_panoc) - c2).abs() / c2;
+                let back2 = (pr.cost(&from_pg) - c1).abs() / c1;
+                println!(
+                    "  distinct local minima? PG from PANOC's answer {back1:.2e}, PANOC from PG's {back2:.2e}"
+                );
+                assert!(back1 < 0.01 && back2 < 0.01, "not a local-minimum split");
+                local_splits += 1;
+            } else {
+                worst = worst.max(rel);
+            }
+        }
+    }
+    println!(
+        "{count} recorded problems: worst relative cost difference {worst:.2e} where both found the same \
+         minimum; {local_splits} split into distinct local minima"
+    );
+    assert!(count >= 5);
+    assert!(
+        local_splits * 10 <= count,
+        "too many local-minimum splits: {local_splits} of {count}"
+    );
+    assert!(worst < 0.01, "solvers disagree by {worst}");
+}

@@ -1,0 +1,231 @@
+//! The wire types: their layout is pinned, and each crosses a process boundary through
+//! iceoryx2 unchanged.
+//!
+//! The round trip re-runs this test binary as the publisher process (selected by an
+//! environment variable), so it needs nothing but the test itself.
+
+use std::io::{BufRead, BufReader, Read};
+use std::mem::{align_of, size_of};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use config::ServiceNames;
+use config::ipc::{RunLimits, run_config};
+use config::wire::{Assignment, ClockTick, StepReport, TelemetrySample, VehicleState};
+use iceoryx2::prelude::*;
+
+const CHILD_ENV: &str = "URBAN_SWARM_WIRE_CHILD_RUN";
+
+#[test]
+fn wire_types_have_fixed_size_and_alignment() {
+    assert_eq!((size_of::<VehicleState>(), align_of::<VehicleState>()), (80, 8));
+    assert_eq!(
+        (size_of::<TelemetrySample>(), align_of::<TelemetrySample>()),
+        (120, 8)
+    );
+    assert_eq!((size_of::<ClockTick>(), align_of::<ClockTick>()), (24, 8));
+    assert_eq!((size_of::<StepReport>(), align_of::<StepReport>()), (48, 8));
+    assert_eq!((size_of::<Assignment>(), align_of::<Assignment>()), (48, 8));
+}
+
+#[test]
+fn wire_type_names_are_stable() {
+    // Safety: type_name only returns the literal given to the derive.
+    unsafe {
+        assert_eq!(VehicleState::type_name(), "urban_swarm::VehicleState@1");
+        assert_eq!(TelemetrySample::type_name(), "urban_swarm::TelemetrySample@1");
+        assert_eq!(ClockTick::type_name(), "urban_swarm::ClockTick@1");
+        assert_eq!(StepReport::type_name(), "urban_swarm::StepReport@1");
+        assert_eq!(Assignment::type_name(), "urban_swarm::Assignment@1");
+    }
+}
+
+fn samples() -> (VehicleState, TelemetrySample, ClockTick, StepReport, Assignment) {
+    (
+        VehicleState {
+            sequence: 7,
+            tick: 42,
+            time_s: 0.84,
+            position_m: [1.5, -2.25, 4.0],
+            velocity_mps: [10.0, 0.5, -0.125],
+            id: 3,
+            mode: 1,
+        },
+        TelemetrySample {
+            tick: 42,
+            time_s: 0.84,
+            position_m: [1.0, 2.0, 3.0],
+            velocity_mps: [4.0, 5.0, 6.0],
+            attitude_rad: [0.1, -0.2, 0.3],
+            reference_m: [1.1, 2.1, 3.1],
+            id: 15,
+            mode: 0,
+        },
+        ClockTick {
+            tick: u64::MAX - 1,
+            time_s: 123.456,
+            command: 1,
+            reserved: 0,
+        },
+        StepReport {
+            tick: 9,
+            solve_time_ns: 1_234_567,
+            id: 2,
+            iterations: 31,
+            messages_sent: 100,
+            messages_received: 250,
+            messages_filtered: 12,
+            messages_rejected: 1,
+            deadline_misses: 0,
+            reserved: 0,
+        },
+        Assignment {
+            version: 2,
+            target_m: [90.0, 150.0, 4.0],
+            id: 4,
+            cell: 75,
+            team: 0,
+            reserved: 0,
+        },
+    )
+}
+
+fn node_for(run: &str, root: &str) -> Node<ipc::Service> {
+    let config = run_config(run, root, RunLimits::for_agents(4)).expect("run config");
+    NodeBuilder::new()
+        .config(&config)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .expect("node")
+}
+
+macro_rules! service {
+    ($node:expr, $name:expr, $ty:ty) => {
+        $node
+            .service_builder(&ServiceName::new(&$name).expect("service name"))
+            .publish_subscribe::<$ty>()
+            .open_or_create()
+            .expect("service")
+    };
+}
+
+/// The publisher side, run in the child process.
+fn publish_all(run: &str, root: &str) {
+    let node = node_for(run, root);
+    let names = ServiceNames::new(run);
+    let (state, telemetry, tick, report, assignment) = samples();
+    let s1 = service!(node, names.radio_cell(-1, 2), VehicleState);
+    let s2 = service!(node, names.telemetry(), TelemetrySample);
+    let s3 = service!(node, names.clock(), ClockTick);
+    let s4 = service!(node, names.step_reports(), StepReport);
+    let s5 = service!(node, names.assignments(), Assignment);
+    let p1 = s1.publisher_builder().create().expect("publisher");
+    let p2 = s2.publisher_builder().create().expect("publisher");
+    let p3 = s3.publisher_builder().create().expect("publisher");
+    let p4 = s4.publisher_builder().create().expect("publisher");
+    let p5 = s5.publisher_builder().create().expect("publisher");
+    p1.send_copy(state).expect("send");
+    p2.send_copy(telemetry).expect("send");
+    p3.send_copy(tick).expect("send");
+    p4.send_copy(report).expect("send");
+    p5.send_copy(assignment).expect("send");
+    // The harness may print its own text on this line first, so the marker is searched for.
+    println!("URBAN_SWARM_WIRE_SENT");
+    // Keep the publishers (and their data segments) alive until the parent has read.
+    let mut rest = Vec::new();
+    let _ = std::io::stdin().read_to_end(&mut rest);
+}
+
+fn receive_one<T: std::fmt::Debug + Copy + ZeroCopySend>(
+    sub: &iceoryx2::port::subscriber::Subscriber<ipc::Service, T, ()>,
+) -> T {
+    let deadline = Instant::now() + Duration::from_secs(10);
+    loop {
+        if let Some(sample) = sub.receive().expect("receive") {
+            return *sample;
+        }
+        assert!(Instant::now() < deadline, "no sample arrived within 10 s");
+        std::thread::sleep(Duration::from_millis(1));
+    }
+}
+
+#[test]
+fn every_wire_type_round_trips_between_two_processes() {
+    if let Ok(run) = std::env::var(CHILD_ENV) {
+        let root = std::env::var("URBAN_SWARM_WIRE_CHILD_ROOT").expect("root");
+        publish_all(&run, &root);
+        return;
+    }
+    let run = format!("wire-{}", std::process::id());
+    let root = format!("{}/urban-swarm-test-{run}/", std::env::temp_dir().display());
+    std::fs::create_dir_all(&root).expect("root dir");
+    let _cleanup = RemoveOnDrop(root.clone());
+    let node = node_for(&run, &root);
+    let names = ServiceNames::new(&run);
+    let s1 = service!(node, names.radio_cell(-1, 2), VehicleState);
+    let s2 = service!(node, names.telemetry(), TelemetrySample);
+    let s3 = service!(node, names.clock(), ClockTick);
+    let s4 = service!(node, names.step_reports(), StepReport);
+    let s5 = service!(node, names.assignments(), Assignment);
+    let r1 = s1.subscriber_builder().create().expect("subscriber");
+    let r2 = s2.subscriber_builder().create().expect("subscriber");
+    let r3 = s3.subscriber_builder().create().expect("subscriber");
+    let r4 = s4.subscriber_builder().create().expect("subscriber");
+    let r5 = s5.subscriber_builder().create().expect("subscriber");
+
+    let mut child = Command::new(std::env::current_exe().expect("test binary"))
+        .args([
+            "--exact",
+            "every_wire_type_round_trips_between_two_processes",
+            "--nocapture",
+            "--test-threads=1",
+        ])
+        .env(CHILD_ENV, &run)
+        .env("URBAN_SWARM_WIRE_CHILD_ROOT", &root)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("spawn publisher process");
+    let stdout = child.stdout.take().expect("child stdout");
+    let mut child_out = BufReader::new(stdout);
+    let sent = child_out
+        .by_ref()
+        .lines()
+        .map_while(Result::ok)
+        .any(|l| l.contains("URBAN_SWARM_WIRE_SENT"));
+    assert!(sent, "publisher process ended without sending");
+    assert_ne!(child.id(), std::process::id());
+
+    let (state, telemetry, tick, report, assignment) = samples();
+    assert_eq!(receive_one(&r1), state);
+    assert_eq!(receive_one(&r2), telemetry);
+    assert_eq!(receive_one(&r3), tick);
+    assert_eq!(receive_one(&r4), report);
+    assert_eq!(receive_one(&r5), assignment);
+
+    drop(child.stdin.take());
+    // Drain the child's remaining output so its harness can finish writing.
+    let _ = std::io::copy(&mut child_out, &mut std::io::sink());
+    let status = child.wait().expect("wait publisher");
+    assert!(status.success(), "publisher process failed: {status}");
+    drop((r1, r2, r3, r4, r5, s1, s2, s3, s4, s5, node));
+    // Every port is gone: only the run's own management segment may remain, and cleaning the
+    // run removes it.
+    let left = config::ipc::leftover_run_files(&run);
+    assert!(
+        left.iter().all(|n| n.ends_with(".global_mgmt")),
+        "segments left behind: {left:?}"
+    );
+    config::ipc::remove_run_files(&run, &root).expect("clean run");
+    let left = config::ipc::leftover_run_files(&run);
+    assert!(left.is_empty(), "shared memory left behind: {left:?}");
+}
+
+/// Removes the run's iceoryx2 root even when an assertion fails.
+struct RemoveOnDrop(String);
+
+impl Drop for RemoveOnDrop {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}

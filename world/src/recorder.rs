@@ -1,0 +1,328 @@
+//! The flight recorder: `flight.csv` (one row per agent per telemetry sample), `events.csv`
+//! and `summary.json` of a run.
+//!
+//! The CSV files are written as the run goes, through buffers flushed every
+//! [`FLUSH_EVERY_ROWS`] rows and at the end, so an interrupted run still leaves a readable
+//! log. Floats are written with four decimals, so the same run gives the same bytes. The
+//! summary is written to a temporary file and renamed, so a reader never sees half of it.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use config::Scenario;
+use config::scenario::ClockMode;
+use config::wire::{TelemetrySample, VehicleMode};
+use serde::Serialize;
+use thiserror::Error;
+
+use crate::events::Event;
+use crate::referee::RefereeSummary;
+
+/// Rows written between two flushes of a CSV buffer.
+pub const FLUSH_EVERY_ROWS: usize = 256;
+
+/// Header of `flight.csv`.
+pub const FLIGHT_HEADER: &str =
+    "time_s,id,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,roll_rad,pitch_rad,yaw_rad,ref_x_m,ref_y_m,ref_z_m,mode";
+
+/// Header of `events.csv`.
+pub const EVENTS_HEADER: &str = "time_s,kind,vehicle,other,value_m,detail";
+
+/// A failure to write the run's files.
+#[derive(Debug, Error)]
+pub enum RecorderError {
+    /// A file could not be created, written or renamed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The operating system's reason.
+        source: std::io::Error,
+    },
+    /// The summary could not be serialised.
+    #[error("summary.json: {0}")]
+    Json(#[from] serde_json::Error),
+}
+
+/// Percentiles of the replanner's solve time (ms).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct SolveTimes {
+    /// Median (ms).
+    pub p50: f64,
+    /// 99th percentile (ms).
+    pub p99: f64,
+    /// Largest (ms).
+    pub max: f64,
+}
+
+/// Radio message counts over all agents.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct MessageCounts {
+    /// Broadcasts sent.
+    pub sent: u64,
+    /// Broadcasts accepted from neighbours in range.
+    pub received: u64,
+    /// Broadcasts dropped (out of range, or lost by the radio model).
+    pub dropped: u64,
+    /// Broadcasts rejected as malformed.
+    pub rejected: u64,
+}
+
+/// The contents of `summary.json` (DESIGN §7); figures that do not exist (no pair ever
+/// seen, no building near) are `null`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunSummary {
+    /// Scenario name.
+    pub scenario: String,
+    /// Seed of the run.
+    pub seed: u64,
+    /// "lockstep" or "wall".
+    pub clock: String,
+    /// Broadcast period (ms).
+    pub broadcast_ms: u32,
+    /// Sensing range (m).
+    pub sensing_m: f64,
+    /// Vehicles in the run.
+    pub agents: u32,
+    /// Vehicles that reached their designated point.
+    pub arrived: u32,
+    /// Vehicles declared lost.
+    pub lost: u32,
+    /// Designated cells reached by their live holder.
+    pub cells_covered: u32,
+    /// Vehicle–vehicle collision encounters.
+    pub vehicle_collisions: u32,
+    /// Vehicle–building collision encounters.
+    pub building_collisions: u32,
+    /// Encounters closer than σ_min.
+    pub conflicts: u32,
+    /// Smallest centre distance between two vehicles (m).
+    pub min_separation_m: Option<f64>,
+    /// Smallest clearance from a building (m).
+    pub min_building_clearance_m: Option<f64>,
+    /// Time all surviving vehicles had arrived, or the end of the run (s).
+    pub mission_time_s: f64,
+    /// Mean distance from the reference (m).
+    pub tracking_error_mean_m: f64,
+    /// Largest distance from the reference (m).
+    pub tracking_error_max_m: f64,
+    /// Replanner solve times.
+    pub mpc_solve_ms: SolveTimes,
+    /// Radio messages.
+    pub messages: MessageCounts,
+    /// Wall-clock steps that missed their deadline.
+    pub deadline_misses: u64,
+    /// Simulated time (s).
+    pub sim_s: f64,
+    /// Wall time (s).
+    pub wall_s: f64,
+    /// Whether the run was stopped before the mission ended.
+    pub interrupted: bool,
+}
+
+impl RunSummary {
+    /// The scenario's and the referee's figures; solve times, messages and times are zero
+    /// for the caller to fill in.
+    pub fn new(scenario: &Scenario, referee: &RefereeSummary, cells_covered: u32) -> RunSummary {
+        let finite = |v: f64| v.is_finite().then_some(v);
+        RunSummary {
+            scenario: scenario.name.clone(),
+            seed: scenario.seed,
+            clock: match scenario.clock.mode {
+                ClockMode::Lockstep => "lockstep".into(),
+                ClockMode::Wall => "wall".into(),
+            },
+            broadcast_ms: scenario.radio.broadcast_period_ms,
+            sensing_m: scenario.radio.sensing_range_m,
+            agents: referee.agents,
+            arrived: referee.arrived,
+            lost: referee.lost,
+            cells_covered,
+            vehicle_collisions: referee.vehicle_collisions,
+            building_collisions: referee.building_collisions,
+            conflicts: referee.conflicts,
+            min_separation_m: finite(referee.min_separation_m),
+            min_building_clearance_m: finite(referee.min_building_clearance_m),
+            mission_time_s: referee.mission_time_s,
+            tracking_error_mean_m: referee.tracking_error_mean_m,
+            tracking_error_max_m: referee.tracking_error_max_m,
+            mpc_solve_ms: SolveTimes::default(),
+            messages: MessageCounts::default(),
+            deadline_misses: 0,
+            sim_s: 0.0,
+            wall_s: 0.0,
+            interrupted: false,
+        }
+    }
+}
+
+/// Name of a vehicle mode in `flight.csv`.
+pub fn mode_name(mode: u32) -> &'static str {
+    match VehicleMode::from_wire(mode) {
+        Some(VehicleMode::Cruise) => "cruise",
+        Some(VehicleMode::Arrived) => "arrived",
+        Some(VehicleMode::Holding) => "holding",
+        None => "unknown",
+    }
+}
+
+struct CsvFile {
+    path: PathBuf,
+    out: BufWriter<File>,
+    pending_rows: usize,
+}
+
+impl CsvFile {
+    fn create(path: PathBuf, header: &str) -> Result<CsvFile, RecorderError> {
+        let file = File::create(&path).map_err(|source| RecorderError::Io {
+            path: path.clone(),
+            source,
+        })?;
+        let mut csv = CsvFile {
+            path,
+            out: BufWriter::new(file),
+            pending_rows: 0,
+        };
+        csv.io(|out| writeln!(out, "{header}"))?;
+        csv.flush()?;
+        Ok(csv)
+    }
+
+    fn io(
+        &mut self,
+        f: impl FnOnce(&mut BufWriter<File>) -> std::io::Result<()>,
+    ) -> Result<(), RecorderError> {
+        f(&mut self.out).map_err(|source| RecorderError::Io {
+            path: self.path.clone(),
+            source,
+        })
+    }
+
+    fn row_done(&mut self) -> Result<(), RecorderError> {
+        self.pending_rows += 1;
+        if self.pending_rows >= FLUSH_EVERY_ROWS {
+            self.flush()?;
+        }
+        Ok(())
+    }
+
+    fn flush(&mut self) -> Result<(), RecorderError> {
+        self.pending_rows = 0;
+        self.io(|out| out.flush())
+    }
+}
+
+/// Writes a run's `flight.csv`, `events.csv` and `summary.json` into one directory.
+pub struct FlightRecorder {
+    dir: PathBuf,
+    flight: CsvFile,
+    events: CsvFile,
+    flight_rows: u64,
+    event_rows: u64,
+}
+
+impl FlightRecorder {
+    /// Creates `dir` if needed and starts both CSV files with their headers.
+    pub fn create(dir: &Path) -> Result<FlightRecorder, RecorderError> {
+        std::fs::create_dir_all(dir).map_err(|source| RecorderError::Io {
+            path: dir.to_path_buf(),
+            source,
+        })?;
+        Ok(FlightRecorder {
+            dir: dir.to_path_buf(),
+            flight: CsvFile::create(dir.join("flight.csv"), FLIGHT_HEADER)?,
+            events: CsvFile::create(dir.join("events.csv"), EVENTS_HEADER)?,
+            flight_rows: 0,
+            event_rows: 0,
+        })
+    }
+
+    /// Appends one telemetry sample to `flight.csv`.
+    pub fn record_sample(&mut self, s: &TelemetrySample) -> Result<(), RecorderError> {
+        let (p, v, a, r) = (s.position_m, s.velocity_mps, s.attitude_rad, s.reference_m);
+        self.flight.io(|out| {
+            writeln!(
+                out,
+                "{:.4},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{}",
+                s.time_s,
+                s.id,
+                p[0],
+                p[1],
+                p[2],
+                v[0],
+                v[1],
+                v[2],
+                a[0],
+                a[1],
+                a[2],
+                r[0],
+                r[1],
+                r[2],
+                mode_name(s.mode)
+            )
+        })?;
+        self.flight_rows += 1;
+        self.flight.row_done()
+    }
+
+    /// Appends one event to `events.csv`.
+    pub fn record_event(&mut self, e: &Event) -> Result<(), RecorderError> {
+        self.events.io(|out| {
+            write!(out, "{:.4},{},{},", e.time_s, e.kind.as_str(), e.vehicle)?;
+            if let Some(o) = e.other {
+                write!(out, "{o}")?;
+            }
+            out.write_all(b",")?;
+            if let Some(v) = e.value_m {
+                write!(out, "{v:.4}")?;
+            }
+            out.write_all(b",")?;
+            write_csv_text(out, &e.detail)?;
+            out.write_all(b"\n")
+        })?;
+        self.event_rows += 1;
+        self.events.row_done()
+    }
+
+    /// Rows written to `flight.csv` and `events.csv` so far.
+    pub fn rows(&self) -> (u64, u64) {
+        (self.flight_rows, self.event_rows)
+    }
+
+    /// Flushes both CSV files.
+    pub fn flush(&mut self) -> Result<(), RecorderError> {
+        self.flight.flush()?;
+        self.events.flush()
+    }
+
+    /// Flushes the logs and writes `summary.json`; returns its path.
+    pub fn finish(mut self, summary: &RunSummary) -> Result<PathBuf, RecorderError> {
+        self.flush()?;
+        write_summary(&self.dir, summary)
+    }
+}
+
+/// Writes `dir/summary.json` through a temporary file and a rename; returns its path.
+pub fn write_summary(dir: &Path, summary: &RunSummary) -> Result<PathBuf, RecorderError> {
+    let path = dir.join("summary.json");
+    let tmp = dir.join("summary.json.tmp");
+    let mut text = serde_json::to_string_pretty(summary)?;
+    text.push('\n');
+    let io = |source, p: &Path| RecorderError::Io {
+        path: p.to_path_buf(),
+        source,
+    };
+    std::fs::write(&tmp, text).map_err(|e| io(e, &tmp))?;
+    std::fs::rename(&tmp, &path).map_err(|e| io(e, &path))?;
+    Ok(path)
+}
+
+/// Writes a CSV field, quoted when it holds a comma, a quote or a line break.
+fn write_csv_text(out: &mut impl Write, text: &str) -> std::io::Result<()> {
+    if text.contains([',', '"', '\n', '\r']) {
+        write!(out, "\"{}\"", text.replace('"', "\"\""))
+    } else {
+        out.write_all(text.as_bytes())
+    }
+}

@@ -1,0 +1,352 @@
+//! The referee: judges a run from ground-truth telemetry, one tick at a time.
+//!
+//! Per tick it checks every pair of vehicles (O(n²), n = 16: 120 pairs) and every vehicle
+//! against the buildings, and keeps running figures. All state lives in arrays sized at
+//! construction; a tick allocates nothing except when it pushes an event.
+//!
+//! Encounters are counted once: a pair (or a vehicle and the buildings) enters an encounter
+//! when the distance drops under the threshold and leaves it only when the distance is back
+//! over the threshold plus a hysteresis, so jitter around the threshold counts once.
+
+use config::wire::TelemetrySample;
+use config::{Map, Scenario};
+use nalgebra::Vector3;
+
+use crate::events::{Event, EventKind};
+
+/// Hysteresis of the referee's encounter counting.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RefereeSettings {
+    /// Distance over the threshold at which an encounter ends (m).
+    pub hysteresis_m: f64,
+    /// Building clearances are measured up to this distance (m); farther counts as open.
+    pub building_search_m: f64,
+}
+
+impl Default for RefereeSettings {
+    fn default() -> Self {
+        RefereeSettings {
+            hysteresis_m: 0.5,
+            building_search_m: 30.0,
+        }
+    }
+}
+
+/// The referee's figures of a run so far.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RefereeSummary {
+    /// Vehicles judged.
+    pub agents: u32,
+    /// Vehicles that reached their designated point.
+    pub arrived: u32,
+    /// Vehicles declared lost.
+    pub lost: u32,
+    /// Vehicle–vehicle collision encounters.
+    pub vehicle_collisions: u32,
+    /// Vehicle–building collision encounters.
+    pub building_collisions: u32,
+    /// Encounters closer than σ_min.
+    pub conflicts: u32,
+    /// Smallest centre distance between two vehicles (m); infinite with fewer than two.
+    pub min_separation_m: f64,
+    /// The pair of that smallest distance.
+    pub min_separation_pair: Option<(u32, u32)>,
+    /// Smallest distance from a vehicle centre to a building (m); infinite when none was near.
+    pub min_building_clearance_m: f64,
+    /// Time every surviving vehicle had arrived (s), or the last sample's time if not all did.
+    pub mission_time_s: f64,
+    /// Whether every surviving vehicle arrived.
+    pub all_arrived: bool,
+    /// Mean distance from the reference position over all samples (m).
+    pub tracking_error_mean_m: f64,
+    /// Largest distance from the reference position (m).
+    pub tracking_error_max_m: f64,
+}
+
+/// Ground-truth judge of collisions, conflicts, separations, arrivals and tracking.
+pub struct Referee {
+    map: Map,
+    settings: RefereeSettings,
+    count: usize,
+    collision_m: f64,
+    radius_m: f64,
+    sigma_min_m: f64,
+    arrival_radius_m: f64,
+    targets: Vec<Option<Vector3<f64>>>,
+    present: Vec<bool>,
+    positions: Vec<Vector3<f64>>,
+    lost: Vec<bool>,
+    pair_collision: Vec<bool>,
+    pair_conflict: Vec<bool>,
+    pair_min_m: Vec<f64>,
+    building_contact: Vec<bool>,
+    arrival_s: Vec<Option<f64>>,
+    track_sum_m: Vec<f64>,
+    track_samples: Vec<u64>,
+    track_max_m: Vec<f64>,
+    vehicle_collisions: u32,
+    building_collisions: u32,
+    conflicts: u32,
+    min_separation_m: f64,
+    min_separation_pair: Option<(u32, u32)>,
+    min_building_clearance_m: f64,
+    last_time_s: f64,
+    events: Vec<Event>,
+    reported: usize,
+}
+
+impl Referee {
+    /// A referee for the scenario's vehicles, each targeting its team's designated point.
+    pub fn new(scenario: &Scenario, map: &Map, settings: RefereeSettings) -> Referee {
+        let n = scenario.vehicles.count as usize;
+        let mut targets = vec![None; n];
+        for team in &scenario.teams {
+            for (&id, &cell) in team.members.iter().zip(&team.cells) {
+                if let (Some(slot), Some(p)) = (
+                    targets.get_mut(id as usize),
+                    scenario.designated_point(team, cell),
+                ) {
+                    *slot = Some(Vector3::from(p));
+                }
+            }
+        }
+        let r = scenario.vehicles.radius_m;
+        Referee {
+            map: map.clone(),
+            settings,
+            count: n,
+            collision_m: 2.0 * r,
+            radius_m: r,
+            sigma_min_m: scenario.replanner.sigma_min_m,
+            arrival_radius_m: scenario.mission.arrival_radius_m,
+            targets,
+            present: vec![false; n],
+            positions: vec![Vector3::zeros(); n],
+            lost: vec![false; n],
+            pair_collision: vec![false; n * n],
+            pair_conflict: vec![false; n * n],
+            pair_min_m: vec![f64::INFINITY; n * n],
+            building_contact: vec![false; n],
+            arrival_s: vec![None; n],
+            track_sum_m: vec![0.0; n],
+            track_samples: vec![0; n],
+            track_max_m: vec![0.0; n],
+            vehicle_collisions: 0,
+            building_collisions: 0,
+            conflicts: 0,
+            min_separation_m: f64::INFINITY,
+            min_separation_pair: None,
+            min_building_clearance_m: f64::INFINITY,
+            last_time_s: 0.0,
+            // Room for a busy run's events, so ticks do not grow it early.
+            events: Vec::with_capacity(256),
+            reported: 0,
+        }
+    }
+
+    /// Sets vehicle `id`'s designated point (after a reassignment); its arrival is reset.
+    pub fn set_target(&mut self, id: u32, target_m: [f64; 3]) {
+        if let Some(t) = self.targets.get_mut(id as usize) {
+            *t = Some(Vector3::from(target_m));
+            self.arrival_s[id as usize] = None;
+        }
+    }
+
+    /// Declares vehicle `id` lost at `time_s`: it is judged no more and need not arrive.
+    pub fn mark_lost(&mut self, id: u32, time_s: f64, detail: &str) {
+        let i = id as usize;
+        if i < self.count && !self.lost[i] {
+            self.lost[i] = true;
+            self.push(time_s, EventKind::Lost, id, None, None, detail);
+        }
+    }
+
+    /// Judges one tick: the ground truth of every live vehicle at the same time.
+    ///
+    /// Samples with an unknown id or from a lost vehicle are ignored.
+    pub fn observe_tick(&mut self, samples: &[TelemetrySample]) {
+        let n = self.count;
+        self.present.iter_mut().for_each(|p| *p = false);
+        let mut time_s = self.last_time_s;
+        for s in samples {
+            let i = s.id as usize;
+            if i >= n || self.lost[i] {
+                continue;
+            }
+            self.present[i] = true;
+            self.positions[i] = Vector3::from(s.position_m);
+            time_s = s.time_s;
+            let err = (Vector3::from(s.position_m) - Vector3::from(s.reference_m)).norm();
+            self.track_sum_m[i] += err;
+            self.track_samples[i] += 1;
+            self.track_max_m[i] = self.track_max_m[i].max(err);
+        }
+        self.last_time_s = time_s;
+        for i in 0..n {
+            if self.present[i] {
+                self.judge_vehicle(i, time_s);
+            }
+        }
+        for i in 0..n {
+            if !self.present[i] {
+                continue;
+            }
+            for j in i + 1..n {
+                if self.present[j] {
+                    self.judge_pair(i, j, time_s);
+                }
+            }
+        }
+    }
+
+    fn judge_vehicle(&mut self, i: usize, time_s: f64) {
+        let p = self.positions[i];
+        if let Some(c) = self.map.clearance(p, self.settings.building_search_m) {
+            if c.distance_m < self.min_building_clearance_m {
+                self.min_building_clearance_m = c.distance_m;
+            }
+            if !self.building_contact[i] && c.distance_m < self.radius_m {
+                self.building_contact[i] = true;
+                self.building_collisions += 1;
+                let name = self.map.buildings[c.building].name.clone();
+                self.push(
+                    time_s,
+                    EventKind::BuildingCollision,
+                    i as u32,
+                    None,
+                    Some(c.distance_m),
+                    &name,
+                );
+            } else if self.building_contact[i] && c.distance_m >= self.radius_m + self.settings.hysteresis_m {
+                self.building_contact[i] = false;
+            }
+        } else {
+            self.building_contact[i] = false;
+        }
+        if let (None, Some(target)) = (self.arrival_s[i], self.targets[i]) {
+            let d = (p - target).norm();
+            if d <= self.arrival_radius_m {
+                self.arrival_s[i] = Some(time_s);
+                self.push(time_s, EventKind::Arrival, i as u32, None, Some(d), "");
+            }
+        }
+    }
+
+    fn judge_pair(&mut self, i: usize, j: usize, time_s: f64) {
+        let d = (self.positions[i] - self.positions[j]).norm();
+        let k = i * self.count + j;
+        if d < self.pair_min_m[k] {
+            self.pair_min_m[k] = d;
+        }
+        if d < self.min_separation_m {
+            self.min_separation_m = d;
+            self.min_separation_pair = Some((i as u32, j as u32));
+        }
+        let h = self.settings.hysteresis_m;
+        if !self.pair_collision[k] && d < self.collision_m {
+            self.pair_collision[k] = true;
+            self.vehicle_collisions += 1;
+            self.push(
+                time_s,
+                EventKind::VehicleCollision,
+                i as u32,
+                Some(j as u32),
+                Some(d),
+                "",
+            );
+        } else if self.pair_collision[k] && d >= self.collision_m + h {
+            self.pair_collision[k] = false;
+        }
+        if !self.pair_conflict[k] && d < self.sigma_min_m {
+            self.pair_conflict[k] = true;
+            self.conflicts += 1;
+            self.push(time_s, EventKind::Conflict, i as u32, Some(j as u32), Some(d), "");
+        } else if self.pair_conflict[k] && d >= self.sigma_min_m + h {
+            self.pair_conflict[k] = false;
+        }
+    }
+
+    fn push(
+        &mut self,
+        time_s: f64,
+        kind: EventKind,
+        vehicle: u32,
+        other: Option<u32>,
+        value_m: Option<f64>,
+        detail: &str,
+    ) {
+        self.events.push(Event {
+            time_s,
+            kind,
+            vehicle,
+            other,
+            value_m,
+            detail: detail.to_string(),
+        });
+    }
+
+    /// Every event so far, in the order they happened.
+    pub fn events(&self) -> &[Event] {
+        &self.events
+    }
+
+    /// The events since the last call (for writing `events.csv` as the run goes).
+    pub fn new_events(&mut self) -> &[Event] {
+        let from = self.reported;
+        self.reported = self.events.len();
+        &self.events[from..]
+    }
+
+    /// Smallest distance ever seen between vehicles `a` and `b` (m); infinite if never both.
+    pub fn pair_min_separation_m(&self, a: u32, b: u32) -> f64 {
+        let (i, j) = (a.min(b) as usize, a.max(b) as usize);
+        if j >= self.count || i == j {
+            return f64::INFINITY;
+        }
+        self.pair_min_m[i * self.count + j]
+    }
+
+    /// Time vehicle `id` first reached its designated point (s).
+    pub fn arrival_time_s(&self, id: u32) -> Option<f64> {
+        self.arrival_s.get(id as usize).copied().flatten()
+    }
+
+    /// Mean and max tracking error of vehicle `id` (m), if it was seen.
+    pub fn tracking_error_m(&self, id: u32) -> Option<(f64, f64)> {
+        let i = id as usize;
+        let n = *self.track_samples.get(i)?;
+        (n > 0).then(|| (self.track_sum_m[i] / n as f64, self.track_max_m[i]))
+    }
+
+    /// The figures so far.
+    pub fn summary(&self) -> RefereeSummary {
+        let n = self.count;
+        let survivors = (0..n).filter(|&i| !self.lost[i]);
+        let all_arrived = survivors.clone().all(|i| self.arrival_s[i].is_some());
+        let last_arrival = survivors.filter_map(|i| self.arrival_s[i]).fold(0.0, f64::max);
+        let samples: u64 = self.track_samples.iter().sum();
+        RefereeSummary {
+            agents: n as u32,
+            arrived: self.arrival_s.iter().filter(|a| a.is_some()).count() as u32,
+            lost: self.lost.iter().filter(|&&l| l).count() as u32,
+            vehicle_collisions: self.vehicle_collisions,
+            building_collisions: self.building_collisions,
+            conflicts: self.conflicts,
+            min_separation_m: self.min_separation_m,
+            min_separation_pair: self.min_separation_pair,
+            min_building_clearance_m: self.min_building_clearance_m,
+            mission_time_s: if all_arrived {
+                last_arrival
+            } else {
+                self.last_time_s
+            },
+            all_arrived,
+            tracking_error_mean_m: if samples > 0 {
+                self.track_sum_m.iter().sum::<f64>() / samples as f64
+            } else {
+                0.0
+            },
+            tracking_error_max_m: self.track_max_m.iter().copied().fold(0.0, f64::max),
+        }
+    }
+}

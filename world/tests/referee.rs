@@ -1,0 +1,154 @@
+//! The referee on synthetic trajectories with known collisions, separations, conflicts and
+//! arrival times. Positions are west of the village (x < −100 m) unless a building is meant.
+
+use std::path::PathBuf;
+
+use config::wire::TelemetrySample;
+use config::{Map, Scenario};
+use world::events::EventKind;
+use world::referee::{Referee, RefereeSettings};
+
+fn fort_benning() -> (Scenario, Map) {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../config/scenarios/fort_benning.toml");
+    let s = config::load_scenario(&path).expect("scenario loads");
+    let map = Map::from_spec(&s.map);
+    (s, map)
+}
+
+fn sample(id: u32, time_s: f64, p: [f64; 3], reference: [f64; 3]) -> TelemetrySample {
+    TelemetrySample {
+        tick: (time_s * 1000.0) as u64,
+        time_s,
+        position_m: p,
+        velocity_mps: [0.0; 3],
+        attitude_rad: [0.0; 3],
+        reference_m: reference,
+        id,
+        mode: 0,
+    }
+}
+
+#[test]
+fn head_on_pass_1_5m_apart_is_one_collision_one_conflict_and_min_separation_1_5m() {
+    let (s, map) = fort_benning();
+    let mut referee = Referee::new(&s, &map, RefereeSettings::default());
+    // Vehicles 0 and 1 meet head-on at x = −125 m, 1.5 m apart across the track, 0.25 s ticks.
+    for k in 0..=40 {
+        let t = k as f64 * 0.25;
+        let a = [-150.0 + 5.0 * t, 50.0, 10.0];
+        let b = [-100.0 - 5.0 * t, 51.5, 10.0];
+        referee.observe_tick(&[sample(0, t, a, a), sample(1, t, b, b)]);
+    }
+    let summary = referee.summary();
+    assert_eq!(summary.vehicle_collisions, 1);
+    assert_eq!(summary.conflicts, 1);
+    assert!((summary.min_separation_m - 1.5).abs() < 1e-12);
+    assert_eq!(summary.min_separation_pair, Some((0, 1)));
+    assert!((referee.pair_min_separation_m(1, 0) - 1.5).abs() < 1e-12);
+    assert_eq!(referee.pair_min_separation_m(0, 2), f64::INFINITY);
+    assert_eq!(summary.building_collisions, 0);
+    let kinds: Vec<EventKind> = referee.events().iter().map(|e| e.kind).collect();
+    assert_eq!(kinds, vec![EventKind::Conflict, EventKind::VehicleCollision]);
+    // The conflict starts when the gap closes under σ_min = 4 m: |50 − 10 t| < sqrt(16 − 2.25).
+    let conflict = &referee.events()[0];
+    assert_eq!((conflict.vehicle, conflict.other), (0, Some(1)));
+    assert_eq!(conflict.time_s, 4.75);
+}
+
+#[test]
+fn separation_jittering_around_sigma_min_counts_one_conflict_until_it_clears_the_hysteresis() {
+    let (s, map) = fort_benning();
+    let mut referee = Referee::new(&s, &map, RefereeSettings::default());
+    // σ_min = 4 m, hysteresis 0.5 m: 3.9, 4.1, 3.9, 4.3 is one encounter; 4.6 ends it.
+    let gaps = [6.0, 3.9, 4.1, 3.9, 4.3, 3.95, 4.6, 3.8, 6.0];
+    for (k, gap) in gaps.iter().enumerate() {
+        let t = k as f64;
+        let a = [-150.0, 50.0, 10.0];
+        let b = [-150.0 + gap, 50.0, 10.0];
+        referee.observe_tick(&[sample(4, t, a, a), sample(5, t, b, b)]);
+    }
+    let summary = referee.summary();
+    assert_eq!(summary.conflicts, 2);
+    assert_eq!(summary.vehicle_collisions, 0);
+    assert!((summary.min_separation_m - 3.8).abs() < 1e-9);
+    let times: Vec<f64> = referee.events().iter().map(|e| e.time_s).collect();
+    assert_eq!(times, vec![1.0, 7.0]);
+}
+
+#[test]
+fn flying_into_the_town_hall_is_one_building_collision_with_negative_clearance() {
+    let (s, map) = fort_benning();
+    let mut referee = Referee::new(&s, &map, RefereeSettings::default());
+    // The town hall spans x 78–104 at y 72; fly east at 5 m altitude from x = 60 to x = 80.
+    for k in 0..=80 {
+        let t = k as f64 * 0.25;
+        let p = [60.0 + t, 72.0, 5.0];
+        referee.observe_tick(&[sample(2, t, p, p)]);
+    }
+    let summary = referee.summary();
+    assert_eq!(summary.building_collisions, 1);
+    assert!(
+        (summary.min_building_clearance_m + 2.0).abs() < 1e-9,
+        "{}",
+        summary.min_building_clearance_m
+    );
+    let e = &referee.events()[0];
+    assert_eq!(e.kind, EventKind::BuildingCollision);
+    assert_eq!(e.detail, "town_hall");
+    // The sphere (radius 1 m) first meets the wall when the centre is under 1 m from x = 78.
+    assert_eq!(e.time_s, 17.25);
+}
+
+#[test]
+fn arrival_time_is_the_first_sample_within_the_arrival_radius_and_ends_the_mission() {
+    let (s, map) = fort_benning();
+    let mut referee = Referee::new(&s, &map, RefereeSettings::default());
+    for id in 0..16 {
+        if id != 3 && id != 7 {
+            referee.mark_lost(id, 0.0, "not flown in this test");
+        }
+    }
+    referee.set_target(3, [-140.0, 20.0, 8.0]);
+    referee.set_target(7, [-140.0, 40.0, 8.0]);
+    // Vehicle 3 flies at 2 m/s from 10 m away: within the 2 m arrival radius at t = 4 s.
+    // Vehicle 7 flies at 1 m/s from 6 m away: within 2 m at t = 4 s too, then 3 holds.
+    for k in 0..=40 {
+        let t = k as f64 * 0.25;
+        let p3 = [(-150.0 + 2.0 * t).min(-140.0), 20.0, 8.0];
+        let p7 = [(-146.0 + 1.0 * t).min(-140.0), 40.0, 8.0];
+        // The reference leads by 0.5 m for vehicle 3 and sits on vehicle 7.
+        referee.observe_tick(&[sample(3, t, p3, [p3[0] + 0.5, 20.0, 8.0]), sample(7, t, p7, p7)]);
+    }
+    assert_eq!(referee.arrival_time_s(3), Some(4.0));
+    assert_eq!(referee.arrival_time_s(7), Some(4.0));
+    let summary = referee.summary();
+    assert_eq!((summary.agents, summary.arrived, summary.lost), (16, 2, 14));
+    assert!(summary.all_arrived);
+    assert_eq!(summary.mission_time_s, 4.0);
+    assert_eq!(referee.tracking_error_m(3), Some((0.5, 0.5)));
+    assert_eq!(referee.tracking_error_m(7), Some((0.0, 0.0)));
+    assert!((summary.tracking_error_mean_m - 0.25).abs() < 1e-12);
+    assert_eq!(summary.tracking_error_max_m, 0.5);
+    let arrivals = referee
+        .events()
+        .iter()
+        .filter(|e| e.kind == EventKind::Arrival)
+        .count();
+    assert_eq!(arrivals, 2);
+    assert_eq!(referee.new_events().len(), 16);
+    assert!(referee.new_events().is_empty());
+}
+
+#[test]
+fn samples_of_lost_vehicles_and_unknown_ids_are_ignored() {
+    let (s, map) = fort_benning();
+    let mut referee = Referee::new(&s, &map, RefereeSettings::default());
+    referee.mark_lost(1, 0.0, "killed");
+    let p = [-150.0, 50.0, 10.0];
+    referee.observe_tick(&[sample(0, 1.0, p, p), sample(1, 1.0, p, p), sample(99, 1.0, p, p)]);
+    let summary = referee.summary();
+    assert_eq!(summary.vehicle_collisions, 0);
+    assert_eq!(summary.min_separation_m, f64::INFINITY);
+    assert!(!summary.all_arrived);
+    assert_eq!(summary.mission_time_s, 1.0);
+}
