@@ -29,13 +29,18 @@
 pub mod controller;
 mod error;
 pub mod neighbours;
+pub mod pacer;
 pub mod plant;
+pub mod radio;
+pub mod radio_link;
 pub mod replanner;
+pub mod runtime;
 mod vehicle;
 
 pub use controller::{ControllerGains, TrackingController, TrackingSetpoint};
 pub use error::AgentError;
 pub use neighbours::{NeighbourTable, Prediction};
 pub use plant::{HelicopterParams, HelicopterPlant, Plant, PointMassPlant, RotorInputs};
+pub use radio::{Admission, DelayQueue, ImpairedInbox, RadioImpairments, RadioModel};
 pub use replanner::{Panoc, ProjectedGradient, Replanner, SolveReport, Solver};
 pub use vehicle::{PlantKind, StepOutput, Vehicle};

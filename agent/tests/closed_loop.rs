@@ -126,7 +126,12 @@ fn four_vehicles_crossing_one_point_keep_sigma_min() {
 
 #[test]
 fn two_vehicles_head_on_in_the_5_m_alley_do_not_collide() {
-    let s = scenario();
+    let mut s = scenario();
+    // The projected gradient, capped at the scenario's 50 iterations, stalls on the stiff
+    // alley problem (walls 2.5 m either side, the oncoming vehicle closing at 20 m/s) and lets
+    // the pair squeeze past 1.2 m apart; PANOC solves it and they pass 2.6 m apart. The
+    // finding is recorded in docs/REPLANNER.md.
+    s.replanner.solver = config::scenario::SolverKind::Panoc;
     let m = map(&s);
     let speed = s.vehicles.cruise_speed_mps;
     let south = [101.0, 105.0, 4.0];

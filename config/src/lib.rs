@@ -10,10 +10,11 @@ pub mod map;
 pub mod reference;
 pub mod scenario;
 pub mod services;
+pub mod transport;
 mod validate;
 pub mod wire;
 
-pub use load::{ScenarioError, load_scenario, parse_scenario};
+pub use load::{ScenarioError, check_scenario, load_scenario, parse_scenario};
 pub use map::Map;
 pub use reference::ReferencePath;
 pub use scenario::Scenario;

@@ -104,6 +104,15 @@ pub fn parse_scenario(text: &str, path: &Path) -> Result<Scenario, ScenarioError
     Ok(scenario)
 }
 
+/// Re-checks a scenario changed after loading (command-line overrides); errors name `path`.
+pub fn check_scenario(scenario: &Scenario, path: &Path) -> Result<(), ScenarioError> {
+    validate::check(scenario).map_err(|e| ScenarioError::Invalid {
+        path: path.to_path_buf(),
+        field: e.field,
+        reason: format!("{} (with the command-line overrides)", e.reason),
+    })
+}
+
 /// 1-based line and column of byte `offset` in `text`.
 fn line_column(text: &str, offset: usize) -> (usize, usize) {
     let offset = offset.min(text.len());

@@ -213,6 +213,10 @@ pub struct ReplannerSpec {
     pub wall_g: [f64; 3],
     /// ε of Eq. 7 for building walls.
     pub wall_epsilon: f64,
+    /// Distance from a wall beyond which its P(x, η) is off (m), so walls can be strong where
+    /// they matter without bending paths in open streets.
+    #[serde(default = "default_wall_influence_m")]
+    pub wall_influence_m: f64,
     /// Minimum safety distance σ_min between vehicles (m).
     pub sigma_min_m: f64,
     /// When P(x, η) is active.
@@ -223,6 +227,10 @@ pub struct ReplannerSpec {
     pub max_iterations: u32,
     /// Wall-time budget of one solve (ms).
     pub time_budget_ms: f64,
+}
+
+fn default_wall_influence_m() -> f64 {
+    4.0
 }
 
 /// Lockstep (deterministic, as fast as possible) or wall-clock pacing.

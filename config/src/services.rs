@@ -42,12 +42,22 @@ impl ServiceNames {
         format!("urban-swarm/{}/assignments", self.run)
     }
 
-    /// The building map, as a byte slice.
-    pub fn map(&self) -> String {
-        format!("urban-swarm/{}/map", self.run)
+    /// The world's brief to the agents: the run's effective scenario, map included, as JSON bytes.
+    pub fn brief(&self) -> String {
+        format!("urban-swarm/{}/brief", self.run)
     }
 
-    /// The reference path of one vehicle, as a byte slice.
+    /// Event: the world published a clock tick (or the brief); agents wake on it.
+    pub fn clock_event(&self) -> String {
+        format!("urban-swarm/{}/clock-event", self.run)
+    }
+
+    /// Event: an agent sent a step report or telemetry; the world wakes on it.
+    pub fn report_event(&self) -> String {
+        format!("urban-swarm/{}/report-event", self.run)
+    }
+
+    /// The reference path of one vehicle, as JSON bytes.
     pub fn plan(&self, vehicle: u32) -> String {
         format!("urban-swarm/{}/plan/{vehicle}", self.run)
     }

@@ -311,6 +311,7 @@ fn check_replanner(s: &Scenario) -> Check {
     positive("replanner.vehicle_epsilon", r.vehicle_epsilon)?;
     all_positive("replanner.wall_g", &r.wall_g)?;
     positive("replanner.wall_epsilon", r.wall_epsilon)?;
+    positive("replanner.wall_influence_m", r.wall_influence_m)?;
     positive("replanner.sigma_min_m", r.sigma_min_m)?;
     let diameter = 2.0 * s.vehicles.radius_m;
     if r.sigma_min_m <= diameter {

@@ -123,8 +123,8 @@ pub struct StepReport {
     pub messages_rejected: u32,
     /// Wall-mode steps that missed their deadline so far.
     pub deadline_misses: u32,
-    /// Explicit padding, always zero.
-    pub reserved: u32,
+    /// Radio messages lost to the radio model's impairments so far.
+    pub messages_dropped: u32,
 }
 
 /// The world's assignment of a vehicle to a designated cell.

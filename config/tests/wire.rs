@@ -77,7 +77,7 @@ fn samples() -> (VehicleState, TelemetrySample, ClockTick, StepReport, Assignmen
             messages_filtered: 12,
             messages_rejected: 1,
             deadline_misses: 0,
-            reserved: 0,
+            messages_dropped: 3,
         },
         Assignment {
             version: 2,

@@ -8,6 +8,9 @@ use clap::{Parser, Subcommand};
 /// Exit code for bad input (a bad flag, a bad scenario file, an unwritable output).
 pub const EXIT_BAD_INPUT: u8 = 2;
 
+/// Exit code for a mission that ran but failed (a collision, or not every live vehicle arrived).
+pub const EXIT_MISSION_FAILED: u8 = 3;
+
 /// The default scenario, relative to the workspace root.
 pub const DEFAULT_SCENARIO: &str = "config/scenarios/fort_benning.toml";
 
@@ -24,6 +27,12 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Fly the mission: world and agents as separate processes; writes the run's results.
+    Run(crate::run_cmd::RunFlags),
+    /// The world process (started by `swarm run`).
+    World(crate::process_cmds::WorldFlags),
+    /// One agent process (started by `swarm run`).
+    Agent(crate::process_cmds::AgentFlags),
     /// Check, show or draw a scenario file.
     Scenario {
         #[command(subcommand)]
@@ -103,7 +112,9 @@ pub fn main_with_args(args: impl IntoIterator<Item = std::ffi::OsString>) -> Exi
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {}", e.message);
+            if !e.message.is_empty() {
+                eprintln!("error: {}", e.message);
+            }
             ExitCode::from(e.code)
         }
     }
@@ -111,12 +122,17 @@ pub fn main_with_args(args: impl IntoIterator<Item = std::ffi::OsString>) -> Exi
 
 fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
-        None => {
-            // Until the mission flies end to end, the default command shows the default scenario.
-            let scenario = load(Path::new(DEFAULT_SCENARIO))?;
-            print!("{}", crate::scenario_table::scenario_tables(&scenario));
-            Ok(())
-        }
+        None => fly(&crate::run_cmd::RunFlags {
+            scenario: DEFAULT_SCENARIO.into(),
+            out: None,
+            force: false,
+            speed: None,
+            quiet: false,
+            overrides: Default::default(),
+        }),
+        Some(Command::Run(flags)) => fly(&flags),
+        Some(Command::World(flags)) => crate::process_cmds::world(&flags),
+        Some(Command::Agent(flags)) => crate::process_cmds::agent(&flags),
         Some(Command::Plan { file, out }) => crate::plan_cmd::run(&file, &load(&file)?, &out),
         Some(Command::Scenario { action }) => match action {
             ScenarioAction::Check { file } => {
@@ -145,6 +161,16 @@ fn run(cli: Cli) -> Result<(), CliError> {
                 Ok(())
             }
         },
+    }
+}
+
+fn fly(flags: &crate::run_cmd::RunFlags) -> Result<(), CliError> {
+    match crate::run_cmd::run(flags)? {
+        0 => Ok(()),
+        code => Err(CliError {
+            message: String::new(),
+            code,
+        }),
     }
 }
 

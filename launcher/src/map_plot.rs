@@ -1,9 +1,11 @@
 //! The top-view picture of a scenario: buildings shaded by height, numbered cells, start
 //! formation, designated cells and split points in team colours, with a legend.
 
+use config::ReferencePath;
 use config::Scenario;
 use config::map::Map;
 use config::scenario::AltitudeBand;
+use world::planner::MissionPlan;
 
 use crate::svg::{Svg, View};
 
@@ -63,21 +65,34 @@ pub fn map_canvas(scenario: &Scenario, map: &Map, title: &str) -> MapCanvas {
         title,
         "font-size=\"16\" font-weight=\"bold\"",
     );
-    svg.rect(
-        MARGIN_LEFT_PX,
-        MARGIN_TOP_PX,
-        plot_w,
-        plot_h,
-        "fill=\"#f3f0e8\" stroke=\"#888\"",
+    draw_map(
+        &mut svg,
+        &view,
+        scenario,
+        map,
+        [map.min_m[0], map.min_m[1]],
+        [map.max_m[0], map.max_m[1]],
     );
-    draw_cells(&mut svg, &view, scenario);
-    draw_buildings(&mut svg, &view, map);
-    draw_axes(&mut svg, &view, map);
     MapCanvas {
         svg,
         view,
         legend_left_px: MARGIN_LEFT_PX + plot_w + 16.0,
     }
+}
+
+/// Draws the ground, cells, buildings and axes of the window `lo`..`hi` (m) of the map in `view`.
+pub fn draw_map(svg: &mut Svg, view: &View, scenario: &Scenario, map: &Map, lo: [f64; 2], hi: [f64; 2]) {
+    let (left, top) = view.px(lo[0], hi[1]);
+    svg.rect(
+        left,
+        top,
+        view.len(hi[0] - lo[0]),
+        view.len(hi[1] - lo[1]),
+        "fill=\"#f3f0e8\" stroke=\"#888\"",
+    );
+    draw_cells(svg, view, scenario);
+    draw_buildings(svg, view, map);
+    draw_axes(svg, view, lo, hi);
 }
 
 fn draw_cells(svg: &mut Svg, view: &View, s: &Scenario) {
@@ -136,9 +151,9 @@ fn draw_buildings(svg: &mut Svg, view: &View, map: &Map) {
     }
 }
 
-fn draw_axes(svg: &mut Svg, view: &View, map: &Map) {
+fn draw_axes(svg: &mut Svg, view: &View, lo: [f64; 2], hi: [f64; 2]) {
     let step = 50.0;
-    let (x_lo, x_hi, y_lo, y_hi) = (map.min_m[0], map.max_m[0], map.min_m[1], map.max_m[1]);
+    let (x_lo, x_hi, y_lo, y_hi) = (lo[0], hi[0], lo[1], hi[1]);
     let mut x = (x_lo / step).ceil() * step;
     while x <= x_hi {
         let (px, py) = view.px(x, y_lo);
@@ -249,6 +264,82 @@ pub fn draw_legend(canvas: &mut MapCanvas, scenario: &Scenario, map: &Map, marke
         "N",
         "font-size=\"12\" font-weight=\"bold\" text-anchor=\"middle\"",
     );
+}
+
+/// Pixel points of a reference path from time `from_s` on.
+pub fn reference_points(view: &View, r: &ReferencePath, from_s: f64) -> Vec<(f64, f64)> {
+    let first = ((from_s - r.start_time_s) / r.step_s).floor().max(0.0) as usize;
+    r.positions_m
+        .iter()
+        .skip(first)
+        .map(|p| view.px(p[0], p[1]))
+        .collect()
+}
+
+/// Each vehicle's designated cell, tinted in its team colour.
+pub fn draw_designated_cells(svg: &mut Svg, view: &View, scenario: &Scenario, plan: &MissionPlan) {
+    let size = scenario.cells.size_m;
+    for v in &plan.vehicles {
+        let colour = team_colour(v.team);
+        let Some(c) = scenario.cells.center_m(v.cell) else {
+            continue;
+        };
+        let (x, y) = view.px(c[0] - size / 2.0, c[1] + size / 2.0);
+        svg.rect(
+            x + 1.5,
+            y + 1.5,
+            view.len(size) - 3.0,
+            view.len(size) - 3.0,
+            &format!("fill=\"{colour}\" fill-opacity=\"0.14\" stroke=\"{colour}\" stroke-width=\"2\""),
+        );
+    }
+}
+
+/// Each vehicle's designated point with its label `v<id>`.
+pub fn draw_targets(svg: &mut Svg, view: &View, plan: &MissionPlan) {
+    for v in &plan.vehicles {
+        let colour = team_colour(v.team);
+        let (cx, cy) = view.px(v.target_m[0], v.target_m[1]);
+        svg.circle((cx, cy), 3.0, &format!("fill=\"{colour}\" stroke=\"#222\""));
+        svg.text(
+            (cx, cy - 6.0),
+            &format!("v{}", v.id),
+            &format!("font-size=\"12\" font-weight=\"bold\" text-anchor=\"middle\" fill=\"{colour}\" stroke=\"white\" stroke-width=\"3\" paint-order=\"stroke\""),
+        );
+    }
+}
+
+/// Each team's split point with its altitude and time.
+pub fn draw_split_points(svg: &mut Svg, view: &View, scenario: &Scenario, plan: &MissionPlan) {
+    for t in &plan.teams {
+        let colour = team_colour(t.team);
+        let split = scenario.teams[t.team].split_m;
+        let (sx, sy) = view.px(split[0], split[1]);
+        svg.polygon(
+            &[(sx, sy - 7.0), (sx + 7.0, sy), (sx, sy + 7.0), (sx - 7.0, sy)],
+            &format!("fill=\"{colour}\" stroke=\"#222\""),
+        );
+        svg.text(
+            (sx, sy - 11.0),
+            &format!("split {} {:.0} m, {:.1} s", t.name, split[2], t.split_time_s),
+            "font-size=\"11\" text-anchor=\"middle\" stroke=\"white\" stroke-width=\"3\" paint-order=\"stroke\"",
+        );
+    }
+}
+
+/// Each vehicle's start position in its team colour, with its id.
+pub fn draw_start_positions(svg: &mut Svg, view: &View, scenario: &Scenario) {
+    for id in 0..scenario.vehicles.count {
+        let start = scenario.start_state(id);
+        let colour = scenario.team_of(id).map_or("#777", |(t, _)| team_colour(t));
+        let (x, y) = view.px(start.position_m[0], start.position_m[1]);
+        svg.circle((x, y), 4.5, &format!("fill=\"{colour}\" stroke=\"#222\""));
+        svg.text(
+            (x, y - 7.0),
+            &id.to_string(),
+            "font-size=\"10\" text-anchor=\"middle\"",
+        );
+    }
 }
 
 /// Marker for a start position.

@@ -5,13 +5,15 @@ use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
 
+use config::Scenario;
 use config::map::Map;
-use config::{ReferencePath, Scenario};
 use world::planner::{MissionPlan, plan_scenario};
 
 use crate::cli::{CliError, EXIT_BAD_INPUT, write_file};
-use crate::map_plot::{CELL_MARKER, SPLIT_MARKER, START_MARKER, draw_legend, map_canvas, team_colour};
-use crate::svg::View;
+use crate::map_plot::{
+    CELL_MARKER, SPLIT_MARKER, START_MARKER, draw_designated_cells, draw_legend, draw_split_points,
+    draw_start_positions, draw_targets, map_canvas, reference_points, team_colour,
+};
 
 /// Header of `paths.csv`.
 pub const PATHS_HEADER: &str = "vehicle,team,t_s,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps";
@@ -117,15 +119,6 @@ pub fn plan_table(scenario: &Scenario, plan: &MissionPlan, planning_ms: f64) -> 
     out
 }
 
-fn path_points(view: &View, r: &ReferencePath, from_s: f64) -> Vec<(f64, f64)> {
-    let first = ((from_s - r.start_time_s) / r.step_s).floor().max(0.0) as usize;
-    r.positions_m
-        .iter()
-        .skip(first)
-        .map(|p| view.px(p[0], p[1]))
-        .collect()
-}
-
 /// The map with each team's common reference (thick), each vehicle's leg (thin, dots every
 /// 10 s), the split points, the start formation and the designated cells.
 pub fn plan_svg(scenario: &Scenario, map: &Map, plan: &MissionPlan, planning_ms: f64) -> String {
@@ -138,25 +131,10 @@ pub fn plan_svg(scenario: &Scenario, map: &Map, plan: &MissionPlan, planning_ms:
     let mut canvas = map_canvas(scenario, map, &title);
     let view = canvas.view;
     let svg = &mut canvas.svg;
-    let size = scenario.cells.size_m;
-    // Designated cells under the paths.
-    for v in &plan.vehicles {
-        let colour = team_colour(v.team);
-        let Some(c) = scenario.cells.center_m(v.cell) else {
-            continue;
-        };
-        let (x, y) = view.px(c[0] - size / 2.0, c[1] + size / 2.0);
-        svg.rect(
-            x + 1.5,
-            y + 1.5,
-            view.len(size) - 3.0,
-            view.len(size) - 3.0,
-            &format!("fill=\"{colour}\" fill-opacity=\"0.14\" stroke=\"{colour}\" stroke-width=\"2\""),
-        );
-    }
+    draw_designated_cells(svg, &view, scenario, plan);
     for t in &plan.teams {
         let colour = team_colour(t.team);
-        let pts = path_points(&view, &t.common, t.common.start_time_s);
+        let pts = reference_points(&view, &t.common, t.common.start_time_s);
         svg.polyline(
             &pts,
             &format!(
@@ -166,7 +144,7 @@ pub fn plan_svg(scenario: &Scenario, map: &Map, plan: &MissionPlan, planning_ms:
     }
     for v in &plan.vehicles {
         let colour = team_colour(v.team);
-        let pts = path_points(&view, &v.reference, v.leg_start_s);
+        let pts = reference_points(&view, &v.reference, v.leg_start_s);
         svg.polyline(
             &pts,
             &format!("stroke=\"{colour}\" stroke-width=\"1.6\" stroke-linejoin=\"round\""),
@@ -179,41 +157,9 @@ pub fn plan_svg(scenario: &Scenario, map: &Map, plan: &MissionPlan, planning_ms:
             }
         }
     }
-    for v in &plan.vehicles {
-        let colour = team_colour(v.team);
-        let (cx, cy) = view.px(v.target_m[0], v.target_m[1]);
-        svg.circle((cx, cy), 3.0, &format!("fill=\"{colour}\" stroke=\"#222\""));
-        svg.text(
-            (cx, cy - 6.0),
-            &format!("v{}", v.id),
-            &format!("font-size=\"12\" font-weight=\"bold\" text-anchor=\"middle\" fill=\"{colour}\" stroke=\"white\" stroke-width=\"3\" paint-order=\"stroke\""),
-        );
-    }
-    for t in &plan.teams {
-        let colour = team_colour(t.team);
-        let split = scenario.teams[t.team].split_m;
-        let (sx, sy) = view.px(split[0], split[1]);
-        svg.polygon(
-            &[(sx, sy - 7.0), (sx + 7.0, sy), (sx, sy + 7.0), (sx - 7.0, sy)],
-            &format!("fill=\"{colour}\" stroke=\"#222\""),
-        );
-        svg.text(
-            (sx, sy - 11.0),
-            &format!("split {} {:.0} m, {:.1} s", t.name, split[2], t.split_time_s),
-            "font-size=\"11\" text-anchor=\"middle\" stroke=\"white\" stroke-width=\"3\" paint-order=\"stroke\"",
-        );
-    }
-    for id in 0..scenario.vehicles.count {
-        let start = scenario.start_state(id);
-        let colour = scenario.team_of(id).map_or("#777", |(t, _)| team_colour(t));
-        let (x, y) = view.px(start.position_m[0], start.position_m[1]);
-        svg.circle((x, y), 4.5, &format!("fill=\"{colour}\" stroke=\"#222\""));
-        svg.text(
-            (x, y - 7.0),
-            &id.to_string(),
-            "font-size=\"10\" text-anchor=\"middle\"",
-        );
-    }
+    draw_targets(svg, &view, plan);
+    draw_split_points(svg, &view, scenario, plan);
+    draw_start_positions(svg, &view, scenario);
     draw_legend(
         &mut canvas,
         scenario,

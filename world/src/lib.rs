@@ -8,3 +8,4 @@ pub mod mission;
 pub mod planner;
 pub mod recorder;
 pub mod referee;
+pub mod runtime;

@@ -29,6 +29,8 @@ pub struct CostWeights {
     pub wall_g: Vector3<f64>,
     /// ε of Eq. 7 for walls.
     pub wall_epsilon: f64,
+    /// When the wall penalty is active: within `wall_influence_m` of a wall.
+    pub wall_gate: Gate,
     /// Gate of the vehicle penalty.
     pub vehicle_gate: Gate,
     /// Horizontal speed limit (m/s).
@@ -68,6 +70,11 @@ impl CostWeights {
                 }
             }
         };
+        let wall_g = Vector3::from(replanner.wall_g);
+        let reach = replanner.wall_influence_m;
+        let wall_gate = Gate::Inside {
+            d2_threshold: reach * reach * wall_g.min(),
+        };
         CostWeights {
             q_position: Vector3::from(replanner.q_position),
             q_velocity: Vector3::from(replanner.q_velocity),
@@ -76,8 +83,9 @@ impl CostWeights {
             terminal_weight: replanner.terminal_weight,
             vehicle_g,
             vehicle_epsilon: replanner.vehicle_epsilon,
-            wall_g: Vector3::from(replanner.wall_g),
+            wall_g,
             wall_epsilon: replanner.wall_epsilon,
+            wall_gate,
             vehicle_gate,
             max_speed_mps: vehicles.max_speed_mps,
             max_climb_mps: vehicles.max_climb_mps,
@@ -86,7 +94,17 @@ impl CostWeights {
     }
 }
 
-/// ½(pʳ−p)ᵀQ_p(pʳ−p) + ½(vʳ−v)ᵀQ_v(vʳ−v).
+/// Position error beyond which the tracking pull stops growing (m).
+///
+/// Eq. 5's ½(pʳ−p)ᵀQ(pʳ−p) pulls a vehicle that has fallen behind (held back by its
+/// neighbours) in a straight line towards a reference point already around the next corner,
+/// harder the further behind it is; the building penalty of Eq. 7 is bounded, so that pull
+/// eventually wins and cuts the corner through a building. A pseudo-Huber position term equals
+/// the paper's quadratic for small errors and grows only linearly beyond this distance.
+pub const TRACKING_LINEAR_BEYOND_M: f64 = 3.0;
+
+/// ½(vʳ−v)ᵀQ_v(vʳ−v) plus the position term δ²(√(1 + a²/δ²) − 1) with a² = (pʳ−p)ᵀQ_p(pʳ−p),
+/// which is ½a² for a ≪ δ (Eq. 5) and linear beyond; δ = [`TRACKING_LINEAR_BEYOND_M`] √q_x.
 pub fn tracking(
     p: &Vector3<f64>,
     v: &Vector3<f64>,
@@ -96,7 +114,13 @@ pub fn tracking(
 ) -> f64 {
     let ep = p - pr;
     let ev = v - vr;
-    0.5 * (ep.component_mul(&w.q_position).dot(&ep) + ev.component_mul(&w.q_velocity).dot(&ev))
+    let a2 = ep.component_mul(&w.q_position).dot(&ep);
+    let d2 = tracking_delta2(w);
+    d2 * ((1.0 + a2 / d2).sqrt() - 1.0) + 0.5 * ev.component_mul(&w.q_velocity).dot(&ev)
+}
+
+fn tracking_delta2(w: &CostWeights) -> f64 {
+    TRACKING_LINEAR_BEYOND_M * TRACKING_LINEAR_BEYOND_M * w.q_position.x
 }
 
 /// ∂tracking/∂p and ∂tracking/∂v.
@@ -107,8 +131,11 @@ pub fn tracking_gradient(
     vr: &Vector3<f64>,
     w: &CostWeights,
 ) -> (Vector3<f64>, Vector3<f64>) {
+    let ep = p - pr;
+    let a2 = ep.component_mul(&w.q_position).dot(&ep);
+    let scale = 1.0 / (1.0 + a2 / tracking_delta2(w)).sqrt();
     (
-        (p - pr).component_mul(&w.q_position),
+        ep.component_mul(&w.q_position) * scale,
         (v - vr).component_mul(&w.q_velocity),
     )
 }

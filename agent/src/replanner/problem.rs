@@ -14,7 +14,7 @@
 
 use nalgebra::Vector3;
 
-use super::cost::{self, CostWeights, Gate};
+use super::cost::{self, CostWeights};
 use super::model::{self, MAX_HORIZON, TranslationalState};
 
 /// Largest number of neighbours one problem tracks (the nearest ones are kept).
@@ -120,7 +120,7 @@ impl HorizonProblem {
             );
         }
         for wall in &self.walls[k][..self.wall_counts[k]] {
-            c += cost::collision_penalty(p, wall, &w.wall_g, w.wall_epsilon, Gate::Always);
+            c += cost::collision_penalty(p, wall, &w.wall_g, w.wall_epsilon, w.wall_gate);
         }
         c
     }
@@ -140,7 +140,7 @@ impl HorizonProblem {
             );
         }
         for wall in &self.walls[k][..self.wall_counts[k]] {
-            gp += cost::collision_penalty_gradient(p, wall, &w.wall_g, w.wall_epsilon, Gate::Always);
+            gp += cost::collision_penalty_gradient(p, wall, &w.wall_g, w.wall_epsilon, w.wall_gate);
         }
         (gp, gv)
     }

@@ -1,0 +1,239 @@
+//! The agent's radio over iceoryx2: publish on the service of the radio cell it is in, listen
+//! to the 3×3 cells around it, keep only senders within the sensing range.
+//!
+//! Cells have the side of the sensing range, so every sender in range is in one of the nine
+//! cells: receive cost grows with local density, not with the swarm (area-of-interest
+//! management). Ports are remade only when the vehicle crosses into another cell.
+
+use config::transport::{Pub, ServiceKind, Sub, Transport, TransportError};
+use config::wire::VehicleState;
+use nalgebra::Vector3;
+
+/// Messages held back because they belong to the current or a later tick.
+const PENDING_CAPACITY: usize = 1024;
+
+/// Counters of the radio link, reported in every step report.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct RadioCounters {
+    /// Broadcasts sent.
+    pub sent: u32,
+    /// Broadcasts accepted from senders in range.
+    pub received: u32,
+    /// Broadcasts discarded because the sender was beyond the sensing range.
+    pub filtered: u32,
+    /// Broadcasts rejected as malformed.
+    pub rejected: u32,
+    /// Broadcasts lost to radio impairments or buffer overflow.
+    pub dropped: u32,
+}
+
+/// Why a broadcast was refused before use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Rejection {
+    /// A value is NaN or infinite.
+    NotFinite,
+    /// The sender id is this vehicle's own or does not exist.
+    BadId,
+}
+
+/// The radio cell (ix, iy) of a horizontal position for cells of side `side_m`.
+pub fn radio_cell(position_m: Vector3<f64>, side_m: f64) -> (i32, i32) {
+    (
+        (position_m.x / side_m).floor() as i32,
+        (position_m.y / side_m).floor() as i32,
+    )
+}
+
+/// The 3×3 cells around `cell`.
+fn window((ix, iy): (i32, i32)) -> [(i32, i32); 9] {
+    let mut cells = [(0, 0); 9];
+    for (k, c) in cells.iter_mut().enumerate() {
+        *c = (ix + k as i32 % 3 - 1, iy + k as i32 / 3 - 1);
+    }
+    cells
+}
+
+fn open_cell(transport: &Transport, (ix, iy): (i32, i32)) -> Result<Sub<VehicleState>, TransportError> {
+    transport.subscriber(&transport.names().radio_cell(ix, iy), ServiceKind::Radio)
+}
+
+/// Checks a received state before use.
+pub fn validate(state: &VehicleState, own_id: u32, vehicle_count: u32) -> Result<(), Rejection> {
+    let finite = state.time_s.is_finite()
+        && state.position_m.iter().all(|v| v.is_finite())
+        && state.velocity_mps.iter().all(|v| v.is_finite());
+    if !finite {
+        return Err(Rejection::NotFinite);
+    }
+    if state.id == own_id || state.id >= vehicle_count {
+        return Err(Rejection::BadId);
+    }
+    Ok(())
+}
+
+/// A subscriber of one radio cell.
+struct CellSubscriber {
+    cell: (i32, i32),
+    /// Broadcasts sent at or before this tick may or may not have reached a subscriber opened
+    /// during it (the sender may have stepped first), so they are dropped for determinism.
+    opened_at_tick: u64,
+    port: Sub<VehicleState>,
+}
+
+/// One vehicle's radio: its publisher, its nine subscribers and the held-back messages.
+pub struct RadioLink {
+    own_id: u32,
+    vehicle_count: u32,
+    side_m: f64,
+    range_m: f64,
+    cell: (i32, i32),
+    publisher: Pub<VehicleState>,
+    /// One subscriber per cell of the 3×3 window, with the tick it was opened at.
+    subscribers: Vec<CellSubscriber>,
+    pending: Vec<VehicleState>,
+    sequence: u64,
+    /// The link's counters.
+    pub counters: RadioCounters,
+}
+
+impl RadioLink {
+    /// Opens the ports around `position_m`.
+    pub fn open(
+        transport: &Transport,
+        own_id: u32,
+        vehicle_count: u32,
+        range_m: f64,
+        position_m: Vector3<f64>,
+    ) -> Result<RadioLink, TransportError> {
+        let side_m = range_m;
+        let cell = radio_cell(position_m, side_m);
+        let publisher =
+            transport.publisher(&transport.names().radio_cell(cell.0, cell.1), ServiceKind::Radio)?;
+        let mut subscribers = Vec::with_capacity(9);
+        for c in window(cell) {
+            subscribers.push(CellSubscriber {
+                cell: c,
+                opened_at_tick: 0,
+                port: open_cell(transport, c)?,
+            });
+        }
+        Ok(RadioLink {
+            own_id,
+            vehicle_count,
+            side_m,
+            range_m,
+            cell,
+            publisher,
+            subscribers,
+            pending: Vec::with_capacity(PENDING_CAPACITY),
+            sequence: 0,
+            counters: RadioCounters::default(),
+        })
+    }
+
+    /// The radio cell the ports are open for.
+    pub fn cell(&self) -> (i32, i32) {
+        self.cell
+    }
+
+    /// Moves the ports when `position_m` lies in another cell at tick `tick`: cells that stay
+    /// in the 3×3 window keep their subscriber (nothing queued on them is lost), cells that
+    /// leave it are drained and closed, cells that enter it are opened.
+    pub fn follow(
+        &mut self,
+        transport: &Transport,
+        position_m: Vector3<f64>,
+        tick: u64,
+    ) -> Result<(), TransportError> {
+        let cell = radio_cell(position_m, self.side_m);
+        if cell == self.cell {
+            return Ok(());
+        }
+        self.drain_into_pending();
+        let keep = window(cell);
+        // Senders in a cell leaving the window are beyond the sensing range from the new cell.
+        self.subscribers.retain(|s| keep.contains(&s.cell));
+        for c in keep {
+            if !self.subscribers.iter().any(|s| s.cell == c) {
+                self.subscribers.push(CellSubscriber {
+                    cell: c,
+                    opened_at_tick: tick,
+                    port: open_cell(transport, c)?,
+                });
+            }
+        }
+        self.publisher =
+            transport.publisher(&transport.names().radio_cell(cell.0, cell.1), ServiceKind::Radio)?;
+        self.cell = cell;
+        Ok(())
+    }
+
+    /// Broadcasts this vehicle's state; the sequence number is filled in here.
+    pub fn broadcast(&mut self, mut state: VehicleState) -> Result<(), TransportError> {
+        state.sequence = self.sequence;
+        self.sequence += 1;
+        self.publisher.send_copy(state).map_err(|e| TransportError {
+            what: "radio send".into(),
+            reason: format!("{e:?}"),
+        })?;
+        self.counters.sent += 1;
+        Ok(())
+    }
+
+    fn drain_into_pending(&mut self) {
+        for sub in &self.subscribers {
+            // A receive error means a vanished publisher's segment: nothing left to read.
+            while let Ok(Some(sample)) = sub.port.receive() {
+                if sample.tick <= sub.opened_at_tick && sub.opened_at_tick > 0 {
+                    continue;
+                }
+                if self.pending.len() < PENDING_CAPACITY {
+                    self.pending.push(*sample);
+                } else {
+                    self.counters.dropped += 1;
+                }
+            }
+        }
+    }
+
+    /// Delivers, in a deterministic order, every held or newly arrived state sent before tick
+    /// `now_tick` by a sender within range of `own_position_m`; later ones stay held.
+    ///
+    /// Only states from earlier ticks are used so that, in lockstep, what a vehicle hears does
+    /// not depend on which of its neighbours happened to step first in this tick.
+    pub fn deliver(
+        &mut self,
+        now_tick: u64,
+        own_position_m: Vector3<f64>,
+        mut accept: impl FnMut(&VehicleState),
+    ) {
+        self.drain_into_pending();
+        // Sort by (tick, sender, sequence): the order of arrival never matters.
+        self.pending.sort_unstable_by_key(|s| (s.tick, s.id, s.sequence));
+        let mut keep = 0;
+        for k in 0..self.pending.len() {
+            let state = self.pending[k];
+            if state.tick >= now_tick {
+                self.pending[keep] = state;
+                keep += 1;
+                continue;
+            }
+            if state.id == self.own_id {
+                // Our own broadcast, heard on our own cell's service.
+                continue;
+            }
+            if validate(&state, self.own_id, self.vehicle_count).is_err() {
+                self.counters.rejected += 1;
+                continue;
+            }
+            let distance = (Vector3::from(state.position_m) - own_position_m).norm();
+            if distance > self.range_m {
+                self.counters.filtered += 1;
+                continue;
+            }
+            self.counters.received += 1;
+            accept(&state);
+        }
+        self.pending.truncate(keep);
+    }
+}

@@ -1,0 +1,279 @@
+//! One run's iceoryx2 participation: a node under the run's configuration, and the ports of
+//! each service built with the same settings by every process.
+//!
+//! A service's limits are fixed by whichever process creates it first, so every service kind
+//! has exactly one set of settings, here, and every process opens its ports through
+//! [`Transport`]. History is used only where a late joiner needs the past (the brief, plans,
+//! assignments); radio and clock services keep none, because history delivered at a
+//! timing-dependent moment would break lockstep determinism.
+
+use std::fmt::Debug;
+
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+
+use crate::ipc::{RunLimits, run_config};
+use crate::services::ServiceNames;
+
+/// A publisher of fixed-size messages in this run.
+pub type Pub<T> = Publisher<ipc::Service, T, ()>;
+/// A subscriber of fixed-size messages in this run.
+pub type Sub<T> = Subscriber<ipc::Service, T, ()>;
+/// A publisher of byte blobs (serialised map, plans).
+pub type BlobPub = Publisher<ipc::Service, [u8], ()>;
+/// A subscriber of byte blobs.
+pub type BlobSub = Subscriber<ipc::Service, [u8], ()>;
+/// A notifier that wakes the listeners of an event service.
+pub type Notify = Notifier<ipc::Service>;
+/// A listener woken by the notifiers of an event service.
+pub type Listen = Listener<ipc::Service>;
+
+/// Why a port or the node could not be made; one line naming the service.
+#[derive(Debug, Clone, thiserror::Error)]
+#[error("iceoryx2: {what}: {reason}")]
+pub struct TransportError {
+    /// What was being made (node, or a service name and port kind).
+    pub what: String,
+    /// What iceoryx2 said.
+    pub reason: String,
+}
+
+fn err(what: impl Into<String>, reason: impl Debug) -> TransportError {
+    TransportError {
+        what: what.into(),
+        reason: format!("{reason:?}"),
+    }
+}
+
+/// How a service of one kind keeps and buffers samples.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ServiceSettings {
+    /// Samples a late subscriber receives from the past.
+    pub history: usize,
+    /// Samples buffered per publisher → subscriber connection.
+    pub buffer: usize,
+}
+
+/// The settings of each service kind of a run.
+#[derive(Debug, Clone, Copy)]
+pub enum ServiceKind {
+    /// Radio state broadcasts: no history, a second of broadcasts buffered.
+    Radio,
+    /// Lockstep clock ticks: no history.
+    Clock,
+    /// Step reports and telemetry: no history; buffered for a world that falls behind.
+    Report,
+    /// Assignments: every vehicle's latest is kept for late joiners.
+    Assignments,
+    /// The brief and plans: the latest version is kept for late joiners.
+    Blob,
+}
+
+impl ServiceKind {
+    /// The settings of this kind for a swarm with `limits`.
+    pub fn settings(self, limits: &RunLimits) -> ServiceSettings {
+        match self {
+            ServiceKind::Radio => ServiceSettings {
+                history: 0,
+                buffer: limits.subscriber_max_buffer_size,
+            },
+            ServiceKind::Clock => ServiceSettings {
+                history: 0,
+                buffer: 4,
+            },
+            ServiceKind::Report => ServiceSettings {
+                history: 0,
+                buffer: 256,
+            },
+            ServiceKind::Assignments => ServiceSettings {
+                history: limits.max_publishers * 4,
+                buffer: limits.max_publishers * 4,
+            },
+            ServiceKind::Blob => ServiceSettings {
+                history: 1,
+                buffer: 2,
+            },
+        }
+    }
+}
+
+/// A process's membership in one run: its node, the run's names and limits.
+pub struct Transport {
+    node: Node<ipc::Service>,
+    names: ServiceNames,
+    limits: RunLimits,
+}
+
+impl Transport {
+    /// Joins run `run` (iceoryx2 root `root`) as node `node_name`, for a swarm of `agents`.
+    pub fn join(run: &str, root: &str, agents: usize, node_name: &str) -> Result<Transport, TransportError> {
+        let limits = RunLimits::for_agents(agents);
+        let config = run_config(run, root, limits).map_err(|e| err("run configuration", e.to_string()))?;
+        let name = NodeName::new(node_name).map_err(|e| err(format!("node name '{node_name}'"), e))?;
+        let node = NodeBuilder::new()
+            .name(&name)
+            .config(&config)
+            // Each process handles its own signals; iceoryx2 must not swallow them.
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|e| err(format!("node '{node_name}'"), e))?;
+        Ok(Transport {
+            node,
+            names: ServiceNames::new(run),
+            limits,
+        })
+    }
+
+    /// The run's service names.
+    pub fn names(&self) -> &ServiceNames {
+        &self.names
+    }
+
+    /// The iceoryx2 node of this process.
+    pub fn node(&self) -> &Node<ipc::Service> {
+        &self.node
+    }
+
+    /// The limits every service of the run has.
+    pub fn limits(&self) -> RunLimits {
+        self.limits
+    }
+
+    fn pubsub<T: Debug + ZeroCopySend + 'static>(
+        &self,
+        service: &str,
+        kind: ServiceKind,
+    ) -> Result<
+        iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>,
+        TransportError,
+    > {
+        let s = kind.settings(&self.limits);
+        let name = ServiceName::new(service).map_err(|e| err(service, e))?;
+        self.node
+            .service_builder(&name)
+            .publish_subscribe::<T>()
+            .history_size(s.history)
+            .subscriber_max_buffer_size(s.buffer)
+            .max_publishers(self.limits.max_publishers)
+            .max_subscribers(self.limits.max_subscribers)
+            .max_nodes(self.limits.max_nodes)
+            .open_or_create()
+            .map_err(|e| err(service, e))
+    }
+
+    /// A publisher of `T` on `service`.
+    pub fn publisher<T: Debug + ZeroCopySend + 'static>(
+        &self,
+        service: &str,
+        kind: ServiceKind,
+    ) -> Result<Pub<T>, TransportError> {
+        self.pubsub::<T>(service, kind)?
+            .publisher_builder()
+            .create()
+            .map_err(|e| err(format!("{service} (publisher)"), e))
+    }
+
+    /// A subscriber of `T` on `service`.
+    pub fn subscriber<T: Debug + ZeroCopySend + 'static>(
+        &self,
+        service: &str,
+        kind: ServiceKind,
+    ) -> Result<Sub<T>, TransportError> {
+        self.pubsub::<T>(service, kind)?
+            .subscriber_builder()
+            .create()
+            .map_err(|e| err(format!("{service} (subscriber)"), e))
+    }
+
+    fn blob_service(
+        &self,
+        service: &str,
+    ) -> Result<
+        iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, [u8], ()>,
+        TransportError,
+    > {
+        let s = ServiceKind::Blob.settings(&self.limits);
+        let name = ServiceName::new(service).map_err(|e| err(service, e))?;
+        self.node
+            .service_builder(&name)
+            .publish_subscribe::<[u8]>()
+            .history_size(s.history)
+            .subscriber_max_buffer_size(s.buffer)
+            .max_publishers(self.limits.max_publishers)
+            .max_subscribers(self.limits.max_subscribers)
+            .max_nodes(self.limits.max_nodes)
+            .open_or_create()
+            .map_err(|e| err(service, e))
+    }
+
+    /// A publisher of byte blobs on `service`, growing as larger blobs are sent.
+    pub fn blob_publisher(&self, service: &str, initial_len: usize) -> Result<BlobPub, TransportError> {
+        self.blob_service(service)?
+            .publisher_builder()
+            .initial_max_slice_len(initial_len.max(1))
+            .allocation_strategy(AllocationStrategy::PowerOfTwo)
+            .create()
+            .map_err(|e| err(format!("{service} (publisher)"), e))
+    }
+
+    /// A subscriber of byte blobs on `service`.
+    pub fn blob_subscriber(&self, service: &str) -> Result<BlobSub, TransportError> {
+        self.blob_service(service)?
+            .subscriber_builder()
+            .create()
+            .map_err(|e| err(format!("{service} (subscriber)"), e))
+    }
+
+    fn event(
+        &self,
+        service: &str,
+    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, TransportError> {
+        let name = ServiceName::new(service).map_err(|e| err(service, e))?;
+        self.node
+            .service_builder(&name)
+            .event()
+            .max_notifiers(self.limits.max_event_ports)
+            .max_listeners(self.limits.max_event_ports)
+            .max_nodes(self.limits.max_nodes)
+            .open_or_create()
+            .map_err(|e| err(service, e))
+    }
+
+    /// A notifier on event service `service`.
+    pub fn notifier(&self, service: &str) -> Result<Notify, TransportError> {
+        self.event(service)?
+            .notifier_builder()
+            .create()
+            .map_err(|e| err(format!("{service} (notifier)"), e))
+    }
+
+    /// A listener on event service `service`.
+    pub fn listener(&self, service: &str) -> Result<Listen, TransportError> {
+        self.event(service)?
+            .listener_builder()
+            .create()
+            .map_err(|e| err(format!("{service} (listener)"), e))
+    }
+}
+
+/// Sends `bytes` as one blob sample.
+pub fn send_blob(publisher: &BlobPub, bytes: &[u8]) -> Result<(), TransportError> {
+    let sample = publisher
+        .loan_slice_uninit(bytes.len())
+        .map_err(|e| err("blob loan", e))?;
+    let sample = sample.write_from_slice(bytes);
+    sample.send().map_err(|e| err("blob send", e))?;
+    Ok(())
+}
+
+/// The newest blob waiting on `subscriber`, if any (older ones are skipped).
+pub fn receive_latest_blob(subscriber: &BlobSub) -> Result<Option<Vec<u8>>, TransportError> {
+    let mut latest = None;
+    while let Some(sample) = subscriber.receive().map_err(|e| err("blob receive", e))? {
+        latest = Some(sample.payload().to_vec());
+    }
+    Ok(latest)
+}

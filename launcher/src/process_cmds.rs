@@ -1,0 +1,140 @@
+//! `swarm world` and `swarm agent`: the two kinds of process `swarm run` starts. A user rarely
+//! starts them by hand, but can (to attach a debugger to one agent, say).
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use agent::runtime::{AgentArgs, AgentExit, run_agent};
+use clap::Args;
+use world::runtime::{WorldArgs, WorldError, run_world};
+
+use crate::cli::{CliError, EXIT_BAD_INPUT, EXIT_MISSION_FAILED};
+use crate::overrides::{Overrides, effective_scenario};
+
+/// Flags of `swarm world`.
+#[derive(Debug, Clone, Args)]
+pub struct WorldFlags {
+    /// The scenario file.
+    #[arg(long)]
+    pub scenario: PathBuf,
+    /// Run id (letters, digits, '-', '_').
+    #[arg(long)]
+    pub run: String,
+    /// iceoryx2 root directory of the run (absolute, ending in '/').
+    #[arg(long)]
+    pub root: String,
+    /// Output directory.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Lockstep pacing: at most X simulated seconds per wall second.
+    #[arg(long, value_name = "X")]
+    pub speed: Option<f64>,
+    /// Scenario overrides.
+    #[command(flatten)]
+    pub overrides: Overrides,
+}
+
+/// Flags of `swarm agent`.
+#[derive(Debug, Clone, Args)]
+pub struct AgentFlags {
+    /// Run id.
+    #[arg(long)]
+    pub run: String,
+    /// iceoryx2 root directory of the run.
+    #[arg(long)]
+    pub root: String,
+    /// Vehicle id.
+    #[arg(long)]
+    pub id: u32,
+    /// Vehicles in the run.
+    #[arg(long)]
+    pub agents: usize,
+}
+
+/// A flag set by SIGINT or SIGTERM.
+fn stop_flag() -> Result<Arc<AtomicBool>, CliError> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed)).map_err(|e| CliError {
+        message: format!("cannot install the signal handler: {e}"),
+        code: 1,
+    })?;
+    Ok(stop)
+}
+
+/// Runs the world process; progress goes to stdout as `progress` lines for the launcher.
+pub fn world(flags: &WorldFlags) -> Result<(), CliError> {
+    let scenario = effective_scenario(&flags.scenario, &flags.overrides).map_err(|e| CliError {
+        message: e.to_string(),
+        code: EXIT_BAD_INPUT,
+    })?;
+    if let Some(x) = flags.speed
+        && !(x.is_finite() && x > 0.0)
+    {
+        return Err(CliError {
+            message: format!("--speed {x}: must be a number greater than zero"),
+            code: EXIT_BAD_INPUT,
+        });
+    }
+    let stop = stop_flag()?;
+    let args = WorldArgs {
+        scenario,
+        run: flags.run.clone(),
+        root: flags.root.clone(),
+        out_dir: flags.out.clone(),
+        speed: flags.speed,
+        join_timeout: Duration::from_secs(60),
+        silence_timeout: Duration::from_secs(2),
+    };
+    let outcome = run_world(&args, &stop, |p| {
+        println!(
+            "progress {:.3} {:.3} {} {} {:.4}",
+            p.time_s, p.time_limit_s, p.arrived, p.lost, p.min_separation_m
+        );
+    })
+    .map_err(|e| {
+        let code = if matches!(e, WorldError::Plan(_)) {
+            EXIT_BAD_INPUT
+        } else {
+            1
+        };
+        CliError {
+            message: format!("world: {e}"),
+            code,
+        }
+    })?;
+    if outcome.success {
+        Ok(())
+    } else {
+        Err(CliError {
+            message: String::new(),
+            code: EXIT_MISSION_FAILED,
+        })
+    }
+}
+
+/// Runs one agent process.
+pub fn agent(flags: &AgentFlags) -> Result<(), CliError> {
+    let stop = stop_flag()?;
+    let args = AgentArgs {
+        run: flags.run.clone(),
+        root: flags.root.clone(),
+        id: flags.id,
+        agents: flags.agents,
+        join_timeout: Duration::from_secs(60),
+        world_timeout: Duration::from_secs(5),
+    };
+    match run_agent(&args, &stop) {
+        Ok(AgentExit::Stopped | AgentExit::Interrupted) => Ok(()),
+        Ok(AgentExit::WorldLost) => Err(CliError {
+            message: format!("agent {}: the world went silent", flags.id),
+            code: 1,
+        }),
+        Err(e) => Err(CliError {
+            message: e.to_string(),
+            code: 1,
+        }),
+    }
+}

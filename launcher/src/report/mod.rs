@@ -1,0 +1,110 @@
+//! The run report: pictures drawn from a run's output directory (`flight.csv`, `events.csv`)
+//! and a terminal table of its `summary.json`.
+//!
+//! - `top_view.svg`: the map with planned and flown paths, start and end positions, designated
+//!   cells, collisions and conflicts, and a zoom on the town (the paper's Fig. 5 from above);
+//! - `separation.svg`: the smallest distance between any two vehicles over time, against σ_min
+//!   and the collision distance.
+
+pub mod log;
+pub mod separation;
+pub mod summary;
+pub mod top_view;
+
+use std::path::{Path, PathBuf};
+
+use config::Scenario;
+use thiserror::Error;
+use world::planner::MissionPlan;
+
+pub use log::{EventRow, FlightLog, Tick, parse_events, read_events};
+pub use separation::{SeparationCurve, closest_approach, separation_curve, separation_svg};
+pub use summary::summary_table;
+pub use top_view::top_view_svg;
+
+/// Name of the top-view picture in the output directory.
+pub const TOP_VIEW_FILE: &str = "top_view.svg";
+/// Name of the separation picture in the output directory.
+pub const SEPARATION_FILE: &str = "separation.svg";
+
+/// A failure to read a run's files or write its pictures.
+#[derive(Debug, Error)]
+pub enum ReportError {
+    /// A file could not be read, written or renamed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The operating system's reason.
+        source: std::io::Error,
+    },
+    /// A CSV line could not be understood.
+    #[error("{path}:{line}: {reason}")]
+    Csv {
+        /// The file.
+        path: PathBuf,
+        /// Line number, from 1 (the header).
+        line: usize,
+        /// What is wrong with it.
+        reason: String,
+    },
+}
+
+impl ReportError {
+    fn csv(path: &Path, line: usize, reason: String) -> ReportError {
+        ReportError::Csv {
+            path: path.to_path_buf(),
+            line,
+            reason,
+        }
+    }
+}
+
+/// The pictures [`render_report`] wrote.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ReportFiles {
+    /// `top_view.svg`.
+    pub top_view: PathBuf,
+    /// `separation.svg`.
+    pub separation: PathBuf,
+}
+
+/// Reads `flight.csv` and `events.csv` from `out_dir` and writes `top_view.svg` and
+/// `separation.svg` beside them.
+pub fn render_report(
+    out_dir: &Path,
+    scenario: &Scenario,
+    plan: &MissionPlan,
+) -> Result<ReportFiles, ReportError> {
+    let log = FlightLog::read(&out_dir.join("flight.csv"))?;
+    let events = read_events(&out_dir.join("events.csv"))?;
+    let map = config::Map::from_spec(&scenario.map);
+    let files = ReportFiles {
+        top_view: out_dir.join(TOP_VIEW_FILE),
+        separation: out_dir.join(SEPARATION_FILE),
+    };
+    write_atomic(
+        &files.top_view,
+        &top_view_svg(scenario, &map, plan, &log, &events),
+    )?;
+    let curve = separation_curve(&log, scenario);
+    write_atomic(&files.separation, &separation_svg(&curve, scenario, &events))?;
+    Ok(files)
+}
+
+/// Writes `text` to `path` through a temporary file and a rename, so a reader never sees
+/// half a picture.
+fn write_atomic(path: &Path, text: &str) -> Result<(), ReportError> {
+    let mut tmp = path.as_os_str().to_os_string();
+    tmp.push(".tmp");
+    let tmp = PathBuf::from(tmp);
+    std::fs::write(&tmp, text)
+        .and_then(|()| std::fs::rename(&tmp, path))
+        .map_err(|source| {
+            let _ = std::fs::remove_file(&tmp);
+            ReportError::Io {
+                path: path.to_path_buf(),
+                source,
+            }
+        })
+}

@@ -1,0 +1,163 @@
+//! A run's `summary.json` as a plain-text table for the terminal.
+
+use std::fmt::Write as _;
+
+use serde_json::Value;
+
+/// How a row of the table shows its keys' values.
+enum Format {
+    /// A count, printed as an integer.
+    Count,
+    /// A number with this many decimals and a unit.
+    Number(usize, &'static str),
+    /// Text or a flag, as it is.
+    Plain,
+}
+
+/// Rows of the table: label, JSON pointers of the values (joined by " / "), format.
+const ROWS: [(&str, &[&str], Format); 23] = [
+    ("scenario", &["/scenario"], Format::Plain),
+    ("seed", &["/seed"], Format::Count),
+    ("clock", &["/clock"], Format::Plain),
+    ("broadcast period", &["/broadcast_ms"], Format::Number(0, "ms")),
+    ("sensing range", &["/sensing_m"], Format::Number(1, "m")),
+    ("agents", &["/agents"], Format::Count),
+    ("arrived", &["/arrived"], Format::Count),
+    ("lost", &["/lost"], Format::Count),
+    ("cells covered", &["/cells_covered"], Format::Count),
+    ("vehicle collisions", &["/vehicle_collisions"], Format::Count),
+    ("building collisions", &["/building_collisions"], Format::Count),
+    ("conflicts (< σ_min)", &["/conflicts"], Format::Count),
+    ("min separation", &["/min_separation_m"], Format::Number(2, "m")),
+    (
+        "min building clearance",
+        &["/min_building_clearance_m"],
+        Format::Number(2, "m"),
+    ),
+    ("mission time", &["/mission_time_s"], Format::Number(2, "s")),
+    (
+        "tracking error mean / max",
+        &["/tracking_error_mean_m", "/tracking_error_max_m"],
+        Format::Number(2, "m"),
+    ),
+    (
+        "MPC solve p50 / p99 / max",
+        &["/mpc_solve_ms/p50", "/mpc_solve_ms/p99", "/mpc_solve_ms/max"],
+        Format::Number(2, "ms"),
+    ),
+    (
+        "messages sent / received",
+        &["/messages/sent", "/messages/received"],
+        Format::Count,
+    ),
+    (
+        "messages dropped / rejected",
+        &["/messages/dropped", "/messages/rejected"],
+        Format::Count,
+    ),
+    ("deadline misses", &["/deadline_misses"], Format::Count),
+    ("sim time", &["/sim_s"], Format::Number(2, "s")),
+    ("wall time", &["/wall_s"], Format::Number(2, "s")),
+    ("interrupted", &["/interrupted"], Format::Plain),
+];
+
+/// Placeholder for a missing or null figure.
+const MISSING: &str = "—";
+
+fn show(value: Option<&Value>, format: &Format) -> String {
+    match (value, format) {
+        (None | Some(Value::Null), _) => MISSING.to_string(),
+        (Some(Value::String(s)), _) => s.clone(),
+        (Some(Value::Bool(b)), _) => if *b { "yes" } else { "no" }.to_string(),
+        (Some(Value::Number(n)), Format::Count) => match n.as_u64() {
+            Some(u) => u.to_string(),
+            None => n.as_f64().map_or_else(|| n.to_string(), |f| format!("{f:.0}")),
+        },
+        (Some(Value::Number(n)), Format::Number(decimals, _)) => match n.as_f64() {
+            Some(f) => format!("{f:.decimals$}"),
+            None => n.to_string(),
+        },
+        (Some(v), _) => v.to_string(),
+    }
+}
+
+/// The summary as a two-column table, one figure per row; missing or null figures show as
+/// "—" and keys the table does not know are listed at the end, so nothing is hidden.
+pub fn summary_table(summary: &Value) -> String {
+    let mut rows: Vec<(String, String)> = Vec::with_capacity(ROWS.len() + 2);
+    for (label, pointers, format) in &ROWS {
+        let values: Vec<String> = pointers
+            .iter()
+            .map(|p| show(summary.pointer(p), format))
+            .collect();
+        let mut text = values.join(" / ");
+        if let Format::Number(_, unit) = format
+            && values.iter().any(|v| v != MISSING)
+        {
+            let _ = write!(text, " {unit}");
+        }
+        rows.push((label.to_string(), text));
+    }
+    let speed_up = match (
+        summary.pointer("/sim_s").and_then(Value::as_f64),
+        summary.pointer("/wall_s").and_then(Value::as_f64),
+    ) {
+        (Some(sim), Some(wall)) if wall > 0.0 => format!("{:.2}× real time", sim / wall),
+        _ => MISSING.to_string(),
+    };
+    rows.push(("sim / wall speed-up".into(), speed_up));
+    if let Some(object) = summary.as_object() {
+        // serde_json's map iterates in key order (or file order with `preserve_order`): stable.
+        for (key, value) in object {
+            let known = ROWS
+                .iter()
+                .any(|(_, pointers, _)| pointers.iter().any(|p| p[1..].split('/').next() == Some(key)));
+            if !known {
+                rows.push((key.clone(), show(Some(value), &Format::Plain)));
+            }
+        }
+    }
+    let width = rows.iter().map(|(l, _)| l.chars().count()).max().unwrap_or(0);
+    let mut out = String::from("Run summary\n");
+    for (label, value) in rows {
+        let pad = width - label.chars().count();
+        let _ = writeln!(out, "  {label}{}  {value}", " ".repeat(pad));
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The value column of the row labelled `label`.
+    fn value<'a>(table: &'a str, label: &str) -> &'a str {
+        let row = table
+            .lines()
+            .find(|l| l.trim_start().starts_with(label))
+            .unwrap_or_else(|| panic!("no row '{label}' in\n{table}"));
+        row.trim_start()[label.len()..].trim()
+    }
+
+    #[test]
+    fn missing_and_null_figures_show_a_dash_and_no_unit() {
+        let v: Value = serde_json::json!({"agents": 16, "min_separation_m": null});
+        let t = summary_table(&v);
+        assert_eq!(value(&t, "agents"), "16");
+        assert_eq!(value(&t, "min separation"), "—");
+        assert_eq!(value(&t, "MPC solve p50 / p99 / max"), "— / — / —");
+        assert_eq!(value(&t, "sim / wall speed-up"), "—");
+    }
+
+    #[test]
+    fn unknown_keys_are_listed_at_the_end() {
+        let v: Value = serde_json::json!({"agents": 2, "new_figure": 3.5});
+        let t = summary_table(&v);
+        assert!(
+            t.lines()
+                .last()
+                .is_some_and(|l| l.trim_start().starts_with("new_figure"))
+        );
+        assert_eq!(value(&t, "new_figure"), "3.5");
+    }
+}

@@ -1,0 +1,267 @@
+//! The swarm flown end to end as a user runs it: `swarm run` starting the world and one OS
+//! process per agent over real iceoryx2 services, with real files out.
+//!
+//! Every run gets its own run id (hence its own iceoryx2 prefix and root), so these tests run
+//! in parallel with each other and with anything else on the machine.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const FOUR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/scenarios/four_uavs.toml");
+const DEFAULT: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../config/scenarios/fort_benning.toml"
+);
+
+/// An output directory of this test, removed on drop.
+struct OutDir(PathBuf);
+
+impl OutDir {
+    fn new(tag: &str) -> OutDir {
+        let dir = std::env::temp_dir().join(format!("urban-swarm-e2e-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        OutDir(dir)
+    }
+}
+
+impl Drop for OutDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn swarm_run(scenario: &str, out: &Path, extra: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_swarm"))
+        .args(["run", "--quiet", "--scenario", scenario, "--out"])
+        .arg(out)
+        .args(extra)
+        .output()
+        .expect("start swarm run")
+}
+
+/// The run id and the (role, pid) list that `swarm run` prints first.
+fn started_processes(stdout: &str) -> (String, Vec<(String, u32)>) {
+    let line = stdout
+        .lines()
+        .find(|l| l.starts_with("run "))
+        .expect("the launcher prints its processes");
+    let (head, list) = line.split_once(" processes: ").expect("process list");
+    let run = head
+        .trim_start_matches("run ")
+        .split(':')
+        .next()
+        .expect("run id")
+        .to_string();
+    let processes = list
+        .split(", ")
+        .map(|entry| {
+            let (role, pid) = entry.rsplit_once(' ').expect("role pid");
+            (role.to_string(), pid.parse().expect("pid"))
+        })
+        .collect();
+    (run, processes)
+}
+
+fn summary(out: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(out.join("summary.json")).expect("summary.json"))
+        .expect("summary parses")
+}
+
+fn alive(pid: u32) -> bool {
+    // A reaped process has no /proc entry; a zombie would show state Z.
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .map(|s| s.split_whitespace().nth(2).is_none_or(|state| state != "Z"))
+        .unwrap_or(false)
+}
+
+struct Row {
+    time_s: f64,
+    id: u32,
+    p: [f64; 3],
+}
+
+fn flight_rows(out: &Path) -> Vec<Row> {
+    let text = std::fs::read_to_string(out.join("flight.csv")).expect("flight.csv");
+    text.lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            let num = |k: usize| f[k].parse::<f64>().expect("number");
+            Row {
+                time_s: num(0),
+                id: f[1].parse().expect("id"),
+                p: [num(2), num(3), num(4)],
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn four_uav_mission_flies_as_separate_processes_and_leaves_nothing_behind() {
+    let out = OutDir::new("four");
+    let result = swarm_run(FOUR, &out.0, &[]);
+    let stdout = String::from_utf8_lossy(&result.stdout);
+    assert_eq!(
+        result.status.code(),
+        Some(0),
+        "stdout: {stdout}\nstderr: {}",
+        String::from_utf8_lossy(&result.stderr)
+    );
+    let (run, processes) = started_processes(&stdout);
+    assert_eq!(processes.len(), 5, "a world and four agents: {processes:?}");
+    let mut pids: Vec<u32> = processes.iter().map(|p| p.1).collect();
+    pids.sort();
+    pids.dedup();
+    assert_eq!(pids.len(), 5, "five distinct OS processes");
+    assert!(!pids.contains(&std::process::id()));
+    assert!(pids.iter().all(|&p| !alive(p)), "every process ended");
+    assert!(
+        config::ipc::leftover_run_files(&run).is_empty(),
+        "shared memory of run {run} left behind"
+    );
+    assert!(
+        !std::env::temp_dir().join("urban-swarm").join(&run).exists(),
+        "iceoryx2 root of the run left behind"
+    );
+
+    let s = summary(&out.0);
+    assert_eq!(s["agents"], 4);
+    assert_eq!(s["arrived"], 4);
+    assert_eq!(s["vehicle_collisions"], 0);
+    assert_eq!(s["building_collisions"], 0);
+    assert_eq!(s["interrupted"], false);
+    for file in [
+        "flight.csv",
+        "events.csv",
+        "summary.json",
+        "top_view.svg",
+        "separation.svg",
+        "processes.csv",
+    ] {
+        assert!(out.0.join(file).is_file(), "{file} written");
+    }
+    assert!(
+        stdout.contains("arrived") && stdout.contains("min separation"),
+        "summary table printed: {stdout}"
+    );
+}
+
+#[test]
+fn two_lockstep_runs_with_the_same_seed_write_identical_flight_logs() {
+    let (a, b) = (OutDir::new("det-a"), OutDir::new("det-b"));
+    for out in [&a, &b] {
+        let r = swarm_run(FOUR, &out.0, &[]);
+        assert_eq!(r.status.code(), Some(0), "{}", String::from_utf8_lossy(&r.stderr));
+    }
+    let fa = std::fs::read(a.0.join("flight.csv")).expect("flight a");
+    let fb = std::fs::read(b.0.join("flight.csv")).expect("flight b");
+    assert!(fa.len() > 10_000, "a real log");
+    assert!(fa == fb, "flight.csv differs between two runs of the same seed");
+}
+
+/// Pairs of (receiver, sender) at one broadcast: within the sensing range or not.
+fn expected_deliveries(rows: &[Row], agents: usize, broadcast_every: usize, range_m: f64) -> (u64, u64) {
+    let mut by_time: BTreeMap<i64, Vec<&Row>> = BTreeMap::new();
+    for r in rows {
+        by_time
+            .entry((r.time_s * 1000.0).round() as i64)
+            .or_default()
+            .push(r);
+    }
+    let times: Vec<i64> = by_time.keys().copied().collect();
+    let (mut in_range, mut out_of_range) = (0, 0);
+    // A broadcast of tick k is heard at tick k + 1, so the last tick's never is.
+    for (k, t) in times.iter().enumerate().take(times.len().saturating_sub(1)) {
+        if !(k + 1).is_multiple_of(broadcast_every) {
+            continue;
+        }
+        let at = &by_time[t];
+        assert_eq!(at.len(), agents);
+        for a in at {
+            for b in at {
+                if a.id == b.id {
+                    continue;
+                }
+                let d = ((a.p[0] - b.p[0]).powi(2) + (a.p[1] - b.p[1]).powi(2) + (a.p[2] - b.p[2]).powi(2))
+                    .sqrt();
+                assert!(
+                    (d - range_m).abs() > 1e-3,
+                    "a pair exactly at the range boundary makes the count ambiguous"
+                );
+                if d <= range_m {
+                    in_range += 1;
+                } else {
+                    out_of_range += 1;
+                }
+            }
+        }
+    }
+    (in_range, out_of_range)
+}
+
+#[test]
+fn without_impairments_every_state_in_range_is_heard_and_none_beyond_it() {
+    let out = OutDir::new("filter");
+    let r = swarm_run(FOUR, &out.0, &[]);
+    assert_eq!(r.status.code(), Some(0), "{}", String::from_utf8_lossy(&r.stderr));
+    let s = summary(&out.0);
+    let rows = flight_rows(&out.0);
+    let (in_range, out_of_range) = expected_deliveries(&rows, 4, 2, 30.0);
+    assert!(
+        in_range > 1000 && out_of_range > 100,
+        "the run has pairs on both sides of the range"
+    );
+    let sent = s["messages"]["sent"].as_u64().expect("sent");
+    let received = s["messages"]["received"].as_u64().expect("received");
+    assert_eq!(
+        received, in_range,
+        "every broadcast from within 30 m is heard, and only those"
+    );
+    // Each vehicle broadcasts every second tick; the final tick's broadcast (if any) is unheard.
+    let ticks = rows.len() as u64 / 4;
+    assert_eq!(sent, 4 * (ticks / 2));
+}
+
+#[test]
+fn default_mission_flies_seventeen_processes_with_teams_split_by_altitude() {
+    let out = OutDir::new("default");
+    let r = swarm_run(DEFAULT, &out.0, &[]);
+    let stdout = String::from_utf8_lossy(&r.stdout);
+    assert_eq!(
+        r.status.code(),
+        Some(0),
+        "stdout: {stdout}\nstderr: {}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    let (_, processes) = started_processes(&stdout);
+    assert_eq!(processes.len(), 17, "a world and sixteen agents");
+    assert_eq!(processes.iter().filter(|p| p.0.starts_with("agent ")).count(), 16);
+    let s = summary(&out.0);
+    assert_eq!(s["arrived"], 16);
+    assert_eq!(s["vehicle_collisions"], 0);
+    assert_eq!(s["building_collisions"], 0);
+
+    // Inside the village (x, y in 0..200 m): A and C below the roofs, B above them.
+    let scenario = config::load_scenario(Path::new(DEFAULT)).expect("scenario");
+    let tallest = config::Map::from_spec(&scenario.map).tallest_roof_m();
+    let mut z_range: BTreeMap<String, (f64, f64)> = BTreeMap::new();
+    for row in flight_rows(&out.0) {
+        if !(0.0..=200.0).contains(&row.p[0]) || !(0.0..=200.0).contains(&row.p[1]) {
+            continue;
+        }
+        let (t, _) = scenario.team_of(row.id).expect("team");
+        let e = z_range
+            .entry(scenario.teams[t].name.clone())
+            .or_insert((f64::INFINITY, f64::NEG_INFINITY));
+        *e = (e.0.min(row.p[2]), e.1.max(row.p[2]));
+    }
+    assert!(
+        z_range["A"].1 < 8.0 && z_range["C"].1 < 8.0,
+        "A and C stay under the 8 m roof line: {z_range:?}"
+    );
+    assert!(
+        z_range["B"].0 > tallest,
+        "B stays over the {tallest} m church: {z_range:?}"
+    );
+}
