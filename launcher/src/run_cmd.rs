@@ -147,6 +147,12 @@ pub fn run(flags: &RunFlags) -> Result<u8, CliError> {
                 eprintln!("warning: pictures not written: {e}");
             }
             print!("{}", crate::report::summary_table(s));
+            if s["clock"] == "wall" {
+                println!(
+                    "  deadline misses per agent    {}",
+                    per_agent_deadline_misses(&out)
+                );
+            }
             println!("results in {}", out.display());
         }
         None => eprintln!("no summary was written ({})", summary_path.display()),
@@ -178,6 +184,24 @@ fn write_pictures(out: &Path, scenario: &config::Scenario) -> Result<(), String>
     crate::report::render_report(out, scenario, &plan)
         .map(|_| ())
         .map_err(|e| e.to_string())
+}
+
+/// `id:misses` for every agent, from `agents.csv`.
+fn per_agent_deadline_misses(out: &Path) -> String {
+    let text = std::fs::read_to_string(out.join("agents.csv")).unwrap_or_default();
+    let cells: Vec<String> = text
+        .lines()
+        .skip(1)
+        .filter_map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            Some(format!("{}:{}", f.first()?, f.last()?))
+        })
+        .collect();
+    if cells.is_empty() {
+        "-".into()
+    } else {
+        cells.join(" ")
+    }
 }
 
 fn spawn(mut cmd: Command, role: &str, stdout: Stdio) -> Result<Process, CliError> {

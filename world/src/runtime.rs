@@ -258,6 +258,7 @@ pub fn run_world(
         lost: referee_summary.lost,
         min_separation_m: referee_summary.min_separation_m,
     });
+    write_agent_table(&args.out_dir, s, &agents, &referee)?;
     recorder.finish(&summary)?;
     let success = !interrupted
         && referee_summary.all_arrived
@@ -493,6 +494,54 @@ fn collect_wall(
         everyone_lost: agents.iter().all(|a| a.lost),
         newly_lost,
     })
+}
+
+/// `agents.csv`: one row per vehicle with its arrival and its own counters.
+fn write_agent_table(
+    dir: &std::path::Path,
+    s: &Scenario,
+    agents: &[AgentStatus],
+    referee: &Referee,
+) -> Result<(), WorldError> {
+    let mut text = String::from(
+        "id,team,cell,arrival_s,lost,messages_sent,messages_received,messages_filtered,messages_dropped,messages_rejected,deadline_misses\n",
+    );
+    for (i, a) in agents.iter().enumerate() {
+        let id = i as u32;
+        let (team, cell) = s.team_of(id).map_or((String::new(), 0), |(t, k)| {
+            (s.teams[t].name.clone(), s.teams[t].cells[k])
+        });
+        let arrival = referee
+            .arrival_time_s(id)
+            .map_or(String::new(), |t| format!("{t:.2}"));
+        let r = a.last_report.unwrap_or(StepReport {
+            tick: 0,
+            solve_time_ns: 0,
+            id,
+            iterations: 0,
+            messages_sent: 0,
+            messages_received: 0,
+            messages_filtered: 0,
+            messages_rejected: 0,
+            deadline_misses: 0,
+            messages_dropped: 0,
+        });
+        text.push_str(&format!(
+            "{id},{team},{cell},{arrival},{},{},{},{},{},{},{}\n",
+            a.lost,
+            r.messages_sent,
+            r.messages_received,
+            r.messages_filtered,
+            r.messages_dropped,
+            r.messages_rejected,
+            r.deadline_misses
+        ));
+    }
+    let path = dir.join("agents.csv");
+    let tmp = dir.join("agents.csv.tmp");
+    std::fs::write(&tmp, text)
+        .and_then(|()| std::fs::rename(&tmp, &path))
+        .map_err(|source| WorldError::Recorder(RecorderError::Io { path, source }))
 }
 
 fn count_cells_covered(mission: &Mission, referee: &Referee) -> u32 {
