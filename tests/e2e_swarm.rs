@@ -160,8 +160,9 @@ fn two_lockstep_runs_with_the_same_seed_write_identical_flight_logs() {
     assert!(fa == fb, "flight.csv differs between two runs of the same seed");
 }
 
-/// Pairs of (receiver, sender) at one broadcast: within the sensing range or not.
-fn expected_deliveries(rows: &[Row], agents: usize, broadcast_every: usize, range_m: f64) -> (u64, u64) {
+/// Pairs of (receiver, sender) at one broadcast: within the sensing range, beyond it, and so
+/// close to it that flight.csv's rounding cannot tell.
+fn expected_deliveries(rows: &[Row], agents: usize, broadcast_every: usize, range_m: f64) -> (u64, u64, u64) {
     let mut by_time: BTreeMap<i64, Vec<&Row>> = BTreeMap::new();
     for r in rows {
         by_time
@@ -170,7 +171,7 @@ fn expected_deliveries(rows: &[Row], agents: usize, broadcast_every: usize, rang
             .push(r);
     }
     let times: Vec<i64> = by_time.keys().copied().collect();
-    let (mut in_range, mut out_of_range) = (0, 0);
+    let (mut in_range, mut out_of_range, mut ambiguous) = (0, 0, 0);
     // A broadcast of tick k is heard at tick k + 1, so the last tick's never is.
     for (k, t) in times.iter().enumerate().take(times.len().saturating_sub(1)) {
         if !(k + 1).is_multiple_of(broadcast_every) {
@@ -185,11 +186,9 @@ fn expected_deliveries(rows: &[Row], agents: usize, broadcast_every: usize, rang
                 }
                 let d = ((a.p[0] - b.p[0]).powi(2) + (a.p[1] - b.p[1]).powi(2) + (a.p[2] - b.p[2]).powi(2))
                     .sqrt();
-                assert!(
-                    (d - range_m).abs() > 1e-3,
-                    "a pair exactly at the range boundary makes the count ambiguous"
-                );
-                if d <= range_m {
+                if (d - range_m).abs() <= 1e-3 {
+                    ambiguous += 1;
+                } else if d <= range_m {
                     in_range += 1;
                 } else {
                     out_of_range += 1;
@@ -197,7 +196,7 @@ fn expected_deliveries(rows: &[Row], agents: usize, broadcast_every: usize, rang
             }
         }
     }
-    (in_range, out_of_range)
+    (in_range, out_of_range, ambiguous)
 }
 
 #[test]
@@ -207,16 +206,18 @@ fn without_impairments_every_state_in_range_is_heard_and_none_beyond_it() {
     assert_eq!(r.status.code(), Some(0), "{}", String::from_utf8_lossy(&r.stderr));
     let s = summary(&out.0);
     let rows = flight_rows(&out.0);
-    let (in_range, out_of_range) = expected_deliveries(&rows, 4, 2, 30.0);
+    let (in_range, out_of_range, ambiguous) = expected_deliveries(&rows, 4, 2, 30.0);
     assert!(
         in_range > 1000 && out_of_range > 100,
         "the run has pairs on both sides of the range"
     );
     let sent = s["messages"]["sent"].as_u64().expect("sent");
     let received = s["messages"]["received"].as_u64().expect("received");
-    assert_eq!(
-        received, in_range,
-        "every broadcast from within 30 m is heard, and only those"
+    assert!(ambiguous <= 4, "{ambiguous} pairs within 1 mm of the range");
+    assert!(
+        (in_range..=in_range + ambiguous).contains(&received),
+        "every broadcast from within 30 m is heard, and only those: received {received}, \
+         in range {in_range} (+{ambiguous} at the boundary)"
     );
     // Each vehicle broadcasts every second tick; the final tick's broadcast (if any) is unheard.
     let ticks = rows.len() as u64 / 4;

@@ -8,6 +8,7 @@ use std::time::{Duration, Instant};
 use config::scenario::ClockMode;
 use config::transport::{
     BlobSub, Listen, Notify, Pub, ServiceKind, Sub, Transport, TransportError, receive_latest_blob,
+    wait_for_event,
 };
 use config::wire::{
     Assignment, ClockCommand, ClockTick, StepReport, TelemetrySample, VehicleMode, VehicleState,
@@ -409,15 +410,18 @@ impl FlyingAgent {
     ) -> Result<AgentExit, AgentRunError> {
         let mut last_heard = Instant::now();
         let mut last_tick = 0u64;
+        let mut last_ready = Instant::now();
         loop {
             if stop.load(Ordering::Relaxed) {
                 return Ok(AgentExit::Interrupted);
             }
+            if last_tick == 0 && last_ready.elapsed() > Duration::from_millis(200) {
+                // Until the clock starts, say "ready" again: the world may have missed it.
+                last_ready = Instant::now();
+                self.report(ports, 0, None)?;
+            }
             // Woken by the world's clock event; the timeout bounds the wait for a dead world.
-            ports
-                .clock_event
-                .timed_wait(|_| {}, Duration::from_millis(50))
-                .map_err(|e| transport_error("clock event", e))?;
+            wait_for_event(&ports.clock_event, Duration::from_millis(50))?;
             while let Some(tick) = ports.clock.receive().map_err(|e| transport_error("clock", e))? {
                 last_heard = Instant::now();
                 if tick.command == ClockCommand::Stop as u32 {
@@ -451,14 +455,16 @@ impl FlyingAgent {
         // The world's first tick is the common start signal; from then on the agent paces
         // itself on the monotonic clock, as flight software would.
         let go = Instant::now();
+        let mut last_ready = Instant::now();
         loop {
             if stop.load(Ordering::Relaxed) {
                 return Ok(AgentExit::Interrupted);
             }
-            ports
-                .clock_event
-                .timed_wait(|_| {}, Duration::from_millis(50))
-                .map_err(|e| transport_error("clock event", e))?;
+            if last_ready.elapsed() > Duration::from_millis(200) {
+                last_ready = Instant::now();
+                self.report(ports, 0, None)?;
+            }
+            wait_for_event(&ports.clock_event, Duration::from_millis(50))?;
             if let Some(tick) = ports.clock.receive().map_err(|e| transport_error("clock", e))? {
                 if tick.command == ClockCommand::Stop as u32 {
                     return Ok(AgentExit::Stopped);

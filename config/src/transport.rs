@@ -9,6 +9,7 @@
 
 use std::fmt::Debug;
 
+use iceoryx2::node::NodeView;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -256,6 +257,81 @@ impl Transport {
             .listener_builder()
             .create()
             .map_err(|e| err(format!("{service} (listener)"), e))
+    }
+}
+
+/// The state of one agent's node as iceoryx2 sees it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct AgentNode {
+    /// Vehicle id, from the node name `agent-<id>`.
+    pub id: u32,
+    /// Process id of the agent.
+    pub pid: i32,
+    /// False when the process died without cleaning up (iceoryx2's dead-node detection).
+    pub alive: bool,
+}
+
+/// The node name of agent `id`.
+pub fn agent_node_name(id: u32) -> String {
+    format!("agent-{id}")
+}
+
+impl Transport {
+    /// Every agent node of the run, alive or dead; dead ones' stale resources are removed when
+    /// `clean_dead` is set (their shared memory and service registrations).
+    pub fn agent_nodes(&self, clean_dead: bool) -> Result<Vec<AgentNode>, TransportError> {
+        list_agent_nodes(self.node.config(), clean_dead)
+    }
+}
+
+/// [`Transport::agent_nodes`] for a run this process has not joined (`swarm kill`).
+pub fn list_agent_nodes(
+    config: &iceoryx2::config::Config,
+    clean_dead: bool,
+) -> Result<Vec<AgentNode>, TransportError> {
+    let mut nodes = Vec::new();
+    let mut dead_views = Vec::new();
+    Node::<ipc::Service>::list(config, |state| {
+        let (details, alive) = match &state {
+            NodeState::Alive(view) => (view.details().clone(), true),
+            NodeState::Dead(view) => (view.details().clone(), false),
+            NodeState::Inaccessible(_) | NodeState::Undefined(_) => (None, true),
+        };
+        if let Some(d) = details
+            && let Some(id) = d
+                .name()
+                .as_str()
+                .strip_prefix("agent-")
+                .and_then(|n| n.parse::<u32>().ok())
+        {
+            nodes.push(AgentNode {
+                id,
+                pid: d.process_id().value(),
+                alive,
+            });
+            if let NodeState::Dead(view) = state
+                && clean_dead
+            {
+                dead_views.push(view);
+            }
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| err("node list", e))?;
+    for view in dead_views {
+        // Another process may be cleaning the same node; that is fine.
+        let _ = view.try_remove_stale_resources();
+    }
+    nodes.sort_by_key(|n| (n.id, n.alive));
+    Ok(nodes)
+}
+
+/// Blocks on `listener` until an event or `timeout`; a signal arriving meanwhile (Ctrl-C, the
+/// launcher's death) just ends the wait, so the caller can look at its stop flag.
+pub fn wait_for_event(listener: &Listen, timeout: std::time::Duration) -> Result<(), TransportError> {
+    match listener.timed_wait(|_| {}, timeout) {
+        Ok(_) | Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => Ok(()),
+        Err(e) => Err(err("event wait", e)),
     }
 }
 

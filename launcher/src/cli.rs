@@ -29,6 +29,16 @@ struct Cli {
 enum Command {
     /// Fly the mission: world and agents as separate processes; writes the run's results.
     Run(crate::run_cmd::RunFlags),
+    /// Kill one agent of a live run (SIGKILL), as `--kill` does on a schedule.
+    Kill {
+        /// Vehicle id.
+        id: u32,
+        /// The run, when more than one is live.
+        #[arg(long)]
+        run: Option<String>,
+    },
+    /// Remove the shared memory of earlier runs that did not end cleanly.
+    Clean,
     /// The world process (started by `swarm run`).
     World(crate::process_cmds::WorldFlags),
     /// One agent process (started by `swarm run`).
@@ -128,9 +138,21 @@ fn run(cli: Cli) -> Result<(), CliError> {
             force: false,
             speed: None,
             quiet: false,
+            kill: Vec::new(),
+            kill_random: None,
             overrides: Default::default(),
         }),
         Some(Command::Run(flags)) => fly(&flags),
+        Some(Command::Kill { id, run }) => {
+            let said = crate::faults::kill_agent(id, run.as_deref()).map_err(CliError::bad_input)?;
+            println!("{said}");
+            Ok(())
+        }
+        Some(Command::Clean) => {
+            let (runs, files) = crate::faults::clean_stale_runs();
+            println!("removed {files} shared-memory files of {runs} runs that did not end cleanly");
+            Ok(())
+        }
         Some(Command::World(flags)) => crate::process_cmds::world(&flags),
         Some(Command::Agent(flags)) => crate::process_cmds::agent(&flags),
         Some(Command::Plan { file, out }) => crate::plan_cmd::run(&file, &load(&file)?, &out),

@@ -3,6 +3,7 @@
 
 pub mod chart;
 pub mod cli;
+pub mod faults;
 pub mod map_plot;
 pub mod overrides;
 pub mod plan_cmd;

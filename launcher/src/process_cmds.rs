@@ -1,6 +1,7 @@
 //! `swarm world` and `swarm agent`: the two kinds of process `swarm run` starts. A user rarely
 //! starts them by hand, but can (to attach a debugger to one agent, say).
 
+use std::io::Write as _;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -8,7 +9,7 @@ use std::time::Duration;
 
 use agent::runtime::{AgentArgs, AgentExit, run_agent};
 use clap::Args;
-use world::runtime::{WorldArgs, WorldError, run_world};
+use world::runtime::{KillOrder, WorldArgs, WorldError, run_world};
 
 use crate::cli::{CliError, EXIT_BAD_INPUT, EXIT_MISSION_FAILED};
 use crate::overrides::{Overrides, effective_scenario};
@@ -31,6 +32,9 @@ pub struct WorldFlags {
     /// Lockstep pacing: at most X simulated seconds per wall second.
     #[arg(long, value_name = "X")]
     pub speed: Option<f64>,
+    /// Scheduled kills, ID@T (T in simulated seconds), comma-separated.
+    #[arg(long, value_delimiter = ',', value_parser = crate::faults::parse_kill)]
+    pub kill: Vec<crate::faults::Kill>,
     /// Scenario overrides.
     #[command(flatten)]
     pub overrides: Overrides,
@@ -79,6 +83,8 @@ pub fn world(flags: &WorldFlags) -> Result<(), CliError> {
         });
     }
     let stop = stop_flag()?;
+    // Safety: getppid has no preconditions.
+    let parent = unsafe { libc::getppid() };
     let args = WorldArgs {
         scenario,
         run: flags.run.clone(),
@@ -87,13 +93,37 @@ pub fn world(flags: &WorldFlags) -> Result<(), CliError> {
         speed: flags.speed,
         join_timeout: Duration::from_secs(60),
         silence_timeout: Duration::from_secs(2),
+        kills: flags
+            .kill
+            .iter()
+            .map(|k| KillOrder {
+                id: k.id,
+                at_s: k.at_s,
+            })
+            .collect(),
     };
-    let outcome = run_world(&args, &stop, |p| {
-        println!(
-            "progress {:.3} {:.3} {} {} {:.4}",
-            p.time_s, p.time_limit_s, p.arrived, p.lost, p.min_separation_m
-        );
-    })
+    let outcome = run_world(
+        &args,
+        &stop,
+        |p| {
+            // The launcher reads these; if it is gone the run goes on and ends cleanly.
+            let _ = writeln!(
+                std::io::stdout(),
+                "progress {:.3} {:.3} {} {} {:.4}",
+                p.time_s,
+                p.time_limit_s,
+                p.arrived,
+                p.lost,
+                p.min_separation_m
+            );
+        },
+        |line| {
+            // The launcher acts on these lines at once: flush so it sees them before we wait.
+            let mut out = std::io::stdout();
+            let _ = writeln!(out, "{line}");
+            let _ = out.flush();
+        },
+    )
     .map_err(|e| {
         let code = if matches!(e, WorldError::Plan(_)) {
             EXIT_BAD_INPUT
@@ -104,7 +134,13 @@ pub fn world(flags: &WorldFlags) -> Result<(), CliError> {
             message: format!("world: {e}"),
             code,
         }
-    })?;
+    });
+    // Safety: getppid has no preconditions.
+    if unsafe { libc::getppid() } != parent {
+        // The launcher is gone, so nobody else will clean the run's shared memory.
+        clean_up_orphaned_run(&flags.run, &flags.root);
+    }
+    let outcome = outcome?;
     if outcome.success {
         Ok(())
     } else {
@@ -112,6 +148,24 @@ pub fn world(flags: &WorldFlags) -> Result<(), CliError> {
             message: String::new(),
             code: EXIT_MISSION_FAILED,
         })
+    }
+}
+
+/// Waits (at most 3 s) for the run's agents to exit, then removes its shared memory.
+fn clean_up_orphaned_run(run: &str, root: &str) {
+    let deadline = std::time::Instant::now() + Duration::from_secs(3);
+    if let Ok(config) = config::ipc::run_config(run, root, config::ipc::RunLimits::for_agents(1)) {
+        while std::time::Instant::now() < deadline {
+            let nodes = config::transport::list_agent_nodes(&config, true).unwrap_or_default();
+            if nodes.iter().all(|n| !n.alive) {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+    match config::ipc::remove_run_files(run, root) {
+        Ok(n) => tracing::info!("launcher gone: removed {n} shared-memory files of run {run}"),
+        Err(e) => tracing::warn!("launcher gone: could not clean run {run}: {e}"),
     }
 }
 

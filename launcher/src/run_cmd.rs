@@ -34,6 +34,12 @@ pub struct RunFlags {
     /// No progress bar (also off when stderr is not a terminal).
     #[arg(long)]
     pub quiet: bool,
+    /// Kill agents (SIGKILL) at simulated times: ID@T[,ID@T...].
+    #[arg(long, value_delimiter = ',', value_parser = crate::faults::parse_kill)]
+    pub kill: Vec<crate::faults::Kill>,
+    /// Kill K distinct agents at seeded random times in the first 10–40 % of the time limit.
+    #[arg(long, value_name = "K", conflicts_with = "kill")]
+    pub kill_random: Option<u32>,
     /// Scenario overrides.
     #[command(flatten)]
     pub overrides: Overrides,
@@ -58,6 +64,18 @@ pub fn run(flags: &RunFlags) -> Result<u8, CliError> {
     {
         return Err(bad(format!("--speed {x}: must be a number greater than zero")));
     }
+    let kills = match flags.kill_random {
+        Some(k) => crate::faults::random_kills(
+            k,
+            scenario.vehicles.count,
+            scenario.mission.time_limit_s,
+            scenario.seed,
+        )
+        .map_err(bad)?,
+        None => flags.kill.clone(),
+    };
+    crate::faults::check_kills(&kills, scenario.vehicles.count, scenario.mission.time_limit_s)
+        .map_err(bad)?;
     let out = flags
         .out
         .clone()
@@ -77,6 +95,16 @@ pub fn run(flags: &RunFlags) -> Result<u8, CliError> {
     })?;
     let n = scenario.vehicles.count;
 
+    let (stale_runs, stale_files) = crate::faults::clean_stale_runs();
+    if stale_runs > 0 {
+        println!(
+            "cleaned {stale_files} stale shared-memory files of {stale_runs} earlier runs that did not end cleanly"
+        );
+    }
+    if !kills.is_empty() {
+        let list: Vec<String> = kills.iter().map(ToString::to_string).collect();
+        println!("kill schedule: {}", list.join(", "));
+    }
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
     ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed)).map_err(|e| CliError {
@@ -94,6 +122,10 @@ pub fn run(flags: &RunFlags) -> Result<u8, CliError> {
         .args(flags.overrides.to_args());
     if let Some(x) = flags.speed {
         world_cmd.args(["--speed", &x.to_string()]);
+    }
+    if !kills.is_empty() {
+        let list: Vec<String> = kills.iter().map(ToString::to_string).collect();
+        world_cmd.args(["--kill", &list.join(",")]);
     }
     let mut processes = Vec::with_capacity(n as usize + 1);
     let world = spawn(world_cmd, "world", Stdio::piped())?;
@@ -155,7 +187,18 @@ pub fn run(flags: &RunFlags) -> Result<u8, CliError> {
             }
             println!("results in {}", out.display());
         }
-        None => eprintln!("no summary was written ({})", summary_path.display()),
+        None => {
+            eprintln!(
+                "no summary was written ({}); the flight log up to the failure is in {}",
+                summary_path.display(),
+                out.display()
+            );
+            if out.join("flight.csv").exists()
+                && let Err(e) = write_pictures(&out, &scenario)
+            {
+                eprintln!("warning: pictures not written: {e}");
+            }
+        }
     }
     if interrupted {
         return Err(CliError {
@@ -170,10 +213,13 @@ pub fn run(flags: &RunFlags) -> Result<u8, CliError> {
             message: String::new(),
             code: EXIT_BAD_INPUT,
         }),
-        other => Err(CliError {
-            message: format!("the world process failed ({other:?}); see the messages above"),
-            code: 1,
-        }),
+        _ => {
+            let how = world_status.map_or("did not stop when asked".to_string(), |s| s.to_string());
+            Err(CliError {
+                message: format!("the world process failed ({how}); see the messages above"),
+                code: 1,
+            })
+        }
     }
 }
 
@@ -265,13 +311,13 @@ fn supervise(processes: &mut [Process], stop: &AtomicBool, progress: &ProgressRe
     let mut asked_to_stop: Option<Instant> = None;
     loop {
         while let Ok(line) = progress.lines.try_recv() {
-            show_progress(&progress.bar, &line);
+            act_on(processes, &progress.bar, &line);
         }
         let world = &mut processes[0];
         if let Ok(Some(status)) = world.child.try_wait() {
             world.status = Some(status);
             while let Ok(line) = progress.lines.recv_timeout(Duration::from_millis(100)) {
-                show_progress(&progress.bar, &line);
+                act_on(processes, &progress.bar, &line);
             }
             return Some(status);
         }
@@ -285,6 +331,29 @@ fn supervise(processes: &mut [Process], stop: &AtomicBool, progress: &ProgressRe
         }
         std::thread::sleep(Duration::from_millis(50));
     }
+}
+
+/// A line from the world: progress, or a request for the launcher (which owns the processes).
+fn act_on(processes: &mut [Process], bar: &ProgressBar, line: &str) {
+    if let Some(id) = line
+        .strip_prefix("kill ")
+        .and_then(|i| i.trim().parse::<usize>().ok())
+    {
+        match processes.get(id + 1) {
+            Some(p) => {
+                signal(p, libc::SIGKILL);
+                let said = format!("killed {} (pid {})", p.role, p.child.id());
+                if bar.is_hidden() {
+                    println!("{said}")
+                } else {
+                    bar.println(said)
+                }
+            }
+            None => bar.println(format!("the world asked to kill unknown agent {id}")),
+        }
+        return;
+    }
+    show_progress(bar, line);
 }
 
 fn show_progress(bar: &ProgressBar, line: &str) {
@@ -379,8 +448,23 @@ fn prepare_out_dir(out: &Path, force: bool) -> Result<(), CliError> {
             ))
         })?;
     let _ = std::fs::remove_file(probe);
+    // With --force, the old run's results go first, so nothing of it is mistaken for this run's.
+    for file in RESULT_FILES {
+        let _ = std::fs::remove_file(out.join(file));
+    }
     Ok(())
 }
+
+/// Every file a run writes into its output directory.
+const RESULT_FILES: [&str; 7] = [
+    "summary.json",
+    "flight.csv",
+    "events.csv",
+    "agents.csv",
+    "processes.csv",
+    "top_view.svg",
+    "separation.svg",
+];
 
 /// `YYYYMMDD-HHMMSS` in UTC, for the default output directory.
 fn utc_timestamp() -> String {

@@ -152,6 +152,12 @@ impl Referee {
         }
     }
 
+    /// Records an event the referee did not judge itself (a kill, a reassignment), so every
+    /// event reaches `events.csv` in time order.
+    pub fn note(&mut self, time_s: f64, kind: EventKind, vehicle: u32, other: Option<u32>, detail: &str) {
+        self.push(time_s, kind, vehicle, other, None, detail);
+    }
+
     /// Declares vehicle `id` lost at `time_s`: it is judged no more and need not arrive.
     pub fn mark_lost(&mut self, id: u32, time_s: f64, detail: &str) {
         let i = id as usize;
@@ -327,7 +333,13 @@ impl Referee {
         let samples: u64 = self.track_samples.iter().sum();
         RefereeSummary {
             agents: n as u32,
-            arrived: self.arrival_s.iter().filter(|a| a.is_some()).count() as u32,
+            // Vehicles lost after arriving no longer hold their cell: only survivors count.
+            arrived: self
+                .arrival_s
+                .iter()
+                .zip(&self.lost)
+                .filter(|(a, lost)| a.is_some() && !**lost)
+                .count() as u32,
             lost: self.lost.iter().filter(|&&l| l).count() as u32,
             vehicle_collisions: self.vehicle_collisions,
             building_collisions: self.building_collisions,

@@ -7,14 +7,15 @@ use std::time::{Duration, Instant};
 
 use config::scenario::ClockMode;
 use config::transport::{
-    BlobPub, Listen, Notify, Pub, ServiceKind, Sub, Transport, TransportError, send_blob,
+    BlobPub, Listen, Notify, Pub, ServiceKind, Sub, Transport, TransportError, send_blob, wait_for_event,
 };
 use config::wire::{Assignment, ClockCommand, ClockTick, StepReport, TelemetrySample};
 use config::{Map, Scenario};
 use iceoryx2::port::update_connections::UpdateConnections;
 
-use crate::mission::Mission;
-use crate::planner::{MissionPlan, PlanError, plan_scenario};
+use crate::events::EventKind;
+use crate::mission::{Mission, SurvivorState};
+use crate::planner::{MissionPlan, PlanError, Planner, PlannerSettings, plan_scenario};
 use crate::recorder::{FlightRecorder, MessageCounts, RecorderError, RunSummary, SolveTimes};
 use crate::referee::{Referee, RefereeSettings};
 
@@ -35,6 +36,8 @@ pub struct WorldArgs {
     pub join_timeout: Duration,
     /// How long a live agent may stay silent before it is declared lost.
     pub silence_timeout: Duration,
+    /// Scheduled kills.
+    pub kills: Vec<KillOrder>,
 }
 
 /// What the world reports while it runs, for a progress display.
@@ -148,11 +151,38 @@ struct AgentStatus {
     last_heard: Option<Instant>,
 }
 
-/// Runs the mission to its end; `progress` is called about twice a second of wall time.
+/// A scheduled kill: SIGKILL to agent `id`'s process at simulated time `at_s`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KillOrder {
+    /// Vehicle id.
+    pub id: u32,
+    /// Simulated time of the kill (s).
+    pub at_s: f64,
+}
+
+/// The world in flight: everything one tick reads and writes.
+struct World<'a> {
+    args: &'a WorldArgs,
+    transport: Transport,
+    ports: Ports,
+    mission: Mission,
+    planner: Planner<'a>,
+    recorder: FlightRecorder,
+    referee: Referee,
+    agents: Vec<AgentStatus>,
+    /// The latest ground truth of each vehicle (for replanning survivors from where they are).
+    last_sample: Vec<Option<TelemetrySample>>,
+    samples: Vec<Option<TelemetrySample>>,
+    solve_ms: Vec<f64>,
+}
+
+/// Runs the mission to its end; `progress` is called about twice a second of wall time, and
+/// `request` with lines for the launcher (`kill <id>`), which owns the processes.
 pub fn run_world(
     args: &WorldArgs,
     stop: &AtomicBool,
     mut progress: impl FnMut(&Progress),
+    mut request: impl FnMut(&str),
 ) -> Result<WorldOutcome, WorldError> {
     let wall_start = Instant::now();
     let s = &args.scenario;
@@ -161,16 +191,26 @@ pub fn run_world(
     let plan = plan_scenario(s, &map)?;
     let transport = Transport::join(&args.run, &args.root, n, "world")?;
     let ports = open_ports(&transport, s, &plan)?;
-    let mission = Mission::new(s);
-    let mut recorder = FlightRecorder::create(&args.out_dir)?;
-    let mut referee = Referee::new(s, &map, RefereeSettings::default());
-    let mut agents = vec![AgentStatus::default(); n];
-    let mut solve_ms: Vec<f64> = Vec::with_capacity(n * 2048);
+    let mut world = World {
+        args,
+        transport,
+        ports,
+        mission: Mission::new(s),
+        planner: Planner::new(s, &map, PlannerSettings::default()),
+        recorder: FlightRecorder::create(&args.out_dir)?,
+        referee: Referee::new(s, &map, RefereeSettings::default()),
+        agents: vec![AgentStatus::default(); n],
+        last_sample: vec![None; n],
+        samples: vec![None; n],
+        solve_ms: Vec::with_capacity(n * 2048),
+    };
+    wait_for_agents(args, &world.ports, &mut world.agents, stop)?;
 
-    wait_for_agents(args, &ports, &mut agents, stop)?;
     let tick_s = s.clock.tick_ms as f64 / 1000.0;
     let max_ticks = (s.mission.time_limit_s / tick_s).ceil() as u64;
-    let mut samples: Vec<Option<TelemetrySample>> = vec![None; n];
+    let mut kills = args.kills.clone();
+    kills.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
+    let mut next_kill = 0;
     let mut tick_samples: Vec<TelemetrySample> = Vec::with_capacity(n);
     let mut last_progress = Instant::now();
     let mut interrupted = false;
@@ -183,45 +223,41 @@ pub fn run_world(
             break;
         }
         let time_s = tick as f64 * tick_s;
+        let start_s = time_s - tick_s;
+        // Kills due before this tick's step happen now, and the tick waits until the loss is
+        // detected, so a lockstep run with kills stays deterministic.
+        while next_kill < kills.len() && kills[next_kill].at_s <= start_s + 1e-9 {
+            let order = kills[next_kill];
+            next_kill += 1;
+            world.kill(order.id, start_s, &mut request)?;
+        }
         if let Some(speed) = args.speed {
-            let due = run_start + Duration::from_secs_f64((time_s - tick_s) / speed);
+            let due = run_start + Duration::from_secs_f64(start_s / speed);
             if let Some(wait) = due.checked_duration_since(Instant::now()) {
                 std::thread::sleep(wait);
             }
         }
-        ports.tick(tick, time_s, ClockCommand::Step)?;
-        let wait = match s.clock.mode {
-            ClockMode::Lockstep => {
-                collect_lockstep(args, &ports, tick, &mut agents, &mut samples, &mut solve_ms, stop)?
-            }
-            ClockMode::Wall => collect_wall(
-                args,
-                &ports,
-                tick,
-                time_s,
-                &run_start,
-                &mut agents,
-                &mut samples,
-                &mut solve_ms,
-                stop,
-            )?,
-        };
-        for (id, lost_now) in wait.newly_lost.iter().enumerate() {
-            if *lost_now {
-                referee.mark_lost(id as u32, time_s, "silent past the timeout");
-            }
+        world.ports.tick(tick, time_s, ClockCommand::Step)?;
+        match s.clock.mode {
+            ClockMode::Lockstep => world.collect_lockstep(tick, start_s, stop)?,
+            ClockMode::Wall => world.collect_wall(tick, start_s, time_s, &run_start, stop)?,
         }
         tick_samples.clear();
-        tick_samples.extend(samples.iter_mut().filter_map(Option::take));
-        referee.observe_tick(&tick_samples);
-        for sample in &tick_samples {
-            recorder.record_sample(sample)?;
+        for (slot, last) in world.samples.iter_mut().zip(world.last_sample.iter_mut()) {
+            if let Some(sample) = slot.take() {
+                *last = Some(sample);
+                tick_samples.push(sample);
+            }
         }
-        for event in referee.new_events() {
-            recorder.record_event(event)?;
+        world.referee.observe_tick(&tick_samples);
+        for sample in &tick_samples {
+            world.recorder.record_sample(sample)?;
+        }
+        for event in world.referee.new_events() {
+            world.recorder.record_event(event)?;
         }
         sim_s = time_s;
-        let summary = referee.summary();
+        let summary = world.referee.summary();
         if last_progress.elapsed() > Duration::from_millis(500) {
             last_progress = Instant::now();
             progress(&Progress {
@@ -232,39 +268,256 @@ pub fn run_world(
                 min_separation_m: summary.min_separation_m,
             });
         }
-        if summary.all_arrived || wait.everyone_lost {
+        if summary.all_arrived || world.agents.iter().all(|a| a.lost) {
             break;
         }
     }
-    ports.tick(u64::MAX, sim_s, ClockCommand::Stop)?;
+    world.ports.tick(u64::MAX, sim_s, ClockCommand::Stop)?;
+    world.finish(wall_start, sim_s, interrupted, &mut progress)
+}
 
-    let referee_summary = referee.summary();
-    let cells_covered = count_cells_covered(&mission, &referee);
-    let mut summary = RunSummary::new(s, &referee_summary, cells_covered);
-    summary.mpc_solve_ms = percentiles(&mut solve_ms);
-    summary.messages = message_counts(&agents);
-    summary.deadline_misses = agents
-        .iter()
-        .filter_map(|a| a.last_report)
-        .map(|r| r.deadline_misses as u64)
-        .sum();
-    summary.sim_s = sim_s;
-    summary.wall_s = wall_start.elapsed().as_secs_f64();
-    summary.interrupted = interrupted;
-    progress(&Progress {
-        time_s: sim_s,
-        time_limit_s: s.mission.time_limit_s,
-        arrived: referee_summary.arrived,
-        lost: referee_summary.lost,
-        min_separation_m: referee_summary.min_separation_m,
-    });
-    write_agent_table(&args.out_dir, s, &agents, &referee)?;
-    recorder.finish(&summary)?;
-    let success = !interrupted
-        && referee_summary.all_arrived
-        && referee_summary.vehicle_collisions == 0
-        && referee_summary.building_collisions == 0;
-    Ok(WorldOutcome { summary, success })
+impl World<'_> {
+    /// Asks the launcher to kill agent `id` and waits until iceoryx2 sees its node dead.
+    fn kill(&mut self, id: u32, time_s: f64, request: &mut impl FnMut(&str)) -> Result<(), WorldError> {
+        if self.agents.get(id as usize).is_none_or(|a| a.lost) {
+            return Ok(());
+        }
+        self.referee
+            .note(time_s, EventKind::Kill, id, None, "scheduled kill (SIGKILL)");
+        let asked = Instant::now();
+        request(&format!("kill {id}"));
+        let deadline = asked + self.args.silence_timeout;
+        loop {
+            let dead = self
+                .transport
+                .agent_nodes(true)?
+                .iter()
+                .any(|n| n.id == id && !n.alive);
+            if dead || Instant::now() > deadline {
+                let how = if dead {
+                    "dead node detected"
+                } else {
+                    "silent past the timeout"
+                };
+                let detail = format!(
+                    "{how} {:.0} ms (wall) after the kill; sim delay 0.00 s",
+                    asked.elapsed().as_secs_f64() * 1e3
+                );
+                return self.lose(id, time_s, &detail);
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+
+    /// Declares `id` lost: the referee stops judging it, and its cell goes to a survivor of its
+    /// team by cell priority, with a fresh plan from where that survivor is.
+    fn lose(&mut self, id: u32, time_s: f64, detail: &str) -> Result<(), WorldError> {
+        let Some(agent) = self.agents.get_mut(id as usize) else {
+            return Ok(());
+        };
+        if agent.lost {
+            return Ok(());
+        }
+        agent.lost = true;
+        tracing::warn!(vehicle = id, "lost: {detail}");
+        self.referee.mark_lost(id, time_s, detail);
+        let survivors: Vec<SurvivorState> = self
+            .last_sample
+            .iter()
+            .zip(&self.agents)
+            .filter_map(|(s, a)| s.filter(|_| !a.lost))
+            .map(|s| SurvivorState {
+                id: s.id,
+                position_m: s.position_m,
+                velocity_mps: s.velocity_mps,
+            })
+            .collect();
+        match self
+            .mission
+            .on_vehicle_lost(&mut self.planner, id, &survivors, time_s)
+        {
+            Ok(Some(r)) => {
+                let bytes = erased::Json::to_json(&r.plan.reference)
+                    .map_err(|reason| WorldError::Encode { what: "plan", reason })?;
+                if let Some(publisher) = self.ports.plans.get(r.vehicle as usize) {
+                    send_blob(publisher, &bytes)?;
+                }
+                let a = &r.assignment;
+                let team = a.team as u32;
+                self.ports
+                    .assignments
+                    .send_copy(Assignment {
+                        version: a.version,
+                        target_m: a.target_m,
+                        id: r.vehicle,
+                        cell: a.cell,
+                        team,
+                        reserved: 0,
+                    })
+                    .map_err(|e| transport_error("assignment send", e))?;
+                self.referee.set_target(r.vehicle, a.target_m);
+                let note = format!(
+                    "takes over cell {} of lost vehicle {id}; leaves cell {}",
+                    r.to_cell, r.from_cell
+                );
+                self.referee
+                    .note(time_s, EventKind::Reassignment, r.vehicle, Some(id), &note);
+            }
+            Ok(None) => {}
+            Err(e) => {
+                tracing::warn!(vehicle = id, "no survivor could be replanned to its cell: {e}");
+                self.referee.note(
+                    time_s,
+                    EventKind::Reassignment,
+                    id,
+                    None,
+                    &format!("not reallocated: {e}"),
+                );
+            }
+        }
+        Ok(())
+    }
+
+    /// Declares lost every agent whose node iceoryx2 sees dead, or that is silent past the
+    /// timeout.
+    fn check_liveness(&mut self, time_s: f64) -> Result<(), WorldError> {
+        let dead: Vec<u32> = self
+            .transport
+            .agent_nodes(true)?
+            .iter()
+            .filter(|n| !n.alive)
+            .map(|n| n.id)
+            .collect();
+        let timeout = self.args.silence_timeout;
+        for (i, a) in self.agents.clone().iter().enumerate() {
+            if a.lost {
+                continue;
+            }
+            let silent_ms = a.last_heard.map_or(0.0, |t| t.elapsed().as_secs_f64() * 1e3);
+            if dead.contains(&(i as u32)) {
+                self.lose(
+                    i as u32,
+                    time_s,
+                    &format!("dead node detected {silent_ms:.0} ms (wall) after its last report"),
+                )?;
+            } else if a.last_heard.is_some_and(|t| t.elapsed() > timeout) {
+                self.lose(
+                    i as u32,
+                    time_s,
+                    &format!("silent for {silent_ms:.0} ms (wall), past the timeout"),
+                )?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Waits until every live agent reported `tick`; dead or silent agents are lost.
+    fn collect_lockstep(&mut self, tick: u64, start_s: f64, stop: &AtomicBool) -> Result<(), WorldError> {
+        let waiting_since = Instant::now();
+        let mut last_check = Instant::now();
+        loop {
+            while let Some(r) = self
+                .ports
+                .reports
+                .receive()
+                .map_err(|e| transport_error("step reports", e))?
+            {
+                take_report(&r, &mut self.agents, &mut self.solve_ms);
+            }
+            let done = self
+                .agents
+                .iter()
+                .all(|a| a.lost || a.last_report.is_some_and(|r| r.tick >= tick));
+            if done || stop.load(Ordering::Relaxed) {
+                break;
+            }
+            // A healthy tick takes well under a millisecond; only a slow one pays for a look at
+            // the node list.
+            if waiting_since.elapsed() > Duration::from_millis(20)
+                && last_check.elapsed() > Duration::from_millis(20)
+            {
+                last_check = Instant::now();
+                self.check_liveness(start_s)?;
+            }
+            wait_for_event(&self.ports.report_event, Duration::from_millis(10))?;
+        }
+        // Each agent publishes its telemetry before its report, so all of this tick's is here.
+        take_telemetry(&self.ports, tick, &mut self.samples)?;
+        Ok(())
+    }
+
+    /// Wall mode: the world keeps its own pace and takes whatever telemetry has arrived.
+    fn collect_wall(
+        &mut self,
+        tick: u64,
+        start_s: f64,
+        time_s: f64,
+        run_start: &Instant,
+        stop: &AtomicBool,
+    ) -> Result<(), WorldError> {
+        let due = *run_start + Duration::from_secs_f64(time_s);
+        while Instant::now() < due && !stop.load(Ordering::Relaxed) {
+            wait_for_event(
+                &self.ports.report_event,
+                due.saturating_duration_since(Instant::now())
+                    .min(Duration::from_millis(5)),
+            )?;
+            while let Some(r) = self
+                .ports
+                .reports
+                .receive()
+                .map_err(|e| transport_error("step reports", e))?
+            {
+                take_report(&r, &mut self.agents, &mut self.solve_ms);
+            }
+        }
+        take_telemetry(&self.ports, tick, &mut self.samples)?;
+        if tick.is_multiple_of(5) {
+            self.check_liveness(start_s)?;
+        }
+        Ok(())
+    }
+
+    fn finish(
+        mut self,
+        wall_start: Instant,
+        sim_s: f64,
+        interrupted: bool,
+        progress: &mut impl FnMut(&Progress),
+    ) -> Result<WorldOutcome, WorldError> {
+        let s = &self.args.scenario;
+        let referee_summary = self.referee.summary();
+        let cells_covered = count_cells_covered(&self.mission, &self.referee);
+        let mut summary = RunSummary::new(s, &referee_summary, cells_covered);
+        summary.mpc_solve_ms = percentiles(&mut self.solve_ms);
+        summary.messages = message_counts(&self.agents);
+        summary.deadline_misses = self
+            .agents
+            .iter()
+            .filter_map(|a| a.last_report)
+            .map(|r| r.deadline_misses as u64)
+            .sum();
+        summary.sim_s = sim_s;
+        summary.wall_s = wall_start.elapsed().as_secs_f64();
+        summary.interrupted = interrupted;
+        progress(&Progress {
+            time_s: sim_s,
+            time_limit_s: s.mission.time_limit_s,
+            arrived: referee_summary.arrived,
+            lost: referee_summary.lost,
+            min_separation_m: referee_summary.min_separation_m,
+        });
+        for event in self.referee.new_events() {
+            self.recorder.record_event(event)?;
+        }
+        write_agent_table(&self.args.out_dir, s, &self.agents, &self.referee)?;
+        self.recorder.finish(&summary)?;
+        let success = !interrupted
+            && referee_summary.all_arrived
+            && referee_summary.vehicle_collisions == 0
+            && referee_summary.building_collisions == 0;
+        Ok(WorldOutcome { summary, success })
+    }
 }
 
 fn open_ports(transport: &Transport, s: &Scenario, plan: &MissionPlan) -> Result<Ports, WorldError> {
@@ -274,6 +527,13 @@ fn open_ports(transport: &Transport, s: &Scenario, plan: &MissionPlan) -> Result
             .to_json()
             .map_err(|reason| WorldError::Encode { what, reason })
     };
+    // Listen before briefing: an agent may report ready as soon as it has the brief, and a
+    // report sent before the world's subscriber exists would be lost.
+    let reports = transport.subscriber(&names.step_reports(), ServiceKind::Report)?;
+    let telemetry = transport.subscriber(&names.telemetry(), ServiceKind::Report)?;
+    let report_event = transport.listener(&names.report_event())?;
+    let clock = transport.publisher(&names.clock(), ServiceKind::Clock)?;
+    let clock_event = transport.notifier(&names.clock_event())?;
     let brief_bytes = encode("brief", s)?;
     let brief = transport.blob_publisher(&names.brief(), brief_bytes.len())?;
     send_blob(&brief, &brief_bytes)?;
@@ -302,11 +562,11 @@ fn open_ports(transport: &Transport, s: &Scenario, plan: &MissionPlan) -> Result
         brief,
         plans,
         assignments,
-        clock: transport.publisher(&names.clock(), ServiceKind::Clock)?,
-        clock_event: transport.notifier(&names.clock_event())?,
-        reports: transport.subscriber(&names.step_reports(), ServiceKind::Report)?,
-        telemetry: transport.subscriber(&names.telemetry(), ServiceKind::Report)?,
-        report_event: transport.listener(&names.report_event())?,
+        clock,
+        clock_event,
+        reports,
+        telemetry,
+        report_event,
     })
 }
 
@@ -360,17 +620,8 @@ fn wait_for_agents(
                 seconds: args.join_timeout.as_secs_f64(),
             });
         }
-        ports
-            .report_event
-            .timed_wait(|_| {}, Duration::from_millis(10))
-            .map_err(|e| transport_error("report event", e))?;
+        wait_for_event(&ports.report_event, Duration::from_millis(10))?;
     }
-}
-
-/// What waiting for one tick found.
-struct TickWait {
-    newly_lost: Vec<bool>,
-    everyone_lost: bool,
 }
 
 fn take_report(r: &StepReport, agents: &mut [AgentStatus], solve_ms: &mut Vec<f64>) {
@@ -403,100 +654,6 @@ fn take_telemetry(
     Ok(())
 }
 
-fn declare_silent_lost(args: &WorldArgs, agents: &mut [AgentStatus], newly_lost: &mut [bool]) {
-    for (i, a) in agents.iter_mut().enumerate() {
-        if !a.lost && a.last_heard.is_some_and(|t| t.elapsed() > args.silence_timeout) {
-            a.lost = true;
-            newly_lost[i] = true;
-            tracing::warn!(
-                vehicle = i,
-                "silent for {:?}: declared lost",
-                args.silence_timeout
-            );
-        }
-    }
-}
-
-/// Waits until every live agent reported `tick`; an agent silent past the timeout is lost.
-fn collect_lockstep(
-    args: &WorldArgs,
-    ports: &Ports,
-    tick: u64,
-    agents: &mut [AgentStatus],
-    samples: &mut [Option<TelemetrySample>],
-    solve_ms: &mut Vec<f64>,
-    stop: &AtomicBool,
-) -> Result<TickWait, WorldError> {
-    let mut newly_lost = vec![false; agents.len()];
-    loop {
-        while let Some(r) = ports
-            .reports
-            .receive()
-            .map_err(|e| transport_error("step reports", e))?
-        {
-            take_report(&r, agents, solve_ms);
-        }
-        let done = agents
-            .iter()
-            .all(|a| a.lost || a.last_report.is_some_and(|r| r.tick >= tick));
-        if done || stop.load(Ordering::Relaxed) {
-            break;
-        }
-        declare_silent_lost(args, agents, &mut newly_lost);
-        ports
-            .report_event
-            .timed_wait(|_| {}, Duration::from_millis(20))
-            .map_err(|e| transport_error("report event", e))?;
-    }
-    // Each agent publishes its telemetry before its report, so all of this tick's is here.
-    take_telemetry(ports, tick, samples)?;
-    Ok(TickWait {
-        everyone_lost: agents.iter().all(|a| a.lost),
-        newly_lost,
-    })
-}
-
-/// Wall mode: the world keeps its own pace and takes whatever telemetry has arrived.
-#[allow(clippy::too_many_arguments)]
-fn collect_wall(
-    args: &WorldArgs,
-    ports: &Ports,
-    tick: u64,
-    time_s: f64,
-    run_start: &Instant,
-    agents: &mut [AgentStatus],
-    samples: &mut [Option<TelemetrySample>],
-    solve_ms: &mut Vec<f64>,
-    stop: &AtomicBool,
-) -> Result<TickWait, WorldError> {
-    let mut newly_lost = vec![false; agents.len()];
-    let due = *run_start + Duration::from_secs_f64(time_s);
-    while Instant::now() < due && !stop.load(Ordering::Relaxed) {
-        ports
-            .report_event
-            .timed_wait(
-                |_| {},
-                due.saturating_duration_since(Instant::now())
-                    .min(Duration::from_millis(5)),
-            )
-            .map_err(|e| transport_error("report event", e))?;
-        while let Some(r) = ports
-            .reports
-            .receive()
-            .map_err(|e| transport_error("step reports", e))?
-        {
-            take_report(&r, agents, solve_ms);
-        }
-    }
-    take_telemetry(ports, tick, samples)?;
-    declare_silent_lost(args, agents, &mut newly_lost);
-    Ok(TickWait {
-        everyone_lost: agents.iter().all(|a| a.lost),
-        newly_lost,
-    })
-}
-
-/// `agents.csv`: one row per vehicle with its arrival and its own counters.
 fn write_agent_table(
     dir: &std::path::Path,
     s: &Scenario,
