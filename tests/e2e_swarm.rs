@@ -266,3 +266,17 @@ fn default_mission_flies_seventeen_processes_with_teams_split_by_altitude() {
         "B stays over the {tallest} m church: {z_range:?}"
     );
 }
+
+#[test]
+fn with_every_broadcast_lost_no_agent_hears_anything() {
+    let out = OutDir::new("loss");
+    let r = swarm_run(FOUR, &out.0, &["--loss", "1.0"]);
+    assert!(
+        matches!(r.status.code(), Some(0 | 3)),
+        "{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    let s = summary(&out.0);
+    assert!(s["messages"]["sent"].as_u64().expect("sent") > 1000);
+    assert_eq!(s["messages"]["received"], 0);
+}

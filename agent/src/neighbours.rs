@@ -19,6 +19,8 @@ pub const DEFAULT_EXPIRY_S: f64 = 0.5;
 pub enum Prediction {
     /// Eq. 8: the last reported position and velocity, extrapolated.
     ConstantVelocity,
+    /// The last reported position, held still: the baseline that ignores velocity.
+    HoldLast,
     /// A constant-velocity Kalman filter per axis on the reports.
     Kalman {
         /// White-acceleration process noise spectral density (m²/s³).
@@ -28,6 +30,16 @@ pub enum Prediction {
         /// Standard deviation of a reported velocity (m/s).
         velocity_sigma_mps: f64,
     },
+}
+
+impl Prediction {
+    /// The Kalman option with the noise levels of our radio: exact reports, white acceleration
+    /// of a manoeuvring small helicopter.
+    pub const KALMAN: Prediction = Prediction::Kalman {
+        process_noise_m2ps3: 4.0,
+        position_sigma_m: 0.05,
+        velocity_sigma_mps: 0.1,
+    };
 }
 
 /// One neighbour's latest estimate.
@@ -86,12 +98,17 @@ impl NeighbourTable {
     /// stalest entry is replaced.
     pub fn update(&mut self, id: u32, time_s: f64, position_m: Vector3<f64>, velocity_mps: Vector3<f64>) {
         let prediction = self.prediction;
+        let velocity_mps = if prediction == Prediction::HoldLast {
+            Vector3::zeros()
+        } else {
+            velocity_mps
+        };
         if let Some(e) = self.entries.iter_mut().flatten().find(|e| e.id == id) {
             if time_s < e.time_s {
                 return;
             }
             match prediction {
-                Prediction::ConstantVelocity => {
+                Prediction::ConstantVelocity | Prediction::HoldLast => {
                     e.position_m = position_m;
                     e.velocity_mps = velocity_mps;
                 }
@@ -127,7 +144,7 @@ impl NeighbourTable {
             return;
         }
         let initial_covariance = match prediction {
-            Prediction::ConstantVelocity => Matrix2::zeros(),
+            Prediction::ConstantVelocity | Prediction::HoldLast => Matrix2::zeros(),
             Prediction::Kalman {
                 position_sigma_m,
                 velocity_sigma_mps,

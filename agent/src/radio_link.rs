@@ -5,12 +5,27 @@
 //! cells: receive cost grows with local density, not with the swarm (area-of-interest
 //! management). Ports are remade only when the vehicle crosses into another cell.
 
+use config::scenario::RadioSpec;
 use config::transport::{Pub, ServiceKind, Sub, Transport, TransportError};
 use config::wire::VehicleState;
 use nalgebra::Vector3;
 
-/// Messages held back because they belong to the current or a later tick.
-const PENDING_CAPACITY: usize = 1024;
+use crate::radio::{Admission, BurstLoss, ImpairedInbox, RadioError, RadioImpairments};
+
+/// Broadcasts held between arrival and delivery (in flight, or waiting out their latency).
+const INBOX_CAPACITY: usize = 1024;
+
+/// The receiver-side impairments a scenario's radio asks for.
+pub fn impairments(radio: &RadioSpec) -> RadioImpairments {
+    let bursty = radio.burst_length > 1.0;
+    RadioImpairments {
+        latency_ms: radio.latency_ms,
+        jitter_ms: radio.jitter_ms,
+        // With bursts, the loss probability is the channel's long-run rate, not an extra one.
+        loss_probability: if bursty { 0.0 } else { radio.loss_probability },
+        burst: bursty.then(|| BurstLoss::gilbert(radio.burst_length, radio.loss_probability)),
+    }
+}
 
 /// Counters of the radio link, reported in every step report.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -71,6 +86,23 @@ pub fn validate(state: &VehicleState, own_id: u32, vehicle_count: u32) -> Result
     Ok(())
 }
 
+/// Why the radio could not be opened.
+#[derive(Debug, thiserror::Error)]
+pub enum RadioLinkError {
+    /// An iceoryx2 port failed.
+    #[error(transparent)]
+    Transport(#[from] TransportError),
+    /// The scenario's impairments are not a valid radio model.
+    #[error("radio impairments: {0:?}")]
+    Impairments(RadioError),
+}
+
+impl From<RadioError> for RadioLinkError {
+    fn from(e: RadioError) -> RadioLinkError {
+        RadioLinkError::Impairments(e)
+    }
+}
+
 /// A subscriber of one radio cell.
 struct CellSubscriber {
     cell: (i32, i32),
@@ -90,7 +122,7 @@ pub struct RadioLink {
     publisher: Pub<VehicleState>,
     /// One subscriber per cell of the 3×3 window, with the tick it was opened at.
     subscribers: Vec<CellSubscriber>,
-    pending: Vec<VehicleState>,
+    inbox: Box<ImpairedInbox<VehicleState, INBOX_CAPACITY>>,
     sequence: u64,
     /// The link's counters.
     pub counters: RadioCounters,
@@ -98,14 +130,19 @@ pub struct RadioLink {
 
 impl RadioLink {
     /// Opens the ports around `position_m`.
+    #[allow(clippy::too_many_arguments)]
     pub fn open(
         transport: &Transport,
         own_id: u32,
         vehicle_count: u32,
-        range_m: f64,
+        radio: &RadioSpec,
+        seed: u64,
+        tick_ms: u32,
         position_m: Vector3<f64>,
-    ) -> Result<RadioLink, TransportError> {
+    ) -> Result<RadioLink, RadioLinkError> {
+        let range_m = radio.sensing_range_m;
         let side_m = range_m;
+        let inbox = Box::new(ImpairedInbox::new(impairments(radio), seed, own_id, tick_ms)?);
         let cell = radio_cell(position_m, side_m);
         let publisher =
             transport.publisher(&transport.names().radio_cell(cell.0, cell.1), ServiceKind::Radio)?;
@@ -125,7 +162,7 @@ impl RadioLink {
             cell,
             publisher,
             subscribers,
-            pending: Vec::with_capacity(PENDING_CAPACITY),
+            inbox,
             sequence: 0,
             counters: RadioCounters::default(),
         })
@@ -149,7 +186,7 @@ impl RadioLink {
         if cell == self.cell {
             return Ok(());
         }
-        self.drain_into_pending();
+        self.drain_into_inbox();
         let keep = window(cell);
         // Senders in a cell leaving the window are beyond the sensing range from the new cell.
         self.subscribers.retain(|s| keep.contains(&s.cell));
@@ -180,52 +217,41 @@ impl RadioLink {
         Ok(())
     }
 
-    fn drain_into_pending(&mut self) {
+    /// Moves every arrived broadcast into the inbox, where the radio model drops or delays it.
+    fn drain_into_inbox(&mut self) {
         for sub in &self.subscribers {
             // A receive error means a vanished publisher's segment: nothing left to read.
             while let Ok(Some(sample)) = sub.port.receive() {
-                if sample.tick <= sub.opened_at_tick && sub.opened_at_tick > 0 {
+                let state = *sample;
+                if state.id == self.own_id || (sub.opened_at_tick > 0 && state.tick <= sub.opened_at_tick) {
+                    // Our own broadcast on our own cell, or one that may or may not have reached
+                    // a subscriber opened during its tick.
                     continue;
                 }
-                if self.pending.len() < PENDING_CAPACITY {
-                    self.pending.push(*sample);
-                } else {
-                    self.counters.dropped += 1;
+                if validate(&state, self.own_id, self.vehicle_count).is_err() {
+                    self.counters.rejected += 1;
+                    continue;
+                }
+                // Heard at the earliest in the tick after it was sent, so that in lockstep what a
+                // vehicle hears never depends on which neighbour stepped first.
+                match self.inbox.offer(state, state.tick + 1) {
+                    Ok(Admission::DeliverAt { .. }) => {}
+                    Ok(Admission::Lost) | Err(_) => self.counters.dropped += 1,
                 }
             }
         }
     }
 
-    /// Delivers, in a deterministic order, every held or newly arrived state sent before tick
-    /// `now_tick` by a sender within range of `own_position_m`; later ones stay held.
-    ///
-    /// Only states from earlier ticks are used so that, in lockstep, what a vehicle hears does
-    /// not depend on which of its neighbours happened to step first in this tick.
+    /// Delivers, in (delivery tick, sender, sequence) order, every broadcast due by tick
+    /// `now_tick` from a sender within range of `own_position_m`.
     pub fn deliver(
         &mut self,
         now_tick: u64,
         own_position_m: Vector3<f64>,
         mut accept: impl FnMut(&VehicleState),
     ) {
-        self.drain_into_pending();
-        // Sort by (tick, sender, sequence): the order of arrival never matters.
-        self.pending.sort_unstable_by_key(|s| (s.tick, s.id, s.sequence));
-        let mut keep = 0;
-        for k in 0..self.pending.len() {
-            let state = self.pending[k];
-            if state.tick >= now_tick {
-                self.pending[keep] = state;
-                keep += 1;
-                continue;
-            }
-            if state.id == self.own_id {
-                // Our own broadcast, heard on our own cell's service.
-                continue;
-            }
-            if validate(&state, self.own_id, self.vehicle_count).is_err() {
-                self.counters.rejected += 1;
-                continue;
-            }
+        self.drain_into_inbox();
+        while let Some(state) = self.inbox.pop_due(now_tick) {
             let distance = (Vector3::from(state.position_m) - own_position_m).norm();
             if distance > self.range_m {
                 self.counters.filtered += 1;
@@ -234,6 +260,5 @@ impl RadioLink {
             self.counters.received += 1;
             accept(&state);
         }
-        self.pending.truncate(keep);
     }
 }

@@ -5,7 +5,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use config::scenario::ClockMode;
+use config::scenario::{ClockMode, NeighbourPrediction};
 use config::transport::{
     BlobSub, Listen, Notify, Pub, ServiceKind, Sub, Transport, TransportError, receive_latest_blob,
     wait_for_event,
@@ -16,8 +16,9 @@ use config::wire::{
 use config::{Map, ReferencePath, Scenario};
 use nalgebra::Vector3;
 
+use crate::neighbours::Prediction;
 use crate::pacer::ReferencePacer;
-use crate::radio_link::RadioLink;
+use crate::radio_link::{RadioLink, RadioLinkError};
 use crate::vehicle::Vehicle;
 
 /// Margin around the cells' extent inside which a team's altitude band holds (m); the same as
@@ -58,6 +59,9 @@ pub enum AgentRunError {
     /// An iceoryx2 port or node failed.
     #[error(transparent)]
     Transport(#[from] TransportError),
+    /// The radio could not be opened.
+    #[error(transparent)]
+    Radio(#[from] RadioLinkError),
     /// The world never sent what the agent needs.
     #[error("agent {id}: no {what} from the world within {seconds:.0} s")]
     JoinTimeout {
@@ -257,9 +261,16 @@ impl FlyingAgent {
             transport,
             id,
             s.vehicles.count,
-            s.radio.sensing_range_m,
+            &s.radio,
+            s.seed,
+            s.clock.tick_ms,
             vehicle.position_m(),
         )?;
+        vehicle.neighbours_mut().prediction = match s.replanner.prediction {
+            NeighbourPrediction::ConstantVelocity => Prediction::ConstantVelocity,
+            NeighbourPrediction::Kalman => Prediction::KALMAN,
+            NeighbourPrediction::HoldLast => Prediction::HoldLast,
+        };
         Ok(FlyingAgent {
             id,
             tick_s: s.clock.tick_ms as f64 / 1000.0,

@@ -160,9 +160,29 @@ pub struct RadioSpec {
     /// Fixed delivery latency (ms).
     #[serde(default)]
     pub latency_ms: u32,
-    /// Probability that one message is lost, independently.
+    /// Uniform extra delay on top of the latency, up to this much (ms).
+    #[serde(default)]
+    pub jitter_ms: u32,
+    /// Probability that one message is lost (the long-run rate, when losses come in bursts).
     #[serde(default)]
     pub loss_probability: f64,
+    /// Mean length of a burst of lost messages (Gilbert–Elliott channel); 0 or 1 means
+    /// independent losses.
+    #[serde(default)]
+    pub burst_length: f64,
+}
+
+/// How an agent predicts its neighbours over the horizon.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NeighbourPrediction {
+    /// Eq. 8: constant velocity from the last report.
+    #[default]
+    ConstantVelocity,
+    /// A constant-velocity Kalman filter on the reports.
+    Kalman,
+    /// The last reported position, held.
+    HoldLast,
 }
 
 /// Which optimiser solves the replanning problem.
@@ -221,6 +241,9 @@ pub struct ReplannerSpec {
     pub sigma_min_m: f64,
     /// When P(x, η) is active.
     pub gate: PenaltyGate,
+    /// How neighbours are predicted over the horizon.
+    #[serde(default)]
+    pub prediction: NeighbourPrediction,
     /// Which optimiser.
     pub solver: SolverKind,
     /// Iteration cap of one solve.

@@ -274,6 +274,39 @@ fn check_timing(s: &Scenario) -> Check {
         );
     }
     positive("radio.sensing_range_m", s.radio.sensing_range_m)?;
+    if !s.radio.jitter_ms.is_multiple_of(tick) {
+        return fail(
+            "radio.jitter_ms",
+            format!(
+                "{} ms is not a multiple of clock.tick_ms ({tick} ms)",
+                s.radio.jitter_ms
+            ),
+        );
+    }
+    let burst = s.radio.burst_length;
+    if !burst.is_finite() || burst < 0.0 {
+        return fail(
+            "radio.burst_length",
+            format!("must be a finite number ≥ 0, got {burst}"),
+        );
+    }
+    if burst > 1.0 && !(s.radio.loss_probability > 0.0 && s.radio.loss_probability < 1.0) {
+        return fail(
+            "radio.burst_length",
+            "burst losses need radio.loss_probability strictly between 0 and 1",
+        );
+    }
+    // A Gilbert channel with bursts of mean length L reaches a loss rate of at most L/(L+1).
+    if burst > 1.0 && s.radio.loss_probability > burst / (burst + 1.0) {
+        return fail(
+            "radio.loss_probability",
+            format!(
+                "{} cannot be reached with bursts of mean length {burst} (at most {:.3})",
+                s.radio.loss_probability,
+                burst / (burst + 1.0)
+            ),
+        );
+    }
     let loss = s.radio.loss_probability;
     if !(0.0..=1.0).contains(&loss) {
         return fail(

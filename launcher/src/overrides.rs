@@ -4,7 +4,7 @@ use std::path::Path;
 
 use clap::{Args, ValueEnum};
 use config::Scenario;
-use config::scenario::ClockMode;
+use config::scenario::{ClockMode, NeighbourPrediction};
 
 /// The clock flag's values.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -13,6 +13,17 @@ pub enum ClockFlag {
     Lockstep,
     /// Every agent paces itself on the monotonic clock.
     Wall,
+}
+
+/// The prediction flag's values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum PredictFlag {
+    /// Constant velocity from the last report (paper Eq. 8).
+    Cv,
+    /// A constant-velocity Kalman filter on the reports.
+    Kalman,
+    /// The last reported position, held still.
+    Hold,
 }
 
 /// Flags that replace scenario fields for one run.
@@ -27,6 +38,21 @@ pub struct Overrides {
     /// Sensing range in m (default: the scenario's).
     #[arg(long, value_name = "M")]
     pub sensing_m: Option<f64>,
+    /// Radio latency in ms, a multiple of the clock tick (default: the scenario's).
+    #[arg(long, value_name = "MS")]
+    pub latency_ms: Option<u32>,
+    /// Radio jitter in ms: extra delay drawn uniformly up to this (default: the scenario's).
+    #[arg(long, value_name = "MS")]
+    pub jitter_ms: Option<u32>,
+    /// Probability that a broadcast is lost, 0..1 (default: the scenario's).
+    #[arg(long, value_name = "P")]
+    pub loss: Option<f64>,
+    /// Mean length of a loss burst in messages (Gilbert–Elliott); 0 or 1: independent losses.
+    #[arg(long, value_name = "L")]
+    pub burst_length: Option<f64>,
+    /// How agents predict their neighbours (default: the scenario's).
+    #[arg(long, value_enum)]
+    pub predict: Option<PredictFlag>,
     /// Seed of every random choice (default: the scenario's).
     #[arg(long, value_name = "S")]
     pub seed: Option<u64>,
@@ -49,6 +75,26 @@ impl Overrides {
         if let Some(r) = self.sensing_m {
             args.extend(["--sensing-m".into(), r.to_string()]);
         }
+        if let Some(v) = self.latency_ms {
+            args.extend(["--latency-ms".into(), v.to_string()]);
+        }
+        if let Some(v) = self.jitter_ms {
+            args.extend(["--jitter-ms".into(), v.to_string()]);
+        }
+        if let Some(v) = self.loss {
+            args.extend(["--loss".into(), v.to_string()]);
+        }
+        if let Some(v) = self.burst_length {
+            args.extend(["--burst-length".into(), v.to_string()]);
+        }
+        if let Some(p) = self.predict {
+            let name = match p {
+                PredictFlag::Cv => "cv",
+                PredictFlag::Kalman => "kalman",
+                PredictFlag::Hold => "hold",
+            };
+            args.extend(["--predict".into(), name.into()]);
+        }
         if let Some(s) = self.seed {
             args.extend(["--seed".into(), s.to_string()]);
         }
@@ -70,6 +116,25 @@ pub fn effective_scenario(path: &Path, overrides: &Overrides) -> Result<Scenario
     }
     if let Some(r) = overrides.sensing_m {
         s.radio.sensing_range_m = r;
+    }
+    if let Some(v) = overrides.latency_ms {
+        s.radio.latency_ms = v;
+    }
+    if let Some(v) = overrides.jitter_ms {
+        s.radio.jitter_ms = v;
+    }
+    if let Some(v) = overrides.loss {
+        s.radio.loss_probability = v;
+    }
+    if let Some(v) = overrides.burst_length {
+        s.radio.burst_length = v;
+    }
+    if let Some(p) = overrides.predict {
+        s.replanner.prediction = match p {
+            PredictFlag::Cv => NeighbourPrediction::ConstantVelocity,
+            PredictFlag::Kalman => NeighbourPrediction::Kalman,
+            PredictFlag::Hold => NeighbourPrediction::HoldLast,
+        };
     }
     if let Some(seed) = overrides.seed {
         s.seed = seed;
