@@ -241,3 +241,43 @@ fn killing_the_launcher_ends_world_and_agents_and_leaves_nothing_behind() {
     let s = summary(&out.0);
     assert_eq!(s["interrupted"], true, "the world wrote an interrupted summary");
 }
+
+#[test]
+fn a_restarted_vehicle_rejoins_from_the_start_area_and_the_mission_completes() {
+    let out = OutDir::new("restart");
+    let r = Command::new(env!("CARGO_BIN_EXE_swarm"))
+        .args([
+            "run",
+            "--quiet",
+            "--scenario",
+            FOUR,
+            "--kill",
+            "0@6",
+            "--restart",
+            "0@9",
+            "--out",
+        ])
+        .arg(&out.0)
+        .output()
+        .expect("run");
+    assert_eq!(r.status.code(), Some(0), "{}", String::from_utf8_lossy(&r.stderr));
+    let stdout = String::from_utf8_lossy(&r.stdout);
+    assert!(stdout.contains("restarted agent 0 (pid "), "{stdout}");
+    let s = summary(&out.0);
+    assert_eq!((s["arrived"].as_u64(), s["lost"].as_u64()), (Some(4), Some(0)));
+    assert_eq!(s["vehicle_collisions"], 0);
+    assert_eq!(s["building_collisions"], 0);
+    let events = std::fs::read_to_string(out.0.join("events.csv")).expect("events");
+    assert!(
+        events
+            .lines()
+            .any(|l| l.starts_with("9.0000,restart,0,") && l.contains("replacement launched")),
+        "{events}"
+    );
+    let processes = std::fs::read_to_string(out.0.join("processes.csv")).expect("processes.csv");
+    assert_eq!(
+        processes.lines().filter(|l| l.starts_with("agent 0,")).count(),
+        2,
+        "{processes}"
+    );
+}

@@ -123,6 +123,10 @@ pub struct RadioLink {
     /// One subscriber per cell of the 3×3 window, with the tick it was opened at.
     subscribers: Vec<CellSubscriber>,
     inbox: Box<ImpairedInbox<VehicleState, INBOX_CAPACITY>>,
+    /// Broadcasts of the current tick (from neighbours that stepped first), with their cell:
+    /// held out of the inbox until the next tick, so that closing a cell drops them whether or
+    /// not they had arrived yet.
+    early: Vec<((i32, i32), VehicleState)>,
     sequence: u64,
     /// The link's counters.
     pub counters: RadioCounters,
@@ -163,6 +167,7 @@ impl RadioLink {
             publisher,
             subscribers,
             inbox,
+            early: Vec::with_capacity(INBOX_CAPACITY),
             sequence: 0,
             counters: RadioCounters::default(),
         })
@@ -175,7 +180,7 @@ impl RadioLink {
 
     /// Moves the ports when `position_m` lies in another cell at tick `tick`: cells that stay
     /// in the 3×3 window keep their subscriber (nothing queued on them is lost), cells that
-    /// leave it are drained and closed, cells that enter it are opened.
+    /// leave it are closed, cells that enter it are opened.
     pub fn follow(
         &mut self,
         transport: &Transport,
@@ -186,10 +191,13 @@ impl RadioLink {
         if cell == self.cell {
             return Ok(());
         }
-        self.drain_into_inbox();
+        // No drain here: everything sent before this tick was drained at its start, and what a
+        // closing cell's subscriber may hold now is this tick's broadcast of a sender that is out
+        // of range from the new cell — and is there or not depending on who stepped first.
         let keep = window(cell);
         // Senders in a cell leaving the window are beyond the sensing range from the new cell.
         self.subscribers.retain(|s| keep.contains(&s.cell));
+        self.early.retain(|(c, _)| keep.contains(c));
         for c in keep {
             if !self.subscribers.iter().any(|s| s.cell == c) {
                 self.subscribers.push(CellSubscriber {
@@ -217,28 +225,51 @@ impl RadioLink {
         Ok(())
     }
 
-    /// Moves every arrived broadcast into the inbox, where the radio model drops or delays it.
-    fn drain_into_inbox(&mut self) {
-        for sub in &self.subscribers {
+    /// Moves every broadcast sent before `now_tick` into the inbox, where the radio model
+    /// drops or delays it; this tick's broadcasts wait in `early`.
+    fn drain_into_inbox(&mut self, now_tick: u64) {
+        let mut k = 0;
+        while k < self.early.len() {
+            if self.early[k].1.tick < now_tick {
+                let (_, state) = self.early.swap_remove(k);
+                self.offer(state);
+            } else {
+                k += 1;
+            }
+        }
+        for s in 0..self.subscribers.len() {
             // A receive error means a vanished publisher's segment: nothing left to read.
-            while let Ok(Some(sample)) = sub.port.receive() {
+            while let Ok(Some(sample)) = self.subscribers[s].port.receive() {
                 let state = *sample;
+                let sub = &self.subscribers[s];
                 if state.id == self.own_id || (sub.opened_at_tick > 0 && state.tick <= sub.opened_at_tick) {
                     // Our own broadcast on our own cell, or one that may or may not have reached
                     // a subscriber opened during its tick.
                     continue;
                 }
-                if validate(&state, self.own_id, self.vehicle_count).is_err() {
-                    self.counters.rejected += 1;
+                if state.tick >= now_tick {
+                    if self.early.len() < self.early.capacity() {
+                        self.early.push((sub.cell, state));
+                    } else {
+                        self.counters.dropped += 1;
+                    }
                     continue;
                 }
-                // Heard at the earliest in the tick after it was sent, so that in lockstep what a
-                // vehicle hears never depends on which neighbour stepped first.
-                match self.inbox.offer(state, state.tick + 1) {
-                    Ok(Admission::DeliverAt { .. }) => {}
-                    Ok(Admission::Lost) | Err(_) => self.counters.dropped += 1,
-                }
+                self.offer(state);
             }
+        }
+    }
+
+    fn offer(&mut self, state: VehicleState) {
+        if validate(&state, self.own_id, self.vehicle_count).is_err() {
+            self.counters.rejected += 1;
+            return;
+        }
+        // Heard at the earliest in the tick after it was sent, so that in lockstep what a vehicle
+        // hears never depends on which neighbour stepped first.
+        match self.inbox.offer(state, state.tick + 1) {
+            Ok(Admission::DeliverAt { .. }) => {}
+            Ok(Admission::Lost) | Err(_) => self.counters.dropped += 1,
         }
     }
 
@@ -250,7 +281,7 @@ impl RadioLink {
         own_position_m: Vector3<f64>,
         mut accept: impl FnMut(&VehicleState),
     ) {
-        self.drain_into_inbox();
+        self.drain_into_inbox(now_tick);
         while let Some(state) = self.inbox.pop_due(now_tick) {
             let distance = (Vector3::from(state.position_m) - own_position_m).norm();
             if distance > self.range_m {

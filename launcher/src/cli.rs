@@ -29,6 +29,8 @@ struct Cli {
 enum Command {
     /// Fly the mission: world and agents as separate processes; writes the run's results.
     Run(crate::run_cmd::RunFlags),
+    /// Fly a grid of runs (broadcast period × latency × loss × … × seeds); resumable.
+    Sweep(crate::sweep::SweepFlags),
     /// Kill one agent of a live run (SIGKILL), as `--kill` does on a schedule.
     Kill {
         /// Vehicle id.
@@ -76,6 +78,18 @@ enum ScenarioAction {
         file: PathBuf,
         /// Where to write the picture.
         #[arg(long, default_value = "map.svg")]
+        out: PathBuf,
+    },
+    /// Write a generated urban-grid scenario of N vehicles at Fort Benning's vehicle density.
+    Generate {
+        /// Number of vehicles.
+        #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+        agents: u32,
+        /// Seed of the town and the cell draw (also the scenario's seed).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Where to write the scenario file (TOML).
+        #[arg(long)]
         out: PathBuf,
     },
 }
@@ -139,10 +153,18 @@ fn run(cli: Cli) -> Result<(), CliError> {
             speed: None,
             quiet: false,
             kill: Vec::new(),
+            restart: Vec::new(),
             kill_random: None,
             overrides: Default::default(),
         }),
         Some(Command::Run(flags)) => fly(&flags),
+        Some(Command::Sweep(flags)) => match crate::sweep::run(&flags)? {
+            0 => Ok(()),
+            code => Err(CliError {
+                message: String::new(),
+                code,
+            }),
+        },
         Some(Command::Kill { id, run }) => {
             let said = crate::faults::kill_agent(id, run.as_deref()).map_err(CliError::bad_input)?;
             println!("{said}");
@@ -180,6 +202,23 @@ fn run(cli: Cli) -> Result<(), CliError> {
                 let svg = crate::map_plot::scenario_svg(&s);
                 write_file(&out, svg.as_bytes())?;
                 println!("wrote {}", out.display());
+                Ok(())
+            }
+            ScenarioAction::Generate { agents, seed, out } => {
+                let s = world::generate::generate_scenario(agents, seed);
+                config::check_scenario(&s, &out).map_err(|e| CliError::bad_input(e.to_string()))?;
+                let text = world::generate::scenario_toml(&s)
+                    .map_err(|e| CliError::bad_input(format!("{}: cannot serialise: {e}", out.display())))?;
+                write_file(&out, text.as_bytes())?;
+                println!(
+                    "wrote {}: '{}', {} buildings, {} cells, {} vehicles in {} teams",
+                    out.display(),
+                    s.name,
+                    s.map.buildings.len(),
+                    s.cells.count(),
+                    s.vehicles.count,
+                    s.teams.len()
+                );
                 Ok(())
             }
         },

@@ -64,6 +64,25 @@ pub fn check_kills(kills: &[Kill], vehicles: u32, time_limit_s: f64) -> Result<(
     Ok(())
 }
 
+/// Checks restarts: existing ids, inside the mission.
+pub fn check_restarts(restarts: &[Kill], vehicles: u32, time_limit_s: f64) -> Result<(), String> {
+    for r in restarts {
+        if r.id >= vehicles {
+            return Err(format!(
+                "--restart {r}: vehicle {} does not exist (the scenario has {vehicles})",
+                r.id
+            ));
+        }
+        if r.at_s >= time_limit_s {
+            return Err(format!(
+                "--restart {r}: {} s is not before the time limit {time_limit_s} s",
+                r.at_s
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// `count` distinct vehicles killed at times in [10 %, 40 %] of the time limit, drawn from `seed`.
 pub fn random_kills(count: u32, vehicles: u32, time_limit_s: f64, seed: u64) -> Result<Vec<Kill>, String> {
     if count >= vehicles {

@@ -12,3 +12,4 @@ pub mod report;
 pub mod run_cmd;
 pub mod scenario_table;
 pub mod svg;
+pub mod sweep;

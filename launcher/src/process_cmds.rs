@@ -9,7 +9,7 @@ use std::time::Duration;
 
 use agent::runtime::{AgentArgs, AgentExit, run_agent};
 use clap::Args;
-use world::runtime::{KillOrder, WorldArgs, WorldError, run_world};
+use world::runtime::{AgentOrder, WorldArgs, WorldError, run_world};
 
 use crate::cli::{CliError, EXIT_BAD_INPUT, EXIT_MISSION_FAILED};
 use crate::overrides::{Overrides, effective_scenario};
@@ -35,6 +35,9 @@ pub struct WorldFlags {
     /// Scheduled kills, ID@T (T in simulated seconds), comma-separated.
     #[arg(long, value_delimiter = ',', value_parser = crate::faults::parse_kill)]
     pub kill: Vec<crate::faults::Kill>,
+    /// Scheduled restarts, ID@T, comma-separated.
+    #[arg(long, value_delimiter = ',', value_parser = crate::faults::parse_kill)]
+    pub restart: Vec<crate::faults::Kill>,
     /// Scenario overrides.
     #[command(flatten)]
     pub overrides: Overrides,
@@ -96,7 +99,15 @@ pub fn world(flags: &WorldFlags) -> Result<(), CliError> {
         kills: flags
             .kill
             .iter()
-            .map(|k| KillOrder {
+            .map(|k| AgentOrder {
+                id: k.id,
+                at_s: k.at_s,
+            })
+            .collect(),
+        restarts: flags
+            .restart
+            .iter()
+            .map(|k| AgentOrder {
                 id: k.id,
                 at_s: k.at_s,
             })

@@ -37,12 +37,34 @@ pub struct RunFlags {
     /// Kill agents (SIGKILL) at simulated times: ID@T[,ID@T...].
     #[arg(long, value_delimiter = ',', value_parser = crate::faults::parse_kill)]
     pub kill: Vec<crate::faults::Kill>,
+    /// Launch a replacement for a lost agent from the start area: ID@T[,ID@T...].
+    #[arg(long, value_delimiter = ',', value_parser = crate::faults::parse_kill)]
+    pub restart: Vec<crate::faults::Kill>,
     /// Kill K distinct agents at seeded random times in the first 10–40 % of the time limit.
     #[arg(long, value_name = "K", conflicts_with = "kill")]
     pub kill_random: Option<u32>,
     /// Scenario overrides.
     #[command(flatten)]
     pub overrides: Overrides,
+}
+
+/// Starts agent processes of one run.
+struct AgentSpawner {
+    exe: PathBuf,
+    run: String,
+    root: String,
+    agents: u32,
+}
+
+impl AgentSpawner {
+    fn spawn(&self, id: u32) -> Result<Process, CliError> {
+        let mut cmd = Command::new(&self.exe);
+        let (id_arg, n_arg) = (id.to_string(), self.agents.to_string());
+        cmd.args([
+            "agent", "--run", &self.run, "--root", &self.root, "--id", &id_arg, "--agents", &n_arg,
+        ]);
+        spawn(cmd, &format!("agent {id}"), Stdio::null())
+    }
 }
 
 /// A started child process of the run.
@@ -76,6 +98,12 @@ pub fn run(flags: &RunFlags) -> Result<u8, CliError> {
     };
     crate::faults::check_kills(&kills, scenario.vehicles.count, scenario.mission.time_limit_s)
         .map_err(bad)?;
+    crate::faults::check_restarts(
+        &flags.restart,
+        scenario.vehicles.count,
+        scenario.mission.time_limit_s,
+    )
+    .map_err(bad)?;
     let out = flags
         .out
         .clone()
@@ -127,23 +155,21 @@ pub fn run(flags: &RunFlags) -> Result<u8, CliError> {
         let list: Vec<String> = kills.iter().map(ToString::to_string).collect();
         world_cmd.args(["--kill", &list.join(",")]);
     }
+    if !flags.restart.is_empty() {
+        let list: Vec<String> = flags.restart.iter().map(ToString::to_string).collect();
+        world_cmd.args(["--restart", &list.join(",")]);
+    }
     let mut processes = Vec::with_capacity(n as usize + 1);
     let world = spawn(world_cmd, "world", Stdio::piped())?;
     processes.push(world);
+    let agents = AgentSpawner {
+        exe: exe.clone(),
+        run: run.clone(),
+        root: root.clone(),
+        agents: n,
+    };
     for id in 0..n {
-        let mut cmd = Command::new(&exe);
-        cmd.args([
-            "agent",
-            "--run",
-            &run,
-            "--root",
-            &root,
-            "--id",
-            &id.to_string(),
-            "--agents",
-            &n.to_string(),
-        ]);
-        match spawn(cmd, &format!("agent {id}"), Stdio::null()) {
+        match agents.spawn(id) {
             Ok(p) => processes.push(p),
             Err(e) => {
                 stop_all(&mut processes);
@@ -159,7 +185,7 @@ pub fn run(flags: &RunFlags) -> Result<u8, CliError> {
     write_process_table(&out, &processes);
 
     let progress = progress_reader(&mut processes[0], scenario.mission.time_limit_s, flags.quiet);
-    let world_status = supervise(&mut processes, &stop, &progress);
+    let world_status = supervise(&mut processes, &stop, &progress, &agents);
     progress.bar.finish_and_clear();
     stop_all(&mut processes);
     let _ = progress.reader.join();
@@ -307,17 +333,22 @@ fn progress_reader(world: &mut Process, time_limit_s: f64, quiet: bool) -> Progr
 }
 
 /// Waits for the world to end, updating the progress bar; on Ctrl-C asks it to stop.
-fn supervise(processes: &mut [Process], stop: &AtomicBool, progress: &ProgressReader) -> Option<ExitStatus> {
+fn supervise(
+    processes: &mut Vec<Process>,
+    stop: &AtomicBool,
+    progress: &ProgressReader,
+    agents: &AgentSpawner,
+) -> Option<ExitStatus> {
     let mut asked_to_stop: Option<Instant> = None;
     loop {
         while let Ok(line) = progress.lines.try_recv() {
-            act_on(processes, &progress.bar, &line);
+            act_on(processes, &progress.bar, &line, agents);
         }
         let world = &mut processes[0];
         if let Ok(Some(status)) = world.child.try_wait() {
             world.status = Some(status);
             while let Ok(line) = progress.lines.recv_timeout(Duration::from_millis(100)) {
-                act_on(processes, &progress.bar, &line);
+                act_on(processes, &progress.bar, &line, agents);
             }
             return Some(status);
         }
@@ -334,12 +365,34 @@ fn supervise(processes: &mut [Process], stop: &AtomicBool, progress: &ProgressRe
 }
 
 /// A line from the world: progress, or a request for the launcher (which owns the processes).
-fn act_on(processes: &mut [Process], bar: &ProgressBar, line: &str) {
+fn act_on(processes: &mut Vec<Process>, bar: &ProgressBar, line: &str, agents: &AgentSpawner) {
+    let say = |said: String| {
+        if bar.is_hidden() {
+            println!("{said}")
+        } else {
+            bar.println(said)
+        }
+    };
+    if let Some(id) = line
+        .strip_prefix("restart ")
+        .and_then(|i| i.trim().parse::<u32>().ok())
+    {
+        match agents.spawn(id) {
+            Ok(p) => {
+                say(format!("restarted agent {id} (pid {})", p.child.id()));
+                processes.push(p);
+            }
+            Err(e) => say(format!("could not restart agent {id}: {}", e.message)),
+        }
+        return;
+    }
     if let Some(id) = line
         .strip_prefix("kill ")
         .and_then(|i| i.trim().parse::<usize>().ok())
     {
-        match processes.get(id + 1) {
+        // The newest process of that agent: a restarted one replaces the first.
+        let role = format!("agent {id}");
+        match processes.iter().rev().find(|p| p.role == role) {
             Some(p) => {
                 signal(p, libc::SIGKILL);
                 let said = format!("killed {} (pid {})", p.role, p.child.id());

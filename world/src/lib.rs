@@ -4,6 +4,7 @@
 #![warn(missing_docs)]
 
 pub mod events;
+pub mod generate;
 pub mod mission;
 pub mod planner;
 pub mod recorder;

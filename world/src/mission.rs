@@ -128,6 +128,59 @@ impl Mission {
         cells
     }
 
+    /// A replacement for lost vehicle `id` joins at `from_m` at `time_s`: it takes the
+    /// highest-priority cell of its team that no live vehicle holds, with a leg planned from
+    /// where it is. `Ok(None)` when `id` is not lost or its team has no uncovered cell.
+    pub fn rejoin(
+        &mut self,
+        scenario: &Scenario,
+        planner: &mut Planner,
+        id: u32,
+        from_m: [f64; 3],
+        velocity_mps: [f64; 3],
+        time_s: f64,
+    ) -> Result<Option<(CellAssignment, VehiclePlan)>, PlanError> {
+        let Some(at) = self.lost.iter().position(|&l| l == id) else {
+            return Ok(None);
+        };
+        let Some((t, _)) = scenario.team_of(id) else {
+            return Ok(None);
+        };
+        let team = &scenario.teams[t];
+        let held: Vec<u32> = self
+            .assignments
+            .values()
+            .filter(|a| a.team == t)
+            .map(|a| a.cell)
+            .collect();
+        let Some((priority, &cell)) = team.cells.iter().enumerate().find(|(_, c)| !held.contains(c)) else {
+            return Ok(None);
+        };
+        let Some(target_m) = scenario.designated_point(team, cell) else {
+            return Ok(None);
+        };
+        let plan = planner.plan_leg(&LegRequest {
+            vehicle: id,
+            cell,
+            from_m,
+            velocity_mps,
+            start_time_s: time_s,
+        })?;
+        // Versions only grow, so the replacement never mistakes an old assignment for its own.
+        let version = self.assignments.values().map(|a| a.version).max().unwrap_or(0) + 1;
+        let assignment = CellAssignment {
+            team: t,
+            cell,
+            priority,
+            target_m,
+            version,
+            arrived: false,
+        };
+        self.lost.remove(at);
+        self.assignments.insert(id, assignment);
+        Ok(Some((assignment, plan)))
+    }
+
     /// Handles the loss of vehicle `id`: applies the cell-priority rule (module doc) and plans
     /// the survivor's new leg from its state at `time_s`. `Ok(None)` when nothing changes.
     pub fn on_vehicle_lost(

@@ -167,6 +167,9 @@ pub fn mode_name(mode: u32) -> &'static str {
     }
 }
 
+/// Bytes buffered per CSV file between flushes.
+const BUFFER_BYTES: usize = 1 << 20;
+
 struct CsvFile {
     path: PathBuf,
     out: BufWriter<File>,
@@ -181,7 +184,10 @@ impl CsvFile {
         })?;
         let mut csv = CsvFile {
             path,
-            out: BufWriter::new(file),
+            // Far larger than FLUSH_EVERY_ROWS rows, so the buffer never spills on its own in
+            // the middle of a row: the file only ever grows by whole rows, and a process killed
+            // at any moment leaves a log whose every line is complete.
+            out: BufWriter::with_capacity(BUFFER_BYTES, file),
             pending_rows: 0,
         };
         csv.io(|out| writeln!(out, "{header}"))?;

@@ -152,6 +152,17 @@ impl Referee {
         }
     }
 
+    /// A replacement for lost vehicle `id` joins, heading for `target_m`: it is judged again.
+    pub fn revive(&mut self, id: u32, time_s: f64, target_m: [f64; 3], detail: &str) {
+        let i = id as usize;
+        if i < self.count && self.lost[i] {
+            self.lost[i] = false;
+            self.present[i] = false;
+            self.set_target(id, target_m);
+            self.push(time_s, EventKind::Restart, id, None, None, detail);
+        }
+    }
+
     /// Records an event the referee did not judge itself (a kill, a reassignment), so every
     /// event reaches `events.csv` in time order.
     pub fn note(&mut self, time_s: f64, kind: EventKind, vehicle: u32, other: Option<u32>, detail: &str) {

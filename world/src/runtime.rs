@@ -37,7 +37,9 @@ pub struct WorldArgs {
     /// How long a live agent may stay silent before it is declared lost.
     pub silence_timeout: Duration,
     /// Scheduled kills.
-    pub kills: Vec<KillOrder>,
+    pub kills: Vec<AgentOrder>,
+    /// Scheduled restarts: a replacement vehicle from the start area.
+    pub restarts: Vec<AgentOrder>,
 }
 
 /// What the world reports while it runs, for a progress display.
@@ -151,9 +153,9 @@ struct AgentStatus {
     last_heard: Option<Instant>,
 }
 
-/// A scheduled kill: SIGKILL to agent `id`'s process at simulated time `at_s`.
+/// A scheduled fault for agent `id` at simulated time `at_s`: a kill (SIGKILL) or a restart.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct KillOrder {
+pub struct AgentOrder {
     /// Vehicle id.
     pub id: u32,
     /// Simulated time of the kill (s).
@@ -205,12 +207,21 @@ pub fn run_world(
         solve_ms: Vec::with_capacity(n * 2048),
     };
     wait_for_agents(args, &world.ports, &mut world.agents, stop)?;
+    // Silence counts from the start of the clock, not from each agent's join: starting hundreds
+    // of processes on two cores takes longer than the silence timeout.
+    let clock_start = Instant::now();
+    for a in &mut world.agents {
+        a.last_heard = Some(clock_start);
+    }
 
     let tick_s = s.clock.tick_ms as f64 / 1000.0;
     let max_ticks = (s.mission.time_limit_s / tick_s).ceil() as u64;
     let mut kills = args.kills.clone();
     kills.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
     let mut next_kill = 0;
+    let mut restarts = args.restarts.clone();
+    restarts.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
+    let mut next_restart = 0;
     let mut tick_samples: Vec<TelemetrySample> = Vec::with_capacity(n);
     let mut last_progress = Instant::now();
     let mut interrupted = false;
@@ -230,6 +241,11 @@ pub fn run_world(
             let order = kills[next_kill];
             next_kill += 1;
             world.kill(order.id, start_s, &mut request)?;
+        }
+        while next_restart < restarts.len() && restarts[next_restart].at_s <= start_s + 1e-9 {
+            let order = restarts[next_restart];
+            next_restart += 1;
+            world.restart(order.id, start_s, &mut request, stop)?;
         }
         if let Some(speed) = args.speed {
             let due = run_start + Duration::from_secs_f64(start_s / speed);
@@ -307,6 +323,114 @@ impl World<'_> {
             }
             std::thread::sleep(Duration::from_millis(2));
         }
+    }
+
+    /// Launches a replacement for lost vehicle `id` from its start position: plans it to the
+    /// team's highest-priority uncovered cell, asks the launcher for the process and waits
+    /// until it has joined, so the run stays deterministic.
+    fn restart(
+        &mut self,
+        id: u32,
+        time_s: f64,
+        request: &mut impl FnMut(&str),
+        stop: &AtomicBool,
+    ) -> Result<(), WorldError> {
+        let s = &self.args.scenario;
+        if self.agents.get(id as usize).is_none_or(|a| !a.lost) {
+            self.referee.note(
+                time_s,
+                EventKind::Restart,
+                id,
+                None,
+                "not restarted: the vehicle is not lost",
+            );
+            return Ok(());
+        }
+        let start = s.start_state(id);
+        let rejoined = self.mission.rejoin(
+            s,
+            &mut self.planner,
+            id,
+            start.position_m,
+            start.velocity_mps,
+            time_s,
+        );
+        let (assignment, plan) = match rejoined {
+            Ok(Some(found)) => found,
+            Ok(None) => {
+                self.referee.note(
+                    time_s,
+                    EventKind::Restart,
+                    id,
+                    None,
+                    "not restarted: its team has no uncovered cell",
+                );
+                return Ok(());
+            }
+            Err(e) => {
+                self.referee.note(
+                    time_s,
+                    EventKind::Restart,
+                    id,
+                    None,
+                    &format!("not restarted: {e}"),
+                );
+                return Ok(());
+            }
+        };
+        let bytes = erased::Json::to_json(&plan.reference)
+            .map_err(|reason| WorldError::Encode { what: "plan", reason })?;
+        if let Some(publisher) = self.ports.plans.get(id as usize) {
+            send_blob(publisher, &bytes)?;
+        }
+        let a = assignment;
+        self.ports
+            .assignments
+            .send_copy(Assignment {
+                version: a.version,
+                target_m: a.target_m,
+                id,
+                cell: a.cell,
+                team: a.team as u32,
+                reserved: 0,
+            })
+            .map_err(|e| transport_error("assignment send", e))?;
+        request(&format!("restart {id}"));
+        let asked = Instant::now();
+        self.agents[id as usize] = AgentStatus::default();
+        while !self.agents[id as usize].joined {
+            if stop.load(Ordering::Relaxed) || asked.elapsed() > self.args.join_timeout {
+                self.agents[id as usize].lost = true;
+                self.referee.note(
+                    time_s,
+                    EventKind::Restart,
+                    id,
+                    None,
+                    "restart failed: the replacement never joined",
+                );
+                return Ok(());
+            }
+            self.ports.welcome_late_joiners()?;
+            while let Some(r) = self
+                .ports
+                .reports
+                .receive()
+                .map_err(|e| transport_error("step reports", e))?
+            {
+                if r.id == id && r.tick == 0 {
+                    self.agents[id as usize].joined = true;
+                }
+                take_report(&r, &mut self.agents, &mut self.solve_ms);
+            }
+            wait_for_event(&self.ports.report_event, Duration::from_millis(10))?;
+        }
+        let detail = format!(
+            "replacement launched from the start area, joined after {:.0} ms (wall); flies to cell {}",
+            asked.elapsed().as_secs_f64() * 1e3,
+            a.cell
+        );
+        self.referee.revive(id, time_s, a.target_m, &detail);
+        Ok(())
     }
 
     /// Declares `id` lost: the referee stops judging it, and its cell goes to a survivor of its
@@ -510,7 +634,7 @@ impl World<'_> {
         for event in self.referee.new_events() {
             self.recorder.record_event(event)?;
         }
-        write_agent_table(&self.args.out_dir, s, &self.agents, &self.referee)?;
+        write_agent_table(&self.args.out_dir, s, &self.agents, &self.referee, &self.mission)?;
         self.recorder.finish(&summary)?;
         let success = !interrupted
             && referee_summary.all_arrived
@@ -659,15 +783,18 @@ fn write_agent_table(
     s: &Scenario,
     agents: &[AgentStatus],
     referee: &Referee,
+    mission: &Mission,
 ) -> Result<(), WorldError> {
     let mut text = String::from(
         "id,team,cell,arrival_s,lost,messages_sent,messages_received,messages_filtered,messages_dropped,messages_rejected,deadline_misses\n",
     );
     for (i, a) in agents.iter().enumerate() {
         let id = i as u32;
-        let (team, cell) = s.team_of(id).map_or((String::new(), 0), |(t, k)| {
+        let (team, first_cell) = s.team_of(id).map_or((String::new(), 0), |(t, k)| {
             (s.teams[t].name.clone(), s.teams[t].cells[k])
         });
+        // The cell it holds now (after reallocations), or the one it first held when lost.
+        let cell = mission.assignment(id).map_or(first_cell, |a| a.cell);
         let arrival = referee
             .arrival_time_s(id)
             .map_or(String::new(), |t| format!("{t:.2}"));
