@@ -5,11 +5,13 @@
 //! cells: receive cost grows with local density, not with the swarm (area-of-interest
 //! management). Ports are remade only when the vehicle crosses into another cell.
 
+use config::Scenario;
 use config::scenario::RadioSpec;
 use config::transport::{Pub, ServiceKind, Sub, Transport, TransportError};
 use config::wire::VehicleState;
 use nalgebra::Vector3;
 
+use crate::message_check::MessageCheck;
 use crate::radio::{Admission, BurstLoss, ImpairedInbox, RadioError, RadioImpairments};
 
 /// Broadcasts held between arrival and delivery (in flight, or waiting out their latency).
@@ -42,15 +44,6 @@ pub struct RadioCounters {
     pub dropped: u32,
 }
 
-/// Why a broadcast was refused before use.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Rejection {
-    /// A value is NaN or infinite.
-    NotFinite,
-    /// The sender id is this vehicle's own or does not exist.
-    BadId,
-}
-
 /// The radio cell (ix, iy) of a horizontal position for cells of side `side_m`.
 pub fn radio_cell(position_m: Vector3<f64>, side_m: f64) -> (i32, i32) {
     (
@@ -70,20 +63,6 @@ fn window((ix, iy): (i32, i32)) -> [(i32, i32); 9] {
 
 fn open_cell(transport: &Transport, (ix, iy): (i32, i32)) -> Result<Sub<VehicleState>, TransportError> {
     transport.subscriber(&transport.names().radio_cell(ix, iy), ServiceKind::Radio)
-}
-
-/// Checks a received state before use.
-pub fn validate(state: &VehicleState, own_id: u32, vehicle_count: u32) -> Result<(), Rejection> {
-    let finite = state.time_s.is_finite()
-        && state.position_m.iter().all(|v| v.is_finite())
-        && state.velocity_mps.iter().all(|v| v.is_finite());
-    if !finite {
-        return Err(Rejection::NotFinite);
-    }
-    if state.id == own_id || state.id >= vehicle_count {
-        return Err(Rejection::BadId);
-    }
-    Ok(())
 }
 
 /// Why the radio could not be opened.
@@ -115,7 +94,7 @@ struct CellSubscriber {
 /// One vehicle's radio: its publisher, its nine subscribers and the held-back messages.
 pub struct RadioLink {
     own_id: u32,
-    vehicle_count: u32,
+    check: MessageCheck,
     side_m: f64,
     range_m: f64,
     cell: (i32, i32),
@@ -133,18 +112,26 @@ pub struct RadioLink {
 }
 
 impl RadioLink {
-    /// Opens the ports around `position_m`.
-    #[allow(clippy::too_many_arguments)]
+    /// Opens the ports of vehicle `own_id` of `scenario` around `position_m`.
     pub fn open(
         transport: &Transport,
         own_id: u32,
-        vehicle_count: u32,
-        radio: &RadioSpec,
-        seed: u64,
-        tick_ms: u32,
+        scenario: &Scenario,
         position_m: Vector3<f64>,
     ) -> Result<RadioLink, RadioLinkError> {
+        let (radio, seed, tick_ms) = (&scenario.radio, scenario.seed, scenario.clock.tick_ms);
         let range_m = radio.sensing_range_m;
+        let v = &scenario.vehicles;
+        let check = MessageCheck::new(
+            own_id,
+            v.count,
+            scenario.map.min_m,
+            scenario.map.max_m,
+            v.max_speed_mps,
+            v.max_climb_mps,
+            tick_ms as f64 / 1000.0,
+            range_m,
+        );
         let side_m = range_m;
         let inbox = Box::new(ImpairedInbox::new(impairments(radio), seed, own_id, tick_ms)?);
         let cell = radio_cell(position_m, side_m);
@@ -160,7 +147,7 @@ impl RadioLink {
         }
         Ok(RadioLink {
             own_id,
-            vehicle_count,
+            check,
             side_m,
             range_m,
             cell,
@@ -231,8 +218,8 @@ impl RadioLink {
         let mut k = 0;
         while k < self.early.len() {
             if self.early[k].1.tick < now_tick {
-                let (_, state) = self.early.swap_remove(k);
-                self.offer(state);
+                let (cell, state) = self.early.swap_remove(k);
+                self.offer(state, cell, now_tick);
             } else {
                 k += 1;
             }
@@ -255,13 +242,14 @@ impl RadioLink {
                     }
                     continue;
                 }
-                self.offer(state);
+                let cell = sub.cell;
+                self.offer(state, cell, now_tick);
             }
         }
     }
 
-    fn offer(&mut self, state: VehicleState) {
-        if validate(&state, self.own_id, self.vehicle_count).is_err() {
+    fn offer(&mut self, state: VehicleState, service_cell: (i32, i32), now_tick: u64) {
+        if self.check.check(&state, service_cell, now_tick).is_err() {
             self.counters.rejected += 1;
             return;
         }

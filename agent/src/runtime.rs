@@ -25,6 +25,9 @@ use crate::vehicle::Vehicle;
 /// the planner's, so the replanner never fights the reference on the approach.
 const TOWN_MARGIN_M: f64 = 10.0;
 
+/// How often an agent repeats "ready" until the clock starts (the world may have missed it).
+const READY_REPEAT: Duration = Duration::from_secs(1);
+
 /// How the launcher started this agent.
 #[derive(Debug, Clone)]
 pub struct AgentArgs {
@@ -216,7 +219,8 @@ fn wait_for_brief(
                 seconds: args.join_timeout.as_secs_f64(),
             });
         }
-        std::thread::sleep(Duration::from_millis(5));
+        // Hundreds of agents may be waiting on two cores: poll gently.
+        std::thread::sleep(Duration::from_millis(20));
     }
 }
 
@@ -257,15 +261,7 @@ impl FlyingAgent {
             .team_of(id)
             .map(|(t, _)| (s.teams[t].altitude_min_m, s.teams[t].altitude_max_m));
         let (lo, hi) = s.cells.extent_m();
-        let radio = RadioLink::open(
-            transport,
-            id,
-            s.vehicles.count,
-            &s.radio,
-            s.seed,
-            s.clock.tick_ms,
-            vehicle.position_m(),
-        )?;
+        let radio = RadioLink::open(transport, id, s, vehicle.position_m())?;
         vehicle.neighbours_mut().prediction = match s.replanner.prediction {
             NeighbourPrediction::ConstantVelocity => Prediction::ConstantVelocity,
             NeighbourPrediction::Kalman => Prediction::KALMAN,
@@ -426,7 +422,7 @@ impl FlyingAgent {
             if stop.load(Ordering::Relaxed) {
                 return Ok(AgentExit::Interrupted);
             }
-            if last_tick == 0 && last_ready.elapsed() > Duration::from_millis(200) {
+            if last_tick == 0 && last_ready.elapsed() > READY_REPEAT {
                 // Until the clock starts, say "ready" again: the world may have missed it.
                 last_ready = Instant::now();
                 self.report(ports, 0, None)?;
@@ -471,7 +467,7 @@ impl FlyingAgent {
             if stop.load(Ordering::Relaxed) {
                 return Ok(AgentExit::Interrupted);
             }
-            if last_ready.elapsed() > Duration::from_millis(200) {
+            if last_ready.elapsed() > READY_REPEAT {
                 last_ready = Instant::now();
                 self.report(ports, 0, None)?;
             }

@@ -77,6 +77,9 @@ pub fn run_config(run: &str, root: &str, limits: RunLimits) -> Result<Config, Ru
         return Err(RunConfigError::InvalidRoot(root.to_string()));
     }
     config.global.set_root_path(&root_path);
+    // An opener waits this long for a service another process is still creating; iceoryx2's
+    // 1 s is too short when hundreds of agents start at once on two cores (HangsInCreation).
+    config.global.creation_timeout = std::time::Duration::from_secs(30);
 
     let ps = &mut config.defaults.publish_subscribe;
     ps.max_publishers = limits.max_publishers;

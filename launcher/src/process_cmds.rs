@@ -88,14 +88,18 @@ pub fn world(flags: &WorldFlags) -> Result<(), CliError> {
     let stop = stop_flag()?;
     // Safety: getppid has no preconditions.
     let parent = unsafe { libc::getppid() };
+    let agents = scenario.vehicles.count;
     let args = WorldArgs {
         scenario,
         run: flags.run.clone(),
         root: flags.root.clone(),
         out_dir: flags.out.clone(),
         speed: flags.speed,
-        join_timeout: Duration::from_secs(60),
-        silence_timeout: Duration::from_secs(2),
+        // Starting hundreds of processes on two cores takes a while: a minute plus ½ s each.
+        join_timeout: Duration::from_secs_f64(60.0 + 0.5 * agents as f64),
+        // A live agent on an overloaded machine can go unscheduled for a while; dead ones are
+        // found by iceoryx2's dead-node detection within milliseconds anyway.
+        silence_timeout: Duration::from_secs_f64(2.0 + 0.05 * agents as f64),
         kills: flags
             .kill
             .iter()
@@ -188,7 +192,8 @@ pub fn agent(flags: &AgentFlags) -> Result<(), CliError> {
         root: flags.root.clone(),
         id: flags.id,
         agents: flags.agents,
-        join_timeout: Duration::from_secs(60),
+        // As long as the world waits for everyone to join.
+        join_timeout: Duration::from_secs_f64(60.0 + 0.5 * flags.agents as f64),
         world_timeout: Duration::from_secs(5),
     };
     match run_agent(&args, &stop) {
