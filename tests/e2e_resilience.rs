@@ -2,28 +2,15 @@
 //! killed, the launcher killed. The swarm copes, nothing hangs, nothing is left behind.
 
 use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+#[path = "common.rs"]
+mod common;
+use common::{OutDir, summary};
+
 const FOUR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/scenarios/four_uavs.toml");
-
-/// An output directory of this test, removed on drop.
-struct OutDir(PathBuf);
-
-impl OutDir {
-    fn new(tag: &str) -> OutDir {
-        let dir = std::env::temp_dir().join(format!("urban-swarm-resilience-{tag}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        OutDir(dir)
-    }
-}
-
-impl Drop for OutDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
 
 /// A `swarm run` in the background, with the processes it reported starting.
 struct LiveRun {
@@ -125,11 +112,6 @@ fn wait_all_gone(pids: &[(String, i32)], limit: Duration) -> Vec<String> {
         }
         std::thread::sleep(Duration::from_millis(100));
     }
-}
-
-fn summary(out: &Path) -> serde_json::Value {
-    serde_json::from_slice(&std::fs::read(out.join("summary.json")).expect("summary.json"))
-        .expect("summary parses")
 }
 
 #[test]

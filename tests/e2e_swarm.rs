@@ -5,31 +5,18 @@
 //! in parallel with each other and with anything else on the machine.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
+
+#[path = "common.rs"]
+mod common;
+use common::{OutDir, summary};
 
 const FOUR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/scenarios/four_uavs.toml");
 const DEFAULT: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
     "/../config/scenarios/fort_benning.toml"
 );
-
-/// An output directory of this test, removed on drop.
-struct OutDir(PathBuf);
-
-impl OutDir {
-    fn new(tag: &str) -> OutDir {
-        let dir = std::env::temp_dir().join(format!("urban-swarm-e2e-{tag}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        OutDir(dir)
-    }
-}
-
-impl Drop for OutDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
 
 fn swarm_run(scenario: &str, out: &Path, extra: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_swarm"))
@@ -61,11 +48,6 @@ fn started_processes(stdout: &str) -> (String, Vec<(String, u32)>) {
         })
         .collect();
     (run, processes)
-}
-
-fn summary(out: &Path) -> serde_json::Value {
-    serde_json::from_slice(&std::fs::read(out.join("summary.json")).expect("summary.json"))
-        .expect("summary parses")
 }
 
 fn alive(pid: u32) -> bool {

@@ -2,9 +2,13 @@
 //! scenario, then the same command again, which must reuse every run and write the same
 //! `sweep.csv` apart from the wall-time columns.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 use std::time::SystemTime;
+
+#[path = "common.rs"]
+mod common;
+use common::OutDir;
 
 const FOUR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/scenarios/four_uavs.toml");
 
@@ -15,23 +19,6 @@ const WALL_TIME_COLUMNS: [&str; 4] = [
     "mpc_solve_ms_max",
     "wall_s",
 ];
-
-/// An output directory of this test, removed on drop.
-struct OutDir(PathBuf);
-
-impl OutDir {
-    fn new(tag: &str) -> OutDir {
-        let dir = std::env::temp_dir().join(format!("urban-swarm-e2e-{tag}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        OutDir(dir)
-    }
-}
-
-impl Drop for OutDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
 
 fn swarm_sweep(out: &Path, extra: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_swarm"))
