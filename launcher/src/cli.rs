@@ -181,15 +181,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Some(Command::Scenario { action }) => match action {
             ScenarioAction::Check { file } => {
                 let s = load(&file)?;
-                println!(
-                    "{}: ok — '{}', {} buildings, {} cells, {} vehicles in {} teams",
-                    file.display(),
-                    s.name,
-                    s.map.buildings.len(),
-                    s.cells.count(),
-                    s.vehicles.count,
-                    s.teams.len()
-                );
+                println!("{}: ok — {}", file.display(), describe(&s));
                 Ok(())
             }
             ScenarioAction::Show { file } => {
@@ -210,15 +202,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
                 let text = world::generate::scenario_toml(&s)
                     .map_err(|e| CliError::bad_input(format!("{}: cannot serialise: {e}", out.display())))?;
                 write_file(&out, text.as_bytes())?;
-                println!(
-                    "wrote {}: '{}', {} buildings, {} cells, {} vehicles in {} teams",
-                    out.display(),
-                    s.name,
-                    s.map.buildings.len(),
-                    s.cells.count(),
-                    s.vehicles.count,
-                    s.teams.len()
-                );
+                println!("wrote {}: {}", out.display(), describe(&s));
                 Ok(())
             }
         },
@@ -233,6 +217,18 @@ fn fly(flags: &crate::run_cmd::RunFlags) -> Result<(), CliError> {
             code,
         }),
     }
+}
+
+/// One line saying what a scenario holds.
+fn describe(s: &config::Scenario) -> String {
+    format!(
+        "'{}', {} buildings, {} cells, {} vehicles in {} teams",
+        s.name,
+        s.map.buildings.len(),
+        s.cells.count(),
+        s.vehicles.count,
+        s.teams.len()
+    )
 }
 
 fn load(path: &Path) -> Result<config::Scenario, CliError> {
