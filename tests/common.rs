@@ -1,7 +1,13 @@
 //! Helpers shared by the end-to-end tests in this folder (each includes this file).
 #![allow(dead_code)]
 
+use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// The four-UAV test scenario.
+pub const FOUR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/scenarios/four_uavs.toml");
 
 /// A directory of this test process under the temp dir, removed on drop.
 pub struct OutDir(pub PathBuf);
@@ -25,4 +31,126 @@ impl Drop for OutDir {
 pub fn summary(out: &Path) -> serde_json::Value {
     serde_json::from_slice(&std::fs::read(out.join("summary.json")).expect("summary.json"))
         .expect("summary parses")
+}
+
+/// A `swarm run` in the background, with the processes it reported starting.
+pub struct LiveRun {
+    /// The launcher.
+    pub child: Child,
+    /// The run id.
+    pub run: String,
+    /// (role, pid) of every process the launcher started.
+    pub pids: Vec<(String, i32)>,
+    /// The launcher's stdout up to its process list.
+    pub stdout: Vec<String>,
+}
+
+impl LiveRun {
+    /// Starts `swarm run` of the four-UAV scenario into `out` with `extra` flags.
+    pub fn start(out: &Path, extra: &[&str]) -> LiveRun {
+        LiveRun::start_with(FOUR, out, extra)
+    }
+
+    /// Starts `swarm run` of `scenario` into `out` with `extra` flags.
+    pub fn start_with(scenario: &str, out: &Path, extra: &[&str]) -> LiveRun {
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_swarm"));
+        cmd.args(["run", "--quiet", "--scenario", scenario, "--out"])
+            .arg(out)
+            .args(extra);
+        LiveRun::spawn(cmd)
+    }
+
+    /// Spawns `cmd` (a `swarm run`) and reads the processes it reports starting.
+    pub fn spawn(mut cmd: Command) -> LiveRun {
+        let mut child = cmd
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .expect("start swarm run");
+        let mut lines = BufReader::new(child.stdout.take().expect("stdout")).lines();
+        let mut stdout = Vec::new();
+        let line = loop {
+            let l = lines
+                .next()
+                .expect("the launcher prints its processes")
+                .expect("utf-8");
+            stdout.push(l.clone());
+            if l.starts_with("run ") {
+                break l;
+            }
+        };
+        let (head, list) = line.split_once(" processes: ").expect("process list");
+        let run = head
+            .trim_start_matches("run ")
+            .trim_end_matches(':')
+            .split(':')
+            .next()
+            .expect("run")
+            .to_string();
+        let pids = list
+            .split(", ")
+            .map(|e| {
+                let (role, pid) = e.rsplit_once(' ').expect("role pid");
+                (role.to_string(), pid.parse().expect("pid"))
+            })
+            .collect();
+        // Keep draining stdout so the launcher never blocks on a full pipe.
+        std::thread::spawn(move || for _ in lines.map_while(Result::ok) {});
+        LiveRun {
+            child,
+            run,
+            pids,
+            stdout,
+        }
+    }
+
+    /// The pid of `role` ("world", "agent 3").
+    pub fn pid(&self, role: &str) -> i32 {
+        self.pids.iter().find(|p| p.0 == role).map(|p| p.1).expect("role")
+    }
+
+    /// Waits for the launcher to exit, at most `limit`.
+    pub fn wait(&mut self, limit: Duration) -> Option<i32> {
+        let deadline = Instant::now() + limit;
+        while Instant::now() < deadline {
+            if let Ok(Some(status)) = self.child.try_wait() {
+                return Some(status.code().unwrap_or(-1));
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        let _ = self.child.kill();
+        None
+    }
+}
+
+/// SIGKILL to `pid`.
+pub fn sigkill(pid: i32) {
+    let status = Command::new("kill")
+        .args(["-9", &pid.to_string()])
+        .status()
+        .expect("kill");
+    assert!(status.success());
+}
+
+/// Whether `pid` runs (and is no zombie).
+pub fn alive(pid: i32) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .map(|s| s.split_whitespace().nth(2).is_none_or(|state| state != "Z"))
+        .unwrap_or(false)
+}
+
+/// The processes of `pids` still alive after waiting at most `limit`.
+pub fn wait_all_gone(pids: &[(String, i32)], limit: Duration) -> Vec<String> {
+    let deadline = Instant::now() + limit;
+    loop {
+        let left: Vec<String> = pids
+            .iter()
+            .filter(|p| alive(p.1))
+            .map(|p| format!("{} {}", p.0, p.1))
+            .collect();
+        if left.is_empty() || Instant::now() > deadline {
+            return left;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
 }

@@ -1,118 +1,12 @@
 //! Resilience as a user tests it: agents killed on a schedule and from outside, the world
 //! killed, the launcher killed. The swarm copes, nothing hangs, nothing is left behind.
 
-use std::io::{BufRead, BufReader};
-use std::path::Path;
-use std::process::{Child, Command, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 #[path = "common.rs"]
 mod common;
-use common::{OutDir, summary};
-
-const FOUR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/scenarios/four_uavs.toml");
-
-/// A `swarm run` in the background, with the processes it reported starting.
-struct LiveRun {
-    child: Child,
-    run: String,
-    pids: Vec<(String, i32)>,
-    stdout: Vec<String>,
-}
-
-impl LiveRun {
-    fn start(out: &Path, extra: &[&str]) -> LiveRun {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_swarm"))
-            .args(["run", "--quiet", "--scenario", FOUR, "--out"])
-            .arg(out)
-            .args(extra)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::inherit())
-            .spawn()
-            .expect("start swarm run");
-        let mut lines = BufReader::new(child.stdout.take().expect("stdout")).lines();
-        let mut stdout = Vec::new();
-        let line = loop {
-            let l = lines
-                .next()
-                .expect("the launcher prints its processes")
-                .expect("utf-8");
-            stdout.push(l.clone());
-            if l.starts_with("run ") {
-                break l;
-            }
-        };
-        let (head, list) = line.split_once(" processes: ").expect("process list");
-        let run = head
-            .trim_start_matches("run ")
-            .trim_end_matches(':')
-            .split(':')
-            .next()
-            .expect("run")
-            .to_string();
-        let pids = list
-            .split(", ")
-            .map(|e| {
-                let (role, pid) = e.rsplit_once(' ').expect("role pid");
-                (role.to_string(), pid.parse().expect("pid"))
-            })
-            .collect();
-        // Keep draining stdout so the launcher never blocks on a full pipe.
-        std::thread::spawn(move || for _ in lines.map_while(Result::ok) {});
-        LiveRun {
-            child,
-            run,
-            pids,
-            stdout,
-        }
-    }
-
-    fn pid(&self, role: &str) -> i32 {
-        self.pids.iter().find(|p| p.0 == role).map(|p| p.1).expect("role")
-    }
-
-    /// Waits for the launcher to exit, at most `limit`.
-    fn wait(&mut self, limit: Duration) -> Option<i32> {
-        let deadline = Instant::now() + limit;
-        while Instant::now() < deadline {
-            if let Ok(Some(status)) = self.child.try_wait() {
-                return Some(status.code().unwrap_or(-1));
-            }
-            std::thread::sleep(Duration::from_millis(50));
-        }
-        let _ = self.child.kill();
-        None
-    }
-}
-
-fn sigkill(pid: i32) {
-    let status = Command::new("kill")
-        .args(["-9", &pid.to_string()])
-        .status()
-        .expect("kill");
-    assert!(status.success());
-}
-
-fn alive(pid: i32) -> bool {
-    std::fs::read_to_string(format!("/proc/{pid}/stat"))
-        .map(|s| s.split_whitespace().nth(2).is_none_or(|state| state != "Z"))
-        .unwrap_or(false)
-}
-
-fn wait_all_gone(pids: &[(String, i32)], limit: Duration) -> Vec<String> {
-    let deadline = Instant::now() + limit;
-    loop {
-        let left: Vec<String> = pids
-            .iter()
-            .filter(|p| alive(p.1))
-            .map(|p| format!("{} {}", p.0, p.1))
-            .collect();
-        if left.is_empty() || Instant::now() > deadline {
-            return left;
-        }
-        std::thread::sleep(Duration::from_millis(100));
-    }
-}
+use common::{FOUR, LiveRun, OutDir, sigkill, summary, wait_all_gone};
 
 #[test]
 fn a_scheduled_kill_is_detected_at_once_and_its_cell_goes_to_a_team_mate() {

@@ -92,6 +92,25 @@ fn malformed_scenarios_exit_2_with_one_line_naming_the_field() {
             ":17:",
         ),
         (
+            "a map too large to index (found by the fuzzer)",
+            mutate("max_m = [220.0, 220.0, 40.0]", "max_m = [6.8e83, 220.0, 40.0]"),
+            "map.max_m",
+        ),
+        (
+            "too many vehicles",
+            mutate("count = 16 ", "count = 4000000000 "),
+            "vehicles.count",
+        ),
+        (
+            "an obstacle without its size",
+            [
+                default_text().as_bytes(),
+                b"\n[[obstacles]]\nname = \"crate\"\nkind = \"static\"\nshape = \"box\"\ncenter_m = [50.0, 50.0]\nheight_m = 3.0\n",
+            ]
+            .concat(),
+            "obstacles[0].size_m",
+        ),
+        (
             "unknown key",
             mutate("radius_m = 1.0 ", "colour_m = 1.0\nradius_m = 1.0 "),
             "unknown field `colour_m`",
@@ -300,6 +319,90 @@ fn bad_command_lines_exit_2_with_one_line() {
         assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
         assert_eq!(stderr.lines().count(), 1, "{args:?}: {stderr}");
         assert!(!stderr.contains("panicked"));
+    }
+}
+
+#[test]
+fn bad_run_and_tool_flags_exit_2_naming_the_flag_before_anything_starts() {
+    let scratch = Scratch::new("bad-flags");
+    let held = scratch.0.join("held");
+    std::fs::create_dir_all(&held).expect("dir");
+    std::fs::write(held.join("summary.json"), "{}").expect("summary");
+    let out = scratch.0.join("out");
+    let out = out.to_str().expect("utf-8");
+    let held = held.to_str().expect("utf-8");
+    let run = |extra: &[&str]| {
+        let mut args = vec!["run", "--quiet", "--scenario", DEFAULT];
+        args.extend_from_slice(extra);
+        if !extra.contains(&"--out") {
+            args.extend_from_slice(&["--out", out]);
+        }
+        args.into_iter().map(String::from).collect::<Vec<_>>()
+    };
+    let tool = |args: &[&str]| args.iter().map(|a| a.to_string()).collect::<Vec<_>>();
+    // (arguments, what the one line must mention)
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (run(&["--speed", "0"]), "--speed"),
+        (run(&["--speed=-3"]), "--speed"),
+        (run(&["--speed", "NaN"]), "--speed"),
+        (run(&["--speed", "fast"]), "--speed"),
+        (run(&["--broadcast-ms", "0"]), "broadcast"),
+        (run(&["--broadcast-ms", "30"]), "broadcast"),
+        (run(&["--sensing-m=-5"]), "sensing"),
+        (run(&["--loss", "1.5"]), "loss"),
+        (run(&["--loss", "nan"]), "loss"),
+        (run(&["--latency-ms", "abc"]), "--latency-ms"),
+        (run(&["--jitter-ms=-1"]), "--jitter-ms"),
+        (run(&["--burst-length=-2"]), "burst"),
+        (run(&["--seed=-1"]), "--seed"),
+        (run(&["--clock", "sometimes"]), "--clock"),
+        (run(&["--predict", "psychic"]), "--predict"),
+        (run(&["--kill", "99@10"]), "--kill"),
+        (run(&["--kill", "1@-5"]), "--kill"),
+        (run(&["--kill", "1@999999"]), "--kill"),
+        (run(&["--kill", "one@ten"]), "--kill"),
+        (run(&["--kill-random", "999"]), "--kill-random"),
+        (run(&["--restart", "77@20"]), "--restart"),
+        (run(&["--out", "/proc/no/such/dir"]), "/proc/no/such/dir"),
+        (run(&["--out", held]), "--force"),
+        (
+            tool(&["run", "--scenario", "/no/such/scenario.toml"]),
+            "/no/such/scenario.toml",
+        ),
+        (tool(&["kill", "3", "--run", "r0-0"]), "--run r0-0"),
+        (tool(&["rogue", "--rate-hz", "0"]), "--rate-hz"),
+        (tool(&["rogue", "--run", "r0-0"]), "--run r0-0"),
+        (
+            tool(&["scenario", "generate", "--agents", "0", "--out", out]),
+            "--agents",
+        ),
+        (
+            tool(&["plan", "/no/such/scenario.toml"]),
+            "/no/such/scenario.toml",
+        ),
+        (
+            tool(&["sweep", "--broadcast-ms", "0,x", "--out", out]),
+            "broadcast",
+        ),
+    ];
+    assert!(cases.len() >= 30);
+    for (args, expect) in &cases {
+        let got = Command::new(env!("CARGO_BIN_EXE_swarm"))
+            .args(args)
+            .output()
+            .expect("run swarm");
+        let stderr = String::from_utf8_lossy(&got.stderr);
+        let case = args.join(" ");
+        assert_eq!(got.status.code(), Some(2), "{case}: exit code (stderr: {stderr})");
+        assert!(!stderr.contains("panicked"), "{case}: panicked: {stderr}");
+        let lines: Vec<&str> = stderr.lines().filter(|l| !l.trim().is_empty()).collect();
+        assert_eq!(lines.len(), 1, "{case}: want one line, got: {stderr}");
+        assert!(lines[0].starts_with("error: "), "{case}: {stderr}");
+        assert!(lines[0].contains(expect), "{case}: want '{expect}' in: {stderr}");
+        assert!(
+            !Path::new(out).join("flight.csv").exists(),
+            "{case}: a run started"
+        );
     }
 }
 

@@ -30,6 +30,7 @@ pub mod controller;
 mod error;
 pub mod message_check;
 pub mod neighbours;
+pub mod obstacles;
 pub mod pacer;
 pub mod plant;
 pub mod radio;

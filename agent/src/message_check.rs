@@ -10,11 +10,14 @@ use crate::radio_link::radio_cell;
 /// How far beyond its limits a real vehicle's reported speed may be (control overshoot).
 const SPEED_TOLERANCE: f64 = 1.5;
 
-/// How many ticks ahead of the receiver a sender may be (wall mode: agents pace themselves).
-const FUTURE_TICKS: u64 = 50;
+/// How many ticks ahead of the receiver a sender may be in wall mode, where agents pace
+/// themselves; in lockstep no sender is ever ahead of the tick being stepped.
+pub const WALL_FUTURE_TICKS: u64 = 50;
 
-/// Why a received state was refused.
+/// Why a received state was refused; the discriminant indexes
+/// [`config::wire::REJECTION_REASONS`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(usize)]
 pub enum Rejection {
     /// A value is NaN or infinite.
     NotFinite,
@@ -32,6 +35,13 @@ pub enum Rejection {
     BadTime,
 }
 
+impl Rejection {
+    /// The reason's name in step reports and `summary.json`.
+    pub fn name(self) -> &'static str {
+        config::wire::REJECTION_REASONS[self as usize]
+    }
+}
+
 /// The checks of one receiver.
 #[derive(Debug, Clone)]
 pub struct MessageCheck {
@@ -43,12 +53,14 @@ pub struct MessageCheck {
     max_climb_mps: f64,
     tick_s: f64,
     cell_side_m: f64,
+    future_ticks: u64,
     /// (tick, sequence) of the newest accepted broadcast per sender id.
     newest: Box<[Option<(u64, u64)>; MAX_SENDERS]>,
 }
 
 impl MessageCheck {
-    /// Checks for receiver `own_id` in a map `min_m`..`max_m` with the vehicles' limits.
+    /// Checks for receiver `own_id` in a map `min_m`..`max_m` with the vehicles' limits;
+    /// senders may be at most `future_ticks` ahead.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         own_id: u32,
@@ -59,6 +71,7 @@ impl MessageCheck {
         max_climb_mps: f64,
         tick_s: f64,
         cell_side_m: f64,
+        future_ticks: u64,
     ) -> MessageCheck {
         MessageCheck {
             own_id,
@@ -69,8 +82,14 @@ impl MessageCheck {
             max_climb_mps,
             tick_s,
             cell_side_m,
+            future_ticks,
             newest: Box::new([None; MAX_SENDERS]),
         }
+    }
+
+    /// Whether `state` claims a tick further ahead of `now_tick` than any real sender can be.
+    pub fn from_the_future(&self, state: &VehicleState, now_tick: u64) -> bool {
+        state.tick > now_tick.saturating_add(self.future_ticks)
     }
 
     /// Accepts `state`, heard on the service of radio cell `service_cell` at tick `now_tick`, or
@@ -103,7 +122,7 @@ impl MessageCheck {
             return Err(Rejection::WrongService);
         }
         let expected_s = state.tick as f64 * self.tick_s;
-        if state.tick > now_tick + FUTURE_TICKS || (state.time_s - expected_s).abs() > 1e-6 {
+        if self.from_the_future(state, now_tick) || (state.time_s - expected_s).abs() > 1e-6 {
             return Err(Rejection::BadTime);
         }
         if let Some(slot) = self.newest.get_mut(state.id as usize) {
@@ -131,6 +150,7 @@ mod tests {
             3.0,
             0.02,
             30.0,
+            WALL_FUTURE_TICKS,
         )
     }
 
@@ -206,5 +226,12 @@ mod tests {
             Err(Rejection::BadTime)
         );
         assert_eq!(c.check(&ok, (0, 0), 11), Ok(()), "refusals leave no trace");
+    }
+
+    #[test]
+    fn reasons_name_their_summary_keys() {
+        assert_eq!(Rejection::NotFinite.name(), "not_finite");
+        assert_eq!(Rejection::BadTime.name(), "bad_time");
+        assert_eq!(Rejection::Replayed as usize, 5);
     }
 }

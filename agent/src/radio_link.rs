@@ -11,7 +11,7 @@ use config::transport::{Pub, ServiceKind, Sub, Transport, TransportError};
 use config::wire::VehicleState;
 use nalgebra::Vector3;
 
-use crate::message_check::MessageCheck;
+use crate::message_check::{MessageCheck, Rejection, WALL_FUTURE_TICKS};
 use crate::radio::{Admission, BurstLoss, ImpairedInbox, RadioError, RadioImpairments};
 
 /// Broadcasts held between arrival and delivery (in flight, or waiting out their latency).
@@ -38,8 +38,8 @@ pub struct RadioCounters {
     pub received: u32,
     /// Broadcasts discarded because the sender was beyond the sensing range.
     pub filtered: u32,
-    /// Broadcasts rejected as malformed.
-    pub rejected: u32,
+    /// Broadcasts rejected as malformed, per [`config::wire::REJECTION_REASONS`].
+    pub rejected: [u32; config::wire::REJECTION_KINDS],
     /// Broadcasts lost to radio impairments or buffer overflow.
     pub dropped: u32,
 }
@@ -122,6 +122,10 @@ impl RadioLink {
         let (radio, seed, tick_ms) = (&scenario.radio, scenario.seed, scenario.clock.tick_ms);
         let range_m = radio.sensing_range_m;
         let v = &scenario.vehicles;
+        let future_ticks = match scenario.clock.mode {
+            config::scenario::ClockMode::Lockstep => 0,
+            config::scenario::ClockMode::Wall => WALL_FUTURE_TICKS,
+        };
         let check = MessageCheck::new(
             own_id,
             v.count,
@@ -131,6 +135,7 @@ impl RadioLink {
             v.max_climb_mps,
             tick_ms as f64 / 1000.0,
             range_m,
+            future_ticks,
         );
         let side_m = range_m;
         let inbox = Box::new(ImpairedInbox::new(impairments(radio), seed, own_id, tick_ms)?);
@@ -234,6 +239,11 @@ impl RadioLink {
                     // a subscriber opened during its tick.
                     continue;
                 }
+                if self.check.from_the_future(&state, now_tick) {
+                    // Refused now: held in `early`, a flood of them would crowd out real ones.
+                    self.reject(Rejection::BadTime);
+                    continue;
+                }
                 if state.tick >= now_tick {
                     if self.early.len() < self.early.capacity() {
                         self.early.push((sub.cell, state));
@@ -248,9 +258,13 @@ impl RadioLink {
         }
     }
 
+    fn reject(&mut self, why: Rejection) {
+        self.counters.rejected[why as usize] += 1;
+    }
+
     fn offer(&mut self, state: VehicleState, service_cell: (i32, i32), now_tick: u64) {
-        if self.check.check(&state, service_cell, now_tick).is_err() {
-            self.counters.rejected += 1;
+        if let Err(why) = self.check.check(&state, service_cell, now_tick) {
+            self.reject(why);
             return;
         }
         // Heard at the earliest in the tick after it was sent, so that in lockstep what a vehicle

@@ -11,12 +11,14 @@ use config::transport::{
     wait_for_event,
 };
 use config::wire::{
-    Assignment, ClockCommand, ClockTick, StepReport, TelemetrySample, VehicleMode, VehicleState,
+    Assignment, ClockCommand, ClockTick, ObstacleReport, StepReport, TelemetrySample, VehicleMode,
+    VehicleState,
 };
 use config::{Map, ReferencePath, Scenario};
 use nalgebra::Vector3;
 
 use crate::neighbours::Prediction;
+use crate::obstacles::Learned;
 use crate::pacer::ReferencePacer;
 use crate::radio_link::{RadioLink, RadioLinkError};
 use crate::vehicle::Vehicle;
@@ -24,6 +26,25 @@ use crate::vehicle::Vehicle;
 /// Margin around the cells' extent inside which a team's altitude band holds (m); the same as
 /// the planner's, so the replanner never fights the reference on the approach.
 const TOWN_MARGIN_M: f64 = 10.0;
+
+/// How far ahead on its reference a vehicle looks for a sensed obstacle that blocks it (s).
+const BLOCK_LOOKAHEAD_S: f64 = 6.0;
+
+/// Clearance from a sensed obstacle under which the reference counts as blocked, beyond the
+/// vehicle's radius (m).
+const BLOCK_MARGIN_M: f64 = 1.0;
+
+/// A vehicle farther than this from its reference counts as behind it (m).
+const STUCK_BEHIND_M: f64 = 3.0;
+
+/// A vehicle behind its reference that moved less than this ... (m)
+const STUCK_MOVED_M: f64 = 1.0;
+
+/// ... for this long is stuck and asks the world for a new plan from where it is (s).
+const STUCK_AFTER_S: f64 = 4.0;
+
+/// Shared obstacle reports held until the tick after they were sent (lockstep determinism).
+const SHARED_CAPACITY: usize = 64;
 
 /// How often an agent repeats "ready" until the clock starts (the world may have missed it).
 const READY_REPEAT: Duration = Duration::from_secs(1);
@@ -113,6 +134,11 @@ struct Ports {
     telemetry: Pub<TelemetrySample>,
     reports: Pub<StepReport>,
     report_event: Notify,
+    /// This vehicle's obstacle sensor (the world's sensor model).
+    sensor: Sub<ObstacleReport>,
+    /// Obstacles shared by the swarm and replans asked of the world.
+    obstacles_out: Pub<ObstacleReport>,
+    obstacles_in: Sub<ObstacleReport>,
 }
 
 fn decode<T: serde::de::DeserializeOwned>(
@@ -152,6 +178,9 @@ pub fn run_agent(args: &AgentArgs, stop: &AtomicBool) -> Result<AgentExit, Agent
         telemetry: transport.publisher(&names.telemetry(), ServiceKind::Report)?,
         reports: transport.publisher(&names.step_reports(), ServiceKind::Report)?,
         report_event: transport.notifier(&names.report_event())?,
+        sensor: transport.subscriber(&names.sensor(id), ServiceKind::Report)?,
+        obstacles_out: transport.publisher(&names.obstacle_reports(), ServiceKind::Report)?,
+        obstacles_in: transport.subscriber(&names.obstacle_reports(), ServiceKind::Report)?,
     };
     let Some(brief) = wait_for_brief(args, &ports, stop)? else {
         return Ok(AgentExit::Interrupted);
@@ -245,6 +274,12 @@ struct FlyingAgent {
     deadline_misses: u32,
     last_solve: Option<crate::SolveReport>,
     pacer: ReferencePacer,
+    /// Shared reports of this tick, applied at the next one.
+    shared: Vec<ObstacleReport>,
+    /// Since when and where the vehicle has been behind its reference without moving on.
+    stuck_since: Option<(f64, Vector3<f64>)>,
+    /// Whether it already asked for a plan from where it is stuck, on the current plan.
+    asked_unstuck: bool,
 }
 
 impl FlyingAgent {
@@ -280,6 +315,9 @@ impl FlyingAgent {
             deadline_misses: 0,
             last_solve: None,
             pacer: ReferencePacer::default(),
+            shared: Vec::with_capacity(SHARED_CAPACITY),
+            stuck_since: None,
+            asked_unstuck: false,
         })
     }
 
@@ -305,6 +343,127 @@ impl FlyingAgent {
         if let Some(bytes) = receive_latest_blob(&ports.plan)? {
             self.brief.plan = decode(self.id, "plan", &bytes)?;
             self.pacer = ReferencePacer::default();
+            // A new plan may be blocked again; it deserves its own request.
+            self.vehicle.replanner_mut().obstacles.new_plan();
+            self.asked_unstuck = false;
+            self.stuck_since = None;
+        }
+        Ok(())
+    }
+
+    /// Asks the world for a plan from here when the vehicle has stayed behind its reference
+    /// without moving on: the MPC is caught in a local minimum (a corner, a cul-de-sac) that
+    /// only the global planner gets it out of (§II-C).
+    fn watch_for_stuck(
+        &mut self,
+        ports: &Ports,
+        tick: u64,
+        time_s: f64,
+        p: Vector3<f64>,
+    ) -> Result<(), AgentRunError> {
+        let (reference, _) = self.brief.plan.at(time_s);
+        if (p - Vector3::from(reference)).norm() < STUCK_BEHIND_M {
+            self.stuck_since = None;
+            return Ok(());
+        }
+        match self.stuck_since {
+            Some((_, at)) if (p - at).norm() > STUCK_MOVED_M => self.stuck_since = Some((time_s, p)),
+            None => self.stuck_since = Some((time_s, p)),
+            Some((since, _)) if time_s - since > STUCK_AFTER_S && !self.asked_unstuck => {
+                self.asked_unstuck = true;
+                tracing::info!(
+                    id = self.id,
+                    "stuck behind the reference: asking the world for a new plan"
+                );
+                let ask = ObstacleReport {
+                    tick,
+                    time_s,
+                    center_m: [p.x, p.y],
+                    velocity_mps: [0.0; 2],
+                    half_size_m: [0.0; 2],
+                    base_m: 0.0,
+                    top_m: 0.0,
+                    range_m: 0.0,
+                    observer_m: [p.x, p.y, p.z],
+                    track: config::obstacles::STUCK_TRACK,
+                    shape: 0,
+                    kind: 0,
+                    observer: self.id,
+                    blocks_path: 1,
+                    reserved: 0,
+                };
+                send(&ports.obstacles_out, ask, "replan request")?;
+            }
+            Some(_) => {}
+        }
+        Ok(())
+    }
+
+    /// Takes this tick's detections and the neighbours' shared obstacles into the local map;
+    /// shares what is new and asks the world for a new plan when a fixed obstacle blocks the
+    /// reference ahead.
+    fn take_obstacles(
+        &mut self,
+        ports: &Ports,
+        tick: u64,
+        p0: Vector3<f64>,
+        t0_s: f64,
+    ) -> Result<(), AgentRunError> {
+        let id = self.id;
+        let s = &self.brief.scenario;
+        let (range_m, noise_m, share) = (s.sensing.range_m, s.sensing.noise_m, s.sensing.share);
+        let radio_m = s.radio.sensing_range_m;
+        let clearance_m = s.vehicles.radius_m + BLOCK_MARGIN_M;
+        let set = &mut self.vehicle.replanner_mut().obstacles;
+        set.expire(t0_s);
+        while let Some(r) = ports.sensor.receive().map_err(|e| transport_error("sensor", e))? {
+            let r = *r;
+            if r.observer == id && set.sense(&r, p0, range_m, noise_m) == Learned::New {
+                tracing::info!(id, track = r.track, range_m = r.range_m, "obstacle sensed");
+                if share {
+                    send(&ports.obstacles_out, r, "obstacle share")?;
+                }
+            }
+        }
+        if share {
+            // A report sent this tick (by a neighbour that stepped first) waits for the next,
+            // so what a vehicle knows never depends on the order the agents stepped in.
+            let mut k = 0;
+            while k < self.shared.len() {
+                if self.shared[k].tick < tick {
+                    let r = self.shared.swap_remove(k);
+                    set.hear(&r, id, p0, radio_m);
+                } else {
+                    k += 1;
+                }
+            }
+            while let Some(r) = ports
+                .obstacles_in
+                .receive()
+                .map_err(|e| transport_error("obstacles", e))?
+            {
+                let r = *r;
+                if r.observer == id {
+                    continue;
+                }
+                if r.tick < tick {
+                    set.hear(&r, id, p0, radio_m);
+                } else if self.shared.len() < self.shared.capacity() {
+                    self.shared.push(r);
+                }
+            }
+        }
+        if let Some(track) = set.blocking(&self.brief.plan, t0_s, BLOCK_LOOKAHEAD_S, clearance_m) {
+            set.mark_asked(track);
+            if let Some(k) = set.get(track) {
+                let mut ask = k.report;
+                ask.tick = tick;
+                ask.observer = id;
+                ask.observer_m = [p0.x, p0.y, p0.z];
+                ask.blocks_path = 1;
+                tracing::info!(id, track, "reference blocked: asking the world for a new plan");
+                send(&ports.obstacles_out, ask, "replan request")?;
+            }
         }
         Ok(())
     }
@@ -314,6 +473,7 @@ impl FlyingAgent {
         let id = self.id;
         let t0_s = (tick - 1) as f64 * self.tick_s;
         let p0 = self.vehicle.position_m();
+        self.take_obstacles(ports, tick, p0, t0_s)?;
         let table = self.vehicle.neighbours_mut();
         self.radio.deliver(tick, p0, |state| {
             let newer = table.get(state.id).is_none_or(|n| state.time_s > n.time_s);
@@ -337,6 +497,9 @@ impl FlyingAgent {
         }
         let target = Vector3::from(self.brief.assignment.target_m);
         let arrived = (out.position_m - target).norm() <= self.brief.scenario.mission.arrival_radius_m;
+        if !arrived {
+            self.watch_for_stuck(ports, tick, out.time_s, out.position_m)?;
+        }
         let mode = if arrived {
             VehicleMode::Arrived
         } else {
@@ -395,9 +558,9 @@ impl FlyingAgent {
                 messages_sent: c.sent,
                 messages_received: c.received,
                 messages_filtered: c.filtered,
-                messages_rejected: c.rejected,
                 deadline_misses: self.deadline_misses,
                 messages_dropped: c.dropped,
+                messages_rejected: c.rejected,
             },
             "step report send",
         )?;
@@ -441,11 +604,16 @@ impl FlyingAgent {
                 self.refresh_mission(ports)?;
                 self.step(transport, ports, tick.tick)?;
             }
-            if last_heard.elapsed() > args.world_timeout {
+            // Before the first tick the world is waiting for the rest of the swarm to join.
+            let patience = if last_tick == 0 {
+                args.join_timeout
+            } else {
+                args.world_timeout
+            };
+            if last_heard.elapsed() > patience {
                 tracing::warn!(
                     id = self.id,
-                    "world silent for {:?}: holding position and exiting",
-                    args.world_timeout
+                    "world silent for {patience:?}: holding position and exiting"
                 );
                 return Ok(AgentExit::WorldLost);
             }
@@ -478,7 +646,8 @@ impl FlyingAgent {
                 }
                 break;
             }
-            if go.elapsed() > args.world_timeout {
+            // The world starts the clock once the whole swarm has joined.
+            if go.elapsed() > args.join_timeout {
                 return Ok(AgentExit::WorldLost);
             }
         }

@@ -4,6 +4,8 @@
 //! small for sixteen agents, and a service's limits are fixed by whoever creates it, so every
 //! process of a run builds its configuration with [`run_config`] from the same inputs.
 
+use std::time::Duration;
+
 use iceoryx2::config::Config;
 use iceoryx2::prelude::{FileName, Path, SemanticString};
 
@@ -38,6 +40,35 @@ impl RunLimits {
             subscriber_max_buffer_size: 32,
             max_event_ports: participants,
         }
+    }
+}
+
+/// How long the processes of a run wait for each other; every process derives them from the
+/// swarm size so that the world and the agents agree.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RunTimeouts {
+    /// How long the world waits for every agent to join, and an agent for its brief and for
+    /// the clock's first tick.
+    pub join: Duration,
+    /// How long the world lets a live agent stay silent before declaring it lost.
+    pub silence: Duration,
+    /// How long a flying agent waits for the world's next tick before holding and exiting.
+    pub world: Duration,
+}
+
+impl RunTimeouts {
+    /// Timeouts for a swarm of `agents` vehicles.
+    pub fn for_agents(agents: usize) -> RunTimeouts {
+        let n = agents as f64;
+        // Starting hundreds of processes on two cores takes a while: a minute plus ½ s each.
+        let join = Duration::from_secs_f64(60.0 + 0.5 * n);
+        // A live agent on an overloaded machine can go unscheduled for a while; dead ones are
+        // found by iceoryx2's dead-node detection within milliseconds anyway.
+        let silence = Duration::from_secs_f64(2.0 + 0.05 * n);
+        // The world may itself wait a whole silence timeout on one slow agent before the next
+        // tick, so an agent gives it that and more before deciding the world is gone.
+        let world = 2 * silence + Duration::from_secs(3);
+        RunTimeouts { join, silence, world }
     }
 }
 
@@ -79,7 +110,7 @@ pub fn run_config(run: &str, root: &str, limits: RunLimits) -> Result<Config, Ru
     config.global.set_root_path(&root_path);
     // An opener waits this long for a service another process is still creating; iceoryx2's
     // 1 s is too short when hundreds of agents start at once on two cores (HangsInCreation).
-    config.global.creation_timeout = std::time::Duration::from_secs(30);
+    config.global.creation_timeout = Duration::from_secs(30);
 
     let ps = &mut config.defaults.publish_subscribe;
     ps.max_publishers = limits.max_publishers;

@@ -7,6 +7,7 @@ pub mod ipc;
 pub mod layout;
 pub mod load;
 pub mod map;
+pub mod obstacles;
 pub mod reference;
 pub mod scenario;
 pub mod services;

@@ -29,6 +29,95 @@ pub struct Scenario {
     pub clock: ClockSpec,
     /// When a mission ends.
     pub mission: MissionSpec,
+    /// The vehicles' onboard obstacle sensor and whether they share what it sees.
+    #[serde(default)]
+    pub sensing: SensingSpec,
+    /// Obstacles the map does not hold: unmapped buildings, pop-up threats, moving vehicles.
+    /// Only the world knows them; a vehicle learns of one only by sensing it or being told.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub obstacles: Vec<ObstacleSpec>,
+}
+
+/// The onboard obstacle sensor (paper §II-B: a laser range finder) and the cooperative map.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensingSpec {
+    /// Range within which an obstacle's nearest surface is detected (m).
+    pub range_m: f64,
+    /// Horizontal field of regard centred on the direction of flight (deg); 360 sees all round.
+    pub field_of_regard_deg: f64,
+    /// Standard deviation of the reported obstacle position (m); 0 is exact.
+    pub noise_m: f64,
+    /// Whether vehicles share what they sense with neighbours in range and with the world,
+    /// which then updates its map and replans the vehicles affected.
+    pub share: bool,
+}
+
+impl Default for SensingSpec {
+    fn default() -> SensingSpec {
+        SensingSpec {
+            range_m: 30.0,
+            field_of_regard_deg: 360.0,
+            noise_m: 0.0,
+            share: true,
+        }
+    }
+}
+
+/// What an unmapped obstacle is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ObstacleKind {
+    /// A fixed object missing from the map: a building, a crane, a tree.
+    Static,
+    /// A threat that appears at `appear_s` with a keep-out radius.
+    Popup,
+    /// An object moving along `path_m` at `speed_mps`: a ground vehicle, an aircraft.
+    Moving,
+}
+
+/// The solid an obstacle occupies (vertical prism from `base_m` to `height_m`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ObstacleShape {
+    /// An axis-aligned box of `size_m`.
+    Box,
+    /// A vertical cylinder of `radius_m`.
+    Cylinder,
+}
+
+/// One obstacle the map does not hold.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleSpec {
+    /// Name shown in events, tables and pictures.
+    pub name: String,
+    /// Static, pop-up threat or moving.
+    pub kind: ObstacleKind,
+    /// Box or cylinder.
+    pub shape: ObstacleShape,
+    /// Centre of the footprint (m); for a moving obstacle, where it is at `appear_s`.
+    pub center_m: [f64; 2],
+    /// East-west and north-south size of a box (m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub size_m: Option<[f64; 2]>,
+    /// Radius of a cylinder, or a threat's keep-out radius (m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub radius_m: Option<f64>,
+    /// Bottom of the solid above the ground (m).
+    #[serde(default)]
+    pub base_m: f64,
+    /// Top of the solid above the ground (m).
+    pub height_m: f64,
+    /// When it appears (s); before that it is not there.
+    #[serde(default)]
+    pub appear_s: f64,
+    /// Waypoints a moving obstacle drives through after `center_m` (m).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub path_m: Vec<[f64; 2]>,
+    /// Speed along the path (m/s); it stops at the last waypoint.
+    #[serde(default)]
+    pub speed_mps: f64,
 }
 
 /// Bounds of the simulated volume and the buildings in it.

@@ -57,6 +57,16 @@ impl ServiceNames {
         format!("urban-swarm/{}/report-event", self.run)
     }
 
+    /// What one vehicle's onboard obstacle sensor detects, from the world's sensor model.
+    pub fn sensor(&self, vehicle: u32) -> String {
+        format!("urban-swarm/{}/sensor/{vehicle}", self.run)
+    }
+
+    /// Obstacles the vehicles share (cooperative map) and replans they ask the world for.
+    pub fn obstacle_reports(&self) -> String {
+        format!("urban-swarm/{}/obstacle-reports", self.run)
+    }
+
     /// The reference path of one vehicle, as JSON bytes.
     pub fn plan(&self, vehicle: u32) -> String {
         format!("urban-swarm/{}/plan/{vehicle}", self.run)

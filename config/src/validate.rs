@@ -67,9 +67,114 @@ pub fn check(s: &Scenario) -> Check {
     check_vehicles(s)?;
     check_timing(s)?;
     check_replanner(s)?;
+    check_sensing(s)?;
+    check_obstacles(s)?;
     let map = Map::from_spec(&s.map);
     check_start_positions(s, &map)?;
     check_teams(s, &map)
+}
+
+fn check_sensing(s: &Scenario) -> Check {
+    let k = &s.sensing;
+    positive("sensing.range_m", k.range_m)?;
+    positive("sensing.field_of_regard_deg", k.field_of_regard_deg)?;
+    if k.field_of_regard_deg > 360.0 {
+        return fail(
+            "sensing.field_of_regard_deg",
+            format!("must be at most 360, got {}", k.field_of_regard_deg),
+        );
+    }
+    non_negative("sensing.noise_m", k.noise_m)
+}
+
+fn check_obstacles(s: &Scenario) -> Check {
+    use crate::obstacles::MAX_OBSTACLES;
+    use crate::scenario::{ObstacleKind, ObstacleShape};
+    if s.obstacles.len() > MAX_OBSTACLES {
+        return fail(
+            "obstacles",
+            format!("at most {MAX_OBSTACLES} obstacles, got {}", s.obstacles.len()),
+        );
+    }
+    let mut names = BTreeMap::new();
+    for (i, o) in s.obstacles.iter().enumerate() {
+        let field = |f: &str| format!("obstacles[{i}].{f}");
+        if o.name.trim().is_empty() {
+            return fail(field("name"), "must not be empty");
+        }
+        if let Some(first) = names.insert(o.name.as_str(), i) {
+            return fail(
+                field("name"),
+                format!("'{}' is already the name of obstacles[{first}]", o.name),
+            );
+        }
+        finite(&field("center_m"), &o.center_m)?;
+        match o.shape {
+            ObstacleShape::Box => {
+                let Some(size) = o.size_m else {
+                    return fail(field("size_m"), "a box needs size_m = [east-west, north-south]");
+                };
+                all_positive(&field("size_m"), &size)?;
+                if o.radius_m.is_some() && o.kind != ObstacleKind::Popup {
+                    return fail(field("radius_m"), "a box has size_m, not radius_m");
+                }
+            }
+            ObstacleShape::Cylinder => {
+                let Some(r) = o.radius_m else {
+                    return fail(field("radius_m"), "a cylinder needs radius_m");
+                };
+                positive(&field("radius_m"), r)?;
+                if o.size_m.is_some() {
+                    return fail(field("size_m"), "a cylinder has radius_m, not size_m");
+                }
+            }
+        }
+        non_negative(&field("base_m"), o.base_m)?;
+        positive(&field("height_m"), o.height_m)?;
+        if o.height_m <= o.base_m {
+            return fail(
+                field("height_m"),
+                format!("must exceed base_m ({} ≤ {})", o.height_m, o.base_m),
+            );
+        }
+        non_negative(&field("appear_s"), o.appear_s)?;
+        if o.appear_s >= s.mission.time_limit_s {
+            return fail(
+                field("appear_s"),
+                format!(
+                    "{} s is not before the time limit {} s",
+                    o.appear_s, s.mission.time_limit_s
+                ),
+            );
+        }
+        let inside = |p: [f64; 2]| (0..2).all(|k| p[k] >= s.map.min_m[k] && p[k] <= s.map.max_m[k]);
+        if !inside(o.center_m) {
+            return fail(field("center_m"), "lies outside the map");
+        }
+        match o.kind {
+            ObstacleKind::Moving => {
+                if o.path_m.is_empty() {
+                    return fail(field("path_m"), "a moving obstacle needs at least one waypoint");
+                }
+                positive(&field("speed_mps"), o.speed_mps)?;
+                for (k, p) in o.path_m.iter().enumerate() {
+                    finite(&format!("obstacles[{i}].path_m[{k}]"), p)?;
+                    if !inside(*p) {
+                        return fail(format!("obstacles[{i}].path_m[{k}]"), "lies outside the map");
+                    }
+                }
+            }
+            ObstacleKind::Static | ObstacleKind::Popup => {
+                if !o.path_m.is_empty() {
+                    return fail(field("path_m"), "only a moving obstacle has a path");
+                }
+                if o.speed_mps != 0.0 {
+                    return fail(field("speed_mps"), "only a moving obstacle has a speed");
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 fn check_map(s: &Scenario) -> Check {
@@ -89,6 +194,25 @@ fn check_map(s: &Scenario) -> Check {
     }
     if m.min_m[2] != 0.0 {
         return fail("map.min_m", "the volume must start at the ground: min_m[2] = 0");
+    }
+    for k in 0..3 {
+        let limit = if k == 2 { MAX_MAP_HEIGHT_M } else { MAX_MAP_SIDE_M };
+        let side = m.max_m[k] - m.min_m[k];
+        if side > limit {
+            return fail(
+                "map.max_m",
+                format!("the map is {side} m along axis {k}; at most {limit} m"),
+            );
+        }
+    }
+    let volume: f64 = (0..3).map(|k| m.max_m[k] - m.min_m[k]).product();
+    if volume > MAX_MAP_VOLUME_M3 {
+        return fail(
+            "map.max_m",
+            format!(
+                "the map holds {volume:.3e} m³; at most {MAX_MAP_VOLUME_M3:.1e} m³ (the planner's 1 m lattice)"
+            ),
+        );
     }
     let mut names = BTreeMap::new();
     for (i, b) in m.buildings.iter().enumerate() {
@@ -176,6 +300,22 @@ fn check_polygon(field: &str, poly: &[[f64; 2]]) -> Check {
     Ok(())
 }
 
+/// The largest map side (m): the map's spatial index and the planner's lattice grow with it.
+pub const MAX_MAP_SIDE_M: f64 = 10_000.0;
+
+/// The largest map height (m).
+pub const MAX_MAP_HEIGHT_M: f64 = 1_000.0;
+
+/// The largest map volume (m³): the global planner keeps one byte per cubic metre of its 1 m
+/// lattice, and builds a lattice for every replan.
+pub const MAX_MAP_VOLUME_M3: f64 = 5.0e8;
+
+/// The most cells a grid may have along one side.
+pub const MAX_CELLS_PER_SIDE: u32 = 1_000;
+
+/// The most vehicles a scenario may have (one process each; the referee judges every pair).
+pub const MAX_VEHICLES: u32 = 1_024;
+
 fn check_cells(s: &Scenario) -> Check {
     let c = &s.cells;
     finite("cells.origin_m", &c.origin_m)?;
@@ -185,6 +325,11 @@ fn check_cells(s: &Scenario) -> Check {
     }
     if c.rows == 0 {
         return fail("cells.rows", "must be at least 1");
+    }
+    for (field, n) in [("cells.columns", c.columns), ("cells.rows", c.rows)] {
+        if n > MAX_CELLS_PER_SIDE {
+            return fail(field, format!("at most {MAX_CELLS_PER_SIDE}, got {n}"));
+        }
     }
     let (lo, hi) = c.extent_m();
     if lo[0] < s.map.min_m[0] || lo[1] < s.map.min_m[1] || hi[0] > s.map.max_m[0] || hi[1] > s.map.max_m[1] {
@@ -200,6 +345,12 @@ fn check_vehicles(s: &Scenario) -> Check {
     let v = &s.vehicles;
     if v.count == 0 {
         return fail("vehicles.count", "must be at least 1");
+    }
+    if v.count > MAX_VEHICLES {
+        return fail(
+            "vehicles.count",
+            format!("at most {MAX_VEHICLES} vehicles, got {}", v.count),
+        );
     }
     positive("vehicles.radius_m", v.radius_m)?;
     positive("vehicles.cruise_speed_mps", v.cruise_speed_mps)?;
@@ -231,7 +382,7 @@ fn check_vehicles(s: &Scenario) -> Check {
     if f.columns == 0 || f.rows == 0 {
         return fail("vehicles.formation", "columns and rows must be at least 1");
     }
-    if (f.columns * f.rows) < v.count {
+    if u64::from(f.columns) * u64::from(f.rows) < u64::from(v.count) {
         return fail(
             "vehicles.formation",
             format!("{}×{} places cannot hold {} vehicles", f.rows, f.columns, v.count),

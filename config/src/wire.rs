@@ -100,10 +100,25 @@ pub struct ClockTick {
     pub reserved: u32,
 }
 
+/// Why a received state was refused, in the order of [`StepReport::messages_rejected`] and
+/// as the keys of `summary.json`'s `messages.rejected`.
+pub const REJECTION_REASONS: [&str; REJECTION_KINDS] = [
+    "not_finite",
+    "bad_id",
+    "outside_map",
+    "too_fast",
+    "wrong_service",
+    "replayed",
+    "bad_time",
+];
+
+/// How many reasons a received state can be refused for.
+pub const REJECTION_KINDS: usize = 7;
+
 /// An agent's report after one step: the lockstep barrier and the run's statistics.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("urban_swarm::StepReport@1")]
+#[type_name("urban_swarm::StepReport@2")]
 pub struct StepReport {
     /// The tick this step completed.
     pub tick: u64,
@@ -119,12 +134,12 @@ pub struct StepReport {
     pub messages_received: u32,
     /// Radio messages discarded as out of range so far.
     pub messages_filtered: u32,
-    /// Radio messages rejected as malformed so far.
-    pub messages_rejected: u32,
     /// Wall-mode steps that missed their deadline so far.
     pub deadline_misses: u32,
     /// Radio messages lost to the radio model's impairments so far.
     pub messages_dropped: u32,
+    /// Radio messages rejected as malformed so far, per [`REJECTION_REASONS`].
+    pub messages_rejected: [u32; REJECTION_KINDS],
 }
 
 /// The world's assignment of a vehicle to a designated cell.
@@ -142,6 +157,44 @@ pub struct Assignment {
     pub cell: u32,
     /// Index of the team in the scenario.
     pub team: u32,
+    /// Explicit padding, always zero.
+    pub reserved: u32,
+}
+
+/// One obstacle as a sensor saw it: the world's detection for one vehicle's sensor, or what a
+/// vehicle shares with its neighbours and the world (cooperative map, paper §II-C).
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("urban_swarm::ObstacleReport@1")]
+pub struct ObstacleReport {
+    /// Tick of the detection.
+    pub tick: u64,
+    /// Simulated time of the detection (s).
+    pub time_s: f64,
+    /// Centre of the footprint (m).
+    pub center_m: [f64; 2],
+    /// Horizontal velocity (m/s); zero for a fixed obstacle.
+    pub velocity_mps: [f64; 2],
+    /// Half the size of a box, or a cylinder's radius twice (m).
+    pub half_size_m: [f64; 2],
+    /// Bottom of the solid (m).
+    pub base_m: f64,
+    /// Top of the solid (m).
+    pub top_m: f64,
+    /// Distance from the observer to the nearest point of the solid (m).
+    pub range_m: f64,
+    /// Where the observer was (m).
+    pub observer_m: [f64; 3],
+    /// The sensor's track number of this obstacle.
+    pub track: u32,
+    /// 0 a box, 1 a cylinder.
+    pub shape: u32,
+    /// 0 static, 1 pop-up threat, 2 moving.
+    pub kind: u32,
+    /// The observing vehicle's id.
+    pub observer: u32,
+    /// 1 when the observer asks the world for a new plan around this obstacle.
+    pub blocks_path: u32,
     /// Explicit padding, always zero.
     pub reserved: u32,
 }

@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use config::ServiceNames;
 use config::ipc::{RunLimits, run_config};
-use config::wire::{Assignment, ClockTick, StepReport, TelemetrySample, VehicleState};
+use config::wire::{Assignment, ClockTick, ObstacleReport, StepReport, TelemetrySample, VehicleState};
 use iceoryx2::prelude::*;
 
 const CHILD_ENV: &str = "URBAN_SWARM_WIRE_CHILD_RUN";
@@ -24,8 +24,12 @@ fn wire_types_have_fixed_size_and_alignment() {
         (120, 8)
     );
     assert_eq!((size_of::<ClockTick>(), align_of::<ClockTick>()), (24, 8));
-    assert_eq!((size_of::<StepReport>(), align_of::<StepReport>()), (48, 8));
+    assert_eq!((size_of::<StepReport>(), align_of::<StepReport>()), (72, 8));
     assert_eq!((size_of::<Assignment>(), align_of::<Assignment>()), (48, 8));
+    assert_eq!(
+        (size_of::<ObstacleReport>(), align_of::<ObstacleReport>()),
+        (136, 8)
+    );
 }
 
 #[test]
@@ -35,8 +39,9 @@ fn wire_type_names_are_stable() {
         assert_eq!(VehicleState::type_name(), "urban_swarm::VehicleState@1");
         assert_eq!(TelemetrySample::type_name(), "urban_swarm::TelemetrySample@1");
         assert_eq!(ClockTick::type_name(), "urban_swarm::ClockTick@1");
-        assert_eq!(StepReport::type_name(), "urban_swarm::StepReport@1");
+        assert_eq!(StepReport::type_name(), "urban_swarm::StepReport@2");
         assert_eq!(Assignment::type_name(), "urban_swarm::Assignment@1");
+        assert_eq!(ObstacleReport::type_name(), "urban_swarm::ObstacleReport@1");
     }
 }
 
@@ -75,9 +80,9 @@ fn samples() -> (VehicleState, TelemetrySample, ClockTick, StepReport, Assignmen
             messages_sent: 100,
             messages_received: 250,
             messages_filtered: 12,
-            messages_rejected: 1,
             deadline_misses: 0,
             messages_dropped: 3,
+            messages_rejected: [1, 0, 2, 0, 0, 7, 0],
         },
         Assignment {
             version: 2,

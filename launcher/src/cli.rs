@@ -39,6 +39,8 @@ enum Command {
         #[arg(long)]
         run: Option<String>,
     },
+    /// Flood a live run's radio with garbage states, as a hostile local process would.
+    Rogue(crate::rogue::RogueFlags),
     /// Remove the shared memory of earlier runs that did not end cleanly.
     Clean,
     /// The world process (started by `swarm run`).
@@ -170,6 +172,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
             println!("{said}");
             Ok(())
         }
+        Some(Command::Rogue(flags)) => crate::rogue::run(&flags),
         Some(Command::Clean) => {
             let (runs, files) = crate::faults::clean_stale_runs();
             println!("removed {files} shared-memory files of {runs} runs that did not end cleanly");

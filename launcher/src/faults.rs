@@ -178,8 +178,8 @@ pub fn clean_stale_runs() -> (usize, usize) {
     (cleaned_runs, files)
 }
 
-/// `swarm kill ID`: SIGKILL to agent `id` of a live run (the only one, or `run`).
-pub fn kill_agent(id: u32, run: Option<&str>) -> Result<String, String> {
+/// The id and iceoryx2 root (ending in '/') of a live run: the only one, or `run`.
+pub fn find_live_run(run: Option<&str>) -> Result<(String, String), String> {
     let live: Vec<(String, PathBuf)> = run_roots()
         .into_iter()
         .filter(|(r, _)| launcher_pid(r).is_some_and(process_alive))
@@ -203,7 +203,12 @@ pub fn kill_agent(id: u32, run: Option<&str>) -> Result<String, String> {
             }
         },
     };
-    let root = format!("{}/", root.display());
+    Ok((run, format!("{}/", root.display())))
+}
+
+/// `swarm kill ID`: SIGKILL to agent `id` of a live run (the only one, or `run`).
+pub fn kill_agent(id: u32, run: Option<&str>) -> Result<String, String> {
+    let (run, root) = find_live_run(run)?;
     let config = config::ipc::run_config(&run, &root, config::ipc::RunLimits::for_agents(1))
         .map_err(|e| e.to_string())?;
     let nodes = config::transport::list_agent_nodes(&config, false).map_err(|e| e.to_string())?;

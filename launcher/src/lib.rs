@@ -9,6 +9,7 @@ pub mod overrides;
 pub mod plan_cmd;
 pub mod process_cmds;
 pub mod report;
+pub mod rogue;
 pub mod run_cmd;
 pub mod scenario_table;
 pub mod svg;

@@ -56,6 +56,19 @@ pub struct Overrides {
     /// Seed of every random choice (default: the scenario's).
     #[arg(long, value_name = "S")]
     pub seed: Option<u64>,
+    /// Whether vehicles share sensed obstacles with neighbours and the world (default: the
+    /// scenario's `sensing.share`).
+    #[arg(long, value_enum)]
+    pub sharing: Option<SharingFlag>,
+}
+
+/// The sharing flag's values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SharingFlag {
+    /// Cooperative map: share what is sensed.
+    On,
+    /// Every vehicle for itself.
+    Off,
 }
 
 impl Overrides {
@@ -98,6 +111,13 @@ impl Overrides {
         if let Some(s) = self.seed {
             args.extend(["--seed".into(), s.to_string()]);
         }
+        if let Some(s) = self.sharing {
+            let name = match s {
+                SharingFlag::On => "on",
+                SharingFlag::Off => "off",
+            };
+            args.extend(["--sharing".into(), name.into()]);
+        }
         args
     }
 }
@@ -138,6 +158,9 @@ pub fn effective_scenario(path: &Path, overrides: &Overrides) -> Result<Scenario
     }
     if let Some(seed) = overrides.seed {
         s.seed = seed;
+    }
+    if let Some(share) = overrides.sharing {
+        s.sensing.share = share == SharingFlag::On;
     }
     config::check_scenario(&s, path)?;
     Ok(s)

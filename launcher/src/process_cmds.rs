@@ -88,18 +88,15 @@ pub fn world(flags: &WorldFlags) -> Result<(), CliError> {
     let stop = stop_flag()?;
     // Safety: getppid has no preconditions.
     let parent = unsafe { libc::getppid() };
-    let agents = scenario.vehicles.count;
+    let timeouts = config::ipc::RunTimeouts::for_agents(scenario.vehicles.count as usize);
     let args = WorldArgs {
         scenario,
         run: flags.run.clone(),
         root: flags.root.clone(),
         out_dir: flags.out.clone(),
         speed: flags.speed,
-        // Starting hundreds of processes on two cores takes a while: a minute plus ½ s each.
-        join_timeout: Duration::from_secs_f64(60.0 + 0.5 * agents as f64),
-        // A live agent on an overloaded machine can go unscheduled for a while; dead ones are
-        // found by iceoryx2's dead-node detection within milliseconds anyway.
-        silence_timeout: Duration::from_secs_f64(2.0 + 0.05 * agents as f64),
+        join_timeout: timeouts.join,
+        silence_timeout: timeouts.silence,
         kills: flags
             .kill
             .iter()
@@ -187,14 +184,14 @@ fn clean_up_orphaned_run(run: &str, root: &str) {
 /// Runs one agent process.
 pub fn agent(flags: &AgentFlags) -> Result<(), CliError> {
     let stop = stop_flag()?;
+    let timeouts = config::ipc::RunTimeouts::for_agents(flags.agents);
     let args = AgentArgs {
         run: flags.run.clone(),
         root: flags.root.clone(),
         id: flags.id,
         agents: flags.agents,
-        // As long as the world waits for everyone to join.
-        join_timeout: Duration::from_secs_f64(60.0 + 0.5 * flags.agents as f64),
-        world_timeout: Duration::from_secs(5),
+        join_timeout: timeouts.join,
+        world_timeout: timeouts.world,
     };
     match run_agent(&args, &stop) {
         Ok(AgentExit::Stopped | AgentExit::Interrupted) => Ok(()),

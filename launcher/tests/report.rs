@@ -211,6 +211,9 @@ fn sample_summary() -> serde_json::Value {
         conflicts: 11,
         min_separation_m: Some(1.234),
         min_building_clearance_m: None,
+        obstacle_collisions: 1,
+        min_threat_clearance_m: Some(-0.25),
+        replans: 4,
         mission_time_s: 61.5,
         tracking_error_mean_m: 0.42,
         tracking_error_max_m: 3.81,
@@ -223,7 +226,11 @@ fn sample_summary() -> serde_json::Value {
             sent: 60_000,
             received: 51_234,
             dropped: 8_766,
-            rejected: 5,
+            rejected: world::recorder::RejectedCounts {
+                total: 5,
+                replayed: 5,
+                ..Default::default()
+            },
         },
         deadline_misses: 9,
         sim_s: 150.0,
@@ -252,6 +259,9 @@ fn summary_table_prints_every_key_of_a_run_summary() {
         "conflicts (< σ_min)          11",
         "min separation               1.23 m",
         "min building clearance       —",
+        "obstacle collisions          1",
+        "min threat clearance         -0.25 m",
+        "replans (obstacles, stuck)   4",
         "mission time                 61.50 s",
         "tracking error mean / max    0.42 / 3.81 m",
         "MPC solve p50 / p99 / max    0.71 / 2.52 / 4.93 ms",
@@ -268,8 +278,8 @@ fn summary_table_prints_every_key_of_a_run_summary() {
             "missing '{row}' in\n{table}"
         );
     }
-    // Every key was known, so no row beyond the 23 figures and the speed-up.
-    assert_eq!(table.lines().count(), 1 + 24, "{table}");
+    // Every key was known, so no row beyond the 26 figures and the speed-up.
+    assert_eq!(table.lines().count(), 1 + 27, "{table}");
 }
 
 /// A flight that follows the plan: each vehicle keeps its formation slot around its team's

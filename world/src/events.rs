@@ -20,6 +20,14 @@ pub enum EventKind {
     Restart,
     /// A survivor took over a lost vehicle's cell.
     Reassignment,
+    /// A vehicle's sensor detected an unmapped obstacle for the first time.
+    Detection,
+    /// A shared obstacle entered the world's map.
+    Shared,
+    /// A vehicle got a new global plan around an obstacle.
+    Replan,
+    /// A vehicle sphere met an unmapped obstacle or entered a threat's keep-out.
+    ObstacleCollision,
 }
 
 impl EventKind {
@@ -34,6 +42,10 @@ impl EventKind {
             EventKind::Kill => "kill",
             EventKind::Restart => "restart",
             EventKind::Reassignment => "reassignment",
+            EventKind::Detection => "detection",
+            EventKind::Shared => "shared",
+            EventKind::Replan => "replan",
+            EventKind::ObstacleCollision => "obstacle_collision",
         }
     }
 }

@@ -8,7 +8,9 @@
 //!   Benning's 200 m square holds sixteen;
 //! - 20 m cells, two per block and axis: a cell whose column or row is even has its centre on a
 //!   street's centre line;
-//! - the vehicles start west of the town, flying east in a formation of ⌈√N⌉ columns 10 m apart;
+//! - the vehicles start west of the town, flying east in a formation of ⌈√N⌉ columns 10 m apart
+//!   (15 m beyond sixteen vehicles, so that the number of neighbours in radio range stays that
+//!   of Fort Benning's 4 × 4 block);
 //! - teams of about six consecutive ids, alternately below the roof line (designated street
 //!   cells) and above the roofs (any cell); each team owns one rectangle of a grid of regions
 //!   over the town, its members' cells are drawn from it, and its split point lies 25 m west of
@@ -27,8 +29,13 @@ const BLOCK_M: f64 = 40.0;
 const STREET_M: f64 = 20.0;
 /// Side of a numbered cell (m); two cells per block and axis.
 const CELL_M: f64 = 20.0;
-/// Distance between neighbouring vehicles of the start formation (m).
+/// Distance between neighbouring vehicles of a start formation of at most sixteen (m), as in
+/// Fort Benning.
 const FORMATION_SPACING_M: f64 = 10.0;
+/// Distance between neighbouring vehicles of a larger start formation (m): a vehicle inside a
+/// 15 m lattice has 12 others within the 30 m radio range, as many as one of Fort Benning's
+/// 4 × 4 block at 10 m has on average (12.25); at 10 m it would have 28.
+const LARGE_FORMATION_SPACING_M: f64 = 15.0;
 /// Gap between the formation's front rank and the town's west edge (m).
 const FORMATION_GAP_M: f64 = 60.0;
 /// Where the teams split, west of the town (m).
@@ -105,13 +112,18 @@ pub fn generate_scenario(agents: u32, seed: u64) -> Scenario {
 
     let columns = (agents as f64).sqrt().ceil() as u32;
     let rows = agents.div_ceil(columns);
-    let depth_m = (rows - 1) as f64 * FORMATION_SPACING_M;
-    let width_m = (columns - 1) as f64 * FORMATION_SPACING_M;
+    let spacing_m = if agents <= 16 {
+        FORMATION_SPACING_M
+    } else {
+        LARGE_FORMATION_SPACING_M
+    };
+    let depth_m = (rows - 1) as f64 * spacing_m;
+    let width_m = (columns - 1) as f64 * spacing_m;
     let formation = FormationSpec {
         center_m: [-FORMATION_GAP_M - depth_m / 2.0, town_m / 2.0, 12.0],
         columns,
         rows,
-        spacing_m: FORMATION_SPACING_M,
+        spacing_m,
         heading_deg: 0.0,
         speed_mps: CRUISE_MPS,
     };
@@ -163,6 +175,8 @@ pub fn generate_scenario(agents: u32, seed: u64) -> Scenario {
             arrival_radius_m: 2.0,
             time_limit_s: 0.0,
         },
+        sensing: Default::default(),
+        obstacles: Vec::new(),
     };
     scenario.mission.time_limit_s = time_limit_s(&scenario);
     scenario

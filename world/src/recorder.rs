@@ -65,8 +65,45 @@ pub struct MessageCounts {
     pub received: u64,
     /// Broadcasts dropped (out of range, or lost by the radio model).
     pub dropped: u64,
-    /// Broadcasts rejected as malformed.
-    pub rejected: u64,
+    /// Broadcasts rejected as malformed, per reason.
+    pub rejected: RejectedCounts,
+}
+
+/// Received states refused by the agents' checks, in total and per reason
+/// ([`config::wire::REJECTION_REASONS`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct RejectedCounts {
+    /// Every refusal.
+    pub total: u64,
+    /// A value was NaN or infinite.
+    pub not_finite: u64,
+    /// The sender id was the receiver's own or no vehicle's.
+    pub bad_id: u64,
+    /// The position lay outside the map.
+    pub outside_map: u64,
+    /// The speed was beyond the vehicle's limits.
+    pub too_fast: u64,
+    /// The position was not in the radio cell of the service it came on.
+    pub wrong_service: u64,
+    /// An older or repeated broadcast of a sender already heard (sequence going backwards).
+    pub replayed: u64,
+    /// A tick from the future, or a time that does not match its tick.
+    pub bad_time: u64,
+}
+
+impl RejectedCounts {
+    /// Adds one agent's per-reason counts.
+    pub fn add(&mut self, per_reason: &[u32; config::wire::REJECTION_KINDS]) {
+        let [a, b, c, d, e, f, g] = per_reason.map(u64::from);
+        self.not_finite += a;
+        self.bad_id += b;
+        self.outside_map += c;
+        self.too_fast += d;
+        self.wrong_service += e;
+        self.replayed += f;
+        self.bad_time += g;
+        self.total += a + b + c + d + e + f + g;
+    }
 }
 
 /// The contents of `summary.json` (DESIGN §7); figures that do not exist (no pair ever
@@ -101,6 +138,12 @@ pub struct RunSummary {
     pub min_separation_m: Option<f64>,
     /// Smallest clearance from a building (m).
     pub min_building_clearance_m: Option<f64>,
+    /// Vehicles that met an unmapped obstacle or entered a threat's keep-out.
+    pub obstacle_collisions: u32,
+    /// Smallest vehicle-surface distance to an unmapped obstacle or threat (m); null without any.
+    pub min_threat_clearance_m: Option<f64>,
+    /// Global replans around sensed obstacles.
+    pub replans: u32,
     /// Time all surviving vehicles had arrived, or the end of the run (s).
     pub mission_time_s: f64,
     /// Mean distance from the reference (m).
@@ -144,6 +187,9 @@ impl RunSummary {
             conflicts: referee.conflicts,
             min_separation_m: finite(referee.min_separation_m),
             min_building_clearance_m: finite(referee.min_building_clearance_m),
+            obstacle_collisions: referee.obstacle_collisions,
+            min_threat_clearance_m: finite(referee.min_threat_clearance_m),
+            replans: 0,
             mission_time_s: referee.mission_time_s,
             tracking_error_mean_m: referee.tracking_error_mean_m,
             tracking_error_max_m: referee.tracking_error_max_m,

@@ -8,6 +8,7 @@
 //! when the distance drops under the threshold and leaves it only when the distance is back
 //! over the threshold plus a hysteresis, so jitter around the threshold counts once.
 
+use config::obstacles::MAX_OBSTACLES;
 use config::wire::TelemetrySample;
 use config::{Map, Scenario};
 use nalgebra::Vector3;
@@ -45,6 +46,11 @@ pub struct RefereeSummary {
     pub vehicle_collisions: u32,
     /// Vehicle–building collision encounters.
     pub building_collisions: u32,
+    /// Vehicles that met an unmapped obstacle or entered a threat's keep-out.
+    pub obstacle_collisions: u32,
+    /// Smallest distance from a vehicle's surface to an unmapped obstacle or threat (m),
+    /// infinite when none was ever present.
+    pub min_threat_clearance_m: f64,
     /// Encounters closer than σ_min.
     pub conflicts: u32,
     /// Smallest centre distance between two vehicles (m); infinite with fewer than two.
@@ -86,6 +92,10 @@ pub struct Referee {
     track_max_m: Vec<f64>,
     vehicle_collisions: u32,
     building_collisions: u32,
+    /// Whether vehicle v is touching obstacle o (v × MAX_OBSTACLES).
+    obstacle_contact: Vec<bool>,
+    obstacle_collisions: u32,
+    min_threat_clearance_m: f64,
     conflicts: u32,
     min_separation_m: f64,
     min_separation_pair: Option<(u32, u32)>,
@@ -133,6 +143,9 @@ impl Referee {
             track_max_m: vec![0.0; n],
             vehicle_collisions: 0,
             building_collisions: 0,
+            obstacle_contact: vec![false; n * MAX_OBSTACLES],
+            obstacle_collisions: 0,
+            min_threat_clearance_m: f64::INFINITY,
             conflicts: 0,
             min_separation_m: f64::INFINITY,
             min_separation_pair: None,
@@ -161,6 +174,56 @@ impl Referee {
             self.set_target(id, target_m);
             self.push(time_s, EventKind::Restart, id, None, None, detail);
         }
+    }
+
+    /// Judges the live vehicles of the last tick against the unmapped obstacles' true solids
+    /// (`(track, solid, name)`): clearance and collisions.
+    pub fn observe_obstacles<'n>(
+        &mut self,
+        solids: impl Iterator<Item = (u32, config::obstacles::Solid, &'n str)>,
+    ) {
+        let time_s = self.last_time_s;
+        for (track, solid, name) in solids {
+            let k = track as usize;
+            if k >= MAX_OBSTACLES {
+                continue;
+            }
+            for i in 0..self.count {
+                if !self.present[i] {
+                    continue;
+                }
+                let clearance = solid.nearest_point(self.positions[i]).1 - self.radius_m;
+                self.min_threat_clearance_m = self.min_threat_clearance_m.min(clearance);
+                let contact = &mut self.obstacle_contact[i * MAX_OBSTACLES + k];
+                if !*contact && clearance < 0.0 {
+                    *contact = true;
+                    self.obstacle_collisions += 1;
+                    self.push(
+                        time_s,
+                        EventKind::ObstacleCollision,
+                        i as u32,
+                        Some(track),
+                        Some(clearance),
+                        name,
+                    );
+                } else if *contact && clearance >= self.settings.hysteresis_m {
+                    *contact = false;
+                }
+            }
+        }
+    }
+
+    /// Records an event with a distance (a detection's range).
+    pub fn note_distance(
+        &mut self,
+        time_s: f64,
+        kind: EventKind,
+        vehicle: u32,
+        other: Option<u32>,
+        value_m: f64,
+        detail: &str,
+    ) {
+        self.push(time_s, kind, vehicle, other, Some(value_m), detail);
     }
 
     /// Records an event the referee did not judge itself (a kill, a reassignment), so every
@@ -354,6 +417,8 @@ impl Referee {
             lost: self.lost.iter().filter(|&&l| l).count() as u32,
             vehicle_collisions: self.vehicle_collisions,
             building_collisions: self.building_collisions,
+            obstacle_collisions: self.obstacle_collisions,
+            min_threat_clearance_m: self.min_threat_clearance_m,
             conflicts: self.conflicts,
             min_separation_m: self.min_separation_m,
             min_separation_pair: self.min_separation_pair,

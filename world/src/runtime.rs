@@ -9,13 +9,14 @@ use config::scenario::ClockMode;
 use config::transport::{
     BlobPub, Listen, Notify, Pub, ServiceKind, Sub, Transport, TransportError, send_blob, wait_for_event,
 };
-use config::wire::{Assignment, ClockCommand, ClockTick, StepReport, TelemetrySample};
-use config::{Map, Scenario};
+use config::wire::{Assignment, ClockCommand, ClockTick, ObstacleReport, StepReport, TelemetrySample};
+use config::{Map, ReferencePath, Scenario};
 use iceoryx2::port::update_connections::UpdateConnections;
 
 use crate::events::EventKind;
 use crate::mission::{Mission, SurvivorState};
-use crate::planner::{MissionPlan, PlanError, Planner, PlannerSettings, plan_scenario};
+use crate::obstacles::{ObstacleTracker, ReplanCause};
+use crate::planner::{LegRequest, MissionPlan, PlanError, Planner, PlannerSettings, plan_leg, plan_scenario};
 use crate::recorder::{FlightRecorder, MessageCounts, RecorderError, RunSummary, SolveTimes};
 use crate::referee::{Referee, RefereeSettings};
 
@@ -112,6 +113,10 @@ struct Ports {
     reports: Sub<StepReport>,
     telemetry: Sub<TelemetrySample>,
     report_event: Listen,
+    /// Each vehicle's simulated obstacle sensor.
+    sensors: Vec<Pub<ObstacleReport>>,
+    /// What the vehicles share and the replans they ask for.
+    obstacle_reports: Sub<ObstacleReport>,
 }
 
 impl Ports {
@@ -176,6 +181,10 @@ struct World<'a> {
     last_sample: Vec<Option<TelemetrySample>>,
     samples: Vec<Option<TelemetrySample>>,
     solve_ms: Vec<f64>,
+    /// Unmapped obstacles: ground truth, sensors, cooperative map.
+    obstacles: ObstacleTracker,
+    /// Each vehicle's current reference path, as last sent.
+    plans: Vec<Option<ReferencePath>>,
 }
 
 /// Runs the mission to its end; `progress` is called about twice a second of wall time, and
@@ -205,6 +214,16 @@ pub fn run_world(
         last_sample: vec![None; n],
         samples: vec![None; n],
         solve_ms: Vec::with_capacity(n * 2048),
+        obstacles: ObstacleTracker::new(s),
+        plans: {
+            let mut plans = vec![None; n];
+            for v in &plan.vehicles {
+                if let Some(slot) = plans.get_mut(v.id as usize) {
+                    *slot = Some(v.reference.clone());
+                }
+            }
+            plans
+        },
     };
     wait_for_agents(args, &world.ports, &mut world.agents, stop)?;
     // Silence counts from the start of the clock, not from each agent's join: starting hundreds
@@ -253,11 +272,13 @@ pub fn run_world(
                 std::thread::sleep(wait);
             }
         }
+        world.sense(tick, start_s)?;
         world.ports.tick(tick, time_s, ClockCommand::Step)?;
         match s.clock.mode {
             ClockMode::Lockstep => world.collect_lockstep(tick, start_s, stop)?,
             ClockMode::Wall => world.collect_wall(tick, start_s, time_s, &run_start, stop)?,
         }
+        world.take_obstacle_reports(time_s)?;
         tick_samples.clear();
         for (slot, last) in world.samples.iter_mut().zip(world.last_sample.iter_mut()) {
             if let Some(sample) = slot.take() {
@@ -266,6 +287,16 @@ pub fn run_world(
             }
         }
         world.referee.observe_tick(&tick_samples);
+        if !world.obstacles.is_empty() {
+            let truth: Vec<_> = world.obstacles.truth(time_s).collect();
+            let names: Vec<String> = truth
+                .iter()
+                .map(|(k, _)| world.obstacles.name(*k).to_string())
+                .collect();
+            world
+                .referee
+                .observe_obstacles(truth.iter().zip(&names).map(|((k, s), n)| (*k, *s, n.as_str())));
+        }
         for sample in &tick_samples {
             world.recorder.record_sample(sample)?;
         }
@@ -293,6 +324,160 @@ pub fn run_world(
 }
 
 impl World<'_> {
+    /// Runs every live vehicle's sensor on the ground truth at `time_s` (the start of tick
+    /// `tick`) and sends each its detections; a vehicle's first detection of an obstacle is an
+    /// event.
+    fn sense(&mut self, tick: u64, time_s: f64) -> Result<(), WorldError> {
+        if self.obstacles.is_empty() {
+            return Ok(());
+        }
+        let agents = &self.agents;
+        let mut found: Vec<(u32, ObstacleReport, bool)> = Vec::new();
+        self.obstacles.detect(
+            tick,
+            time_s,
+            &self.last_sample,
+            |v| !agents[v].lost,
+            |d| found.push(d),
+        );
+        for (v, report, first) in found {
+            if let Some(sensor) = self.ports.sensors.get(v as usize) {
+                sensor
+                    .send_copy(report)
+                    .map_err(|e| transport_error("sensor send", e))?;
+            }
+            if first {
+                let what = config::obstacles::kind_of(report.kind).map_or("?", kind_name);
+                let detail = format!("sensed {} ({what})", self.obstacles.name(report.track));
+                self.referee.note_distance(
+                    time_s,
+                    EventKind::Detection,
+                    v,
+                    Some(report.track),
+                    report.range_m,
+                    &detail,
+                );
+            }
+        }
+        Ok(())
+    }
+
+    /// Takes what the vehicles reported this tick: shared obstacles enter the map, every
+    /// vehicle blocked by one gets a new global plan around it, and a stuck vehicle one from
+    /// where it is.
+    fn take_obstacle_reports(&mut self, time_s: f64) -> Result<(), WorldError> {
+        let s = &self.args.scenario;
+        let clearance_m = s.vehicles.radius_m + 1.0;
+        let mut reports = Vec::new();
+        while let Some(r) = self
+            .ports
+            .obstacle_reports
+            .receive()
+            .map_err(|e| transport_error("obstacle reports", e))?
+        {
+            reports.push(*r);
+        }
+        // Agents step in any order; sorting makes the world's reaction deterministic.
+        reports.sort_by_key(|r| (r.tick, r.observer, r.track, r.blocks_path));
+        for r in reports {
+            if r.track == config::obstacles::STUCK_TRACK {
+                if r.blocks_path == 1 && !self.agents.get(r.observer as usize).is_none_or(|a| a.lost) {
+                    self.replan_around(
+                        r.observer,
+                        None,
+                        "from where it was stuck",
+                        ReplanCause::Asked,
+                        time_s,
+                    )?;
+                }
+                continue;
+            }
+            let agents = &self.agents;
+            let referee = &self.referee;
+            let outcome = self.obstacles.take_report(
+                &r,
+                &self.plans,
+                |v| !agents[v].lost && referee.arrival_time_s(v as u32).is_none(),
+                time_s,
+                clearance_m,
+            );
+            let name = self.obstacles.name(r.track).to_string();
+            if outcome.newly_mapped {
+                self.referee.note(
+                    time_s,
+                    EventKind::Shared,
+                    r.observer,
+                    Some(r.track),
+                    &format!("{name} mapped from vehicle {}'s report", r.observer),
+                );
+            }
+            for (v, cause) in outcome.replan {
+                self.replan_around(v, Some(r.track), &format!("around {name}"), cause, time_s)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Plans vehicle `v` anew from where it is to its cell, around the obstacles it may know;
+    /// `track` is the obstacle that caused it, `name` says what for the event.
+    fn replan_around(
+        &mut self,
+        v: u32,
+        track: Option<u32>,
+        name: &str,
+        cause: ReplanCause,
+        time_s: f64,
+    ) -> Result<(), WorldError> {
+        let s = &self.args.scenario;
+        let (Some(sample), Some(assignment)) = (
+            self.last_sample.get(v as usize).copied().flatten(),
+            self.mission.assignment(v),
+        ) else {
+            return Ok(());
+        };
+        if track.is_some() {
+            self.obstacles.mark_replanned(v, track);
+        }
+        let why = match cause {
+            ReplanCause::Asked => "asked by the vehicle".to_string(),
+            ReplanCause::Shared { by } => format!("shared by vehicle {by}"),
+        };
+        let map = self.obstacles.planning_map(s, v);
+        let request = LegRequest {
+            vehicle: v,
+            cell: assignment.cell,
+            from_m: sample.position_m,
+            velocity_mps: sample.velocity_mps,
+            start_time_s: time_s,
+        };
+        match plan_leg(s, &map, &request) {
+            Ok(plan) => {
+                let bytes = erased::Json::to_json(&plan.reference)
+                    .map_err(|reason| WorldError::Encode { what: "plan", reason })?;
+                if let Some(publisher) = self.ports.plans.get(v as usize) {
+                    send_blob(publisher, &bytes)?;
+                }
+                self.plans[v as usize] = Some(plan.reference);
+                self.obstacles.replans += 1;
+                self.referee.note(
+                    time_s,
+                    EventKind::Replan,
+                    v,
+                    track,
+                    &format!("new plan to cell {} {name} ({why})", assignment.cell),
+                );
+            }
+            Err(e) => self.referee.note(
+                time_s,
+                EventKind::Replan,
+                v,
+                track,
+                &format!("no plan {name} ({why}): {e}"),
+            ),
+        }
+        Ok(())
+    }
+
     /// Asks the launcher to kill agent `id` and waits until iceoryx2 sees its node dead.
     fn kill(&mut self, id: u32, time_s: f64, request: &mut impl FnMut(&str)) -> Result<(), WorldError> {
         if self.agents.get(id as usize).is_none_or(|a| a.lost) {
@@ -383,6 +568,8 @@ impl World<'_> {
         if let Some(publisher) = self.ports.plans.get(id as usize) {
             send_blob(publisher, &bytes)?;
         }
+        self.plans[id as usize] = Some(plan.reference.clone());
+        self.obstacles.mark_replanned(id, None);
         let a = assignment;
         self.ports
             .assignments
@@ -466,6 +653,8 @@ impl World<'_> {
                 if let Some(publisher) = self.ports.plans.get(r.vehicle as usize) {
                     send_blob(publisher, &bytes)?;
                 }
+                self.plans[r.vehicle as usize] = Some(r.plan.reference.clone());
+                self.obstacles.mark_replanned(r.vehicle, None);
                 let a = &r.assignment;
                 let team = a.team as u32;
                 self.ports
@@ -624,6 +813,7 @@ impl World<'_> {
         summary.sim_s = sim_s;
         summary.wall_s = wall_start.elapsed().as_secs_f64();
         summary.interrupted = interrupted;
+        summary.replans = self.obstacles.replans;
         progress(&Progress {
             time_s: sim_s,
             time_limit_s: s.mission.time_limit_s,
@@ -636,10 +826,14 @@ impl World<'_> {
         }
         write_agent_table(&self.args.out_dir, s, &self.agents, &self.referee, &self.mission)?;
         self.recorder.finish(&summary)?;
+        // A mission in which every vehicle was lost has not succeeded, even though every
+        // survivor (none) arrived.
         let success = !interrupted
+            && referee_summary.arrived > 0
             && referee_summary.all_arrived
             && referee_summary.vehicle_collisions == 0
-            && referee_summary.building_collisions == 0;
+            && referee_summary.building_collisions == 0
+            && referee_summary.obstacle_collisions == 0;
         Ok(WorldOutcome { summary, success })
     }
 }
@@ -658,7 +852,10 @@ fn open_ports(transport: &Transport, s: &Scenario, plan: &MissionPlan) -> Result
     let report_event = transport.listener(&names.report_event())?;
     let clock = transport.publisher(&names.clock(), ServiceKind::Clock)?;
     let clock_event = transport.notifier(&names.clock_event())?;
-    let brief_bytes = encode("brief", s)?;
+    // The agents get the map, never the unmapped obstacles: those they must sense.
+    let mut brief_scenario = s.clone();
+    brief_scenario.obstacles.clear();
+    let brief_bytes = encode("brief", &brief_scenario)?;
     let brief = transport.blob_publisher(&names.brief(), brief_bytes.len())?;
     send_blob(&brief, &brief_bytes)?;
     let mut plans = Vec::with_capacity(plan.vehicles.len());
@@ -669,6 +866,11 @@ fn open_ports(transport: &Transport, s: &Scenario, plan: &MissionPlan) -> Result
         plans.push(publisher);
     }
     let assignments = transport.publisher::<Assignment>(&names.assignments(), ServiceKind::Assignments)?;
+    let mut sensors = Vec::with_capacity(plan.vehicles.len());
+    for id in 0..s.vehicles.count {
+        sensors.push(transport.publisher(&names.sensor(id), ServiceKind::Report)?);
+    }
+    let obstacle_reports = transport.subscriber(&names.obstacle_reports(), ServiceKind::Report)?;
     for v in &plan.vehicles {
         let a = Assignment {
             version: 1,
@@ -691,6 +893,8 @@ fn open_ports(transport: &Transport, s: &Scenario, plan: &MissionPlan) -> Result
         reports,
         telemetry,
         report_event,
+        sensors,
+        obstacle_reports,
     })
 }
 
@@ -806,9 +1010,9 @@ fn write_agent_table(
             messages_sent: 0,
             messages_received: 0,
             messages_filtered: 0,
-            messages_rejected: 0,
             deadline_misses: 0,
             messages_dropped: 0,
+            messages_rejected: [0; config::wire::REJECTION_KINDS],
         });
         text.push_str(&format!(
             "{id},{team},{cell},{arrival},{},{},{},{},{},{},{}\n",
@@ -817,7 +1021,7 @@ fn write_agent_table(
             r.messages_received,
             r.messages_filtered,
             r.messages_dropped,
-            r.messages_rejected,
+            r.messages_rejected.iter().sum::<u32>(),
             r.deadline_misses
         ));
     }
@@ -854,7 +1058,15 @@ fn message_counts(agents: &[AgentStatus]) -> MessageCounts {
         m.sent += r.messages_sent as u64;
         m.received += r.messages_received as u64;
         m.dropped += r.messages_filtered as u64 + r.messages_dropped as u64;
-        m.rejected += r.messages_rejected as u64;
+        m.rejected.add(&r.messages_rejected);
     }
     m
+}
+
+fn kind_name(kind: config::scenario::ObstacleKind) -> &'static str {
+    match kind {
+        config::scenario::ObstacleKind::Static => "static",
+        config::scenario::ObstacleKind::Popup => "pop-up threat",
+        config::scenario::ObstacleKind::Moving => "moving",
+    }
 }

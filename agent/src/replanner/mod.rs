@@ -95,6 +95,8 @@ pub struct Replanner {
     pub period_s: f64,
     /// Neighbours and walls farther than this are ignored (m).
     pub sensing_range_m: f64,
+    /// Unmapped obstacles sensed or heard of: avoided like walls (P(x, η) terms).
+    pub obstacles: crate::obstacles::ObstacleSet,
     /// Rules-of-the-air tie-breaker: each neighbour's predicted track is displaced this far to
     /// the left of the relative velocity, so both vehicles of a head-on pair pass on the right
     /// instead of braking in a mirror-symmetric stalemate (m; 0 disables it).
@@ -148,6 +150,7 @@ impl Replanner {
             period_s: spec.period_ms as f64 / 1000.0,
             sensing_range_m: scenario.radio.sensing_range_m,
             pass_right_bias_m: DEFAULT_PASS_RIGHT_BIAS_M,
+            obstacles: Default::default(),
         })
     }
 
@@ -227,6 +230,14 @@ impl Replanner {
             map.for_each_surface_within(p, range, |s| {
                 insert_nearest(&mut points, &mut dists, &mut count, s.point_m, s.distance_m);
             });
+            // Sensed obstacles are walls too, where they are predicted to be at this step.
+            let t = time_s + k as f64 * dt;
+            for o in self.obstacles.iter() {
+                let (q, d) = o.solid_at(t).nearest_point(p);
+                if d <= range {
+                    insert_nearest(&mut points, &mut dists, &mut count, q, d);
+                }
+            }
             pr.walls[k] = points;
             pr.wall_counts[k] = count;
         }

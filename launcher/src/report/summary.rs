@@ -15,7 +15,7 @@ enum Format {
 }
 
 /// Rows of the table: label, JSON pointers of the values (joined by " / "), format.
-const ROWS: [(&str, &[&str], Format); 23] = [
+const ROWS: [(&str, &[&str], Format); 26] = [
     ("scenario", &["/scenario"], Format::Plain),
     ("seed", &["/seed"], Format::Count),
     ("clock", &["/clock"], Format::Plain),
@@ -34,6 +34,13 @@ const ROWS: [(&str, &[&str], Format); 23] = [
         &["/min_building_clearance_m"],
         Format::Number(2, "m"),
     ),
+    ("obstacle collisions", &["/obstacle_collisions"], Format::Count),
+    (
+        "min threat clearance",
+        &["/min_threat_clearance_m"],
+        Format::Number(2, "m"),
+    ),
+    ("replans (obstacles, stuck)", &["/replans"], Format::Count),
     ("mission time", &["/mission_time_s"], Format::Number(2, "s")),
     (
         "tracking error mean / max",
@@ -52,7 +59,7 @@ const ROWS: [(&str, &[&str], Format); 23] = [
     ),
     (
         "messages dropped / rejected",
-        &["/messages/dropped", "/messages/rejected"],
+        &["/messages/dropped", "/messages/rejected/total"],
         Format::Count,
     ),
     ("deadline misses", &["/deadline_misses"], Format::Count),

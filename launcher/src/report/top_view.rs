@@ -128,6 +128,7 @@ fn draw_panel(svg: &mut Svg, p: &Panel, run: &Run) {
         id = p.id
     ));
     draw_designated_cells(svg, view, s, run.plan);
+    draw_obstacles(svg, view, s);
     let thin = if p.whole_map { 1.0 } else { 1.3 };
     for t in &run.plan.teams {
         let pts = reference_points(view, &t.common, t.common.start_time_s);
@@ -209,6 +210,42 @@ fn draw_panel(svg: &mut Svg, p: &Panel, run: &Run) {
     );
 }
 
+/// The unmapped obstacles in red where they first appear (a moving one's path dotted), named
+/// with their appearance time: only the world knew them before the flight.
+fn draw_obstacles(svg: &mut Svg, view: &View, s: &Scenario) {
+    use config::scenario::ObstacleShape;
+    let style = "fill=\"#d62728\" fill-opacity=\"0.35\" stroke=\"#d62728\" stroke-width=\"1.5\"";
+    for o in &s.obstacles {
+        let solid = o.solid();
+        let (cx, cy) = view.px(solid.center_m.x, solid.center_m.y);
+        match solid.shape {
+            ObstacleShape::Box => {
+                let (w, h) = (view.len(2.0 * solid.half_m.x), view.len(2.0 * solid.half_m.y));
+                svg.rect(cx - w / 2.0, cy - h / 2.0, w, h, style);
+            }
+            ObstacleShape::Cylinder => svg.circle((cx, cy), view.len(solid.half_m.x), style),
+        }
+        if !o.path_m.is_empty() {
+            let mut pts = vec![(cx, cy)];
+            pts.extend(o.path_m.iter().map(|p| view.px(p[0], p[1])));
+            svg.polyline(
+                &pts,
+                "stroke=\"#d62728\" stroke-width=\"1.2\" stroke-dasharray=\"1 3\"",
+            );
+        }
+        let when = if o.appear_s > 0.0 {
+            format!(" from {:.0} s", o.appear_s)
+        } else {
+            String::new()
+        };
+        svg.text(
+            (cx, cy - view.len(solid.half_m.y) - 4.0),
+            &format!("{}{when}", o.name),
+            "font-size=\"9\" text-anchor=\"middle\" fill=\"#a01010\" stroke=\"white\" stroke-width=\"2.5\" paint-order=\"stroke\"",
+        );
+    }
+}
+
 fn draw_incidents(svg: &mut Svg, view: &View, incidents: &[Incident]) {
     let halo = "stroke=\"white\" stroke-width=\"3\" paint-order=\"stroke\"";
     for i in incidents.iter().filter(|i| !i.collision) {
@@ -238,6 +275,11 @@ fn event_lines(events: &[EventRow]) -> Vec<String> {
     let mut lines = vec![
         format!("vehicle collisions: {}", count(EventKind::VehicleCollision)),
         format!("building collisions: {}", count(EventKind::BuildingCollision)),
+        format!(
+            "obstacle collisions: {}   replans: {}",
+            count(EventKind::ObstacleCollision),
+            count(EventKind::Replan)
+        ),
         format!("conflicts (< σ_min): {}", count(EventKind::Conflict)),
         format!("arrivals: {}", count(EventKind::Arrival)),
         format!(
@@ -250,6 +292,7 @@ fn event_lines(events: &[EventRow]) -> Vec<String> {
     let pairs = [
         EventKind::VehicleCollision,
         EventKind::BuildingCollision,
+        EventKind::ObstacleCollision,
         EventKind::Conflict,
     ];
     let listed: Vec<&EventRow> = events

@@ -31,7 +31,7 @@ pub const SUMMARY_COLUMNS: [&str; 24] = [
     "messages_sent",
     "messages_received",
     "messages_dropped",
-    "messages_rejected",
+    "messages_rejected_total",
     "deadline_misses",
     "sim_s",
     "interrupted",

@@ -41,6 +41,8 @@ fn summary_json(broadcast_ms: u32, seed: u64, collisions: u32) -> String {
         lost: 0,
         vehicle_collisions: collisions,
         building_collisions: 0,
+        obstacle_collisions: 0,
+        min_threat_clearance_m: f64::INFINITY,
         conflicts: 2 * collisions,
         min_separation_m: 8.0 - f64::from(broadcast_ms) / 100.0,
         min_separation_pair: Some((0, 1)),
