@@ -28,6 +28,7 @@
 
 pub mod controller;
 mod error;
+pub mod lateness;
 pub mod message_check;
 pub mod neighbours;
 pub mod obstacles;

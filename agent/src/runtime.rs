@@ -272,6 +272,8 @@ struct FlyingAgent {
     town_min_m: [f64; 2],
     town_max_m: [f64; 2],
     deadline_misses: u32,
+    /// Wall mode: how late each step started against its schedule.
+    lateness: crate::lateness::LatenessHistogram,
     last_solve: Option<crate::SolveReport>,
     pacer: ReferencePacer,
     /// Shared reports of this tick, applied at the next one.
@@ -313,6 +315,7 @@ impl FlyingAgent {
             radio,
             brief,
             deadline_misses: 0,
+            lateness: Default::default(),
             last_solve: None,
             pacer: ReferencePacer::default(),
             shared: Vec::with_capacity(SHARED_CAPACITY),
@@ -561,6 +564,8 @@ impl FlyingAgent {
                 deadline_misses: self.deadline_misses,
                 messages_dropped: c.dropped,
                 messages_rejected: c.rejected,
+                loop_late_p99_us: self.lateness.quantile_us(0.99).min(u64::from(u32::MAX)) as u32,
+                loop_late_max_us: self.lateness.max_us().min(u64::from(u32::MAX)) as u32,
             },
             "step report send",
         )?;
@@ -666,6 +671,10 @@ impl FlyingAgent {
                     return Ok(AgentExit::Stopped);
                 }
             }
+            // How late this step starts against its schedule: the loop's jitter.
+            let scheduled = start + tick_period * (tick - 1) as u32;
+            self.lateness
+                .record(Instant::now().saturating_duration_since(scheduled));
             self.refresh_mission(ports)?;
             self.step(transport, ports, tick)?;
             let deadline = start + tick_period * tick as u32;

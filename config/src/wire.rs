@@ -118,7 +118,7 @@ pub const REJECTION_KINDS: usize = 7;
 /// An agent's report after one step: the lockstep barrier and the run's statistics.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("urban_swarm::StepReport@2")]
+#[type_name("urban_swarm::StepReport@3")]
 pub struct StepReport {
     /// The tick this step completed.
     pub tick: u64,
@@ -140,6 +140,10 @@ pub struct StepReport {
     pub messages_dropped: u32,
     /// Radio messages rejected as malformed so far, per [`REJECTION_REASONS`].
     pub messages_rejected: [u32; REJECTION_KINDS],
+    /// Wall mode: the 99th percentile of how late steps started so far (µs); 0 in lockstep.
+    pub loop_late_p99_us: u32,
+    /// Wall mode: the latest step start so far (µs); 0 in lockstep.
+    pub loop_late_max_us: u32,
 }
 
 /// The world's assignment of a vehicle to a designated cell.

@@ -261,12 +261,17 @@ fn write_pictures(out: &Path, scenario: &config::Scenario) -> Result<(), String>
 /// `id:misses` for every agent, from `agents.csv`.
 fn per_agent_deadline_misses(out: &Path) -> String {
     let text = std::fs::read_to_string(out.join("agents.csv")).unwrap_or_default();
-    let cells: Vec<String> = text
-        .lines()
-        .skip(1)
+    let mut lines = text.lines();
+    let Some(column) = lines
+        .next()
+        .and_then(|h| h.split(',').position(|c| c == "deadline_misses"))
+    else {
+        return "-".into();
+    };
+    let cells: Vec<String> = lines
         .filter_map(|l| {
             let f: Vec<&str> = l.split(',').collect();
-            Some(format!("{}:{}", f.first()?, f.last()?))
+            Some(format!("{}:{}", f.first()?, f.get(column)?))
         })
         .collect();
     if cells.is_empty() {

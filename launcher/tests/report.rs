@@ -233,6 +233,7 @@ fn sample_summary() -> serde_json::Value {
             },
         },
         deadline_misses: 9,
+        loop_late_ms: world::recorder::LoopLateness { p99: 1.25, max: 7.5 },
         sim_s: 150.0,
         wall_s: 37.5,
         interrupted: false,
@@ -268,6 +269,7 @@ fn summary_table_prints_every_key_of_a_run_summary() {
         "messages sent / received     60000 / 51234",
         "messages dropped / rejected  8766 / 5",
         "deadline misses              9",
+        "loop lateness p99 / max      1.25 / 7.50 ms",
         "sim time                     150.00 s",
         "wall time                    37.50 s",
         "interrupted                  no",
@@ -278,8 +280,8 @@ fn summary_table_prints_every_key_of_a_run_summary() {
             "missing '{row}' in\n{table}"
         );
     }
-    // Every key was known, so no row beyond the 26 figures and the speed-up.
-    assert_eq!(table.lines().count(), 1 + 27, "{table}");
+    // Every key was known, so no row beyond the 27 figures and the speed-up.
+    assert_eq!(table.lines().count(), 1 + 28, "{table}");
 }
 
 /// A flight that follows the plan: each vehicle keeps its formation slot around its team's

@@ -69,6 +69,15 @@ pub struct MessageCounts {
     pub rejected: RejectedCounts,
 }
 
+/// How late wall-clock agents started their steps (ms); zero in lockstep.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct LoopLateness {
+    /// The worst agent's 99th percentile.
+    pub p99: f64,
+    /// The latest start of any agent.
+    pub max: f64,
+}
+
 /// Received states refused by the agents' checks, in total and per reason
 /// ([`config::wire::REJECTION_REASONS`]).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
@@ -156,6 +165,8 @@ pub struct RunSummary {
     pub messages: MessageCounts,
     /// Wall-clock steps that missed their deadline.
     pub deadline_misses: u64,
+    /// Wall clock: how late the agents' steps started against their schedule (ms).
+    pub loop_late_ms: LoopLateness,
     /// Simulated time (s).
     pub sim_s: f64,
     /// Wall time (s).
@@ -196,6 +207,7 @@ impl RunSummary {
             mpc_solve_ms: SolveTimes::default(),
             messages: MessageCounts::default(),
             deadline_misses: 0,
+            loop_late_ms: LoopLateness::default(),
             sim_s: 0.0,
             wall_s: 0.0,
             interrupted: false,

@@ -814,6 +814,7 @@ impl World<'_> {
         summary.wall_s = wall_start.elapsed().as_secs_f64();
         summary.interrupted = interrupted;
         summary.replans = self.obstacles.replans;
+        summary.loop_late_ms = loop_lateness(&self.agents);
         progress(&Progress {
             time_s: sim_s,
             time_limit_s: s.mission.time_limit_s,
@@ -990,7 +991,7 @@ fn write_agent_table(
     mission: &Mission,
 ) -> Result<(), WorldError> {
     let mut text = String::from(
-        "id,team,cell,arrival_s,lost,messages_sent,messages_received,messages_filtered,messages_dropped,messages_rejected,deadline_misses\n",
+        "id,team,cell,arrival_s,lost,messages_sent,messages_received,messages_filtered,messages_dropped,messages_rejected,deadline_misses,loop_late_p99_ms,loop_late_max_ms\n",
     );
     for (i, a) in agents.iter().enumerate() {
         let id = i as u32;
@@ -1013,16 +1014,20 @@ fn write_agent_table(
             deadline_misses: 0,
             messages_dropped: 0,
             messages_rejected: [0; config::wire::REJECTION_KINDS],
+            loop_late_p99_us: 0,
+            loop_late_max_us: 0,
         });
         text.push_str(&format!(
-            "{id},{team},{cell},{arrival},{},{},{},{},{},{},{}\n",
+            "{id},{team},{cell},{arrival},{},{},{},{},{},{},{},{:.2},{:.2}\n",
             a.lost,
             r.messages_sent,
             r.messages_received,
             r.messages_filtered,
             r.messages_dropped,
             r.messages_rejected.iter().sum::<u32>(),
-            r.deadline_misses
+            r.deadline_misses,
+            f64::from(r.loop_late_p99_us) / 1e3,
+            f64::from(r.loop_late_max_us) / 1e3
         ));
     }
     let path = dir.join("agents.csv");
@@ -1069,4 +1074,15 @@ fn kind_name(kind: config::scenario::ObstacleKind) -> &'static str {
         config::scenario::ObstacleKind::Popup => "pop-up threat",
         config::scenario::ObstacleKind::Moving => "moving",
     }
+}
+
+/// The worst agent's 99th-percentile and maximum step-start lateness (wall mode), in ms.
+fn loop_lateness(agents: &[AgentStatus]) -> crate::recorder::LoopLateness {
+    let reports = agents.iter().filter_map(|a| a.last_report);
+    let mut l = crate::recorder::LoopLateness::default();
+    for r in reports {
+        l.p99 = l.p99.max(f64::from(r.loop_late_p99_us) / 1e3);
+        l.max = l.max.max(f64::from(r.loop_late_max_us) / 1e3);
+    }
+    l
 }

@@ -15,7 +15,7 @@ enum Format {
 }
 
 /// Rows of the table: label, JSON pointers of the values (joined by " / "), format.
-const ROWS: [(&str, &[&str], Format); 26] = [
+const ROWS: [(&str, &[&str], Format); 27] = [
     ("scenario", &["/scenario"], Format::Plain),
     ("seed", &["/seed"], Format::Count),
     ("clock", &["/clock"], Format::Plain),
@@ -63,6 +63,11 @@ const ROWS: [(&str, &[&str], Format); 26] = [
         Format::Count,
     ),
     ("deadline misses", &["/deadline_misses"], Format::Count),
+    (
+        "loop lateness p99 / max",
+        &["/loop_late_ms/p99", "/loop_late_ms/max"],
+        Format::Number(2, "ms"),
+    ),
     ("sim time", &["/sim_s"], Format::Number(2, "s")),
     ("wall time", &["/wall_s"], Format::Number(2, "s")),
     ("interrupted", &["/interrupted"], Format::Plain),
