@@ -81,7 +81,7 @@ impl Solver for Panoc {
             Ok(())
         };
         let gradient = |x: &[f64], g: &mut [f64]| -> Result<(), SolverError> {
-            problem.gradient(x, g, &mut rollout.borrow_mut());
+            problem.gradient_only(x, g, &mut rollout.borrow_mut());
             Ok(())
         };
         let bounds = Rectangle::new(Some(&self.lower[..]), Some(&self.upper[..]));

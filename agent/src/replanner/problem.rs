@@ -188,6 +188,14 @@ impl HorizonProblem {
 
     /// ∂V/∂u by costates into `gradient` (length 3N); returns V. `rollout` is scratch.
     pub fn gradient(&self, u: &[f64], gradient: &mut [f64], rollout: &mut Rollout) -> f64 {
+        self.gradient_only(u, gradient, rollout);
+        self.cost(u)
+    }
+
+    /// ∂V/∂u by costates into `gradient`, without V: for solvers that already have V at `u`
+    /// (the line search's accepted point) or ask for it separately (PANOC), where computing it
+    /// again was a third of the solve.
+    pub fn gradient_only(&self, u: &[f64], gradient: &mut [f64], rollout: &mut Rollout) {
         self.rollout(u, rollout);
         let w = &self.weights;
         let n = self.horizon;
@@ -220,6 +228,5 @@ impl HorizonProblem {
                 lv = av + sv;
             }
         }
-        self.cost(u)
     }
 }

@@ -124,6 +124,7 @@ impl Solver for ProjectedGradient {
                 // Sufficient decrease of the projected step (upper quadratic model holds).
                 if c_new.is_finite() && c_new <= cost + decrease + step_norm2 / (2.0 * step) {
                     accepted = true;
+                    cost = c_new;
                     break;
                 }
                 step *= 0.5;
@@ -134,8 +135,8 @@ impl Solver for ProjectedGradient {
                 break;
             }
             u.copy_from_slice(&self.candidate[..n]);
-            cost = problem.gradient(u, &mut self.gradient[..n], &mut self.rollout);
-            check_finite(cost)?;
+            // V at the accepted point is the line search's, bit for bit.
+            problem.gradient_only(u, &mut self.gradient[..n], &mut self.rollout);
             if step_norm2.sqrt() / step < limits.tolerance {
                 exit = SolveExit::Converged;
                 break;
