@@ -54,7 +54,16 @@ pub fn run(flags: &RogueFlags) -> Result<(), CliError> {
             flags.seconds
         )));
     }
-    let (run, root) = crate::faults::find_live_run(flags.run.as_deref()).map_err(bad)?;
+    // A run named on the command line may be starting: its world creates the root a moment
+    // after the launcher prints the run id.
+    let patience = Instant::now() + Duration::from_secs(if flags.run.is_some() { 10 } else { 0 });
+    let (run, root) = loop {
+        match crate::faults::find_live_run(flags.run.as_deref()) {
+            Ok(found) => break found,
+            Err(e) if Instant::now() >= patience => return Err(bad(e)),
+            Err(_) => std::thread::sleep(Duration::from_millis(50)),
+        }
+    };
     let failed = |e: config::transport::TransportError| CliError {
         message: format!("run {run}: {e}"),
         code: 1,
