@@ -377,6 +377,10 @@ fn bad_run_and_tool_flags_exit_2_naming_the_flag_before_anything_starts() {
             "--agents",
         ),
         (
+            tool(&["scenario", "generate", "--agents", "5000", "--out", out]),
+            "--agents",
+        ),
+        (
             tool(&["plan", "/no/such/scenario.toml"]),
             "/no/such/scenario.toml",
         ),

@@ -84,8 +84,8 @@ enum ScenarioAction {
     },
     /// Write a generated urban-grid scenario of N vehicles at Fort Benning's vehicle density.
     Generate {
-        /// Number of vehicles.
-        #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+        /// Number of vehicles (1 to 1024, the scenario limit).
+        #[arg(long, value_parser = clap::value_parser!(u32).range(1..=i64::from(config::MAX_VEHICLES)))]
         agents: u32,
         /// Seed of the town and the cell draw (also the scenario's seed).
         #[arg(long, default_value_t = 1)]
