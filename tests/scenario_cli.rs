@@ -346,6 +346,7 @@ fn bad_run_and_tool_flags_exit_2_naming_the_flag_before_anything_starts() {
         (run(&["--speed=-3"]), "--speed"),
         (run(&["--speed", "NaN"]), "--speed"),
         (run(&["--speed", "fast"]), "--speed"),
+        (run(&["--speed", "2", "--clock", "wall"]), "--speed"),
         (run(&["--broadcast-ms", "0"]), "broadcast"),
         (run(&["--broadcast-ms", "30"]), "broadcast"),
         (run(&["--sensing-m=-5"]), "sensing"),

@@ -86,6 +86,13 @@ pub fn run(flags: &RunFlags) -> Result<u8, CliError> {
     {
         return Err(bad(format!("--speed {x}: must be a number greater than zero")));
     }
+    if let Some(x) = flags.speed
+        && scenario.clock.mode == config::scenario::ClockMode::Wall
+    {
+        return Err(bad(format!(
+            "--speed {x}: only a lockstep run can be paced; a wall-clock run flies in real time"
+        )));
+    }
     let kills = match flags.kill_random {
         Some(k) => crate::faults::random_kills(
             k,
