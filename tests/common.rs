@@ -154,3 +154,16 @@ pub fn wait_all_gone(pids: &[(String, i32)], limit: Duration) -> Vec<String> {
         std::thread::sleep(Duration::from_millis(100));
     }
 }
+
+/// Waits until `path` holds at least `rows` lines, at most `limit`; panics after that.
+pub fn wait_for_rows(path: &Path, rows: usize, limit: Duration) {
+    let deadline = Instant::now() + limit;
+    while std::fs::read_to_string(path).map_or(0, |t| t.lines().count()) < rows {
+        assert!(
+            Instant::now() < deadline,
+            "{} never held {rows} rows",
+            path.display()
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}

@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 
 #[path = "common.rs"]
 mod common;
-use common::{FOUR, LiveRun, OutDir, summary, wait_all_gone};
+use common::{FOUR, LiveRun, OutDir, summary, wait_all_gone, wait_for_rows};
 
 fn flight(out: &Path) -> String {
     std::fs::read_to_string(out.join("flight.csv")).expect("flight.csv")
@@ -110,11 +110,7 @@ fn ctrl_c_ends_every_process_and_leaves_a_readable_log() {
     let mut run = LiveRun::spawn(cmd);
     let group = run.child.id() as i32;
     let log = out.0.join("flight.csv");
-    let deadline = Instant::now() + Duration::from_secs(60);
-    while std::fs::read_to_string(&log).map_or(0, |t| t.lines().count()) < 300 {
-        assert!(Instant::now() < deadline, "the run never logged 300 rows");
-        std::thread::sleep(Duration::from_millis(100));
-    }
+    wait_for_rows(&log, 300, Duration::from_secs(60));
     // Safety: signals the test's own child process group.
     assert_eq!(unsafe { libc::kill(-group, libc::SIGINT) }, 0);
     let code = run.wait(Duration::from_secs(30));

@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 
 #[path = "common.rs"]
 mod common;
-use common::{FOUR, LiveRun, OutDir, sigkill, summary, wait_all_gone};
+use common::{FOUR, LiveRun, OutDir, sigkill, summary, wait_all_gone, wait_for_rows};
 
 #[test]
 fn a_scheduled_kill_is_detected_at_once_and_its_cell_goes_to_a_team_mate() {
@@ -73,7 +73,9 @@ fn kill_9_of_an_agent_from_outside_during_a_wall_clock_run_is_survived() {
 fn killing_the_world_stops_the_run_with_an_error_and_leaves_nothing_behind() {
     let out = OutDir::new("world");
     let mut run = LiveRun::start(&out.0, &["--clock", "wall"]);
-    std::thread::sleep(Duration::from_secs(3));
+    // Killed once the flight is under way (its log flushed at least once), however long the
+    // processes took to start on a busy machine.
+    wait_for_rows(&out.0.join("flight.csv"), 4 * 25 + 2, Duration::from_secs(60));
     sigkill(run.pid("world"));
     let code = run
         .wait(Duration::from_secs(30))
