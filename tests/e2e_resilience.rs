@@ -46,7 +46,8 @@ fn a_scheduled_kill_is_detected_at_once_and_its_cell_goes_to_a_team_mate() {
 fn kill_9_of_an_agent_from_outside_during_a_wall_clock_run_is_survived() {
     let out = OutDir::new("outside");
     let mut run = LiveRun::start(&out.0, &["--clock", "wall"]);
-    std::thread::sleep(Duration::from_secs(4));
+    // In flight (log flushed once), however long the start took.
+    wait_for_rows(&out.0.join("flight.csv"), 4 * 25 + 2, Duration::from_secs(60));
     sigkill(run.pid("agent 2"));
     let code = run.wait(Duration::from_secs(90));
     assert_eq!(
