@@ -3,7 +3,7 @@
 
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 /// The four-UAV test scenario.
@@ -25,6 +25,71 @@ impl Drop for OutDir {
     fn drop(&mut self) {
         let _ = std::fs::remove_dir_all(&self.0);
     }
+}
+
+/// `swarm run` of `scenario` into `out` with `extra` flags, to its end.
+pub fn swarm_run(scenario: &str, out: &Path, extra: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_swarm"))
+        .args(["run", "--quiet", "--scenario", scenario, "--out"])
+        .arg(out)
+        .args(extra)
+        .output()
+        .expect("start swarm run")
+}
+
+/// The run id and the (role, pid) list of the launcher's line `run ID: N processes: …`.
+pub fn process_line(line: &str) -> (String, Vec<(String, i32)>) {
+    let (head, list) = line.split_once(" processes: ").expect("process list");
+    let run = head
+        .trim_start_matches("run ")
+        .split(':')
+        .next()
+        .expect("run id")
+        .to_string();
+    let pids = list
+        .split(", ")
+        .map(|e| {
+            let (role, pid) = e.rsplit_once(' ').expect("role pid");
+            (role.to_string(), pid.parse().expect("pid"))
+        })
+        .collect();
+    (run, pids)
+}
+
+/// The run id and processes that a finished `swarm run` printed first.
+pub fn started_processes(stdout: &str) -> (String, Vec<(String, i32)>) {
+    let line = stdout
+        .lines()
+        .find(|l| l.starts_with("run "))
+        .expect("the launcher prints its processes");
+    process_line(line)
+}
+
+/// One row of `flight.csv`: time, vehicle, position.
+pub struct Row {
+    /// Simulated time (s).
+    pub time_s: f64,
+    /// Vehicle id.
+    pub id: u32,
+    /// True position (m).
+    pub p: [f64; 3],
+}
+
+/// Every row of the run's `flight.csv`.
+pub fn flight_rows(out: &Path) -> Vec<Row> {
+    let text = std::fs::read_to_string(out.join("flight.csv")).expect("flight.csv");
+    text.lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            let num = |k: usize| f[k].parse::<f64>().expect("number");
+            Row {
+                time_s: num(0),
+                id: f[1].parse().expect("id"),
+                p: [num(2), num(3), num(4)],
+            }
+        })
+        .collect()
 }
 
 /// The run's `summary.json`.
@@ -79,21 +144,7 @@ impl LiveRun {
                 break l;
             }
         };
-        let (head, list) = line.split_once(" processes: ").expect("process list");
-        let run = head
-            .trim_start_matches("run ")
-            .trim_end_matches(':')
-            .split(':')
-            .next()
-            .expect("run")
-            .to_string();
-        let pids = list
-            .split(", ")
-            .map(|e| {
-                let (role, pid) = e.rsplit_once(' ').expect("role pid");
-                (role.to_string(), pid.parse().expect("pid"))
-            })
-            .collect();
+        let (run, pids) = process_line(&line);
         // Keep draining stdout so the launcher never blocks on a full pipe.
         std::thread::spawn(move || for _ in lines.map_while(Result::ok) {});
         LiveRun {

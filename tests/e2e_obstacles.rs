@@ -3,14 +3,13 @@
 //! vehicle ever senses an obstacle beyond its sensor's range.
 
 use std::path::Path;
-use std::process::Command;
 
 use config::scenario::ObstacleKind;
 use nalgebra::Vector3;
 
 #[path = "common.rs"]
 mod common;
-use common::{OutDir, summary};
+use common::{OutDir, flight_rows, summary, swarm_run};
 
 const POPUP: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
@@ -18,12 +17,7 @@ const POPUP: &str = concat!(
 );
 
 fn fly(out: &Path, extra: &[&str]) {
-    let run = Command::new(env!("CARGO_BIN_EXE_swarm"))
-        .args(["run", "--quiet", "--scenario", POPUP, "--out"])
-        .arg(out)
-        .args(extra)
-        .output()
-        .expect("swarm run");
+    let run = swarm_run(POPUP, out, extra);
     assert_eq!(
         run.status.code(),
         Some(0),
@@ -51,22 +45,6 @@ fn events(out: &Path) -> Vec<EventRow> {
                 f[4].parse().ok(),
                 f[5].trim_matches('"').to_string(),
             )
-        })
-        .collect()
-}
-
-/// (time, id, position) of every flight row.
-fn flight(out: &Path) -> Vec<(f64, u32, Vector3<f64>)> {
-    let text = std::fs::read_to_string(out.join("flight.csv")).expect("flight.csv");
-    text.lines()
-        .skip(1)
-        .map(|l| {
-            let f: Vec<f64> = l
-                .split(',')
-                .take(5)
-                .map(|v| v.parse().unwrap_or(f64::NAN))
-                .collect();
-            (f[0], f[1] as u32, Vector3::new(f[2], f[3], f[4]))
         })
         .collect()
 }
@@ -134,7 +112,7 @@ fn no_vehicle_ever_senses_an_obstacle_beyond_its_range() {
     let out = OutDir::new("popup-range");
     fly(&out.0, &["--sharing", "off"]);
     let range_m = scenario.sensing.range_m;
-    let rows = flight(&out.0);
+    let rows = flight_rows(&out.0);
     let ev = events(&out.0);
     let tick_s = f64::from(scenario.clock.tick_ms) / 1000.0;
     for (k, o) in scenario.obstacles.iter().enumerate() {
@@ -143,8 +121,11 @@ fn no_vehicle_ever_senses_an_obstacle_beyond_its_range() {
             // (sensing at tick t uses the position logged at t − 1).
             let closest = rows
                 .iter()
-                .filter(|r| r.1 == v)
-                .filter_map(|r| o.at(r.0).map(|(solid, _)| solid.nearest_point(r.2).1))
+                .filter(|r| r.id == v)
+                .filter_map(|r| {
+                    o.at(r.time_s)
+                        .map(|(solid, _)| solid.nearest_point(Vector3::from(r.p)).1)
+                })
                 .fold(f64::INFINITY, f64::min);
             let detections: Vec<_> = ev
                 .iter()

@@ -6,78 +6,13 @@
 
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::process::{Command, Output};
-
 #[path = "common.rs"]
 mod common;
-use common::{OutDir, summary};
-
-const FOUR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/scenarios/four_uavs.toml");
+use common::{FOUR, OutDir, Row, alive, flight_rows, started_processes, summary, swarm_run};
 const DEFAULT: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
     "/../config/scenarios/fort_benning.toml"
 );
-
-fn swarm_run(scenario: &str, out: &Path, extra: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_swarm"))
-        .args(["run", "--quiet", "--scenario", scenario, "--out"])
-        .arg(out)
-        .args(extra)
-        .output()
-        .expect("start swarm run")
-}
-
-/// The run id and the (role, pid) list that `swarm run` prints first.
-fn started_processes(stdout: &str) -> (String, Vec<(String, u32)>) {
-    let line = stdout
-        .lines()
-        .find(|l| l.starts_with("run "))
-        .expect("the launcher prints its processes");
-    let (head, list) = line.split_once(" processes: ").expect("process list");
-    let run = head
-        .trim_start_matches("run ")
-        .split(':')
-        .next()
-        .expect("run id")
-        .to_string();
-    let processes = list
-        .split(", ")
-        .map(|entry| {
-            let (role, pid) = entry.rsplit_once(' ').expect("role pid");
-            (role.to_string(), pid.parse().expect("pid"))
-        })
-        .collect();
-    (run, processes)
-}
-
-fn alive(pid: u32) -> bool {
-    // A reaped process has no /proc entry; a zombie would show state Z.
-    std::fs::read_to_string(format!("/proc/{pid}/stat"))
-        .map(|s| s.split_whitespace().nth(2).is_none_or(|state| state != "Z"))
-        .unwrap_or(false)
-}
-
-struct Row {
-    time_s: f64,
-    id: u32,
-    p: [f64; 3],
-}
-
-fn flight_rows(out: &Path) -> Vec<Row> {
-    let text = std::fs::read_to_string(out.join("flight.csv")).expect("flight.csv");
-    text.lines()
-        .skip(1)
-        .map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            let num = |k: usize| f[k].parse::<f64>().expect("number");
-            Row {
-                time_s: num(0),
-                id: f[1].parse().expect("id"),
-                p: [num(2), num(3), num(4)],
-            }
-        })
-        .collect()
-}
 
 #[test]
 fn four_uav_mission_flies_as_separate_processes_and_leaves_nothing_behind() {
@@ -92,11 +27,11 @@ fn four_uav_mission_flies_as_separate_processes_and_leaves_nothing_behind() {
     );
     let (run, processes) = started_processes(&stdout);
     assert_eq!(processes.len(), 5, "a world and four agents: {processes:?}");
-    let mut pids: Vec<u32> = processes.iter().map(|p| p.1).collect();
+    let mut pids: Vec<i32> = processes.iter().map(|p| p.1).collect();
     pids.sort();
     pids.dedup();
     assert_eq!(pids.len(), 5, "five distinct OS processes");
-    assert!(!pids.contains(&std::process::id()));
+    assert!(!pids.contains(&(std::process::id() as i32)));
     assert!(pids.iter().all(|&p| !alive(p)), "every process ended");
     assert!(
         config::ipc::leftover_run_files(&run).is_empty(),

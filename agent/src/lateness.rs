@@ -9,12 +9,17 @@ const BIN_US: u64 = 50;
 /// Bins; the last one holds everything from `(BINS - 1) × BIN_US` on.
 const BINS: usize = 2001;
 
+/// Steps between two recomputations of the reported 99th percentile: a quantile scans every
+/// bin, too much for every 20 ms step; a second's staleness is not.
+const P99_EVERY: u64 = 50;
+
 /// Lateness of each step start against its schedule.
 #[derive(Debug, Clone)]
 pub struct LatenessHistogram {
     bins: Box<[u32; BINS]>,
     count: u64,
     max_us: u64,
+    p99_us: u64,
 }
 
 impl Default for LatenessHistogram {
@@ -23,6 +28,7 @@ impl Default for LatenessHistogram {
             bins: Box::new([0; BINS]),
             count: 0,
             max_us: 0,
+            p99_us: 0,
         }
     }
 }
@@ -35,6 +41,14 @@ impl LatenessHistogram {
         self.bins[bin] += 1;
         self.count += 1;
         self.max_us = self.max_us.max(us);
+        if self.count == 1 || self.count.is_multiple_of(P99_EVERY) {
+            self.p99_us = self.quantile_us(0.99);
+        }
+    }
+
+    /// The 99th percentile as of the last recomputation (at most [`P99_EVERY`] − 1 steps old).
+    pub fn recent_p99_us(&self) -> u64 {
+        self.p99_us
     }
 
     /// The `q` quantile (0..=1) in µs, as the upper edge of its bin; 0 before any step.
@@ -86,5 +100,7 @@ mod tests {
         assert_eq!(h.quantile_us(0.99), 1_250);
         assert_eq!(h.quantile_us(1.0), 400_000, "beyond the last bin: the maximum");
         assert_eq!(h.max_us(), 400_000);
+        // 100 steps: recomputed at the 50th (all 20 µs) and at the 100th.
+        assert_eq!(h.recent_p99_us(), 1_250);
     }
 }

@@ -36,8 +36,6 @@ pub struct KnownObstacle {
     pub report: ObstacleReport,
     /// Static, pop-up threat or moving.
     pub kind: ObstacleKind,
-    /// Whether this agent's own sensor saw it (else a neighbour shared it).
-    pub own: bool,
     /// Whether this agent already asked the world to plan around it on the current plan.
     pub asked: bool,
 }
@@ -106,7 +104,7 @@ impl ObstacleSet {
         if r.range_m > range_m + 1e-9 || d > range_m + slack_m {
             return Learned::Refused("beyond the sensor's range");
         }
-        self.upsert(r, kind, true)
+        self.upsert(r, kind)
     }
 
     /// Takes a report a neighbour shared, heard at `own_m`: refused unless the observer was
@@ -128,23 +126,21 @@ impl ObstacleSet {
         if (Vector3::from(r.observer_m) - own_m).norm() > radio_range_m {
             return Learned::Refused("observer beyond radio range");
         }
-        self.upsert(r, kind, false)
+        self.upsert(r, kind)
     }
 
-    fn upsert(&mut self, r: &ObstacleReport, kind: ObstacleKind, own: bool) -> Learned {
+    fn upsert(&mut self, r: &ObstacleReport, kind: ObstacleKind) -> Learned {
         let slot = &mut self.known[r.track as usize];
         match slot {
             Some(k) if r.time_s < k.report.time_s => Learned::Updated,
             Some(k) => {
                 k.report = *r;
-                k.own |= own;
                 Learned::Updated
             }
             None => {
                 *slot = Some(KnownObstacle {
                     report: *r,
                     kind,
-                    own,
                     asked: false,
                 });
                 Learned::New
@@ -193,18 +189,10 @@ impl ObstacleSet {
         ahead_s: f64,
         clearance_m: f64,
     ) -> Option<u32> {
-        const STEP_S: f64 = 0.25;
-        let steps = (ahead_s / STEP_S).ceil() as usize;
-        for k in self.iter().filter(|k| k.kind != ObstacleKind::Moving && !k.asked) {
-            let solid = k.solid_at(from_s);
-            for i in 0..=steps {
-                let (p, _) = reference.at(from_s + i as f64 * STEP_S);
-                if solid.nearest_point(Vector3::from(p)).1 < clearance_m {
-                    return Some(k.report.track);
-                }
-            }
-        }
-        None
+        self.iter()
+            .filter(|k| k.kind != ObstacleKind::Moving && !k.asked)
+            .find(|k| k.solid_at(from_s).blocks(reference, from_s, ahead_s, clearance_m))
+            .map(|k| k.report.track)
     }
 
     /// Marks `track` as asked about.

@@ -378,23 +378,7 @@ impl FlyingAgent {
                     id = self.id,
                     "stuck behind the reference: asking the world for a new plan"
                 );
-                let ask = ObstacleReport {
-                    tick,
-                    time_s,
-                    center_m: [p.x, p.y],
-                    velocity_mps: [0.0; 2],
-                    half_size_m: [0.0; 2],
-                    base_m: 0.0,
-                    top_m: 0.0,
-                    range_m: 0.0,
-                    observer_m: [p.x, p.y, p.z],
-                    track: config::obstacles::STUCK_TRACK,
-                    shape: 0,
-                    kind: 0,
-                    observer: self.id,
-                    blocks_path: 1,
-                    reserved: 0,
-                };
+                let ask = config::obstacles::stuck_request(tick, time_s, self.id, [p.x, p.y, p.z]);
                 send(&ports.obstacles_out, ask, "replan request")?;
             }
             Some(_) => {}
@@ -564,7 +548,7 @@ impl FlyingAgent {
                 deadline_misses: self.deadline_misses,
                 messages_dropped: c.dropped,
                 messages_rejected: c.rejected,
-                loop_late_p99_us: self.lateness.quantile_us(0.99).min(u64::from(u32::MAX)) as u32,
+                loop_late_p99_us: self.lateness.recent_p99_us().min(u64::from(u32::MAX)) as u32,
                 loop_late_max_us: self.lateness.max_us().min(u64::from(u32::MAX)) as u32,
             },
             "step report send",

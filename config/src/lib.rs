@@ -20,4 +20,4 @@ pub use map::Map;
 pub use reference::ReferencePath;
 pub use scenario::Scenario;
 pub use services::ServiceNames;
-pub use validate::{MAX_MAP_SIDE_M, MAX_MAP_VOLUME_M3, MAX_VEHICLES};
+pub use validate::MAX_VEHICLES;

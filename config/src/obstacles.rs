@@ -4,6 +4,7 @@
 
 use nalgebra::{Vector2, Vector3};
 
+use crate::ReferencePath;
 use crate::scenario::{BuildingSpec, ObstacleKind, ObstacleShape, ObstacleSpec, SensingSpec};
 use crate::wire::ObstacleReport;
 
@@ -51,6 +52,17 @@ impl Solid {
             center_m: self.center_m + offset_m,
             ..*self
         }
+    }
+
+    /// Whether `path` passes within `clearance_m` of the solid in the `ahead_s` from `from_s`
+    /// (sampled every 0.25 s): the reference is blocked.
+    pub fn blocks(&self, path: &ReferencePath, from_s: f64, ahead_s: f64, clearance_m: f64) -> bool {
+        const STEP_S: f64 = 0.25;
+        let steps = (ahead_s / STEP_S).ceil().max(0.0) as usize;
+        (0..=steps).any(|i| {
+            let (p, _) = path.at(from_s + i as f64 * STEP_S);
+            self.nearest_point(Vector3::from(p)).1 < clearance_m
+        })
     }
 
     /// The solid as a building of the map: a box, or an octagon around the cylinder.
@@ -176,6 +188,32 @@ pub fn reported_solid(r: &ObstacleReport) -> Solid {
 /// [`ObstacleReport::track`] of a replan request that names no obstacle: the vehicle is stuck
 /// (the MPC in a local minimum, a cul-de-sac of §II-C) and asks for a plan from where it is.
 pub const STUCK_TRACK: u32 = u32::MAX;
+
+/// The replan request of vehicle `observer`, stuck at `position_m` at tick `tick`.
+pub fn stuck_request(tick: u64, time_s: f64, observer: u32, position_m: [f64; 3]) -> ObstacleReport {
+    ObstacleReport {
+        tick,
+        time_s,
+        center_m: [position_m[0], position_m[1]],
+        velocity_mps: [0.0; 2],
+        half_size_m: [0.0; 2],
+        base_m: 0.0,
+        top_m: 0.0,
+        range_m: 0.0,
+        observer_m: position_m,
+        track: STUCK_TRACK,
+        shape: SHAPE_BOX,
+        kind: 0,
+        observer,
+        blocks_path: 1,
+        reserved: 0,
+    }
+}
+
+/// Whether `r` is a stuck vehicle's replan request rather than an obstacle.
+pub fn is_stuck_request(r: &ObstacleReport) -> bool {
+    r.track == STUCK_TRACK && r.blocks_path == 1
+}
 
 /// [`ObstacleReport::shape`] of a box.
 pub const SHAPE_BOX: u32 = 0;

@@ -82,12 +82,13 @@ impl ObstacleTracker {
         self.specs.get(track as usize).map_or("?", |s| s.name.as_str())
     }
 
-    /// The obstacles' true solids at `time_s` (those that have appeared), for the referee.
-    pub fn truth(&self, time_s: f64) -> impl Iterator<Item = (u32, config::obstacles::Solid)> + '_ {
+    /// The obstacles' true solids at `time_s` (those that have appeared) with their names,
+    /// for the referee.
+    pub fn truth(&self, time_s: f64) -> impl Iterator<Item = (u32, config::obstacles::Solid, &str)> + '_ {
         self.specs
             .iter()
             .enumerate()
-            .filter_map(move |(k, o)| o.at(time_s).map(|(s, _)| (k as u32, s)))
+            .filter_map(move |(k, o)| o.at(time_s).map(|(s, _)| (k as u32, s, o.name.as_str())))
     }
 
     /// Runs every live vehicle's sensor at tick `tick` (time `time_s`) on the vehicles' latest
@@ -178,17 +179,10 @@ impl ObstacleTracker {
                     if u == v || !live(u) || self.replanned[u * m + k] {
                         continue;
                     }
-                    let end_s = plan.start_time_s + plan.step_s * plan.positions_m.len() as f64;
-                    let mut t = time_s;
-                    while t <= end_s {
-                        let (p, _) = plan.at(t);
-                        if solid.nearest_point(Vector3::from(p)).1 < clearance_m {
-                            outcome
-                                .replan
-                                .push((u as u32, ReplanCause::Shared { by: r.observer }));
-                            break;
-                        }
-                        t += 0.25;
+                    if solid.blocks(plan, time_s, plan.end_time_s() - time_s, clearance_m) {
+                        outcome
+                            .replan
+                            .push((u as u32, ReplanCause::Shared { by: r.observer }));
                     }
                 }
             }

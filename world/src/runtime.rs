@@ -15,7 +15,7 @@ use iceoryx2::port::update_connections::UpdateConnections;
 
 use crate::events::EventKind;
 use crate::mission::{Mission, SurvivorState};
-use crate::obstacles::{ObstacleTracker, ReplanCause};
+use crate::obstacles::{Detection, ObstacleTracker, ReplanCause};
 use crate::planner::{LegRequest, MissionPlan, PlanError, Planner, PlannerSettings, plan_leg, plan_scenario};
 use crate::recorder::{FlightRecorder, MessageCounts, RecorderError, RunSummary, SolveTimes};
 use crate::referee::{Referee, RefereeSettings};
@@ -185,6 +185,10 @@ struct World<'a> {
     obstacles: ObstacleTracker,
     /// Each vehicle's current reference path, as last sent.
     plans: Vec<Option<ReferencePath>>,
+    /// This tick's detections (a buffer reused every tick).
+    detections: Vec<Detection>,
+    /// This tick's obstacle reports and replan requests (a buffer reused every tick).
+    reports_in: Vec<ObstacleReport>,
 }
 
 /// Runs the mission to its end; `progress` is called about twice a second of wall time, and
@@ -215,6 +219,8 @@ pub fn run_world(
         samples: vec![None; n],
         solve_ms: Vec::with_capacity(n * 2048),
         obstacles: ObstacleTracker::new(s),
+        detections: Vec::with_capacity(n * s.obstacles.len()),
+        reports_in: Vec::with_capacity(n),
         plans: {
             let mut plans = vec![None; n];
             for v in &plan.vehicles {
@@ -287,16 +293,7 @@ pub fn run_world(
             }
         }
         world.referee.observe_tick(&tick_samples);
-        if !world.obstacles.is_empty() {
-            let truth: Vec<_> = world.obstacles.truth(time_s).collect();
-            let names: Vec<String> = truth
-                .iter()
-                .map(|(k, _)| world.obstacles.name(*k).to_string())
-                .collect();
-            world
-                .referee
-                .observe_obstacles(truth.iter().zip(&names).map(|((k, s), n)| (*k, *s, n.as_str())));
-        }
+        world.referee.observe_obstacles(world.obstacles.truth(time_s));
         for sample in &tick_samples {
             world.recorder.record_sample(sample)?;
         }
@@ -332,7 +329,8 @@ impl World<'_> {
             return Ok(());
         }
         let agents = &self.agents;
-        let mut found: Vec<(u32, ObstacleReport, bool)> = Vec::new();
+        // A buffer kept across ticks: detections are sent every tick, allocations are not.
+        let mut found = std::mem::take(&mut self.detections);
         self.obstacles.detect(
             tick,
             time_s,
@@ -340,7 +338,7 @@ impl World<'_> {
             |v| !agents[v].lost,
             |d| found.push(d),
         );
-        for (v, report, first) in found {
+        for (v, report, first) in found.drain(..) {
             if let Some(sensor) = self.ports.sensors.get(v as usize) {
                 sensor
                     .send_copy(report)
@@ -359,6 +357,7 @@ impl World<'_> {
                 );
             }
         }
+        self.detections = found;
         Ok(())
     }
 
@@ -368,7 +367,7 @@ impl World<'_> {
     fn take_obstacle_reports(&mut self, time_s: f64) -> Result<(), WorldError> {
         let s = &self.args.scenario;
         let clearance_m = s.vehicles.radius_m + 1.0;
-        let mut reports = Vec::new();
+        let mut reports = std::mem::take(&mut self.reports_in);
         while let Some(r) = self
             .ports
             .obstacle_reports
@@ -379,9 +378,11 @@ impl World<'_> {
         }
         // Agents step in any order; sorting makes the world's reaction deterministic.
         reports.sort_by_key(|r| (r.tick, r.observer, r.track, r.blocks_path));
-        for r in reports {
+        for r in reports.drain(..) {
             if r.track == config::obstacles::STUCK_TRACK {
-                if r.blocks_path == 1 && !self.agents.get(r.observer as usize).is_none_or(|a| a.lost) {
+                if config::obstacles::is_stuck_request(&r)
+                    && !self.agents.get(r.observer as usize).is_none_or(|a| a.lost)
+                {
                     self.replan_around(
                         r.observer,
                         None,
@@ -415,6 +416,7 @@ impl World<'_> {
                 self.replan_around(v, Some(r.track), &format!("around {name}"), cause, time_s)?;
             }
         }
+        self.reports_in = reports;
         Ok(())
     }
 

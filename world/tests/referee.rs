@@ -152,3 +152,42 @@ fn samples_of_lost_vehicles_and_unknown_ids_are_ignored() {
     assert!(!summary.all_arrived);
     assert_eq!(summary.mission_time_s, 1.0);
 }
+
+#[test]
+fn flying_through_an_unmapped_obstacle_is_one_obstacle_collision_and_a_negative_clearance() {
+    let (s, map) = fort_benning();
+    let mut referee = Referee::new(&s, &map, RefereeSettings::default());
+    // A 2 m cylinder at (−125, 50), 10 m tall; vehicle 0 flies straight through it, vehicle 1
+    // passes 6 m north of its axis (5 m from its surface, 4 m from the vehicle's).
+    let tree = config::obstacles::Solid {
+        shape: config::scenario::ObstacleShape::Cylinder,
+        center_m: nalgebra::Vector2::new(-125.0, 50.0),
+        half_m: nalgebra::Vector2::new(2.0, 2.0),
+        base_m: 0.0,
+        top_m: 10.0,
+    };
+    for k in 0..=40 {
+        let t = k as f64 * 0.25;
+        let a = [-150.0 + 5.0 * t, 50.0, 5.0];
+        let b = [-150.0 + 5.0 * t, 56.0, 5.0];
+        referee.observe_tick(&[sample(0, t, a, a), sample(1, t, b, b)]);
+        referee.observe_obstacles([(3, tree, "tree")].into_iter());
+    }
+    let summary = referee.summary();
+    assert_eq!(
+        summary.obstacle_collisions, 1,
+        "one collision while inside, not one per tick"
+    );
+    assert!((summary.min_threat_clearance_m - (0.0 - s.vehicles.radius_m)).abs() < 1e-12);
+    let hits: Vec<_> = referee
+        .events()
+        .iter()
+        .filter(|e| e.kind == EventKind::ObstacleCollision)
+        .collect();
+    assert_eq!(hits.len(), 1);
+    assert_eq!((hits[0].vehicle, hits[0].other), (0, Some(3)));
+    assert_eq!(hits[0].detail, "tree");
+    // Vehicle 0 touches the surface once its centre is within its 1 m radius of it (x > −128 m):
+    // the first tick after t = 4.4 s.
+    assert_eq!(hits[0].time_s, 4.5);
+}
