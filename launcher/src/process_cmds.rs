@@ -60,8 +60,8 @@ pub struct AgentFlags {
     pub agents: usize,
 }
 
-/// A flag set by SIGINT or SIGTERM.
-fn stop_flag() -> Result<Arc<AtomicBool>, CliError> {
+/// A flag set by SIGINT or SIGTERM (every `swarm` process installs it once).
+pub fn stop_flag() -> Result<Arc<AtomicBool>, CliError> {
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
     ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed)).map_err(|e| CliError {

@@ -5,7 +5,6 @@ use std::io::{BufRead, BufReader, Write as _};
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
@@ -140,12 +139,7 @@ pub fn run(flags: &RunFlags) -> Result<u8, CliError> {
         let list: Vec<String> = kills.iter().map(ToString::to_string).collect();
         println!("kill schedule: {}", list.join(", "));
     }
-    let stop = Arc::new(AtomicBool::new(false));
-    let flag = stop.clone();
-    ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed)).map_err(|e| CliError {
-        message: format!("cannot install the signal handler: {e}"),
-        code: 1,
-    })?;
+    let stop = crate::process_cmds::stop_flag()?;
 
     let mut world_cmd = Command::new(&exe);
     world_cmd

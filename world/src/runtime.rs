@@ -431,9 +431,9 @@ impl World<'_> {
         time_s: f64,
     ) -> Result<(), WorldError> {
         let s = &self.args.scenario;
-        let (Some(sample), Some(assignment)) = (
+        let (Some(sample), Some(cell)) = (
             self.last_sample.get(v as usize).copied().flatten(),
-            self.mission.assignment(v),
+            self.mission.assignment(v).map(|a| a.cell),
         ) else {
             return Ok(());
         };
@@ -447,26 +447,21 @@ impl World<'_> {
         let map = self.obstacles.planning_map(s, v);
         let request = LegRequest {
             vehicle: v,
-            cell: assignment.cell,
+            cell,
             from_m: sample.position_m,
             velocity_mps: sample.velocity_mps,
             start_time_s: time_s,
         };
         match plan_leg(s, &map, &request) {
             Ok(plan) => {
-                let bytes = erased::Json::to_json(&plan.reference)
-                    .map_err(|reason| WorldError::Encode { what: "plan", reason })?;
-                if let Some(publisher) = self.ports.plans.get(v as usize) {
-                    send_blob(publisher, &bytes)?;
-                }
-                self.plans[v as usize] = Some(plan.reference);
+                self.send_plan(v, plan.reference)?;
                 self.obstacles.replans += 1;
                 self.referee.note(
                     time_s,
                     EventKind::Replan,
                     v,
                     track,
-                    &format!("new plan to cell {} {name} ({why})", assignment.cell),
+                    &format!("new plan to cell {cell} {name} ({why})"),
                 );
             }
             Err(e) => self.referee.note(
@@ -565,12 +560,8 @@ impl World<'_> {
                 return Ok(());
             }
         };
-        let bytes = erased::Json::to_json(&plan.reference)
-            .map_err(|reason| WorldError::Encode { what: "plan", reason })?;
-        if let Some(publisher) = self.ports.plans.get(id as usize) {
-            send_blob(publisher, &bytes)?;
-        }
-        self.plans[id as usize] = Some(plan.reference.clone());
+        self.send_plan(id, plan.reference)?;
+        // A new mission leg: every obstacle may block it again.
         self.obstacles.mark_replanned(id, None);
         let a = assignment;
         self.ports
@@ -650,12 +641,7 @@ impl World<'_> {
             .on_vehicle_lost(&mut self.planner, id, &survivors, time_s)
         {
             Ok(Some(r)) => {
-                let bytes = erased::Json::to_json(&r.plan.reference)
-                    .map_err(|reason| WorldError::Encode { what: "plan", reason })?;
-                if let Some(publisher) = self.ports.plans.get(r.vehicle as usize) {
-                    send_blob(publisher, &bytes)?;
-                }
-                self.plans[r.vehicle as usize] = Some(r.plan.reference.clone());
+                self.send_plan(r.vehicle, r.plan.reference)?;
                 self.obstacles.mark_replanned(r.vehicle, None);
                 let a = &r.assignment;
                 let team = a.team as u32;
@@ -726,19 +712,38 @@ impl World<'_> {
         Ok(())
     }
 
+    /// Sends vehicle `id` a new reference path and keeps it as the vehicle's current one.
+    fn send_plan(&mut self, id: u32, reference: ReferencePath) -> Result<(), WorldError> {
+        let bytes = erased::Json::to_json(&reference)
+            .map_err(|reason| WorldError::Encode { what: "plan", reason })?;
+        if let Some(publisher) = self.ports.plans.get(id as usize) {
+            send_blob(publisher, &bytes)?;
+        }
+        if let Some(slot) = self.plans.get_mut(id as usize) {
+            *slot = Some(reference);
+        }
+        Ok(())
+    }
+
+    /// Takes every step report that has arrived.
+    fn drain_reports(&mut self) -> Result<(), WorldError> {
+        while let Some(r) = self
+            .ports
+            .reports
+            .receive()
+            .map_err(|e| transport_error("step reports", e))?
+        {
+            take_report(&r, &mut self.agents, &mut self.solve_ms);
+        }
+        Ok(())
+    }
+
     /// Waits until every live agent reported `tick`; dead or silent agents are lost.
     fn collect_lockstep(&mut self, tick: u64, start_s: f64, stop: &AtomicBool) -> Result<(), WorldError> {
         let waiting_since = Instant::now();
         let mut last_check = Instant::now();
         loop {
-            while let Some(r) = self
-                .ports
-                .reports
-                .receive()
-                .map_err(|e| transport_error("step reports", e))?
-            {
-                take_report(&r, &mut self.agents, &mut self.solve_ms);
-            }
+            self.drain_reports()?;
             let done = self
                 .agents
                 .iter()
@@ -777,14 +782,7 @@ impl World<'_> {
                 due.saturating_duration_since(Instant::now())
                     .min(Duration::from_millis(5)),
             )?;
-            while let Some(r) = self
-                .ports
-                .reports
-                .receive()
-                .map_err(|e| transport_error("step reports", e))?
-            {
-                take_report(&r, &mut self.agents, &mut self.solve_ms);
-            }
+            self.drain_reports()?;
         }
         take_telemetry(&self.ports, tick, &mut self.samples)?;
         if tick.is_multiple_of(5) {

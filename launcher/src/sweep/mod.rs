@@ -14,7 +14,6 @@ pub mod stats;
 pub mod table;
 
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use clap::Args;
@@ -356,12 +355,7 @@ pub fn run(flags: &SweepFlags) -> Result<u8, CliError> {
         message: format!("cannot find the swarm binary: {e}"),
         code: 1,
     })?;
-    let stop = Arc::new(AtomicBool::new(false));
-    let flag = stop.clone();
-    ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed)).map_err(|e| CliError {
-        message: format!("cannot install the signal handler: {e}"),
-        code: 1,
-    })?;
+    let stop = crate::process_cmds::stop_flag()?;
     let launcher = ProcessLauncher {
         exe,
         stop: stop.clone(),
