@@ -15,6 +15,7 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
+use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
 
 use crate::ipc::{RunLimits, run_config};
 use crate::services::ServiceNames;
@@ -189,6 +190,24 @@ impl Transport {
             .map_err(|e| err(format!("{service} (subscriber)"), e))
     }
 
+    fn blob_builder(
+        &self,
+        service: &str,
+    ) -> Result<iceoryx2::service::builder::publish_subscribe::Builder<[u8], (), ipc::Service>, TransportError>
+    {
+        let s = ServiceKind::Blob.settings(&self.limits);
+        let name = ServiceName::new(service).map_err(|e| err(service, e))?;
+        Ok(self
+            .node
+            .service_builder(&name)
+            .publish_subscribe::<[u8]>()
+            .history_size(s.history)
+            .subscriber_max_buffer_size(s.buffer)
+            .max_publishers(self.limits.max_publishers)
+            .max_subscribers(self.limits.max_subscribers)
+            .max_nodes(self.limits.max_nodes))
+    }
+
     fn blob_service(
         &self,
         service: &str,
@@ -196,18 +215,25 @@ impl Transport {
         iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, [u8], ()>,
         TransportError,
     > {
-        let s = ServiceKind::Blob.settings(&self.limits);
-        let name = ServiceName::new(service).map_err(|e| err(service, e))?;
-        self.node
-            .service_builder(&name)
-            .publish_subscribe::<[u8]>()
-            .history_size(s.history)
-            .subscriber_max_buffer_size(s.buffer)
-            .max_publishers(self.limits.max_publishers)
-            .max_subscribers(self.limits.max_subscribers)
-            .max_nodes(self.limits.max_nodes)
+        self.blob_builder(service)?
             .open_or_create()
             .map_err(|e| err(service, e))
+    }
+
+    /// A subscriber of byte blobs on `service` if another process has created it, `None` if
+    /// not yet; never creates the service, so that a process with smaller limits than the
+    /// run's (a probe that does not know the swarm size yet) cannot fix them for everyone.
+    pub fn existing_blob_subscriber(&self, service: &str) -> Result<Option<BlobSub>, TransportError> {
+        let factory = match self.blob_builder(service)?.open() {
+            Ok(factory) => factory,
+            Err(PublishSubscribeOpenError::DoesNotExist) => return Ok(None),
+            Err(e) => return Err(err(service, e)),
+        };
+        factory
+            .subscriber_builder()
+            .create()
+            .map(Some)
+            .map_err(|e| err(format!("{service} (subscriber)"), e))
     }
 
     /// A publisher of byte blobs on `service`, growing as larger blobs are sent.

@@ -154,12 +154,19 @@ pub fn run(flags: &RogueFlags) -> Result<(), CliError> {
 
 /// The scenario of run `run`, from the brief the world publishes for its agents.
 fn read_brief(run: &str, root: &str) -> Result<Scenario, String> {
-    // Opening an existing service needs no more than the smallest limits.
+    // Opening an existing service needs no more than the smallest limits; the probe only
+    // opens, because a brief it created would carry a one-vehicle swarm's limits and the
+    // world, starting a moment later, could not open it.
     let probe = Transport::join(run, root, 1, "rogue-probe").map_err(|e| format!("run {run}: {e}"))?;
-    let brief = probe
-        .blob_subscriber(&probe.names().brief())
-        .map_err(|e| format!("run {run}: {e}"))?;
     let deadline = Instant::now() + Duration::from_secs(10);
+    let brief = loop {
+        match probe.existing_blob_subscriber(&probe.names().brief()) {
+            Ok(Some(brief)) => break brief,
+            Ok(None) if Instant::now() <= deadline => std::thread::sleep(Duration::from_millis(20)),
+            Ok(None) => return Err(format!("run {run}: no brief within 10 s (is its world running?)")),
+            Err(e) => return Err(format!("run {run}: {e}")),
+        }
+    };
     loop {
         if let Some(bytes) = receive_latest_blob(&brief).map_err(|e| format!("run {run}: {e}"))? {
             return serde_json::from_slice(&bytes).map_err(|e| format!("run {run}: brief: {e}"));
