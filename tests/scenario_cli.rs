@@ -217,6 +217,16 @@ fn malformed_scenarios_exit_2_with_one_line_naming_the_field() {
             "replanner.s_weight",
         ),
         (
+            "negative contact weight",
+            mutate("contact_weight = 3.0e4", "contact_weight = -3.0e4"),
+            "replanner.contact_weight: must be a finite number ≥ 0",
+        ),
+        (
+            "contact margin beyond the wall term's reach",
+            mutate("contact_margin_m = 0.3", "contact_margin_m = 3.0"),
+            "replanner.contact_margin_m: 3 m exceeds wall_influence_m",
+        ),
+        (
             "NaN value",
             mutate("cruise_speed_mps = 10.0", "cruise_speed_mps = nan"),
             "vehicles.cruise_speed_mps: must be a finite number",

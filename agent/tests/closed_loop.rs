@@ -223,3 +223,54 @@ fn sixteen_vehicles_in_the_loose_formation_fly_straight_without_breaking_up() {
     assert!(f.min_separation_m >= s.replanner.sigma_min_m);
     assert!(worst_dev < 3.0, "formation broke up: {worst_dev} m");
 }
+
+/// A crowd of four whose references run straight through `sw_warehouse` (8 m tall) inside
+/// the 3–5 m band, the leader 6 m ahead of the other three, which push it towards the wall;
+/// returns the crowd's smallest building clearance (m) over 15 s.
+fn clearance_of_a_crowd_pushed_into_a_building(s: &config::Scenario) -> f64 {
+    let m = map(s);
+    let speed = s.vehicles.cruise_speed_mps;
+    let line = |id: u32, x0: f64, y: f64| {
+        flyer(
+            s,
+            id,
+            polyline_reference(0.0, &[[x0, y, 4.0], [x0 + 90.0, y, 4.0]], speed),
+        )
+    };
+    let mut flyers = vec![
+        line(0, 6.0, 60.0),
+        line(1, 0.0, 57.0),
+        line(2, 0.0, 60.0),
+        line(3, 0.0, 63.0),
+    ];
+    let f = run(s, &m, &mut flyers, Some((3.0, 5.0)), 15.0, |t, p| {
+        if std::env::var("TRACE").is_ok() && ((t * 50.0).round() as i64) % 10 == 0 {
+            println!(
+                "{t:.1} {:.2?}",
+                p.iter().map(|q| [q.x, q.y, q.z]).collect::<Vec<_>>()
+            );
+        }
+    });
+    println!(
+        "crowd pushed at a building, contact weight {}: min building clearance {:.3} m, min separation {:.3} m",
+        s.replanner.contact_weight, f.min_clearance_m, f.min_separation_m
+    );
+    f.min_clearance_m
+}
+
+#[test]
+fn the_contact_penalty_keeps_a_hull_pushed_by_a_crowd_out_of_a_building() {
+    let mut s = scenario();
+    let with_contact = clearance_of_a_crowd_pushed_into_a_building(&s);
+    s.replanner.contact_weight = 0.0;
+    let paper_only = clearance_of_a_crowd_pushed_into_a_building(&s);
+    // Eq. 7 is bounded, and three neighbours push harder than one wall point.
+    assert!(
+        paper_only < s.vehicles.radius_m,
+        "Eq. 7 alone kept the crowd out ({paper_only:.3} m): the test no longer shows the need"
+    );
+    assert!(
+        with_contact > s.vehicles.radius_m,
+        "a hull touched the building with the contact penalty ({with_contact:.3} m)"
+    );
+}

@@ -56,6 +56,12 @@ fn problem_strategy() -> impl Strategy<Value = (HorizonProblem, Vec<f64>)> {
             for (k, ws) in walls.iter().enumerate() {
                 for (i, q) in ws.iter().enumerate() {
                     pr.walls[k][i] = p0 + q;
+                    // A wall facing the start, so the contact term is active for some states.
+                    pr.wall_normals[k][i] = if q.norm() > 1e-3 {
+                        -q.normalize()
+                    } else {
+                        Vector3::zeros()
+                    };
                 }
                 pr.wall_counts[k] = ws.len();
             }

@@ -326,6 +326,14 @@ pub struct ReplannerSpec {
     /// they matter without bending paths in open streets.
     #[serde(default = "default_wall_influence_m")]
     pub wall_influence_m: f64,
+    /// Weight of the contact penalty that keeps the vehicle's hull out of buildings and sensed
+    /// obstacles, which Eq. 7 alone (bounded) cannot guarantee under a crowd's push (1/m²);
+    /// 0 turns it off.
+    #[serde(default = "default_contact_weight")]
+    pub contact_weight: f64,
+    /// Clearance beyond the vehicle radius inside which the contact penalty acts (m).
+    #[serde(default = "default_contact_margin_m")]
+    pub contact_margin_m: f64,
     /// Minimum safety distance σ_min between vehicles (m).
     pub sigma_min_m: f64,
     /// When P(x, η) is active.
@@ -343,6 +351,20 @@ pub struct ReplannerSpec {
 
 fn default_wall_influence_m() -> f64 {
     4.0
+}
+
+/// The contact weight every shipped scenario uses (docs/REPLANNER.md, "Contact penalty").
+pub const DEFAULT_CONTACT_WEIGHT: f64 = 3.0e4;
+
+/// The contact margin every shipped scenario uses (m).
+pub const DEFAULT_CONTACT_MARGIN_M: f64 = 0.3;
+
+fn default_contact_weight() -> f64 {
+    DEFAULT_CONTACT_WEIGHT
+}
+
+fn default_contact_margin_m() -> f64 {
+    DEFAULT_CONTACT_MARGIN_M
 }
 
 /// Lockstep (deterministic, as fast as possible) or wall-clock pacing.

@@ -496,6 +496,17 @@ fn check_replanner(s: &Scenario) -> Check {
     all_positive("replanner.wall_g", &r.wall_g)?;
     positive("replanner.wall_epsilon", r.wall_epsilon)?;
     positive("replanner.wall_influence_m", r.wall_influence_m)?;
+    non_negative("replanner.contact_weight", r.contact_weight)?;
+    non_negative("replanner.contact_margin_m", r.contact_margin_m)?;
+    if r.contact_margin_m > r.wall_influence_m {
+        return fail(
+            "replanner.contact_margin_m",
+            format!(
+                "{} m exceeds wall_influence_m ({} m): the contact penalty is the last metre of defence, not the wall term",
+                r.contact_margin_m, r.wall_influence_m
+            ),
+        );
+    }
     positive("replanner.sigma_min_m", r.sigma_min_m)?;
     let diameter = 2.0 * s.vehicles.radius_m;
     if r.sigma_min_m <= diameter {

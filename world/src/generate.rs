@@ -300,6 +300,8 @@ fn fort_benning_replanner() -> ReplannerSpec {
         wall_g: [0.0005, 0.0005, 0.0005],
         wall_epsilon: 0.0001,
         wall_influence_m: 2.5,
+        contact_weight: config::scenario::DEFAULT_CONTACT_WEIGHT,
+        contact_margin_m: config::scenario::DEFAULT_CONTACT_MARGIN_M,
         sigma_min_m: 4.0,
         gate: PenaltyGate::SigmaMin,
         prediction: NeighbourPrediction::ConstantVelocity,

@@ -86,6 +86,8 @@ pub struct Referee {
     pair_conflict: Vec<bool>,
     pair_min_m: Vec<f64>,
     building_contact: Vec<bool>,
+    /// Smallest clearance of each vehicle's centre to a building (m), negative inside.
+    vehicle_building_min_m: Vec<f64>,
     arrival_s: Vec<Option<f64>>,
     track_sum_m: Vec<f64>,
     track_samples: Vec<u64>,
@@ -137,6 +139,7 @@ impl Referee {
             pair_conflict: vec![false; n * n],
             pair_min_m: vec![f64::INFINITY; n * n],
             building_contact: vec![false; n],
+            vehicle_building_min_m: vec![f64::INFINITY; n],
             arrival_s: vec![None; n],
             track_sum_m: vec![0.0; n],
             track_samples: vec![0; n],
@@ -285,6 +288,8 @@ impl Referee {
             if c.distance_m < self.min_building_clearance_m {
                 self.min_building_clearance_m = c.distance_m;
             }
+            let own = &mut self.vehicle_building_min_m[i];
+            *own = own.min(c.distance_m);
             if !self.building_contact[i] && c.distance_m < self.radius_m {
                 self.building_contact[i] = true;
                 self.building_collisions += 1;
@@ -384,6 +389,22 @@ impl Referee {
             return f64::INFINITY;
         }
         self.pair_min_m[i * self.count + j]
+    }
+
+    /// Smallest distance between vehicle `id` and any other vehicle (m); infinite if never near.
+    pub fn vehicle_min_separation_m(&self, id: u32) -> f64 {
+        (0..self.count as u32)
+            .map(|other| self.pair_min_separation_m(id, other))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Smallest clearance of vehicle `id`'s centre to a building (m; negative inside, so the
+    /// depth of a contact is radius − this); infinite if it never came within the search range.
+    pub fn vehicle_min_building_clearance_m(&self, id: u32) -> f64 {
+        self.vehicle_building_min_m
+            .get(id as usize)
+            .copied()
+            .unwrap_or(f64::INFINITY)
     }
 
     /// Time vehicle `id` first reached its designated point (s).

@@ -991,7 +991,7 @@ fn write_agent_table(
     mission: &Mission,
 ) -> Result<(), WorldError> {
     let mut text = String::from(
-        "id,team,cell,arrival_s,lost,messages_sent,messages_received,messages_filtered,messages_dropped,messages_rejected,deadline_misses,loop_late_p99_ms,loop_late_max_ms\n",
+        "id,team,cell,arrival_s,lost,messages_sent,messages_received,messages_filtered,messages_dropped,messages_rejected,deadline_misses,loop_late_p99_ms,loop_late_max_ms,min_separation_m,min_building_clearance_m\n",
     );
     for (i, a) in agents.iter().enumerate() {
         let id = i as u32;
@@ -1018,7 +1018,7 @@ fn write_agent_table(
             loop_late_max_us: 0,
         });
         text.push_str(&format!(
-            "{id},{team},{cell},{arrival},{},{},{},{},{},{},{},{:.2},{:.2}\n",
+            "{id},{team},{cell},{arrival},{},{},{},{},{},{},{},{:.2},{:.2},{},{}\n",
             a.lost,
             r.messages_sent,
             r.messages_received,
@@ -1027,7 +1027,9 @@ fn write_agent_table(
             r.messages_rejected.iter().sum::<u32>(),
             r.deadline_misses,
             f64::from(r.loop_late_p99_us) / 1e3,
-            f64::from(r.loop_late_max_us) / 1e3
+            f64::from(r.loop_late_max_us) / 1e3,
+            metres(referee.vehicle_min_separation_m(id)),
+            metres(referee.vehicle_min_building_clearance_m(id))
         ));
     }
     let path = dir.join("agents.csv");
@@ -1035,6 +1037,15 @@ fn write_agent_table(
     std::fs::write(&tmp, text)
         .and_then(|()| std::fs::rename(&tmp, &path))
         .map_err(|source| WorldError::Recorder(RecorderError::Io { path, source }))
+}
+
+/// A distance for a CSV cell, empty when none was measured (infinite).
+fn metres(d: f64) -> String {
+    if d.is_finite() {
+        format!("{d:.3}")
+    } else {
+        String::new()
+    }
 }
 
 fn count_cells_covered(mission: &Mission, referee: &Referee) -> u32 {

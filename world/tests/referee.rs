@@ -97,6 +97,27 @@ fn flying_into_the_town_hall_is_one_building_collision_with_negative_clearance()
     assert_eq!(e.detail, "town_hall");
     // The sphere (radius 1 m) first meets the wall when the centre is under 1 m from x = 78.
     assert_eq!(e.time_s, 17.25);
+    // The event has the distance of the first tick of contact; the depth reached is per vehicle.
+    assert!((e.value_m.expect("distance") - 0.75).abs() < 1e-9);
+    assert!((referee.vehicle_min_building_clearance_m(2) + 2.0).abs() < 1e-9);
+    assert_eq!(referee.vehicle_min_building_clearance_m(0), f64::INFINITY);
+}
+
+#[test]
+fn per_vehicle_separation_is_the_smallest_to_any_other_vehicle() {
+    let (s, map) = fort_benning();
+    let mut referee = Referee::new(&s, &map, RefereeSettings::default());
+    // Vehicle 1 passes 6 m from vehicle 0 and 3 m from vehicle 2; 0 and 2 stay 9 m apart.
+    let (a, c) = ([-150.0, 50.0, 10.0], [-150.0, 59.0, 10.0]);
+    for k in 0..=40 {
+        let t = k as f64 * 0.25;
+        let b = [-160.0 + t, 56.0, 10.0];
+        referee.observe_tick(&[sample(0, t, a, a), sample(1, t, b, b), sample(2, t, c, c)]);
+    }
+    assert!((referee.vehicle_min_separation_m(0) - 6.0).abs() < 1e-9);
+    assert!((referee.vehicle_min_separation_m(1) - 3.0).abs() < 1e-9);
+    assert!((referee.vehicle_min_separation_m(2) - 3.0).abs() < 1e-9);
+    assert_eq!(referee.vehicle_min_separation_m(5), f64::INFINITY);
 }
 
 #[test]

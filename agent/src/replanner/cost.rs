@@ -31,6 +31,10 @@ pub struct CostWeights {
     pub wall_epsilon: f64,
     /// When the wall penalty is active: within `wall_influence_m` of a wall.
     pub wall_gate: Gate,
+    /// Weight of the contact penalty (1/m²).
+    pub contact_weight: f64,
+    /// Distance from a wall's surface inside which the contact penalty acts: radius + margin (m).
+    pub contact_distance_m: f64,
     /// Gate of the vehicle penalty.
     pub vehicle_gate: Gate,
     /// Horizontal speed limit (m/s).
@@ -86,6 +90,8 @@ impl CostWeights {
             wall_g,
             wall_epsilon: replanner.wall_epsilon,
             wall_gate,
+            contact_weight: replanner.contact_weight,
+            contact_distance_m: vehicles.radius_m + replanner.contact_margin_m,
             vehicle_gate,
             max_speed_mps: vehicles.max_speed_mps,
             max_climb_mps: vehicles.max_climb_mps,
@@ -242,4 +248,31 @@ pub fn collision_penalty_gradient(
         }
     };
     gd * (2.0 * slope)
+}
+
+/// The contact penalty: contact_weight × ½ max(0, contact_distance − n·(x − q))², with q a
+/// surface point and n the outward unit normal there (zero: no term).
+///
+/// Eq. 7 is bounded and its push peaks a quarter metre from the surface point, so a crowd of
+/// neighbours (each as strong as a wall) or a far-away reference can push a planned state into
+/// a building, and once inside, the nearest surface point no longer says which way is out.
+/// This one-sided quadratic grows without bound with the intrusion, acts only within the
+/// vehicle radius plus a small margin (zero in open streets and on the 5 m alley's centre
+/// line), and measures along the outward normal, so it pushes out even from deep inside.
+pub fn contact_penalty(p: &Vector3<f64>, q: &Vector3<f64>, n: &Vector3<f64>, w: &CostWeights) -> f64 {
+    if *n == Vector3::zeros() {
+        // No normal, no term (rather than a constant that would only inflate the cost).
+        return 0.0;
+    }
+    w.contact_weight * hinge2(w.contact_distance_m - n.dot(&(p - q)))
+}
+
+/// ∂/∂x of [`contact_penalty`].
+pub fn contact_penalty_gradient(
+    p: &Vector3<f64>,
+    q: &Vector3<f64>,
+    n: &Vector3<f64>,
+    w: &CostWeights,
+) -> Vector3<f64> {
+    -n * (w.contact_weight * hinge2_slope(w.contact_distance_m - n.dot(&(p - q))))
 }

@@ -224,22 +224,19 @@ impl Replanner {
         let range = self.sensing_range_m;
         for k in 0..=n {
             let p = self.plan.rollout.states[k].position_m;
-            let mut points = [Vector3::zeros(); MAX_WALLS_PER_STEP];
-            let mut dists = [f64::INFINITY; MAX_WALLS_PER_STEP];
-            let mut count = 0;
-            map.for_each_surface_within(p, range, |s| {
-                insert_nearest(&mut points, &mut dists, &mut count, s.point_m, s.distance_m);
-            });
+            let mut nearest = NearestWalls::default();
+            map.for_each_surface_within(p, range, |s| nearest.insert(p, s.point_m, s.distance_m));
             // Sensed obstacles are walls too, where they are predicted to be at this step.
             let t = time_s + k as f64 * dt;
             for o in self.obstacles.iter() {
                 let (q, d) = o.solid_at(t).nearest_point(p);
                 if d <= range {
-                    insert_nearest(&mut points, &mut dists, &mut count, q, d);
+                    nearest.insert(p, q, d);
                 }
             }
-            pr.walls[k] = points;
-            pr.wall_counts[k] = count;
+            pr.walls[k] = nearest.points;
+            pr.wall_normals[k] = nearest.normals;
+            pr.wall_counts[k] = nearest.count;
         }
     }
 
@@ -280,30 +277,65 @@ impl Replanner {
     }
 }
 
-/// Keeps the `MAX_WALLS_PER_STEP` nearest points, sorted by distance (insertion, no heap).
-fn insert_nearest(
-    points: &mut [Vector3<f64>; MAX_WALLS_PER_STEP],
-    dists: &mut [f64; MAX_WALLS_PER_STEP],
-    count: &mut usize,
-    point: Vector3<f64>,
-    dist: f64,
-) {
-    let mut i = *count;
-    if i == MAX_WALLS_PER_STEP {
-        if dist >= dists[MAX_WALLS_PER_STEP - 1] {
-            return;
+/// Below this distance from a surface point its normal is not defined by the two points.
+const MIN_NORMAL_DISTANCE_M: f64 = 1e-9;
+
+/// The `MAX_WALLS_PER_STEP` nearest wall points of one horizon step with their outward
+/// normals, sorted by signed distance (insertion, no heap).
+struct NearestWalls {
+    points: [Vector3<f64>; MAX_WALLS_PER_STEP],
+    normals: [Vector3<f64>; MAX_WALLS_PER_STEP],
+    dists: [f64; MAX_WALLS_PER_STEP],
+    count: usize,
+}
+
+impl Default for NearestWalls {
+    fn default() -> NearestWalls {
+        NearestWalls {
+            points: [Vector3::zeros(); MAX_WALLS_PER_STEP],
+            normals: [Vector3::zeros(); MAX_WALLS_PER_STEP],
+            dists: [f64::INFINITY; MAX_WALLS_PER_STEP],
+            count: 0,
         }
-        i = MAX_WALLS_PER_STEP - 1;
-    } else {
-        *count += 1;
     }
-    while i > 0 && dists[i - 1] > dist {
-        dists[i] = dists[i - 1];
-        points[i] = points[i - 1];
-        i -= 1;
+}
+
+impl NearestWalls {
+    /// Adds surface point `q` at signed distance `dist` (negative inside) from the predicted
+    /// position `p`, if it is among the nearest.
+    ///
+    /// Outside, the outward normal points from q to p; inside, from p to q. (Inside, Eq. 7
+    /// pushes away from q, deeper in; the contact term's push there is at least
+    /// contact_weight × (radius + margin), 39 000 per metre with the shipped weights, over
+    /// twice Eq. 7's strongest, about 14 500.)
+    fn insert(&mut self, p: Vector3<f64>, q: Vector3<f64>, dist: f64) {
+        let span = (p - q).norm();
+        let normal = if span < MIN_NORMAL_DISTANCE_M {
+            Vector3::zeros()
+        } else if dist < 0.0 {
+            (q - p) / span
+        } else {
+            (p - q) / span
+        };
+        let mut i = self.count;
+        if i == MAX_WALLS_PER_STEP {
+            if dist >= self.dists[MAX_WALLS_PER_STEP - 1] {
+                return;
+            }
+            i = MAX_WALLS_PER_STEP - 1;
+        } else {
+            self.count += 1;
+        }
+        while i > 0 && self.dists[i - 1] > dist {
+            self.dists[i] = self.dists[i - 1];
+            self.points[i] = self.points[i - 1];
+            self.normals[i] = self.normals[i - 1];
+            i -= 1;
+        }
+        self.dists[i] = dist;
+        self.points[i] = q;
+        self.normals[i] = normal;
     }
-    dists[i] = dist;
-    points[i] = point;
 }
 
 fn pr_initial_state(position_m: Vector3<f64>, velocity_mps: Vector3<f64>) -> TranslationalState {
@@ -363,4 +395,47 @@ fn select_neighbours(
         };
     }
     pr.neighbour_count = count;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wall_normals_point_out_of_the_building_from_either_side() {
+        let mut walls = NearestWalls::default();
+        let surface = Vector3::new(30.0, 60.0, 4.0);
+        // West of a wall at x = 30: outward is −x.
+        walls.insert(Vector3::new(27.0, 60.0, 4.0), surface, 3.0);
+        // 1.5 m inside the same wall: the nearest point is the same, outward is still −x.
+        walls.insert(Vector3::new(31.5, 60.0, 4.0), surface, -1.5);
+        assert_eq!(walls.count, 2);
+        // Sorted by signed distance: the inside one first.
+        assert_eq!(walls.normals[0], Vector3::new(-1.0, 0.0, 0.0));
+        assert_eq!(walls.normals[1], Vector3::new(-1.0, 0.0, 0.0));
+        assert_eq!(walls.points[0], surface);
+    }
+
+    #[test]
+    fn a_point_on_the_surface_gets_no_contact_normal() {
+        let mut walls = NearestWalls::default();
+        let q = Vector3::new(1.0, 2.0, 3.0);
+        walls.insert(q, q, 0.0);
+        assert_eq!(walls.normals[0], Vector3::zeros());
+    }
+
+    #[test]
+    fn only_the_nearest_walls_are_kept_with_their_normals() {
+        let mut walls = NearestWalls::default();
+        let p = Vector3::zeros();
+        for i in (0..MAX_WALLS_PER_STEP + 3).rev() {
+            let d = 1.0 + i as f64;
+            walls.insert(p, Vector3::new(d, 0.0, 0.0), d);
+        }
+        assert_eq!(walls.count, MAX_WALLS_PER_STEP);
+        for i in 0..MAX_WALLS_PER_STEP {
+            assert_eq!(walls.dists[i], 1.0 + i as f64);
+            assert_eq!(walls.normals[i], Vector3::new(-1.0, 0.0, 0.0));
+        }
+    }
 }

@@ -3,11 +3,13 @@
 //!
 //! ```text
 //! V = Σ_{k=0}^{N−1} L(x_k, u_k) + F(x_N)
-//! L = tracking + effort + S + Σ_j P_vehicle(x_k, η_j(k)) + Σ_w P_wall(x_k, w_k)
-//! F = terminal_weight · tracking(x_N) + S(x_N) + Σ P(x_N, ·)
+//! L = tracking + effort + S + Σ_j P_vehicle(x_k, η_j(k)) + Σ_w [P_wall(x_k, w_k) + C(x_k, w_k)]
+//! F = terminal_weight · tracking(x_N) + S(x_N) + Σ P(x_N, ·) + Σ C(x_N, ·)
 //! ```
 //!
-//! F also carries S and P at the end state so the last predicted state is not left unguarded.
+//! C is the contact penalty ([`cost::contact_penalty`]): the last defence of the hull against
+//! walls, which the paper's bounded P alone cannot give.
+//! F also carries S, P and C at the end state so the last predicted state is not left unguarded.
 //! Terms at x_0 are constant (x_0 is the measured state) and only enter the reported cost.
 //!
 //! Costates: λ_N = F_x(x_N), λ_k = L_x(x_k) + f_xᵀ λ_{k+1}, ∂V/∂u_k = L_u(u_k) + f_uᵀ λ_{k+1}.
@@ -67,6 +69,8 @@ pub struct HorizonProblem {
     pub neighbour_count: usize,
     /// Building surface points per step, fixed during the solve (m).
     pub walls: [[Vector3<f64>; MAX_WALLS_PER_STEP]; MAX_HORIZON + 1],
+    /// Outward unit normal of the surface at each wall point (zero: no contact term).
+    pub wall_normals: [[Vector3<f64>; MAX_WALLS_PER_STEP]; MAX_HORIZON + 1],
     /// How many entries of `walls[k]` are used.
     pub wall_counts: [usize; MAX_HORIZON + 1],
     /// Altitude band [lo, hi] when active (m).
@@ -87,6 +91,7 @@ impl HorizonProblem {
             neighbours: [NeighbourPrediction::default(); MAX_PROBLEM_NEIGHBOURS],
             neighbour_count: 0,
             walls: [[Vector3::zeros(); MAX_WALLS_PER_STEP]; MAX_HORIZON + 1],
+            wall_normals: [[Vector3::zeros(); MAX_WALLS_PER_STEP]; MAX_HORIZON + 1],
             wall_counts: [0; MAX_HORIZON + 1],
             band: None,
             weights,
@@ -119,8 +124,10 @@ impl HorizonProblem {
                 w.vehicle_gate,
             );
         }
-        for wall in &self.walls[k][..self.wall_counts[k]] {
+        let m = self.wall_counts[k];
+        for (wall, normal) in self.walls[k][..m].iter().zip(&self.wall_normals[k][..m]) {
             c += cost::collision_penalty(p, wall, &w.wall_g, w.wall_epsilon, w.wall_gate);
+            c += cost::contact_penalty(p, wall, normal, w);
         }
         c
     }
@@ -139,8 +146,10 @@ impl HorizonProblem {
                 w.vehicle_gate,
             );
         }
-        for wall in &self.walls[k][..self.wall_counts[k]] {
+        let m = self.wall_counts[k];
+        for (wall, normal) in self.walls[k][..m].iter().zip(&self.wall_normals[k][..m]) {
             gp += cost::collision_penalty_gradient(p, wall, &w.wall_g, w.wall_epsilon, w.wall_gate);
+            gp += cost::contact_penalty_gradient(p, wall, normal, w);
         }
         (gp, gv)
     }
