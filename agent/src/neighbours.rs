@@ -14,6 +14,22 @@ pub const MAX_NEIGHBOURS: usize = 64;
 /// Default silence after which a neighbour is forgotten (s).
 pub const DEFAULT_EXPIRY_S: f64 = 0.5;
 
+/// Broadcast periods a neighbour may stay silent, beyond the radio's latency and jitter, before
+/// it is forgotten on a slow radio: two lost broadcasts in a row are survived.
+pub const EXPIRY_BROADCAST_PERIODS: f64 = 3.0;
+
+/// The silence after which a neighbour is forgotten on `radio` (s): [`DEFAULT_EXPIRY_S`], or
+/// longer when the radio is slower than that.
+///
+/// A fixed 0.5 s dropped every neighbour for the last 140 ms of each period of a 640 ms radio
+/// (and for part of a 320 ms one with 200 ms of latency), so a slow radio measured partly the
+/// blindness of the table rather than the staleness of the reports.
+pub fn expiry_for(radio: &config::scenario::RadioSpec) -> f64 {
+    let delay_ms = f64::from(radio.latency_ms) + f64::from(radio.jitter_ms);
+    let silence_ms = EXPIRY_BROADCAST_PERIODS * f64::from(radio.broadcast_period_ms) + delay_ms;
+    DEFAULT_EXPIRY_S.max(silence_ms / 1000.0)
+}
+
 /// How neighbours are predicted over the horizon.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Prediction {
@@ -217,6 +233,20 @@ impl NeighbourTable {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn expiry_is_half_a_second_on_a_fast_radio_and_three_periods_plus_delay_on_a_slow_one() {
+        let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("../config/scenarios/fort_benning.toml");
+        let mut radio = config::load_scenario(&path).expect("scenario loads").radio;
+        assert_eq!(expiry_for(&radio), DEFAULT_EXPIRY_S);
+        radio.broadcast_period_ms = 640;
+        assert!((expiry_for(&radio) - 1.92).abs() < 1e-12);
+        radio.broadcast_period_ms = 320;
+        radio.latency_ms = 200;
+        radio.jitter_ms = 40;
+        assert!((expiry_for(&radio) - 1.2).abs() < 1e-12);
+    }
 
     #[test]
     fn silent_neighbour_is_predicted_then_expires() {

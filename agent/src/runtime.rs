@@ -299,6 +299,7 @@ impl FlyingAgent {
             .map(|(t, _)| (s.teams[t].altitude_min_m, s.teams[t].altitude_max_m));
         let (lo, hi) = s.cells.extent_m();
         let radio = RadioLink::open(transport, id, s, vehicle.position_m())?;
+        vehicle.neighbours_mut().expiry_s = crate::neighbours::expiry_for(&s.radio);
         vehicle.neighbours_mut().prediction = match s.replanner.prediction {
             NeighbourPrediction::ConstantVelocity => Prediction::ConstantVelocity,
             NeighbourPrediction::Kalman => Prediction::KALMAN,
