@@ -101,6 +101,16 @@ impl Default for NeighbourTable {
 }
 
 impl NeighbourTable {
+    /// An empty table with the scenario's prediction and the expiry its radio needs.
+    pub fn for_scenario(s: &config::Scenario) -> NeighbourTable {
+        let prediction = match s.replanner.prediction {
+            config::scenario::NeighbourPrediction::ConstantVelocity => Prediction::ConstantVelocity,
+            config::scenario::NeighbourPrediction::Kalman => Prediction::KALMAN,
+            config::scenario::NeighbourPrediction::HoldLast => Prediction::HoldLast,
+        };
+        NeighbourTable::new(expiry_for(&s.radio), prediction)
+    }
+
     /// An empty table.
     pub fn new(expiry_s: f64, prediction: Prediction) -> NeighbourTable {
         NeighbourTable {

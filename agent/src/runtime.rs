@@ -5,7 +5,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use config::scenario::{ClockMode, NeighbourPrediction};
+use config::scenario::ClockMode;
 use config::transport::{
     BlobSub, Listen, Notify, Pub, ServiceKind, Sub, Transport, TransportError, receive_latest_blob,
     wait_for_event,
@@ -17,7 +17,6 @@ use config::wire::{
 use config::{Map, ReferencePath, Scenario};
 use nalgebra::Vector3;
 
-use crate::neighbours::Prediction;
 use crate::obstacles::Learned;
 use crate::pacer::ReferencePacer;
 use crate::radio_link::{RadioLink, RadioLinkError};
@@ -299,12 +298,6 @@ impl FlyingAgent {
             .map(|(t, _)| (s.teams[t].altitude_min_m, s.teams[t].altitude_max_m));
         let (lo, hi) = s.cells.extent_m();
         let radio = RadioLink::open(transport, id, s, vehicle.position_m())?;
-        vehicle.neighbours_mut().expiry_s = crate::neighbours::expiry_for(&s.radio);
-        vehicle.neighbours_mut().prediction = match s.replanner.prediction {
-            NeighbourPrediction::ConstantVelocity => Prediction::ConstantVelocity,
-            NeighbourPrediction::Kalman => Prediction::KALMAN,
-            NeighbourPrediction::HoldLast => Prediction::HoldLast,
-        };
         Ok(FlyingAgent {
             id,
             tick_s: s.clock.tick_ms as f64 / 1000.0,

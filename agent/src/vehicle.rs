@@ -108,7 +108,7 @@ impl Vehicle {
             plant,
             controller: TrackingController::new(gains, params),
             replanner: Replanner::new(scenario)?,
-            neighbours: NeighbourTable::default(),
+            neighbours: NeighbourTable::for_scenario(scenario),
             yaw_rad,
         })
     }

@@ -243,14 +243,7 @@ fn clearance_of_a_crowd_pushed_into_a_building(s: &config::Scenario) -> f64 {
         line(2, 0.0, 60.0),
         line(3, 0.0, 63.0),
     ];
-    let f = run(s, &m, &mut flyers, Some((3.0, 5.0)), 15.0, |t, p| {
-        if std::env::var("TRACE").is_ok() && ((t * 50.0).round() as i64) % 10 == 0 {
-            println!(
-                "{t:.1} {:.2?}",
-                p.iter().map(|q| [q.x, q.y, q.z]).collect::<Vec<_>>()
-            );
-        }
-    });
+    let f = run(s, &m, &mut flyers, Some((3.0, 5.0)), 15.0, |_, _| {});
     println!(
         "crowd pushed at a building, contact weight {}: min building clearance {:.3} m, min separation {:.3} m",
         s.replanner.contact_weight, f.min_clearance_m, f.min_separation_m

@@ -101,7 +101,6 @@ pub struct Referee {
     conflicts: u32,
     min_separation_m: f64,
     min_separation_pair: Option<(u32, u32)>,
-    min_building_clearance_m: f64,
     last_time_s: f64,
     events: Vec<Event>,
     reported: usize,
@@ -152,7 +151,6 @@ impl Referee {
             conflicts: 0,
             min_separation_m: f64::INFINITY,
             min_separation_pair: None,
-            min_building_clearance_m: f64::INFINITY,
             last_time_s: 0.0,
             // Room for a busy run's events, so ticks do not grow it early.
             events: Vec::with_capacity(256),
@@ -285,9 +283,6 @@ impl Referee {
     fn judge_vehicle(&mut self, i: usize, time_s: f64) {
         let p = self.positions[i];
         if let Some(c) = self.map.clearance(p, self.settings.building_search_m) {
-            if c.distance_m < self.min_building_clearance_m {
-                self.min_building_clearance_m = c.distance_m;
-            }
             let own = &mut self.vehicle_building_min_m[i];
             *own = own.min(c.distance_m);
             if !self.building_contact[i] && c.distance_m < self.radius_m {
@@ -391,20 +386,20 @@ impl Referee {
         self.pair_min_m[i * self.count + j]
     }
 
-    /// Smallest distance between vehicle `id` and any other vehicle (m); infinite if never near.
-    pub fn vehicle_min_separation_m(&self, id: u32) -> f64 {
-        (0..self.count as u32)
+    /// Smallest distance between vehicle `id` and any other vehicle (m); `None` if it was
+    /// never seen beside another.
+    pub fn vehicle_min_separation_m(&self, id: u32) -> Option<f64> {
+        let d = (0..self.count as u32)
             .map(|other| self.pair_min_separation_m(id, other))
-            .fold(f64::INFINITY, f64::min)
+            .fold(f64::INFINITY, f64::min);
+        d.is_finite().then_some(d)
     }
 
     /// Smallest clearance of vehicle `id`'s centre to a building (m; negative inside, so the
-    /// depth of a contact is radius − this); infinite if it never came within the search range.
-    pub fn vehicle_min_building_clearance_m(&self, id: u32) -> f64 {
-        self.vehicle_building_min_m
-            .get(id as usize)
-            .copied()
-            .unwrap_or(f64::INFINITY)
+    /// depth of a contact is radius − this); `None` if it never came within the search range.
+    pub fn vehicle_min_building_clearance_m(&self, id: u32) -> Option<f64> {
+        let d = *self.vehicle_building_min_m.get(id as usize)?;
+        d.is_finite().then_some(d)
     }
 
     /// Time vehicle `id` first reached its designated point (s).
@@ -443,7 +438,11 @@ impl Referee {
             conflicts: self.conflicts,
             min_separation_m: self.min_separation_m,
             min_separation_pair: self.min_separation_pair,
-            min_building_clearance_m: self.min_building_clearance_m,
+            min_building_clearance_m: self
+                .vehicle_building_min_m
+                .iter()
+                .copied()
+                .fold(f64::INFINITY, f64::min),
             mission_time_s: if all_arrived {
                 last_arrival
             } else {

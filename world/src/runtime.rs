@@ -1000,9 +1000,12 @@ fn write_agent_table(
         });
         // The cell it holds now (after reallocations), or the one it first held when lost.
         let cell = mission.assignment(id).map_or(first_cell, |a| a.cell);
-        let arrival = referee
-            .arrival_time_s(id)
-            .map_or(String::new(), |t| format!("{t:.2}"));
+        // An empty cell where nothing was measured.
+        let cell_of =
+            |v: Option<f64>, decimals: usize| v.map_or(String::new(), |x| format!("{x:.decimals$}"));
+        let arrival = cell_of(referee.arrival_time_s(id), 2);
+        let separation = cell_of(referee.vehicle_min_separation_m(id), 3);
+        let clearance = cell_of(referee.vehicle_min_building_clearance_m(id), 3);
         let r = a.last_report.unwrap_or(StepReport {
             tick: 0,
             solve_time_ns: 0,
@@ -1028,8 +1031,8 @@ fn write_agent_table(
             r.deadline_misses,
             f64::from(r.loop_late_p99_us) / 1e3,
             f64::from(r.loop_late_max_us) / 1e3,
-            metres(referee.vehicle_min_separation_m(id)),
-            metres(referee.vehicle_min_building_clearance_m(id))
+            separation,
+            clearance
         ));
     }
     let path = dir.join("agents.csv");
@@ -1037,15 +1040,6 @@ fn write_agent_table(
     std::fs::write(&tmp, text)
         .and_then(|()| std::fs::rename(&tmp, &path))
         .map_err(|source| WorldError::Recorder(RecorderError::Io { path, source }))
-}
-
-/// A distance for a CSV cell, empty when none was measured (infinite).
-fn metres(d: f64) -> String {
-    if d.is_finite() {
-        format!("{d:.3}")
-    } else {
-        String::new()
-    }
 }
 
 fn count_cells_covered(mission: &Mission, referee: &Referee) -> u32 {

@@ -99,8 +99,11 @@ fn flying_into_the_town_hall_is_one_building_collision_with_negative_clearance()
     assert_eq!(e.time_s, 17.25);
     // The event has the distance of the first tick of contact; the depth reached is per vehicle.
     assert!((e.value_m.expect("distance") - 0.75).abs() < 1e-9);
-    assert!((referee.vehicle_min_building_clearance_m(2) + 2.0).abs() < 1e-9);
-    assert_eq!(referee.vehicle_min_building_clearance_m(0), f64::INFINITY);
+    let deepest = referee
+        .vehicle_min_building_clearance_m(2)
+        .expect("vehicle 2 near a building");
+    assert!((deepest + 2.0).abs() < 1e-9, "{deepest}");
+    assert_eq!(referee.vehicle_min_building_clearance_m(0), None);
 }
 
 #[test]
@@ -114,10 +117,11 @@ fn per_vehicle_separation_is_the_smallest_to_any_other_vehicle() {
         let b = [-160.0 + t, 56.0, 10.0];
         referee.observe_tick(&[sample(0, t, a, a), sample(1, t, b, b), sample(2, t, c, c)]);
     }
-    assert!((referee.vehicle_min_separation_m(0) - 6.0).abs() < 1e-9);
-    assert!((referee.vehicle_min_separation_m(1) - 3.0).abs() < 1e-9);
-    assert!((referee.vehicle_min_separation_m(2) - 3.0).abs() < 1e-9);
-    assert_eq!(referee.vehicle_min_separation_m(5), f64::INFINITY);
+    let separation = |id| referee.vehicle_min_separation_m(id).expect("seen beside another");
+    assert!((separation(0) - 6.0).abs() < 1e-9);
+    assert!((separation(1) - 3.0).abs() < 1e-9);
+    assert!((separation(2) - 3.0).abs() < 1e-9);
+    assert_eq!(referee.vehicle_min_separation_m(5), None);
 }
 
 #[test]
