@@ -16,7 +16,7 @@
 #                                 over the agents (the last read before exit, so a lower bound
 #                                 by at most 0.5 s of growth)
 #   anon_mb_per_agent_mean        RssAnon (private heap and stack) at the same last read
-# Needs target/release/swarm (cargo build --release); the plot needs the launcher example
+# Needs target/release/swarm (cargo build --release), or SWARM=path/to/swarm; the plot needs the launcher example
 # scaling_plot (built here with cargo if missing).
 set -euo pipefail
 
@@ -25,11 +25,11 @@ out=${1:-scaling}
 shift || true
 sizes=("$@")
 [ ${#sizes[@]} -gt 0 ] || sizes=(16 32 64 128 256)
-swarm=./target/release/swarm
+swarm=${SWARM:-./target/release/swarm}
 [ -x "$swarm" ] || { echo "error: $swarm missing: run 'cargo build --release' first" >&2; exit 2; }
 mkdir -p "$out"
 csv="$out/scaling.csv"
-echo "agents,exit,sim_s,wall_s,wall_ms_per_sim_s_per_agent,rx_per_agent_per_sim_s,peak_rss_mb_per_agent_mean,peak_rss_mb_per_agent_max,anon_mb_per_agent_mean,arrived,lost,vehicle_collisions" >"$csv"
+echo "agents,exit,sim_s,wall_s,wall_ms_per_sim_s_per_agent,rx_per_agent_per_sim_s,peak_rss_mb_per_agent_mean,peak_rss_mb_per_agent_max,anon_mb_per_agent_mean,arrived,lost,vehicle_collisions,building_collisions,ground_collisions,min_separation_m,min_building_clearance_m,safety_interventions" >"$csv"
 
 # Last VmHWM and RssAnon (kB) of every agent process under launcher $1, into files in $2.
 sample_agents() {
@@ -61,7 +61,7 @@ for n in "${sizes[@]}"; do
     set -e
     if [ ! -f "$run/summary.json" ]; then
         echo "   no summary.json (exit $code); see $out/run_$n.log" >&2
-        echo "$n,$code,,,,,,,,,," >>"$csv"
+        echo "$n,$code,,,,,,,,,,,,,,," >>"$csv"
         continue
     fi
     mem_stats=$(cat "$mem"/* 2>/dev/null | awk '{h+=$1; a+=$2; if ($1>m) m=$1; k++} END {if (k) printf "%.1f,%.1f,%.1f", h/k/1024, m/1024, a/k/1024; else printf ",,"}')
@@ -72,7 +72,9 @@ n, code, mem = int(sys.argv[2]), sys.argv[3], sys.argv[4]
 sim, wall = s["sim_s"], s["wall_s"]
 rx = s["messages"]["received"]
 print(f"{n},{code},{sim:.2f},{wall:.2f},{wall / sim / n * 1e3:.3f},{rx / n / sim:.2f},{mem},"
-      f"{s['arrived']},{s['lost']},{s['vehicle_collisions']}")
+      f"{s['arrived']},{s['lost']},{s['vehicle_collisions']},{s['building_collisions']},"
+      f"{s.get('ground_collisions', '')},{s['min_separation_m']},{s['min_building_clearance_m']},"
+      f"{s.get('safety_interventions', '')}")
 PY
     tail -n 1 "$csv" >&2
 done

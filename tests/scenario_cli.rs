@@ -227,6 +227,34 @@ fn malformed_scenarios_exit_2_with_one_line_naming_the_field() {
             "replanner.contact_margin_m: 3 m exceeds wall_influence_m",
         ),
         (
+            "start jitter that lets neighbours touch",
+            mutate(
+                "spacing_m = 10.0                           #",
+                "position_jitter_m = 4.0\nspacing_m = 10.0 #",
+            ),
+            "vehicles.formation.position_jitter_m: 4 m lets two neighbours start touching",
+        ),
+        (
+            "start speed jitter beyond the speed limit",
+            mutate("speed_mps = 10.0                           # [paper]", "speed_mps = 10.0\nspeed_jitter_mps = 3.0"),
+            "vehicles.formation.speed_jitter_mps: speed_mps 10 + 3 m/s exceeds max_speed_mps 12 m/s",
+        ),
+        (
+            "zero knee of the tracking term",
+            mutate("contact_weight = 3.0e4", "tracking_linear_beyond_m = 0.0\ncontact_weight = 3.0e4"),
+            "replanner.tracking_linear_beyond_m: must be greater than zero (inf for the paper's quadratic)",
+        ),
+        (
+            "safety filter braking on more than the controller delivers",
+            mutate("[clock]", "[safety]\nbraking_share = 1.5\n\n[clock]"),
+            "safety.braking_share: 1.5 is more than the controller can deliver",
+        ),
+        (
+            "unknown key in the safety table",
+            mutate("[clock]", "[safety]\nbrake = 1.0\n\n[clock]"),
+            "brake",
+        ),
+        (
             "NaN value",
             mutate("cruise_speed_mps = 10.0", "cruise_speed_mps = nan"),
             "vehicles.cruise_speed_mps: must be a finite number",

@@ -78,14 +78,14 @@ fn bench_solvers(c: &mut Criterion) {
             let limits = agent::replanner::SolveLimits {
                 max_iterations: s.replanner.max_iterations,
                 time_budget: std::time::Duration::from_secs_f64(s.replanner.time_budget_ms / 1000.0),
-                max_accel_mps2: s.vehicles.max_accel_mps2,
+                input_set: agent::replanner::input_set_for(&s),
                 tolerance: 1e-4,
             };
             let walls: usize = pr.wall_counts[..=pr.horizon].iter().sum();
             let per_step = walls as f64 / (pr.horizon + 1) as f64;
             let label = format!("N{horizon}_nb{}_walls{per_step:.1}perstep", pr.neighbour_count);
             let mut pg = ProjectedGradient::default();
-            let mut panoc = Panoc::new(pr.horizon, s.vehicles.max_accel_mps2, 1e-4);
+            let mut panoc = Panoc::new(pr.horizon, 1e-4);
             // Warm start: the converged answer shifted by one step, as in the closed loop.
             let mut solved = vec![0.0; n];
             let mut converge = limits;

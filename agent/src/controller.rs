@@ -81,20 +81,40 @@ impl TrackingController {
 
     /// One control update: the actuator command for the plant's current state.
     pub fn command(&self, plant: &dyn Plant, setpoint: &TrackingSetpoint) -> ActuatorCommand {
+        let a = self.desired_acceleration(plant, setpoint);
+        self.command_acceleration(plant, a, setpoint.yaw_rad)
+    }
+
+    /// The outer loop: the acceleration (gravity excluded) that tracks `setpoint`, before any
+    /// limit is applied.
+    pub fn desired_acceleration(&self, plant: &dyn Plant, setpoint: &TrackingSetpoint) -> Vector3<f64> {
         let g = &self.gains;
-        let prm = &self.params;
-        let gravity = helicopter_gravity_mps2();
         let (p, v) = (plant.position_m(), plant.velocity_mps());
-        let att = plant.attitude_rad();
-        let w = plant.body_rates_radps();
         let ep = setpoint.position_m - p;
         let ev = setpoint.velocity_mps - v;
-        let mut a = setpoint.accel_mps2
+        setpoint.accel_mps2
             + Vector3::new(
                 g.position_ps2 * ep.x + g.velocity_ps * ev.x,
                 g.position_ps2 * ep.y + g.velocity_ps * ev.y,
                 g.vertical_position_ps2 * ep.z + g.vertical_velocity_ps * ev.z,
-            );
+            )
+    }
+
+    /// The inner loops: the actuator command that flies acceleration `accel_mps2` (gravity
+    /// excluded, limited to the acceleration and tilt limits) at heading `yaw_rad`.
+    pub fn command_acceleration(
+        &self,
+        plant: &dyn Plant,
+        accel_mps2: Vector3<f64>,
+        yaw_rad: f64,
+    ) -> ActuatorCommand {
+        let g = &self.gains;
+        let prm = &self.params;
+        let gravity = helicopter_gravity_mps2();
+        let v = plant.velocity_mps();
+        let att = plant.attitude_rad();
+        let w = plant.body_rates_radps();
+        let mut a = accel_mps2;
         let norm = a.norm();
         if norm > g.max_accel_mps2 {
             a *= g.max_accel_mps2 / norm;
@@ -118,7 +138,7 @@ impl TrackingController {
         }
         let accel_cmd = f - Vector3::new(0.0, 0.0, gravity) + r * drag_body;
         // Desired attitude from the thrust direction at the commanded heading.
-        let (sy, cy) = setpoint.yaw_rad.sin_cos();
+        let (sy, cy) = yaw_rad.sin_cos();
         let fx = cy * f.x + sy * f.y;
         let fy = -sy * f.x + cy * f.y;
         let theta_d = fx.atan2(f.z).clamp(-g.max_tilt_rad, g.max_tilt_rad);
@@ -128,7 +148,7 @@ impl TrackingController {
         let z_body = r * Vector3::z();
         let collective = f.dot(&z_body).max(0.0) / prm.max_thrust_accel_mps2;
         // Attitude → Euler rates → body rates (inverse Euler kinematics).
-        let yaw_err = wrap_angle(setpoint.yaw_rad - att.z);
+        let yaw_err = wrap_angle(yaw_rad - att.z);
         let phi_dot = g.attitude_ps * (phi_d - att.x);
         let theta_dot = g.attitude_ps * (theta_d - att.y);
         let psi_dot = g.yaw_ps * yaw_err;
@@ -156,6 +176,17 @@ impl TrackingController {
             rotor,
             accel_mps2: accel_cmd,
         }
+    }
+
+    /// The accelerations the inner loops fly without saturating at hover: the tilt limit's
+    /// horizontal g·tan(tilt) (capped by the acceleration limit) and the acceleration limit
+    /// vertically.
+    pub fn deliverable(&self) -> crate::replanner::InputSet {
+        let g = &self.gains;
+        crate::replanner::InputSet::disk(
+            (helicopter_gravity_mps2() * g.max_tilt_rad.tan()).min(g.max_accel_mps2),
+            g.max_accel_mps2,
+        )
     }
 
     /// The yaw damper's steady-state output r_fb = −K_r/K_rfb · r (the gyro is on board; the

@@ -38,6 +38,7 @@ pub mod radio;
 pub mod radio_link;
 pub mod replanner;
 pub mod runtime;
+pub mod safety;
 mod vehicle;
 
 pub use controller::{ControllerGains, TrackingController, TrackingSetpoint};
@@ -46,4 +47,5 @@ pub use neighbours::{NeighbourTable, Prediction};
 pub use plant::{HelicopterParams, HelicopterPlant, Plant, PointMassPlant, RotorInputs};
 pub use radio::{Admission, DelayQueue, ImpairedInbox, RadioImpairments, RadioModel};
 pub use replanner::{Panoc, ProjectedGradient, Replanner, SolveReport, Solver};
+pub use safety::{SafetyFilter, SafetyParams};
 pub use vehicle::{PlantKind, StepOutput, Vehicle};

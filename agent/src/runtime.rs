@@ -274,6 +274,8 @@ struct FlyingAgent {
     /// Wall mode: how late each step started against its schedule.
     lateness: crate::lateness::LatenessHistogram,
     last_solve: Option<crate::SolveReport>,
+    /// Solves so far per [`config::wire::SOLVE_EXITS`].
+    solve_exits: [u32; config::wire::SOLVE_EXIT_KINDS],
     pacer: ReferencePacer,
     /// Shared reports of this tick, applied at the next one.
     shared: Vec<ObstacleReport>,
@@ -311,6 +313,7 @@ impl FlyingAgent {
             deadline_misses: 0,
             lateness: Default::default(),
             last_solve: None,
+            solve_exits: [0; config::wire::SOLVE_EXIT_KINDS],
             pacer: ReferencePacer::default(),
             shared: Vec::with_capacity(SHARED_CAPACITY),
             stuck_since: None,
@@ -473,8 +476,9 @@ impl FlyingAgent {
             .vehicle
             .step(t0_s, self.tick_s, &self.brief.plan, &self.brief.map, band)
             .map_err(|source| AgentRunError::Vehicle { id, source })?;
-        if out.solve.is_some() {
-            self.last_solve = out.solve;
+        if let Some(r) = out.solve {
+            self.last_solve = Some(r);
+            self.solve_exits[r.exit.index()] += 1;
         }
         let target = Vector3::from(self.brief.assignment.target_m);
         let arrived = (out.position_m - target).norm() <= self.brief.scenario.mission.arrival_radius_m;
@@ -544,6 +548,9 @@ impl FlyingAgent {
                 messages_rejected: c.rejected,
                 loop_late_p99_us: self.lateness.recent_p99_us().min(u64::from(u32::MAX)) as u32,
                 loop_late_max_us: self.lateness.max_us().min(u64::from(u32::MAX)) as u32,
+                solve_exits: self.solve_exits,
+                safety_interventions: self.vehicle.safety().interventions,
+                reserved: 0,
             },
             "step report send",
         )?;

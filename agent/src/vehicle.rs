@@ -8,6 +8,7 @@ use crate::error::AgentError;
 use crate::neighbours::NeighbourTable;
 use crate::plant::{HelicopterParams, HelicopterPlant, Plant, PointMassPlant, RotorInputs};
 use crate::replanner::{Replanner, SolveReport};
+use crate::safety::{SafetyFilter, SafetyParams};
 
 /// Which plant a vehicle flies.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -46,6 +47,7 @@ pub struct Vehicle {
     controller: TrackingController,
     replanner: Replanner,
     neighbours: NeighbourTable,
+    safety: SafetyFilter,
     yaw_rad: f64,
 }
 
@@ -103,10 +105,14 @@ impl Vehicle {
                 .max(scenario.vehicles.max_accel_mps2),
             ..ControllerGains::default()
         };
+        let controller = TrackingController::new(gains, params);
+        let mut safety = SafetyFilter::new(SafetyParams::for_scenario(scenario), controller.deliverable());
+        safety.enabled = scenario.safety.enabled;
         Ok(Vehicle {
             id,
             plant,
-            controller: TrackingController::new(gains, params),
+            safety,
+            controller,
             replanner: Replanner::new(scenario)?,
             neighbours: NeighbourTable::for_scenario(scenario),
             yaw_rad,
@@ -133,6 +139,16 @@ impl Vehicle {
         &mut self.replanner
     }
 
+    /// The safety filter between the replanner and the controller.
+    pub fn safety(&self) -> &SafetyFilter {
+        &self.safety
+    }
+
+    /// The safety filter, to switch it off for an ablation.
+    pub fn safety_mut(&mut self) -> &mut SafetyFilter {
+        &mut self.safety
+    }
+
     /// The plant.
     pub fn plant(&self) -> &dyn Plant {
         &*self.plant
@@ -149,7 +165,7 @@ impl Vehicle {
     }
 
     /// Advances from `time_s` by `dt_s`: expire silent neighbours, replan when due, track the
-    /// plan, integrate the plant.
+    /// plan through the safety filter, integrate the plant.
     pub fn step(
         &mut self,
         time_s: f64,
@@ -175,7 +191,20 @@ impl Vehicle {
             yaw_rad: self.yaw_rad,
         });
         setpoint.yaw_rad = self.yaw_rad;
-        let command = self.controller.command(&*self.plant, &setpoint);
+        let desired = self.controller.desired_acceleration(&*self.plant, &setpoint);
+        // The crowd's terms live in the plan; this filter sees only the map and obstacles.
+        let safe = self.safety.filter(
+            p,
+            v,
+            desired,
+            time_s,
+            map,
+            &self.replanner.obstacles,
+            &self.neighbours,
+        );
+        let command = self
+            .controller
+            .command_acceleration(&*self.plant, safe, self.yaw_rad);
         self.plant.step(dt_s, &command);
         Ok(StepOutput {
             time_s: time_s + dt_s,

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{Flyer, flyer, map, open_air, polyline_reference, run, scenario};
+use common::{Flyer, crowd_at_the_warehouse, flyer, map, open_air, polyline_reference, run, scenario};
 use nalgebra::Vector3;
 
 /// Collision distance: two vehicle radii (m).
@@ -229,20 +229,7 @@ fn sixteen_vehicles_in_the_loose_formation_fly_straight_without_breaking_up() {
 /// returns the crowd's smallest building clearance (m) over 15 s.
 fn clearance_of_a_crowd_pushed_into_a_building(s: &config::Scenario) -> f64 {
     let m = map(s);
-    let speed = s.vehicles.cruise_speed_mps;
-    let line = |id: u32, x0: f64, y: f64| {
-        flyer(
-            s,
-            id,
-            polyline_reference(0.0, &[[x0, y, 4.0], [x0 + 90.0, y, 4.0]], speed),
-        )
-    };
-    let mut flyers = vec![
-        line(0, 6.0, 60.0),
-        line(1, 0.0, 57.0),
-        line(2, 0.0, 60.0),
-        line(3, 0.0, 63.0),
-    ];
+    let mut flyers = crowd_at_the_warehouse(s);
     let f = run(s, &m, &mut flyers, Some((3.0, 5.0)), 15.0, |_, _| {});
     println!(
         "crowd pushed at a building, contact weight {}: min building clearance {:.3} m, min separation {:.3} m",
@@ -254,6 +241,9 @@ fn clearance_of_a_crowd_pushed_into_a_building(s: &config::Scenario) -> f64 {
 #[test]
 fn the_contact_penalty_keeps_a_hull_pushed_by_a_crowd_out_of_a_building() {
     let mut s = scenario();
+    // The planner's layer alone: the safety filter would keep the hull out on its own
+    // (safety_filter.rs shows that), hiding what the contact term does.
+    s.safety.enabled = false;
     let with_contact = clearance_of_a_crowd_pushed_into_a_building(&s);
     s.replanner.contact_weight = 0.0;
     let paper_only = clearance_of_a_crowd_pushed_into_a_building(&s);

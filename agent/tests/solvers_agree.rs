@@ -57,7 +57,7 @@ fn both_solvers_reach_the_same_cost_within_1_percent_on_recorded_problems() {
     let limits = SolveLimits {
         max_iterations: 5000,
         time_budget: Duration::from_secs(2),
-        max_accel_mps2: s.vehicles.max_accel_mps2,
+        input_set: agent::replanner::input_set_for(&s),
         tolerance: 1e-7,
     };
     let mut worst: f64 = 0.0;
@@ -67,7 +67,7 @@ fn both_solvers_reach_the_same_cost_within_1_percent_on_recorded_problems() {
         for pr in recorded_problems(alley).iter().step_by(3) {
             let n = pr.decision_len();
             let mut pg = ProjectedGradient::default();
-            let mut panoc = Panoc::new(pr.horizon, s.vehicles.max_accel_mps2, 1e-7);
+            let mut panoc = Panoc::new(pr.horizon, 1e-7);
             let mut u1 = vec![0.0; n];
             let mut u2 = vec![0.0; n];
             let r1 = pg.solve(pr, &mut u1, &limits).expect("pg");

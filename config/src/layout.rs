@@ -11,6 +11,20 @@ pub struct StartState {
     pub velocity_mps: [f64; 3],
 }
 
+/// A number in [0, 1) drawn from (seed, vehicle, draw): SplitMix64 of the three mixed, so
+/// every vehicle's start perturbation is fixed by the run seed and independent of the others.
+fn unit_draw(seed: u64, id: u32, k: u64) -> f64 {
+    let mut z = seed
+        .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        .wrapping_add(u64::from(id).wrapping_mul(0xD1B5_4A32_D192_ED03))
+        .wrapping_add(k.wrapping_mul(0x94D0_49BB_1331_11EB))
+        .wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^= z >> 31;
+    (z >> 11) as f64 / (1u64 << 53) as f64
+}
+
 impl Scenario {
     /// Start position and velocity of vehicle `id` in the formation.
     ///
@@ -23,13 +37,25 @@ impl Scenario {
         let (rank, file) = ((id / f.columns) as f64, (id % f.columns) as f64);
         let along = ((f.rows as f64 - 1.0) / 2.0 - rank) * f.spacing_m;
         let across = ((f.columns as f64 - 1.0) / 2.0 - file) * f.spacing_m;
+        // Seeded differences between two deployments (zero unless the scenario asks): a
+        // uniform point of the jitter disk and a uniform speed offset, per vehicle and seed.
+        let draw = |k: u64| unit_draw(self.seed, id, k);
+        let radius = f.position_jitter_m * draw(0).sqrt();
+        let angle = std::f64::consts::TAU * draw(1);
+        let speed = f.speed_mps + f.speed_jitter_mps * (2.0 * draw(2) - 1.0);
+        if let Some(p) = self.vehicles.starts_m.as_ref().and_then(|s| s.get(id as usize)) {
+            return StartState {
+                position_m: [p[0] + radius * angle.cos(), p[1] + radius * angle.sin(), p[2]],
+                velocity_mps: [0.0; 3],
+            };
+        }
         StartState {
             position_m: [
-                f.center_m[0] + along * forward[0] + across * left[0],
-                f.center_m[1] + along * forward[1] + across * left[1],
+                f.center_m[0] + along * forward[0] + across * left[0] + radius * angle.cos(),
+                f.center_m[1] + along * forward[1] + across * left[1] + radius * angle.sin(),
                 f.center_m[2],
             ],
-            velocity_mps: [f.speed_mps * forward[0], f.speed_mps * forward[1], 0.0],
+            velocity_mps: [speed * forward[0], speed * forward[1], 0.0],
         }
     }
 
@@ -52,5 +78,53 @@ impl TeamSpec {
     /// Altitude the team cruises at inside the town: the middle of its band (m).
     pub fn cruise_altitude_m(&self) -> f64 {
         (self.altitude_min_m + self.altitude_max_m) / 2.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::PathBuf;
+
+    fn fort_benning() -> crate::Scenario {
+        let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/fort_benning.toml");
+        crate::load_scenario(&path).expect("scenario loads")
+    }
+
+    #[test]
+    fn without_jitter_every_seed_starts_on_the_slots() {
+        let mut s = fort_benning();
+        let a = s.start_state(5);
+        s.seed = 99;
+        assert_eq!(s.start_state(5), a);
+    }
+
+    #[test]
+    fn jitter_moves_each_vehicle_within_its_disk_differently_per_seed_and_repeatably() {
+        let mut s = fort_benning();
+        let slot = s.start_state(5);
+        s.vehicles.formation.position_jitter_m = 2.0;
+        s.vehicles.formation.speed_jitter_mps = 1.0;
+        let a = s.start_state(5);
+        assert_eq!(s.start_state(5), a, "same seed, same start");
+        let offset = ((a.position_m[0] - slot.position_m[0]).powi(2)
+            + (a.position_m[1] - slot.position_m[1]).powi(2))
+        .sqrt();
+        assert!(offset > 0.0 && offset <= 2.0, "{offset}");
+        assert!((a.velocity_mps[0] - 10.0).abs() <= 1.0);
+        assert_eq!(a.position_m[2], slot.position_m[2]);
+        s.seed += 1;
+        assert_ne!(s.start_state(5), a, "another seed, another start");
+        s.seed -= 1;
+        // Over the swarm the offsets fill the disk: none beyond it, not all at its rim.
+        let offsets: Vec<f64> = (0..16)
+            .map(|id| {
+                let mut nominal = s.clone();
+                nominal.vehicles.formation.position_jitter_m = 0.0;
+                let (p, q) = (s.start_state(id).position_m, nominal.start_state(id).position_m);
+                ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt()
+            })
+            .collect();
+        assert!(offsets.iter().all(|&d| d <= 2.0));
+        assert!(offsets.iter().any(|&d| d < 1.5));
     }
 }

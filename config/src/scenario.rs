@@ -32,10 +32,58 @@ pub struct Scenario {
     /// The vehicles' onboard obstacle sensor and whether they share what it sees.
     #[serde(default)]
     pub sensing: SensingSpec,
+    /// The safety filter between each vehicle's replanner and its controller.
+    #[serde(default)]
+    pub safety: SafetySpec,
     /// Obstacles the map does not hold: unmapped buildings, pop-up threats, moving vehicles.
     /// Only the world knows them; a vehicle learns of one only by sensing it or being told.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub obstacles: Vec<ObstacleSpec>,
+}
+
+/// The safety filter between the replanner and the tracking controller (docs/REPLANNER.md §6):
+/// a braking-aware control barrier on the commanded acceleration that keeps every vehicle out
+/// of buildings, the ground and sensed obstacles (first) and apart from its neighbours.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SafetySpec {
+    /// Whether the filter acts (false only for ablations: the crowd can then override walls).
+    pub enabled: bool,
+    /// Clearance the filter keeps beyond the vehicle radius (and beyond two radii from a
+    /// neighbour) (m).
+    pub margin_m: f64,
+    /// Reaction lag between a commanded and a flown acceleration (s).
+    pub lag_s: f64,
+    /// Class-K gain α of ḣ ≥ −α h: how fast a barrier may be approached (1/s).
+    pub rate_ps: f64,
+    /// Share of the acceleration the controller can deliver along a surface normal that the
+    /// filter counts on for braking (0..1].
+    pub braking_share: f64,
+}
+
+impl Default for SafetySpec {
+    fn default() -> SafetySpec {
+        SafetySpec {
+            enabled: true,
+            margin_m: 0.3,
+            lag_s: 0.4,
+            rate_ps: 1.0,
+            braking_share: 0.75,
+        }
+    }
+}
+
+/// The replanner's input set U of Eq. 6.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InputSetKind {
+    /// What the tracking controller can follow: a horizontal disk from its tilt limit and a
+    /// vertical interval (docs/REPLANNER.md §6).
+    #[default]
+    Tilt,
+    /// The paper's box |a_i| ≤ max_accel_mps2 per axis (for ablations; a diagonal asks for
+    /// √2 times the limit).
+    Box,
 }
 
 /// The onboard obstacle sensor (paper §II-B: a laser range finder) and the cooperative map.
@@ -187,6 +235,10 @@ pub struct VehicleSpec {
     pub max_accel_mps2: f64,
     /// Where the vehicles start.
     pub formation: FormationSpec,
+    /// Explicit start positions, one per vehicle in id order (m), hovering; when given they
+    /// replace the formation's places (benchmarks such as the antipodal crossing).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub starts_m: Option<Vec<[f64; 3]>>,
 }
 
 /// A rectangular start formation; vehicle ids run along a rank (across the heading), then rank
@@ -206,6 +258,14 @@ pub struct FormationSpec {
     pub heading_deg: f64,
     /// Initial speed along the heading (m/s).
     pub speed_mps: f64,
+    /// Each vehicle starts displaced from its formation slot by up to this, horizontally, in a
+    /// direction and by an amount drawn from the run seed (m); 0: exactly on the slot.
+    #[serde(default)]
+    pub position_jitter_m: f64,
+    /// Each vehicle's start speed differs from `speed_mps` by up to ± this, drawn from the run
+    /// seed (m/s); 0: every vehicle at `speed_mps`.
+    #[serde(default)]
+    pub speed_jitter_mps: f64,
 }
 
 /// Where a team flies relative to the roofs.
@@ -343,6 +403,17 @@ pub struct ReplannerSpec {
     pub prediction: NeighbourPrediction,
     /// Which optimiser.
     pub solver: SolverKind,
+    /// The input set the plan is optimised over.
+    #[serde(default)]
+    pub input_set: InputSetKind,
+    /// Each neighbour's predicted track is displaced this far to the left of the relative
+    /// velocity, so a head-on pair passes on the right (m; 0 disables it).
+    #[serde(default = "default_pass_right_bias_m")]
+    pub pass_right_bias_m: f64,
+    /// Position error beyond which the tracking pull grows linearly (pseudo-Huber) instead of
+    /// quadratically (m); `inf` is the paper's quadratic.
+    #[serde(default = "default_tracking_linear_beyond_m")]
+    pub tracking_linear_beyond_m: f64,
     /// Iteration cap of one solve.
     pub max_iterations: u32,
     /// Wall-time budget of one solve (ms).
@@ -358,6 +429,20 @@ pub const DEFAULT_CONTACT_WEIGHT: f64 = 3.0e4;
 
 /// The contact margin every shipped scenario uses (m).
 pub const DEFAULT_CONTACT_MARGIN_M: f64 = 0.3;
+
+/// The pass-right bias every shipped scenario uses (m).
+pub const DEFAULT_PASS_RIGHT_BIAS_M: f64 = 1.0;
+
+/// The tracking term's linear-beyond distance every shipped scenario uses (m).
+pub const DEFAULT_TRACKING_LINEAR_BEYOND_M: f64 = 3.0;
+
+fn default_pass_right_bias_m() -> f64 {
+    DEFAULT_PASS_RIGHT_BIAS_M
+}
+
+fn default_tracking_linear_beyond_m() -> f64 {
+    DEFAULT_TRACKING_LINEAR_BEYOND_M
+}
 
 fn default_contact_weight() -> f64 {
     DEFAULT_CONTACT_WEIGHT

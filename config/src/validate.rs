@@ -68,6 +68,7 @@ pub fn check(s: &Scenario) -> Check {
     check_timing(s)?;
     check_replanner(s)?;
     check_sensing(s)?;
+    check_safety(s)?;
     check_obstacles(s)?;
     let map = Map::from_spec(&s.map);
     check_start_positions(s, &map)?;
@@ -382,13 +383,59 @@ fn check_vehicles(s: &Scenario) -> Check {
     if f.columns == 0 || f.rows == 0 {
         return fail("vehicles.formation", "columns and rows must be at least 1");
     }
-    if u64::from(f.columns) * u64::from(f.rows) < u64::from(v.count) {
+    if let Some(starts) = &v.starts_m {
+        if starts.len() != v.count as usize {
+            return fail(
+                "vehicles.starts_m",
+                format!(
+                    "{} starts for {} vehicles: give one per vehicle",
+                    starts.len(),
+                    v.count
+                ),
+            );
+        }
+        for (i, p) in starts.iter().enumerate() {
+            finite(&format!("vehicles.starts_m[{i}]"), p)?;
+            for (j, q) in starts.iter().enumerate().skip(i + 1) {
+                let d = ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt();
+                if d <= 2.0 * (v.radius_m + f.position_jitter_m) {
+                    return fail(
+                        "vehicles.starts_m",
+                        format!("vehicles {i} and {j} start {d} m apart: their spheres (and jitter) overlap"),
+                    );
+                }
+            }
+        }
+    } else if u64::from(f.columns) * u64::from(f.rows) < u64::from(v.count) {
         return fail(
             "vehicles.formation",
             format!("{}×{} places cannot hold {} vehicles", f.rows, f.columns, v.count),
         );
     }
     positive("vehicles.formation.spacing_m", f.spacing_m)?;
+    non_negative("vehicles.formation.position_jitter_m", f.position_jitter_m)?;
+    if 2.0 * f.position_jitter_m >= f.spacing_m - 2.0 * v.radius_m {
+        return fail(
+            "vehicles.formation.position_jitter_m",
+            format!(
+                "{} m lets two neighbours start touching (spacing {} m, diameter {} m): keep it under {} m",
+                f.position_jitter_m,
+                f.spacing_m,
+                2.0 * v.radius_m,
+                (f.spacing_m - 2.0 * v.radius_m) / 2.0
+            ),
+        );
+    }
+    non_negative("vehicles.formation.speed_jitter_mps", f.speed_jitter_mps)?;
+    if f.speed_mps + f.speed_jitter_mps > v.max_speed_mps {
+        return fail(
+            "vehicles.formation.speed_jitter_mps",
+            format!(
+                "speed_mps {} + {} m/s exceeds max_speed_mps {} m/s",
+                f.speed_mps, f.speed_jitter_mps, v.max_speed_mps
+            ),
+        );
+    }
     if f.spacing_m <= 2.0 * v.radius_m {
         return fail(
             "vehicles.formation.spacing_m",
@@ -396,6 +443,24 @@ fn check_vehicles(s: &Scenario) -> Check {
                 "{} m makes neighbours touch (vehicle diameter {} m)",
                 f.spacing_m,
                 2.0 * v.radius_m
+            ),
+        );
+    }
+    Ok(())
+}
+
+fn check_safety(s: &Scenario) -> Check {
+    let f = &s.safety;
+    non_negative("safety.margin_m", f.margin_m)?;
+    non_negative("safety.lag_s", f.lag_s)?;
+    positive("safety.rate_ps", f.rate_ps)?;
+    positive("safety.braking_share", f.braking_share)?;
+    if f.braking_share > 1.0 {
+        return fail(
+            "safety.braking_share",
+            format!(
+                "{} is more than the controller can deliver (at most 1)",
+                f.braking_share
             ),
         );
     }
@@ -497,6 +562,16 @@ fn check_replanner(s: &Scenario) -> Check {
     positive("replanner.wall_epsilon", r.wall_epsilon)?;
     positive("replanner.wall_influence_m", r.wall_influence_m)?;
     non_negative("replanner.contact_weight", r.contact_weight)?;
+    non_negative("replanner.pass_right_bias_m", r.pass_right_bias_m)?;
+    if r.tracking_linear_beyond_m.is_nan() || r.tracking_linear_beyond_m <= 0.0 {
+        return fail(
+            "replanner.tracking_linear_beyond_m",
+            format!(
+                "must be greater than zero (inf for the paper's quadratic), got {}",
+                r.tracking_linear_beyond_m
+            ),
+        );
+    }
     non_negative("replanner.contact_margin_m", r.contact_margin_m)?;
     if r.contact_margin_m > r.wall_influence_m {
         return fail(
@@ -575,8 +650,13 @@ fn check_free_point(field: &str, what: &str, p: [f64; 3], s: &Scenario, map: &Ma
 fn check_start_positions(s: &Scenario, map: &Map) -> Check {
     for id in 0..s.vehicles.count {
         let start = s.start_state(id);
+        let field = if s.vehicles.starts_m.is_some() {
+            "vehicles.starts_m"
+        } else {
+            "vehicles.formation"
+        };
         check_free_point(
-            "vehicles.formation",
+            field,
             &format!("the start of vehicle {id}"),
             start.position_m,
             s,

@@ -115,10 +115,17 @@ pub const REJECTION_REASONS: [&str; REJECTION_KINDS] = [
 /// How many reasons a received state can be refused for.
 pub const REJECTION_KINDS: usize = 7;
 
+/// Why a replanner solve stopped, in the order of [`StepReport::solve_exits`] and as the keys
+/// of `summary.json`'s `mpc_solves`.
+pub const SOLVE_EXITS: [&str; SOLVE_EXIT_KINDS] = ["converged", "iteration_cap", "time_budget", "stalled"];
+
+/// How many reasons a solve can stop for.
+pub const SOLVE_EXIT_KINDS: usize = 4;
+
 /// An agent's report after one step: the lockstep barrier and the run's statistics.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("urban_swarm::StepReport@3")]
+#[type_name("urban_swarm::StepReport@4")]
 pub struct StepReport {
     /// The tick this step completed.
     pub tick: u64,
@@ -144,6 +151,12 @@ pub struct StepReport {
     pub loop_late_p99_us: u32,
     /// Wall mode: the latest step start so far (µs); 0 in lockstep.
     pub loop_late_max_us: u32,
+    /// Replanner solves so far, per [`SOLVE_EXITS`].
+    pub solve_exits: [u32; SOLVE_EXIT_KINDS],
+    /// Control steps so far at which the safety filter changed the commanded acceleration.
+    pub safety_interventions: u32,
+    /// Explicit padding, always zero.
+    pub reserved: u32,
 }
 
 /// The world's assignment of a vehicle to a designated cell.

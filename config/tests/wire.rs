@@ -24,7 +24,7 @@ fn wire_types_have_fixed_size_and_alignment() {
         (120, 8)
     );
     assert_eq!((size_of::<ClockTick>(), align_of::<ClockTick>()), (24, 8));
-    assert_eq!((size_of::<StepReport>(), align_of::<StepReport>()), (80, 8));
+    assert_eq!((size_of::<StepReport>(), align_of::<StepReport>()), (104, 8));
     assert_eq!((size_of::<Assignment>(), align_of::<Assignment>()), (48, 8));
     assert_eq!(
         (size_of::<ObstacleReport>(), align_of::<ObstacleReport>()),
@@ -39,7 +39,7 @@ fn wire_type_names_are_stable() {
         assert_eq!(VehicleState::type_name(), "urban_swarm::VehicleState@1");
         assert_eq!(TelemetrySample::type_name(), "urban_swarm::TelemetrySample@1");
         assert_eq!(ClockTick::type_name(), "urban_swarm::ClockTick@1");
-        assert_eq!(StepReport::type_name(), "urban_swarm::StepReport@3");
+        assert_eq!(StepReport::type_name(), "urban_swarm::StepReport@4");
         assert_eq!(Assignment::type_name(), "urban_swarm::Assignment@1");
         assert_eq!(ObstacleReport::type_name(), "urban_swarm::ObstacleReport@1");
     }
@@ -85,6 +85,9 @@ fn samples() -> (VehicleState, TelemetrySample, ClockTick, StepReport, Assignmen
             messages_rejected: [1, 0, 2, 0, 0, 7, 0],
             loop_late_p99_us: 850,
             loop_late_max_us: 4_100,
+            solve_exits: [40, 9, 0, 1],
+            safety_interventions: 17,
+            reserved: 0,
         },
         Assignment {
             version: 2,

@@ -90,6 +90,26 @@ enum ScenarioAction {
         /// Seed of the town and the cell draw (also the scenario's seed).
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// Width of the streets between buildings, 8 to 20 m; the 40 m blocks keep their pitch,
+        /// so a narrower street makes wider buildings.
+        #[arg(long, value_name = "M", default_value_t = world::generate::DEFAULT_STREET_M)]
+        street_m: f64,
+        /// Cut a 5 m alley through about one building in three (north-south or east-west);
+        /// every team below the roofs sends one member down an alley of its region.
+        #[arg(long)]
+        alleys: bool,
+        /// Raise about one building in five (at least one) to a tower 30–60 m tall; the
+        /// above-roofs bands and the map's ceiling rise over the tallest.
+        #[arg(long)]
+        towers: bool,
+        /// Give the buildings seeded sizes and offsets within their blocks: about half the walls
+        /// move inwards, up to a fifth of the building's side (streets only widen).
+        #[arg(long)]
+        irregular: bool,
+        /// Put the split points of teams below the roofs between two streets, so each team
+        /// turns into its street at the town's edge instead of flying straight down it.
+        #[arg(long)]
+        corner_entry: bool,
         /// Where to write the scenario file (TOML).
         #[arg(long)]
         out: PathBuf,
@@ -199,8 +219,27 @@ fn run(cli: Cli) -> Result<(), CliError> {
                 println!("wrote {}", out.display());
                 Ok(())
             }
-            ScenarioAction::Generate { agents, seed, out } => {
-                let s = world::generate::generate_scenario(agents, seed);
+            ScenarioAction::Generate {
+                agents,
+                seed,
+                street_m,
+                alleys,
+                towers,
+                irregular,
+                corner_entry,
+                out,
+            } => {
+                use world::generate::{TownOptions, TownOptionsError, generate_scenario_with};
+                let options = TownOptions {
+                    street_m,
+                    alleys,
+                    towers,
+                    irregular,
+                    corner_entry,
+                };
+                let s = generate_scenario_with(agents, seed, &options).map_err(|e| match e {
+                    TownOptionsError::StreetWidth(_) => CliError::bad_input(format!("--street-m: {e}")),
+                })?;
                 config::check_scenario(&s, &out).map_err(|e| CliError::bad_input(e.to_string()))?;
                 let text = world::generate::scenario_toml(&s)
                     .map_err(|e| CliError::bad_input(format!("{}: cannot serialise: {e}", out.display())))?;

@@ -60,9 +60,21 @@ pub struct Overrides {
     /// scenario's `sensing.share`).
     #[arg(long, value_enum)]
     pub sharing: Option<SharingFlag>,
+    /// Whether the safety filter acts (default: the scenario's `safety.enabled`; off only
+    /// for ablations).
+    #[arg(long, value_enum)]
+    pub safety: Option<SharingFlag>,
+    /// Each vehicle starts up to this far from its formation slot, drawn from the seed (m;
+    /// default: the scenario's `vehicles.formation.position_jitter_m`).
+    #[arg(long, value_name = "M")]
+    pub start_jitter_m: Option<f64>,
+    /// Each vehicle's start speed differs by up to ± this, drawn from the seed (m/s; default:
+    /// the scenario's `vehicles.formation.speed_jitter_mps`).
+    #[arg(long, value_name = "MPS")]
+    pub speed_jitter_mps: Option<f64>,
 }
 
-/// The sharing flag's values.
+/// The values of an on/off flag (`--sharing`, `--safety`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum SharingFlag {
     /// Cooperative map: share what is sensed.
@@ -111,12 +123,21 @@ impl Overrides {
         if let Some(s) = self.seed {
             args.extend(["--seed".into(), s.to_string()]);
         }
+        let on_off = |f: SharingFlag| match f {
+            SharingFlag::On => "on".to_string(),
+            SharingFlag::Off => "off".to_string(),
+        };
         if let Some(s) = self.sharing {
-            let name = match s {
-                SharingFlag::On => "on",
-                SharingFlag::Off => "off",
-            };
-            args.extend(["--sharing".into(), name.into()]);
+            args.extend(["--sharing".into(), on_off(s)]);
+        }
+        if let Some(s) = self.safety {
+            args.extend(["--safety".into(), on_off(s)]);
+        }
+        if let Some(v) = self.start_jitter_m {
+            args.extend(["--start-jitter-m".into(), v.to_string()]);
+        }
+        if let Some(v) = self.speed_jitter_mps {
+            args.extend(["--speed-jitter-mps".into(), v.to_string()]);
         }
         args
     }
@@ -161,6 +182,15 @@ pub fn effective_scenario(path: &Path, overrides: &Overrides) -> Result<Scenario
     }
     if let Some(share) = overrides.sharing {
         s.sensing.share = share == SharingFlag::On;
+    }
+    if let Some(safety) = overrides.safety {
+        s.safety.enabled = safety == SharingFlag::On;
+    }
+    if let Some(v) = overrides.start_jitter_m {
+        s.vehicles.formation.position_jitter_m = v;
+    }
+    if let Some(v) = overrides.speed_jitter_mps {
+        s.vehicles.formation.speed_jitter_mps = v;
     }
     config::check_scenario(&s, path)?;
     Ok(s)

@@ -208,6 +208,8 @@ fn sample_summary() -> serde_json::Value {
         cells_covered: 14,
         vehicle_collisions: 2,
         building_collisions: 3,
+        ground_collisions: 1,
+        min_altitude_m: Some(0.8),
         conflicts: 11,
         min_separation_m: Some(1.234),
         min_building_clearance_m: None,
@@ -232,6 +234,13 @@ fn sample_summary() -> serde_json::Value {
                 ..Default::default()
             },
         },
+        mpc_solves: world::recorder::SolveExits {
+            converged: 900,
+            iteration_cap: 80,
+            time_budget: 3,
+            stalled: 17,
+        },
+        safety_interventions: 42,
         deadline_misses: 9,
         loop_late_ms: world::recorder::LoopLateness { p99: 1.25, max: 7.5 },
         sim_s: 150.0,
@@ -257,15 +266,20 @@ fn summary_table_prints_every_key_of_a_run_summary() {
         "cells covered                14",
         "vehicle collisions           2",
         "building collisions          3",
+        "ground collisions            1",
         "conflicts (< σ_min)          11",
         "min separation               1.23 m",
         "min building clearance       —",
+        "min altitude                 0.80 m",
         "obstacle collisions          1",
         "min threat clearance         -0.25 m",
         "replans (obstacles, stuck)   4",
         "mission time                 61.50 s",
         "tracking error mean / max    0.42 / 3.81 m",
         "MPC solve p50 / p99 / max    0.71 / 2.52 / 4.93 ms",
+        "MPC converged / capped       900 / 80",
+        "MPC out of time / stalled    3 / 17",
+        "safety interventions         42",
         "messages sent / received     60000 / 51234",
         "messages dropped / rejected  8766 / 5",
         "deadline misses              9",
@@ -280,8 +294,8 @@ fn summary_table_prints_every_key_of_a_run_summary() {
             "missing '{row}' in\n{table}"
         );
     }
-    // Every key was known, so no row beyond the 27 figures and the speed-up.
-    assert_eq!(table.lines().count(), 1 + 28, "{table}");
+    // Every key was known, so no row beyond the 32 figures and the speed-up.
+    assert_eq!(table.lines().count(), 1 + 33, "{table}");
 }
 
 /// A flight that follows the plan: each vehicle keeps its formation slot around its team's

@@ -8,6 +8,8 @@ pub enum EventKind {
     VehicleCollision,
     /// A vehicle sphere met a building.
     BuildingCollision,
+    /// A vehicle sphere met the ground: its centre lower than its radius.
+    GroundCollision,
     /// Two vehicles came closer than σ_min.
     Conflict,
     /// A vehicle came within the arrival radius of its designated point.
@@ -36,6 +38,7 @@ impl EventKind {
         match self {
             EventKind::VehicleCollision => "vehicle_collision",
             EventKind::BuildingCollision => "building_collision",
+            EventKind::GroundCollision => "ground_collision",
             EventKind::Conflict => "conflict",
             EventKind::Arrival => "arrival",
             EventKind::Lost => "lost",

@@ -1,32 +1,75 @@
 //! Scenario generator for scaling studies: an urban grid of box buildings and streets whose
 //! area grows with the swarm, so the vehicle density stays that of Fort Benning.
 //!
-//! Layout, all from `agents` and `seed`:
-//! - the town is `blocks × blocks` blocks of 40 m: a street 20 m wide along each block's west
-//!   and south side, and a 20 m square building (6–12 m tall, one block in ten left empty as a
-//!   square) in the rest; `blocks = ⌈1.25 √N⌉`, about 2 500 m² of town per vehicle as Fort
-//!   Benning's 200 m square holds sixteen;
+//! Layout, all from `agents`, `seed` and the [`TownOptions`] (whose defaults give today's
+//! town, byte for byte):
+//! - the town is `blocks × blocks` blocks of 40 m: a street `street_m` wide (20 m by default,
+//!   8–20 m) along each block's west and south side, centred 10 m into the block, and a square
+//!   building (6–12 m tall, one block in ten left empty as a square) filling the rest of the
+//!   40 m pitch, centred 30 m into the block: a narrower street widens the buildings, which
+//!   then reach (20 − `street_m`) / 2 beyond the town's east and north edges;
+//!   `blocks = ⌈1.25 √N⌉`, about 2 500 m² of town per vehicle as Fort Benning's 200 m square
+//!   holds sixteen;
 //! - 20 m cells, two per block and axis: a cell whose column or row is even has its centre on a
-//!   street's centre line;
+//!   street's centre line, whatever the street's width;
 //! - the vehicles start west of the town, flying east in a formation of ⌈√N⌉ columns 10 m apart
 //!   (15 m beyond sixteen vehicles, so that the number of neighbours in radio range stays that
 //!   of Fort Benning's 4 × 4 block);
 //! - teams of about six consecutive ids, alternately below the roof line (designated street
-//!   cells) and above the roofs (any cell); each team owns one rectangle of a grid of regions
-//!   over the town, its members' cells are drawn from it, and its split point lies 25 m west of
-//!   the town on one of the region's east-west streets (teams of one region row take different
-//!   streets where the region has several).
+//!   cells, each at least 2 m from every building) and above the roofs (any cell, the band
+//!   5–9 m over the tallest roof, the map's ceiling at least 11 m over the band); each team
+//!   owns one rectangle of a grid of regions over the town, its members' cells are drawn from
+//!   it, and its split point lies 25 m west of the town on one of the region's east-west
+//!   streets (teams of one region row take different streets where the region has several).
+//!
+//! Options for towns that stress a replanner, each drawn from the seed by a stream of its own
+//! (so the default town keeps its draws, and one option never moves another's features):
+//! - `alleys`: about one building in three is cut in two by a 5 m alley through its middle,
+//!   north-south or east-west; the alley's centre is the block's odd cell, which teams below the
+//!   roofs may then be sent to, and each such team sends one member down an alley of its region;
+//! - `towers`: about one building in five (at least one) is a tower 30–60 m tall;
+//! - `irregular`: half the buildings' walls (drawn) move inwards by up to a fifth of the
+//!   regular side, so sizes and offsets vary; streets only ever widen, the other walls keep
+//!   them at `street_m`, and alleys stay on their cells;
+//! - `corner_entry`: the split points of teams below the roofs lie between two east-west
+//!   streets, in line with a row of buildings, so the team must turn into a street at the
+//!   town's edge instead of flying straight down one.
 
-use config::Scenario;
 use config::scenario::{
     AltitudeBand, BuildingSpec, CellGrid, ClockMode, ClockSpec, FormationSpec, MapSpec, MissionSpec,
     NeighbourPrediction, PenaltyGate, RadioSpec, ReplannerSpec, SolverKind, TeamSpec, VehicleSpec,
 };
+use config::{Map, Scenario};
+use nalgebra::Vector3;
 
 /// Side of one block: street plus building (m).
 const BLOCK_M: f64 = 40.0;
-/// Width of the street along a block's west and south sides (m).
-const STREET_M: f64 = 20.0;
+/// Default width of the street along a block's west and south sides (m).
+pub const DEFAULT_STREET_M: f64 = 20.0;
+/// Narrowest street a generated town may have (m).
+pub const MIN_STREET_M: f64 = 8.0;
+/// Widest street a generated town may have (m): the building then fills half the block.
+pub const MAX_STREET_M: f64 = 20.0;
+/// Where a street's centre line lies in its block (m): on the centre of the block's even cells.
+const STREET_CENTRE_M: f64 = 10.0;
+/// Width of an alley cut through a building (m), as Fort Benning's courtyard alley.
+pub const ALLEY_M: f64 = 5.0;
+/// Share of the buildings cut by an alley, about.
+const ALLEY_SHARE: f64 = 0.3;
+/// Share of the buildings that are towers, about.
+const TOWER_SHARE: f64 = 0.2;
+/// Lowest and highest tower (m).
+const TOWER_HEIGHT_M: (f64, f64) = (30.0, 60.0);
+/// Largest inward move of an irregular building's wall, as a share of its regular side.
+const IRREGULAR_INSET_SHARE: f64 = 0.2;
+/// Least distance from a below-roof team's designated point to every building (m).
+const CELL_CLEARANCE_M: f64 = 2.0;
+/// Bottom and top of the above-roofs band over the tallest roof (m).
+const ABOVE_ROOFS_BAND_M: (f64, f64) = (5.0, 9.0);
+/// Least headroom between the above-roofs band's top and the map's ceiling (m).
+const CEILING_HEADROOM_M: f64 = 11.0;
+/// The map's ceiling when the roofs are low (m).
+const LOW_TOWN_CEILING_M: f64 = 40.0;
 /// Side of a numbered cell (m); two cells per block and axis.
 const CELL_M: f64 = 20.0;
 /// Distance between neighbouring vehicles of a start formation of at most sixteen (m), as in
@@ -68,6 +111,84 @@ impl SplitMix64 {
     }
 }
 
+/// How hard a generated town is; [`TownOptions::default`] is the regular town of 20 m streets.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TownOptions {
+    /// Width of every street between buildings (m), [`MIN_STREET_M`] to [`MAX_STREET_M`].
+    pub street_m: f64,
+    /// Cut 5 m alleys through about one building in three.
+    pub alleys: bool,
+    /// Raise about one building in five to a tower 30–60 m tall.
+    pub towers: bool,
+    /// Give buildings seeded sizes and offsets within their blocks.
+    pub irregular: bool,
+    /// Put the split points of teams below the roofs off the street centre lines.
+    pub corner_entry: bool,
+}
+
+impl Default for TownOptions {
+    fn default() -> Self {
+        TownOptions {
+            street_m: DEFAULT_STREET_M,
+            alleys: false,
+            towers: false,
+            irregular: false,
+            corner_entry: false,
+        }
+    }
+}
+
+impl TownOptions {
+    /// Every option on, with streets `street_m` wide.
+    pub fn hard(street_m: f64) -> TownOptions {
+        TownOptions {
+            street_m,
+            alleys: true,
+            towers: true,
+            irregular: true,
+            corner_entry: true,
+        }
+    }
+
+    /// `Ok` when a town can be built with these options.
+    pub fn check(&self) -> Result<(), TownOptionsError> {
+        if !(MIN_STREET_M..=MAX_STREET_M).contains(&self.street_m) {
+            return Err(TownOptionsError::StreetWidth(self.street_m));
+        }
+        Ok(())
+    }
+
+    /// What the scenario's name adds for these options: nothing for the defaults.
+    fn name_suffix(&self) -> String {
+        let mut suffix = String::new();
+        if self.street_m != DEFAULT_STREET_M {
+            suffix += &format!("_street_{}m", self.street_m);
+        }
+        for (on, word) in [
+            (self.alleys, "alleys"),
+            (self.towers, "towers"),
+            (self.irregular, "irregular"),
+            (self.corner_entry, "corner_entry"),
+        ] {
+            if on {
+                suffix += "_";
+                suffix += word;
+            }
+        }
+        suffix
+    }
+}
+
+/// Why [`generate_scenario_with`] refused its options.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TownOptionsError {
+    /// The street width is outside [`MIN_STREET_M`]..=[`MAX_STREET_M`].
+    #[error(
+        "street width {0} m is outside {MIN_STREET_M}..={MAX_STREET_M} m (a 40 m block needs room for its building, a vehicle room to pass)"
+    )]
+    StreetWidth(f64),
+}
+
 /// Blocks along each side of the town for `agents` vehicles.
 fn blocks_per_side(agents: u32) -> u32 {
     ((1.25 * (agents as f64).sqrt()).ceil() as u32).max(2)
@@ -76,32 +197,28 @@ fn blocks_per_side(agents: u32) -> u32 {
 /// A scenario of `agents` vehicles (at least one) in a generated town; `seed` drives the town
 /// and the cell draw, and becomes the scenario's seed.
 pub fn generate_scenario(agents: u32, seed: u64) -> Scenario {
+    build_scenario(agents, seed, &TownOptions::default())
+}
+
+/// As [`generate_scenario`], in a town shaped by `options`.
+pub fn generate_scenario_with(
+    agents: u32,
+    seed: u64,
+    options: &TownOptions,
+) -> Result<Scenario, TownOptionsError> {
+    options.check()?;
+    Ok(build_scenario(agents, seed, options))
+}
+
+/// The scenario, for options that passed [`TownOptions::check`].
+fn build_scenario(agents: u32, seed: u64, options: &TownOptions) -> Scenario {
     let agents = agents.max(1);
     let mut rng = SplitMix64(seed ^ 0x005E_ED0F_7077);
     let blocks = blocks_per_side(agents);
     let town_m = blocks as f64 * BLOCK_M;
 
-    let mut buildings = Vec::new();
-    for by in 0..blocks {
-        for bx in 0..blocks {
-            let (height, empty) = (6.0 + (rng.unit() * 6.0).round(), rng.unit() < 0.1);
-            if empty {
-                continue;
-            }
-            let half = (BLOCK_M - STREET_M) / 2.0;
-            buildings.push(BuildingSpec {
-                name: format!("block_{bx}_{by}"),
-                height_m: height,
-                footprint_m: None,
-                center_m: Some([
-                    bx as f64 * BLOCK_M + STREET_M + half,
-                    by as f64 * BLOCK_M + STREET_M + half,
-                ]),
-                size_m: Some([BLOCK_M - STREET_M, BLOCK_M - STREET_M]),
-            });
-        }
-    }
-    let tallest = buildings.iter().map(|b| b.height_m).fold(0.0, f64::max);
+    let town = generate_town(blocks, seed, options, &mut rng);
+    let tallest = town.buildings.iter().map(|b| b.height_m).fold(0.0, f64::max);
 
     let cells = CellGrid {
         origin_m: [0.0, 0.0],
@@ -126,9 +243,9 @@ pub fn generate_scenario(agents: u32, seed: u64) -> Scenario {
         spacing_m,
         heading_deg: 0.0,
         speed_mps: CRUISE_MPS,
+        position_jitter_m: 0.0,
+        speed_jitter_mps: 0.0,
     };
-
-    let teams = generate_teams(agents, &cells, tallest, &mut rng);
 
     let map = MapSpec {
         min_m: [
@@ -139,12 +256,21 @@ pub fn generate_scenario(agents: u32, seed: u64) -> Scenario {
         max_m: [
             town_m + 20.0,
             (town_m / 2.0 + width_m / 2.0 + 20.0).max(town_m + 20.0),
-            40.0,
+            (tallest + ABOVE_ROOFS_BAND_M.1 + CEILING_HEADROOM_M).max(LOW_TOWN_CEILING_M),
         ],
-        buildings,
+        buildings: town.buildings,
     };
+    let layout = TeamLayout {
+        cells: &cells,
+        map: &Map::from_spec(&map),
+        tallest_m: tallest,
+        alley_cells: &town.alley_cells,
+        corner_entry: options.corner_entry,
+    };
+    let teams = generate_teams(agents, &layout, &mut rng);
+
     let mut scenario = Scenario {
-        name: format!("generated_{agents}_seed_{seed}"),
+        name: format!("generated_{agents}_seed_{seed}{}", options.name_suffix()),
         seed,
         map,
         cells,
@@ -156,6 +282,7 @@ pub fn generate_scenario(agents: u32, seed: u64) -> Scenario {
             max_climb_mps: 3.0,
             max_accel_mps2: 4.0,
             formation,
+            starts_m: None,
         },
         teams,
         radio: RadioSpec {
@@ -176,15 +303,186 @@ pub fn generate_scenario(agents: u32, seed: u64) -> Scenario {
             time_limit_s: 0.0,
         },
         sensing: Default::default(),
+        safety: Default::default(),
         obstacles: Vec::new(),
     };
     scenario.mission.time_limit_s = time_limit_s(&scenario);
     scenario
 }
 
+/// The buildings of a town, and the cells at the centres of its alleys.
+struct Town {
+    buildings: Vec<BuildingSpec>,
+    /// Sorted.
+    alley_cells: Vec<u32>,
+}
+
+/// What the seed draws for a block besides its height and emptiness. Drawn for every block
+/// whatever the options, from a stream of its own, so the default town keeps its draws and
+/// each option changes only its own feature.
+struct BlockFeatures {
+    tower_roll: f64,
+    tower_height_m: f64,
+    alley_roll: f64,
+    alley_north_south: bool,
+    /// Draws for the inward moves of the west, south, east and north walls.
+    insets: [f64; 4],
+}
+
+impl BlockFeatures {
+    fn draw(rng: &mut SplitMix64) -> BlockFeatures {
+        let (lowest, highest) = TOWER_HEIGHT_M;
+        BlockFeatures {
+            tower_roll: rng.unit(),
+            tower_height_m: lowest + (rng.unit() * (highest - lowest)).round(),
+            alley_roll: rng.unit(),
+            alley_north_south: rng.unit() < 0.5,
+            insets: [rng.unit(), rng.unit(), rng.unit(), rng.unit()],
+        }
+    }
+}
+
+/// A block that holds a building.
+struct Lot {
+    bx: u32,
+    by: u32,
+    height_m: f64,
+    features: BlockFeatures,
+}
+
+/// Which lots have a feature: those whose roll is under `share`, or the lowest roll's lot
+/// when none is, so that an option asked for always shows.
+fn lots_with(lots: &[Lot], roll: impl Fn(&BlockFeatures) -> f64, share: f64) -> Vec<bool> {
+    let mut with: Vec<bool> = lots.iter().map(|lot| roll(&lot.features) < share).collect();
+    if !with.contains(&true) {
+        let lowest =
+            (0..lots.len()).min_by(|&a, &b| roll(&lots[a].features).total_cmp(&roll(&lots[b].features)));
+        if let Some(k) = lowest {
+            with[k] = true;
+        }
+    }
+    with
+}
+
+/// The town's buildings: heights and empty squares from `rng` (as without options), the
+/// options' features from a stream of their own.
+fn generate_town(blocks: u32, seed: u64, options: &TownOptions, rng: &mut SplitMix64) -> Town {
+    let mut feature_rng = SplitMix64(seed ^ 0x0A11_E770_3E55);
+    let mut lots = Vec::new();
+    for by in 0..blocks {
+        for bx in 0..blocks {
+            let (height_m, empty) = (6.0 + (rng.unit() * 6.0).round(), rng.unit() < 0.1);
+            let features = BlockFeatures::draw(&mut feature_rng);
+            if !empty {
+                lots.push(Lot {
+                    bx,
+                    by,
+                    height_m,
+                    features,
+                });
+            }
+        }
+    }
+    let none = vec![false; lots.len()];
+    let towers = if options.towers {
+        lots_with(&lots, |f| f.tower_roll, TOWER_SHARE)
+    } else {
+        none.clone()
+    };
+    let alleys = if options.alleys {
+        lots_with(&lots, |f| f.alley_roll, ALLEY_SHARE)
+    } else {
+        none
+    };
+
+    let columns = 2 * blocks;
+    let mut town = Town {
+        buildings: Vec::with_capacity(lots.len()),
+        alley_cells: Vec::new(),
+    };
+    for (k, lot) in lots.iter().enumerate() {
+        let height_m = if towers[k] {
+            lot.features.tower_height_m
+        } else {
+            lot.height_m
+        };
+        let [west, south, east, north] = footprint(lot, options);
+        let name = format!("block_{}_{}", lot.bx, lot.by);
+        let building = |suffix: &str, [w, s, e, n]: [f64; 4]| BuildingSpec {
+            name: format!("{name}{suffix}"),
+            height_m,
+            footprint_m: None,
+            center_m: Some([(w + e) / 2.0, (s + n) / 2.0]),
+            size_m: Some([e - w, n - s]),
+        };
+        if !alleys[k] {
+            town.buildings.push(building("", [west, south, east, north]));
+            continue;
+        }
+        // The alley runs along the block's odd cells' centre line, irregular walls or not.
+        let (x, y) = (lot.bx as f64 * BLOCK_M, lot.by as f64 * BLOCK_M);
+        let (mid_x, mid_y) = (x + STREET_CENTRE_M + CELL_M, y + STREET_CENTRE_M + CELL_M);
+        let half = ALLEY_M / 2.0;
+        if lot.features.alley_north_south {
+            town.buildings
+                .push(building("_west", [west, south, mid_x - half, north]));
+            town.buildings
+                .push(building("_east", [mid_x + half, south, east, north]));
+        } else {
+            town.buildings
+                .push(building("_south", [west, south, east, mid_y - half]));
+            town.buildings
+                .push(building("_north", [west, mid_y + half, east, north]));
+        }
+        town.alley_cells
+            .push((2 * lot.by + 1) * columns + 2 * lot.bx + 1 + 1);
+    }
+    town.alley_cells.sort_unstable();
+    town
+}
+
+/// West, south, east and north walls of a lot's building (m): the block less its streets,
+/// moved inwards when irregular (to half metres; streets only widen).
+fn footprint(lot: &Lot, options: &TownOptions) -> [f64; 4] {
+    let (x, y) = (lot.bx as f64 * BLOCK_M, lot.by as f64 * BLOCK_M);
+    let half_street = options.street_m / 2.0;
+    let regular = [
+        x + STREET_CENTRE_M + half_street,
+        y + STREET_CENTRE_M + half_street,
+        x + BLOCK_M + STREET_CENTRE_M - half_street,
+        y + BLOCK_M + STREET_CENTRE_M - half_street,
+    ];
+    if !options.irregular {
+        return regular;
+    }
+    // Half the walls stay on the street's edge, so narrow streets stay narrow in places.
+    let largest = IRREGULAR_INSET_SHARE * (BLOCK_M - options.street_m);
+    let inset = |k: usize| {
+        let share = (2.0 * lot.features.insets[k] - 1.0).max(0.0);
+        (share * largest * 2.0).round() / 2.0
+    };
+    [
+        regular[0] + inset(0),
+        regular[1] + inset(1),
+        regular[2] - inset(2),
+        regular[3] - inset(3),
+    ]
+}
+
+/// What the teams are drawn from: the cells, the town, and where split points go.
+struct TeamLayout<'a> {
+    cells: &'a CellGrid,
+    map: &'a Map,
+    tallest_m: f64,
+    /// Sorted.
+    alley_cells: &'a [u32],
+    corner_entry: bool,
+}
+
 /// Teams of about six consecutive ids, alternating below / above the roofs, each with its
 /// cells drawn from its own region of the town.
-fn generate_teams(agents: u32, cells: &CellGrid, tallest_m: f64, rng: &mut SplitMix64) -> Vec<TeamSpec> {
+fn generate_teams(agents: u32, layout: &TeamLayout, rng: &mut SplitMix64) -> Vec<TeamSpec> {
+    let cells = layout.cells;
     let count = agents.div_ceil(TEAM_SIZE);
     let region_columns = (count as f64).sqrt().ceil() as u32;
     let region_rows = count.div_ceil(region_columns);
@@ -192,6 +490,17 @@ fn generate_teams(agents: u32, cells: &CellGrid, tallest_m: f64, rng: &mut Split
         let k = cell - 1;
         (k % cells.columns).is_multiple_of(2) || (k / cells.columns).is_multiple_of(2)
     };
+    let is_alley = |cell: u32| layout.alley_cells.binary_search(&cell).is_ok();
+    // The map's word on a below-roof cell: its designated point keeps 2 m from every wall.
+    let clear_below_roofs = |cell: u32, altitude_m: f64| {
+        cells.center_m(cell).is_some_and(|[x, y]| {
+            layout
+                .map
+                .clearance(Vector3::new(x, y, altitude_m), CELL_CLEARANCE_M)
+                .is_none_or(|c| c.distance_m >= CELL_CLEARANCE_M)
+        })
+    };
+    let town_north_m = cells.extent_m().1[1];
     let mut taken = vec![false; cells.count() as usize + 1];
     let mut teams = Vec::with_capacity(count as usize);
     let mut next_id = 0;
@@ -207,9 +516,16 @@ fn generate_teams(agents: u32, cells: &CellGrid, tallest_m: f64, rng: &mut Split
         let (altitude_min_m, altitude_max_m) = match band {
             AltitudeBand::BelowRoofLine if t % 4 == 0 => (3.0, 5.0),
             AltitudeBand::BelowRoofLine => (4.0, 6.0),
-            AltitudeBand::AboveRoofs => (tallest_m + 5.0, tallest_m + 9.0),
+            AltitudeBand::AboveRoofs => (
+                layout.tallest_m + ABOVE_ROOFS_BAND_M.0,
+                layout.tallest_m + ABOVE_ROOFS_BAND_M.1,
+            ),
         };
-        let eligible = |cell: u32| band == AltitudeBand::AboveRoofs || is_street(cell);
+        let altitude = (altitude_min_m + altitude_max_m) / 2.0;
+        let eligible = |cell: u32| {
+            band == AltitudeBand::AboveRoofs
+                || ((is_street(cell) || is_alley(cell)) && clear_below_roofs(cell, altitude))
+        };
         let (rx, ry) = (t % region_columns, t / region_columns);
         let span = |index: u32, parts: u32, of: u32| (index * of / parts, (index + 1) * of / parts);
         let (c0, c1) = span(rx, region_columns, cells.columns);
@@ -226,6 +542,13 @@ fn generate_teams(agents: u32, cells: &CellGrid, tallest_m: f64, rng: &mut Split
             region.extend(extra);
         }
         let mut chosen = Vec::with_capacity(members.len());
+        // Below the roofs, one member flies down an alley of the region where it has one.
+        let alleys: Vec<usize> = (0..region.len()).filter(|&k| is_alley(region[k])).collect();
+        if band == AltitudeBand::BelowRoofLine && !alleys.is_empty() {
+            let cell = region.swap_remove(alleys[rng.below(alleys.len())]);
+            taken[cell as usize] = true;
+            chosen.push(cell);
+        }
         while chosen.len() < members.len() && !region.is_empty() {
             let cell = region.swap_remove(rng.below(region.len()));
             taken[cell as usize] = true;
@@ -238,7 +561,19 @@ fn generate_teams(agents: u32, cells: &CellGrid, tallest_m: f64, rng: &mut Split
             .div_ceil(BLOCK_M as u32)
             .max(first_street + 1);
         let street = first_street + rx % (end_street - first_street);
-        let altitude = (altitude_min_m + altitude_max_m) / 2.0;
+        let street_y = street as f64 * BLOCK_M + STREET_CENTRE_M;
+        // Entering at a corner: in line with the row of buildings north of the street (south
+        // of it at the town's north edge), so the team turns into a street at the edge.
+        let split_y = match band {
+            AltitudeBand::BelowRoofLine if layout.corner_entry => {
+                if street_y + BLOCK_M / 2.0 < town_north_m {
+                    street_y + BLOCK_M / 2.0
+                } else {
+                    street_y - BLOCK_M / 2.0
+                }
+            }
+            _ => street_y,
+        };
         teams.push(TeamSpec {
             name: team_name(t),
             band,
@@ -246,7 +581,7 @@ fn generate_teams(agents: u32, cells: &CellGrid, tallest_m: f64, rng: &mut Split
             altitude_max_m,
             members,
             cells: chosen,
-            split_m: [SPLIT_X_M, street as f64 * BLOCK_M + STREET_M / 2.0, altitude],
+            split_m: [SPLIT_X_M, split_y, altitude],
         });
     }
     teams
@@ -306,6 +641,9 @@ fn fort_benning_replanner() -> ReplannerSpec {
         gate: PenaltyGate::SigmaMin,
         prediction: NeighbourPrediction::ConstantVelocity,
         solver: SolverKind::ProjectedGradient,
+        input_set: config::scenario::InputSetKind::Tilt,
+        pass_right_bias_m: config::scenario::DEFAULT_PASS_RIGHT_BIAS_M,
+        tracking_linear_beyond_m: config::scenario::DEFAULT_TRACKING_LINEAR_BEYOND_M,
         max_iterations: 50,
         time_budget_ms: 5.0,
     }

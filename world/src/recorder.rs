@@ -78,6 +78,30 @@ pub struct LoopLateness {
     pub max: f64,
 }
 
+/// Replanner solves of all vehicles by how they stopped ([`config::wire::SOLVE_EXITS`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct SolveExits {
+    /// The optimality measure fell below the tolerance.
+    pub converged: u64,
+    /// The iteration cap was reached first.
+    pub iteration_cap: u64,
+    /// The wall-time budget ran out first (wall clock only).
+    pub time_budget: u64,
+    /// No step lowered the cost any more.
+    pub stalled: u64,
+}
+
+impl SolveExits {
+    /// Adds one agent's per-exit counts.
+    pub fn add(&mut self, per_exit: &[u32; config::wire::SOLVE_EXIT_KINDS]) {
+        let [a, b, c, d] = per_exit.map(u64::from);
+        self.converged += a;
+        self.iteration_cap += b;
+        self.time_budget += c;
+        self.stalled += d;
+    }
+}
+
 /// Received states refused by the agents' checks, in total and per reason
 /// ([`config::wire::REJECTION_REASONS`]).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
@@ -141,6 +165,10 @@ pub struct RunSummary {
     pub vehicle_collisions: u32,
     /// Vehicle–building collision encounters.
     pub building_collisions: u32,
+    /// Vehicle–ground collision encounters (centre lower than the radius).
+    pub ground_collisions: u32,
+    /// Lowest altitude of a vehicle centre (m).
+    pub min_altitude_m: Option<f64>,
     /// Encounters closer than σ_min.
     pub conflicts: u32,
     /// Smallest centre distance between two vehicles (m).
@@ -161,6 +189,10 @@ pub struct RunSummary {
     pub tracking_error_max_m: f64,
     /// Replanner solve times.
     pub mpc_solve_ms: SolveTimes,
+    /// Replanner solves by how they stopped.
+    pub mpc_solves: SolveExits,
+    /// Control steps at which a safety filter changed the commanded acceleration, all vehicles.
+    pub safety_interventions: u64,
     /// Radio messages.
     pub messages: MessageCounts,
     /// Wall-clock steps that missed their deadline.
@@ -195,6 +227,8 @@ impl RunSummary {
             cells_covered,
             vehicle_collisions: referee.vehicle_collisions,
             building_collisions: referee.building_collisions,
+            ground_collisions: referee.ground_collisions,
+            min_altitude_m: finite(referee.min_altitude_m),
             conflicts: referee.conflicts,
             min_separation_m: finite(referee.min_separation_m),
             min_building_clearance_m: finite(referee.min_building_clearance_m),
@@ -205,6 +239,8 @@ impl RunSummary {
             tracking_error_mean_m: referee.tracking_error_mean_m,
             tracking_error_max_m: referee.tracking_error_max_m,
             mpc_solve_ms: SolveTimes::default(),
+            mpc_solves: SolveExits::default(),
+            safety_interventions: 0,
             messages: MessageCounts::default(),
             deadline_misses: 0,
             loop_late_ms: LoopLateness::default(),

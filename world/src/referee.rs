@@ -46,6 +46,10 @@ pub struct RefereeSummary {
     pub vehicle_collisions: u32,
     /// Vehicle–building collision encounters.
     pub building_collisions: u32,
+    /// Vehicle–ground collision encounters (centre lower than the radius).
+    pub ground_collisions: u32,
+    /// Lowest altitude of a vehicle centre (m); infinite without samples.
+    pub min_altitude_m: f64,
     /// Vehicles that met an unmapped obstacle or entered a threat's keep-out.
     pub obstacle_collisions: u32,
     /// Smallest distance from a vehicle's surface to an unmapped obstacle or threat (m),
@@ -86,6 +90,9 @@ pub struct Referee {
     pair_conflict: Vec<bool>,
     pair_min_m: Vec<f64>,
     building_contact: Vec<bool>,
+    ground_contact: Vec<bool>,
+    min_altitude_m: f64,
+    ground_collisions: u32,
     /// Smallest clearance of each vehicle's centre to a building (m), negative inside.
     vehicle_building_min_m: Vec<f64>,
     arrival_s: Vec<Option<f64>>,
@@ -138,6 +145,9 @@ impl Referee {
             pair_conflict: vec![false; n * n],
             pair_min_m: vec![f64::INFINITY; n * n],
             building_contact: vec![false; n],
+            ground_contact: vec![false; n],
+            min_altitude_m: f64::INFINITY,
+            ground_collisions: 0,
             vehicle_building_min_m: vec![f64::INFINITY; n],
             arrival_s: vec![None; n],
             track_sum_m: vec![0.0; n],
@@ -303,6 +313,23 @@ impl Referee {
         } else {
             self.building_contact[i] = false;
         }
+        // The ground is the map's floor: a sphere whose centre is lower than its radius has
+        // struck it, whatever the state penalty of the replanner says.
+        self.min_altitude_m = self.min_altitude_m.min(p.z);
+        if !self.ground_contact[i] && p.z < self.radius_m {
+            self.ground_contact[i] = true;
+            self.ground_collisions += 1;
+            self.push(
+                time_s,
+                EventKind::GroundCollision,
+                i as u32,
+                None,
+                Some(p.z),
+                "ground",
+            );
+        } else if self.ground_contact[i] && p.z >= self.radius_m + self.settings.hysteresis_m {
+            self.ground_contact[i] = false;
+        }
         if let (None, Some(target)) = (self.arrival_s[i], self.targets[i]) {
             let d = (p - target).norm();
             if d <= self.arrival_radius_m {
@@ -433,6 +460,8 @@ impl Referee {
             lost: self.lost.iter().filter(|&&l| l).count() as u32,
             vehicle_collisions: self.vehicle_collisions,
             building_collisions: self.building_collisions,
+            ground_collisions: self.ground_collisions,
+            min_altitude_m: self.min_altitude_m,
             obstacle_collisions: self.obstacle_collisions,
             min_threat_clearance_m: self.min_threat_clearance_m,
             conflicts: self.conflicts,

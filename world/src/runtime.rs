@@ -815,6 +815,10 @@ impl World<'_> {
         summary.interrupted = interrupted;
         summary.replans = self.obstacles.replans;
         summary.loop_late_ms = loop_lateness(&self.agents);
+        for r in self.agents.iter().filter_map(|a| a.last_report) {
+            summary.mpc_solves.add(&r.solve_exits);
+            summary.safety_interventions += u64::from(r.safety_interventions);
+        }
         progress(&Progress {
             time_s: sim_s,
             time_limit_s: s.mission.time_limit_s,
@@ -834,6 +838,7 @@ impl World<'_> {
             && referee_summary.all_arrived
             && referee_summary.vehicle_collisions == 0
             && referee_summary.building_collisions == 0
+            && referee_summary.ground_collisions == 0
             && referee_summary.obstacle_collisions == 0;
         Ok(WorldOutcome { summary, success })
     }
@@ -991,7 +996,7 @@ fn write_agent_table(
     mission: &Mission,
 ) -> Result<(), WorldError> {
     let mut text = String::from(
-        "id,team,cell,arrival_s,lost,messages_sent,messages_received,messages_filtered,messages_dropped,messages_rejected,deadline_misses,loop_late_p99_ms,loop_late_max_ms,min_separation_m,min_building_clearance_m\n",
+        "id,team,cell,arrival_s,lost,messages_sent,messages_received,messages_filtered,messages_dropped,messages_rejected,deadline_misses,loop_late_p99_ms,loop_late_max_ms,min_separation_m,min_building_clearance_m,mpc_converged,mpc_iteration_cap,mpc_time_budget,mpc_stalled,safety_interventions\n",
     );
     for (i, a) in agents.iter().enumerate() {
         let id = i as u32;
@@ -1019,9 +1024,12 @@ fn write_agent_table(
             messages_rejected: [0; config::wire::REJECTION_KINDS],
             loop_late_p99_us: 0,
             loop_late_max_us: 0,
+            solve_exits: [0; config::wire::SOLVE_EXIT_KINDS],
+            safety_interventions: 0,
+            reserved: 0,
         });
         text.push_str(&format!(
-            "{id},{team},{cell},{arrival},{},{},{},{},{},{},{},{:.2},{:.2},{},{}\n",
+            "{id},{team},{cell},{arrival},{},{},{},{},{},{},{},{:.2},{:.2},{},{},{},{},{},{},{}\n",
             a.lost,
             r.messages_sent,
             r.messages_received,
@@ -1032,7 +1040,12 @@ fn write_agent_table(
             f64::from(r.loop_late_p99_us) / 1e3,
             f64::from(r.loop_late_max_us) / 1e3,
             separation,
-            clearance
+            clearance,
+            r.solve_exits[0],
+            r.solve_exits[1],
+            r.solve_exits[2],
+            r.solve_exits[3],
+            r.safety_interventions
         ));
     }
     let path = dir.join("agents.csv");

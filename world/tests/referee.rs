@@ -107,6 +107,31 @@ fn flying_into_the_town_hall_is_one_building_collision_with_negative_clearance()
 }
 
 #[test]
+fn sinking_below_the_radius_is_one_ground_collision_until_it_climbs_clear() {
+    let (s, map) = fort_benning();
+    let mut referee = Referee::new(&s, &map, RefereeSettings::default());
+    // West of the village: descend from 3 m to 0.6 m, climb back to 3 m, descend again to 0.9 m.
+    let heights = [3.0, 2.0, 1.2, 0.95, 0.6, 0.8, 1.5, 3.0, 2.0, 0.9, 2.0];
+    for (k, z) in heights.iter().enumerate() {
+        let t = k as f64 * 0.5;
+        let p = [-150.0, 100.0, *z];
+        referee.observe_tick(&[sample(1, t, p, p)]);
+    }
+    let summary = referee.summary();
+    assert_eq!(summary.ground_collisions, 2);
+    assert!((summary.min_altitude_m - 0.6).abs() < 1e-12);
+    let grounds: Vec<_> = referee
+        .events()
+        .iter()
+        .filter(|e| e.kind == EventKind::GroundCollision)
+        .collect();
+    assert_eq!(grounds.len(), 2);
+    assert_eq!(grounds[0].time_s, 1.5);
+    assert_eq!(grounds[0].value_m, Some(0.95));
+    assert_eq!(summary.building_collisions, 0);
+}
+
+#[test]
 fn per_vehicle_separation_is_the_smallest_to_any_other_vehicle() {
     let (s, map) = fort_benning();
     let mut referee = Referee::new(&s, &map, RefereeSettings::default());

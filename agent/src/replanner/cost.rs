@@ -43,6 +43,15 @@ pub struct CostWeights {
     pub max_climb_mps: f64,
     /// Vehicle radius: the lowest allowed altitude (m).
     pub radius_m: f64,
+    /// Position error beyond which the tracking pull grows linearly (m); infinite: quadratic.
+    ///
+    /// Eq. 5's ½(pʳ−p)ᵀQ(pʳ−p) pulls a vehicle that has fallen behind (held back by its
+    /// neighbours) in a straight line towards a reference point already around the next
+    /// corner, harder the further behind it is; the building penalty of Eq. 7 is bounded, so
+    /// that pull eventually wins and cuts the corner through a building. A pseudo-Huber
+    /// position term equals the paper's quadratic for small errors and grows only linearly
+    /// beyond this distance (3 m in every shipped scenario).
+    pub tracking_linear_beyond_m: f64,
 }
 
 /// When the collision penalty is active, in the G-metric d² = (x−η)ᵀG(x−η).
@@ -96,21 +105,14 @@ impl CostWeights {
             max_speed_mps: vehicles.max_speed_mps,
             max_climb_mps: vehicles.max_climb_mps,
             radius_m: vehicles.radius_m,
+            tracking_linear_beyond_m: replanner.tracking_linear_beyond_m,
         }
     }
 }
 
-/// Position error beyond which the tracking pull stops growing (m).
-///
-/// Eq. 5's ½(pʳ−p)ᵀQ(pʳ−p) pulls a vehicle that has fallen behind (held back by its
-/// neighbours) in a straight line towards a reference point already around the next corner,
-/// harder the further behind it is; the building penalty of Eq. 7 is bounded, so that pull
-/// eventually wins and cuts the corner through a building. A pseudo-Huber position term equals
-/// the paper's quadratic for small errors and grows only linearly beyond this distance.
-pub const TRACKING_LINEAR_BEYOND_M: f64 = 3.0;
-
 /// ½(vʳ−v)ᵀQ_v(vʳ−v) plus the position term δ²(√(1 + a²/δ²) − 1) with a² = (pʳ−p)ᵀQ_p(pʳ−p),
-/// which is ½a² for a ≪ δ (Eq. 5) and linear beyond; δ = [`TRACKING_LINEAR_BEYOND_M`] √q_x.
+/// which is ½a² for a ≪ δ (Eq. 5) and linear beyond; δ = `tracking_linear_beyond_m` √q_x
+/// (an infinite δ is the paper's ½a²).
 pub fn tracking(
     p: &Vector3<f64>,
     v: &Vector3<f64>,
@@ -122,11 +124,16 @@ pub fn tracking(
     let ev = v - vr;
     let a2 = ep.component_mul(&w.q_position).dot(&ep);
     let d2 = tracking_delta2(w);
-    d2 * ((1.0 + a2 / d2).sqrt() - 1.0) + 0.5 * ev.component_mul(&w.q_velocity).dot(&ev)
+    let position = if d2.is_finite() {
+        d2 * ((1.0 + a2 / d2).sqrt() - 1.0)
+    } else {
+        0.5 * a2
+    };
+    position + 0.5 * ev.component_mul(&w.q_velocity).dot(&ev)
 }
 
 fn tracking_delta2(w: &CostWeights) -> f64 {
-    TRACKING_LINEAR_BEYOND_M * TRACKING_LINEAR_BEYOND_M * w.q_position.x
+    w.tracking_linear_beyond_m * w.tracking_linear_beyond_m * w.q_position.x
 }
 
 /// ∂tracking/∂p and ∂tracking/∂v.

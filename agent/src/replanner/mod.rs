@@ -5,15 +5,18 @@
 //! the warm start, roll it out, and fix the nearest building surface points of each *warm-start*
 //! predicted position for the whole solve (one map query per step per solve rather than per
 //! iteration; the points move with the plan from one solve to the next); then minimise V over the
-//! input box with the configured solver, bounded by an iteration cap and a wall-time budget.
+//! input set the controller can follow ([`InputSet`]) with the configured solver, bounded by an
+//! iteration cap and a wall-time budget.
 
 pub mod cost;
+pub mod input_set;
 pub mod model;
 mod panoc;
 pub mod problem;
 pub mod solver;
 
 pub use cost::{CostWeights, Gate};
+pub use input_set::InputSet;
 pub use model::{MAX_DECISION, MAX_HORIZON, TranslationalState};
 pub use panoc::Panoc;
 pub use problem::{HorizonProblem, MAX_PROBLEM_NEIGHBOURS, MAX_WALLS_PER_STEP, NeighbourPrediction, Rollout};
@@ -21,13 +24,14 @@ pub use solver::{ProjectedGradient, SolveExit, SolveLimits, SolveReport, Solver}
 
 use std::time::Duration;
 
-use config::scenario::SolverKind;
+use config::scenario::{InputSetKind, SolverKind};
 use config::{Map, ReferencePath, Scenario};
 use nalgebra::Vector3;
 
-use crate::controller::TrackingSetpoint;
+use crate::controller::{ControllerGains, TrackingSetpoint};
 use crate::error::AgentError;
 use crate::neighbours::NeighbourTable;
+use crate::plant::helicopter_gravity_mps2;
 
 /// Tolerance on the projected-gradient norm that ends a solve early.
 const SOLVE_TOLERANCE: f64 = 1e-4;
@@ -103,9 +107,6 @@ pub struct Replanner {
     pub pass_right_bias_m: f64,
 }
 
-/// Default of [`Replanner::pass_right_bias_m`] (m).
-pub const DEFAULT_PASS_RIGHT_BIAS_M: f64 = 1.0;
-
 impl Replanner {
     /// The replanner a scenario describes.
     pub fn new(scenario: &Scenario) -> Result<Replanner, AgentError> {
@@ -124,10 +125,10 @@ impl Replanner {
         }
         let n = spec.horizon as usize;
         let weights = CostWeights::from_spec(spec, &scenario.vehicles);
-        let max_accel = scenario.vehicles.max_accel_mps2;
+        let input_set = input_set_for(scenario);
         let solver = match spec.solver {
             SolverKind::ProjectedGradient => SolverChoice::ProjectedGradient(Box::default()),
-            SolverKind::Panoc => SolverChoice::Panoc(Box::new(Panoc::new(n, max_accel, SOLVE_TOLERANCE))),
+            SolverKind::Panoc => SolverChoice::Panoc(Box::new(Panoc::new(n, SOLVE_TOLERANCE))),
         };
         Ok(Replanner {
             solver,
@@ -144,12 +145,12 @@ impl Replanner {
             limits: SolveLimits {
                 max_iterations: spec.max_iterations,
                 time_budget: Duration::from_secs_f64(spec.time_budget_ms.max(0.0) / 1000.0),
-                max_accel_mps2: max_accel,
+                input_set,
                 tolerance: SOLVE_TOLERANCE,
             },
             period_s: spec.period_ms as f64 / 1000.0,
             sensing_range_m: scenario.radio.sensing_range_m,
-            pass_right_bias_m: DEFAULT_PASS_RIGHT_BIAS_M,
+            pass_right_bias_m: spec.pass_right_bias_m,
             obstacles: Default::default(),
         })
     }
@@ -274,6 +275,19 @@ impl Replanner {
     /// The setpoint the controller tracks at `time_s`: the plan, or hold the given state.
     pub fn setpoint_at(&self, time_s: f64) -> Option<TrackingSetpoint> {
         self.plan().map(|p| p.setpoint_at(time_s))
+    }
+}
+
+/// The input set of a scenario's vehicles under this crate's tracking controller.
+pub fn input_set_for(scenario: &Scenario) -> InputSet {
+    let max = scenario.vehicles.max_accel_mps2;
+    match scenario.replanner.input_set {
+        InputSetKind::Tilt => InputSet::for_vehicle(
+            max,
+            ControllerGains::default().max_tilt_rad,
+            helicopter_gravity_mps2(),
+        ),
+        InputSetKind::Box => InputSet::paper_box(max),
     }
 }
 

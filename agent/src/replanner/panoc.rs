@@ -1,5 +1,6 @@
 //! PANOC from `optimization_engine` 0.12, fed the same cost and costate gradient as the
-//! projected gradient. The PANOC cache and the box bounds are built once per replanner.
+//! projected gradient, on the same input set ([`InputSet`] implements OpEn's `Constraint`).
+//! The PANOC cache is built once per replanner.
 //!
 //! One caveat measured, not hidden: optimization_engine 0.12's `PANOCEngine::init` builds a
 //! `LipschitzEstimator` that allocates one workspace `Vec` of 3N floats per solve. Our code
@@ -8,11 +9,11 @@
 use std::cell::RefCell;
 use std::time::Instant;
 
-use optimization_engine::constraints::Rectangle;
 use optimization_engine::core::ExitStatus;
 use optimization_engine::panoc::{PANOCCache, PANOCOptimizer};
 use optimization_engine::{Problem, SolverError};
 
+use super::input_set::InputSet;
 use super::problem::{HorizonProblem, Rollout};
 use super::solver::{SolveExit, SolveLimits, SolveReport, Solver};
 use crate::error::AgentError;
@@ -20,13 +21,10 @@ use crate::error::AgentError;
 /// L-BFGS memory of the PANOC cache.
 const LBFGS_MEMORY: usize = 10;
 
-/// PANOC over the input box.
+/// PANOC over the input set.
 pub struct Panoc {
     cache: PANOCCache,
     decision_len: usize,
-    lower: Vec<f64>,
-    upper: Vec<f64>,
-    bound_mps2: f64,
     rollout: RefCell<Rollout>,
 }
 
@@ -39,15 +37,12 @@ impl std::fmt::Debug for Panoc {
 }
 
 impl Panoc {
-    /// A PANOC solver for horizon N (decision length 3N), box |u_i| ≤ `max_accel_mps2`.
-    pub fn new(horizon: usize, max_accel_mps2: f64, tolerance: f64) -> Panoc {
+    /// A PANOC solver for horizon N (decision length 3N).
+    pub fn new(horizon: usize, tolerance: f64) -> Panoc {
         let n = 3 * horizon;
         Panoc {
             cache: PANOCCache::new(n, tolerance, LBFGS_MEMORY),
             decision_len: n,
-            lower: vec![-max_accel_mps2; n],
-            upper: vec![max_accel_mps2; n],
-            bound_mps2: max_accel_mps2,
             rollout: RefCell::new(Rollout::default()),
         }
     }
@@ -67,14 +62,9 @@ impl Solver for Panoc {
                 reason: format!("PANOC built for {} decisions, problem has {n}", self.decision_len),
             });
         }
-        if limits.max_accel_mps2 != self.bound_mps2 {
-            self.lower.fill(-limits.max_accel_mps2);
-            self.upper.fill(limits.max_accel_mps2);
-            self.bound_mps2 = limits.max_accel_mps2;
-        }
         let u = &mut u[..n];
-        u.iter_mut()
-            .for_each(|x| *x = x.clamp(-self.bound_mps2, self.bound_mps2));
+        let set: &InputSet = &limits.input_set;
+        set.project_inputs(u);
         let rollout = &self.rollout;
         let cost = |x: &[f64], c: &mut f64| -> Result<(), SolverError> {
             *c = problem.cost(x);
@@ -84,8 +74,7 @@ impl Solver for Panoc {
             problem.gradient_only(x, g, &mut rollout.borrow_mut());
             Ok(())
         };
-        let bounds = Rectangle::new(Some(&self.lower[..]), Some(&self.upper[..]));
-        let definition = Problem::new(&bounds, gradient, cost);
+        let definition = Problem::new(set, gradient, cost);
         let mut optimizer = PANOCOptimizer::new(definition, &mut self.cache)
             .with_tolerance(limits.tolerance)
             .with_max_iter(limits.max_iterations.max(1) as usize)

@@ -1,9 +1,10 @@
 //! The solver trait, its limits and report, and the paper's projected gradient descent on the
-//! input box (Eq. 6) with Armijo backtracking on the projected step, which cannot diverge: every
-//! accepted iterate lowers V.
+//! input set (Eq. 6, [`InputSet`]) with Armijo backtracking on the projected step, which cannot
+//! diverge: every accepted iterate lowers V.
 
 use std::time::{Duration, Instant};
 
+use super::input_set::InputSet;
 use super::model::MAX_DECISION;
 use super::problem::{HorizonProblem, Rollout};
 use crate::error::AgentError;
@@ -15,8 +16,8 @@ pub struct SolveLimits {
     pub max_iterations: u32,
     /// Wall-time budget.
     pub time_budget: Duration,
-    /// Input box |u_i| ≤ this (m/s²), Eq. 6.
-    pub max_accel_mps2: f64,
+    /// The input set U of Eq. 6: what the controller can follow.
+    pub input_set: InputSet,
     /// Stop when the projected-gradient step norm falls below this.
     pub tolerance: f64,
 }
@@ -34,6 +35,18 @@ pub enum SolveExit {
     Stalled,
 }
 
+impl SolveExit {
+    /// Position in [`config::wire::SOLVE_EXITS`].
+    pub fn index(self) -> usize {
+        match self {
+            SolveExit::Converged => 0,
+            SolveExit::IterationCap => 1,
+            SolveExit::TimeBudget => 2,
+            SolveExit::Stalled => 3,
+        }
+    }
+}
+
 /// What one solve did.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SolveReport {
@@ -47,9 +60,9 @@ pub struct SolveReport {
     pub exit: SolveExit,
 }
 
-/// An optimiser of a [`HorizonProblem`] over the input box.
+/// An optimiser of a [`HorizonProblem`] over the input set.
 pub trait Solver {
-    /// Improves `u` (length 3N, warm start in, solution out, inside the box) within `limits`.
+    /// Improves `u` (length 3N, warm start in, solution out, inside the set) within `limits`.
     fn solve(
         &mut self,
         problem: &HorizonProblem,
@@ -91,8 +104,8 @@ impl Solver for ProjectedGradient {
         let start = Instant::now();
         let n = problem.decision_len();
         let u = &mut u[..n];
-        let box_max = limits.max_accel_mps2;
-        u.iter_mut().for_each(|x| *x = x.clamp(-box_max, box_max));
+        let set = &limits.input_set;
+        set.project_inputs(u);
         let mut cost = problem.gradient(u, &mut self.gradient[..n], &mut self.rollout);
         check_finite(cost)?;
         // Let the step grow back from the last solve, but start from something sane.
@@ -114,9 +127,11 @@ impl Solver for ProjectedGradient {
                     .zip(u.iter())
                     .zip(&self.gradient[..n])
                 {
-                    let c = (ui - step * gi).clamp(-box_max, box_max);
+                    *cand = ui - step * gi;
+                }
+                set.project_inputs(&mut self.candidate[..n]);
+                for ((&c, &ui), &gi) in self.candidate[..n].iter().zip(u.iter()).zip(&self.gradient[..n]) {
                     let d = c - ui;
-                    *cand = c;
                     decrease += gi * d;
                     step_norm2 += d * d;
                 }

@@ -164,3 +164,22 @@ pub fn run(
         },
     }
 }
+
+/// The crowd of docs/REPLANNER.md §5: a leader 6 m ahead of three followers, all with
+/// references straight through `sw_warehouse` (8 m tall) inside the 3–5 m band at cruise speed.
+pub fn crowd_at_the_warehouse(s: &Scenario) -> Vec<Flyer> {
+    let speed = s.vehicles.cruise_speed_mps;
+    let line = |id: u32, x0: f64, y: f64| {
+        flyer(
+            s,
+            id,
+            polyline_reference(0.0, &[[x0, y, 4.0], [x0 + 90.0, y, 4.0]], speed),
+        )
+    };
+    vec![
+        line(0, 6.0, 60.0),
+        line(1, 0.0, 57.0),
+        line(2, 0.0, 60.0),
+        line(3, 0.0, 63.0),
+    ]
+}

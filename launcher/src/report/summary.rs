@@ -15,7 +15,7 @@ enum Format {
 }
 
 /// Rows of the table: label, JSON pointers of the values (joined by " / "), format.
-const ROWS: [(&str, &[&str], Format); 27] = [
+const ROWS: [(&str, &[&str], Format); 32] = [
     ("scenario", &["/scenario"], Format::Plain),
     ("seed", &["/seed"], Format::Count),
     ("clock", &["/clock"], Format::Plain),
@@ -27,6 +27,7 @@ const ROWS: [(&str, &[&str], Format); 27] = [
     ("cells covered", &["/cells_covered"], Format::Count),
     ("vehicle collisions", &["/vehicle_collisions"], Format::Count),
     ("building collisions", &["/building_collisions"], Format::Count),
+    ("ground collisions", &["/ground_collisions"], Format::Count),
     ("conflicts (< σ_min)", &["/conflicts"], Format::Count),
     ("min separation", &["/min_separation_m"], Format::Number(2, "m")),
     (
@@ -34,6 +35,7 @@ const ROWS: [(&str, &[&str], Format); 27] = [
         &["/min_building_clearance_m"],
         Format::Number(2, "m"),
     ),
+    ("min altitude", &["/min_altitude_m"], Format::Number(2, "m")),
     ("obstacle collisions", &["/obstacle_collisions"], Format::Count),
     (
         "min threat clearance",
@@ -52,6 +54,17 @@ const ROWS: [(&str, &[&str], Format); 27] = [
         &["/mpc_solve_ms/p50", "/mpc_solve_ms/p99", "/mpc_solve_ms/max"],
         Format::Number(2, "ms"),
     ),
+    (
+        "MPC converged / capped",
+        &["/mpc_solves/converged", "/mpc_solves/iteration_cap"],
+        Format::Count,
+    ),
+    (
+        "MPC out of time / stalled",
+        &["/mpc_solves/time_budget", "/mpc_solves/stalled"],
+        Format::Count,
+    ),
+    ("safety interventions", &["/safety_interventions"], Format::Count),
     (
         "messages sent / received",
         &["/messages/sent", "/messages/received"],

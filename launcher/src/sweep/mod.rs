@@ -147,6 +147,16 @@ pub struct SweepFlags {
     /// Seeds 1..=N of every combination.
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub seeds: u64,
+    /// Every run's vehicles start up to this far from their formation slots, drawn from the
+    /// run's seed (m), so that seeds are different flights and not only different radios.
+    #[arg(long, value_name = "M")]
+    pub start_jitter_m: Option<f64>,
+    /// Every run's vehicles start with speeds differing by up to ± this, from the seed (m/s).
+    #[arg(long, value_name = "MPS")]
+    pub speed_jitter_mps: Option<f64>,
+    /// The safety filter on or off in every run (default: the scenario's; off for ablations).
+    #[arg(long, value_enum)]
+    pub safety: Option<crate::overrides::SharingFlag>,
     /// Runs at once (default: half the cores, at least 1).
     #[arg(long, value_name = "J")]
     pub jobs: Option<usize>,
@@ -181,6 +191,8 @@ pub struct SweepPlan {
     pub out: PathBuf,
     /// Runs at once.
     pub jobs: usize,
+    /// Flags every run gets unchanged (start perturbation, safety filter).
+    pub fixed: crate::overrides::Overrides,
 }
 
 impl SweepPlan {
@@ -208,7 +220,14 @@ impl SweepPlan {
             path: flags.scenario.clone(),
             source,
         })?;
-        let scenario = config::load_scenario(&flags.scenario)?;
+        let fixed = crate::overrides::Overrides {
+            start_jitter_m: flags.start_jitter_m,
+            speed_jitter_mps: flags.speed_jitter_mps,
+            safety: flags.safety,
+            ..Default::default()
+        };
+        // The fixed flags must give a valid scenario too (a jitter too large for the spacing).
+        let scenario = crate::overrides::effective_scenario(&flags.scenario, &fixed)?;
         check_against_scenario(&grid, &scenario, &flags.scenario)?;
         Ok(SweepPlan {
             grid,
@@ -217,17 +236,20 @@ impl SweepPlan {
             scenario_bytes,
             out: flags.out.clone(),
             jobs,
+            fixed,
         })
     }
 
     /// Flags every run gets besides the swept ones.
     pub fn fixed_args(&self) -> Vec<String> {
-        vec![
+        let mut args = vec![
             "--scenario".into(),
             self.scenario_path.display().to_string(),
             "--clock".into(),
             "lockstep".into(),
-        ]
+        ];
+        args.extend(self.fixed.to_args());
+        args
     }
 
     /// The cells and their jobs, in grid order.

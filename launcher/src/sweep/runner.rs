@@ -64,7 +64,8 @@ fn recorded_exit_code(dir: &Path, summary: &Value) -> i32 {
     let n = |k: &str| summary.get(k).and_then(Value::as_u64).unwrap_or(0);
     let success = n("arrived") + n("lost") >= n("agents")
         && n("vehicle_collisions") == 0
-        && n("building_collisions") == 0;
+        && n("building_collisions") == 0
+        && n("ground_collisions") == 0;
     if success { 0 } else { 3 }
 }
 

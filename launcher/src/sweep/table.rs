@@ -10,7 +10,7 @@ use super::stats::{COLLISIONS, Figure, Group, spread};
 
 /// The summary's keys, flattened, in the order of a run's report; keys a summary has beyond
 /// these follow in alphabetical order.
-pub const SUMMARY_COLUMNS: [&str; 24] = [
+pub const SUMMARY_COLUMNS: [&str; 31] = [
     "scenario",
     "seed",
     "clock",
@@ -22,12 +22,19 @@ pub const SUMMARY_COLUMNS: [&str; 24] = [
     "cells_covered",
     "vehicle_collisions",
     "building_collisions",
+    "ground_collisions",
     "conflicts",
     "min_separation_m",
     "min_building_clearance_m",
+    "min_altitude_m",
     "mission_time_s",
     "tracking_error_mean_m",
     "tracking_error_max_m",
+    "safety_interventions",
+    "mpc_solves_converged",
+    "mpc_solves_iteration_cap",
+    "mpc_solves_time_budget",
+    "mpc_solves_stalled",
     "messages_sent",
     "messages_received",
     "messages_dropped",

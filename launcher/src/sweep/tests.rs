@@ -41,6 +41,8 @@ fn summary_json(broadcast_ms: u32, seed: u64, collisions: u32) -> String {
         lost: 0,
         vehicle_collisions: collisions,
         building_collisions: 0,
+        ground_collisions: 0,
+        min_altitude_m: 3.5,
         obstacle_collisions: 0,
         min_threat_clearance_m: f64::INFINITY,
         conflicts: 2 * collisions,
@@ -113,6 +115,7 @@ fn plan(out: &TempDir, broadcast: &[&str], seeds: u64) -> SweepPlan {
         scenario_bytes: std::fs::read(FOUR).expect("bytes"),
         out: out.0.clone(),
         jobs: 2,
+        fixed: Default::default(),
     }
 }
 

@@ -1,0 +1,504 @@
+//! The safety layer between the replanner and the tracking controller: a control-barrier-function
+//! filter on the commanded acceleration that no neighbour term can override.
+//!
+//! The replanner's walls are penalties (Eq. 7 and the contact term) weighed against neighbours
+//! and the reference, so a crowd can push a plan into a building (docs/REPLANNER.md §5). This
+//! filter puts the map, the ground and the sensed obstacles first. For each surface point q
+//! within reach, with
+//! outward normal n, it keeps the braking-aware barrier
+//!
+//! ```text
+//! h = n·(p − q) + τ v_n + ½ τ² a_t − (r + margin) − max(0, −v_n')² / (2 a_b),
+//! v_n = n·v,  a_t = min(0, n·a_now),  v_n' = v_n + τ a_t
+//! ```
+//!
+//! non-negative: the clearance left when the flown acceleration a_now goes on towards the
+//! surface for the reaction lag τ (the helicopter tilts back through level before it brakes;
+//! measured: 0.2 s from level flight, 0.4 s from a 3 m/s² acceleration) and the vehicle then
+//! stops at the braking acceleration a_b along n. With the command a acting on that state,
+//! the condition ḣ ≥ −α h reads, linear in a,
+//!
+//! ```text
+//! (τ + max(0, −v_n')/a_b) n·a ≥ −α h − v_n',
+//! ```
+//!
+//! so the filter moves the controller's acceleration the least it can (alternating projections
+//! onto these half-spaces and the set the controller can deliver) until every one holds; when a
+//! half-space asks for more than a_b the vehicle brakes at a_b along n (the fallback). Inside the
+//! margin (h < 0) the same rule pushes the vehicle out. The filter is idle (returns the
+//! command bit for bit) whenever no barrier is at stake.
+//!
+//! Neighbours get the same barrier on their horizontal centre distance (2r + margin) while the
+//! vertical gap is less than 2r + margin + [`VERTICAL_OVERLAP_M`] (a vertical cylinder), with
+//! the relative velocity, both vehicles braking (2 a_b), and each vehicle taking half of the relative
+//! acceleration the condition asks for (the reciprocal split of multi-robot CBFs: the other
+//! vehicle's filter takes the other half). A neighbour's position is its table estimate
+//! (Eq. 8 from its last report); since that report it may have braked or turned towards us at
+//! up to the deliverable acceleration a, so the barrier's distance shrinks by ½ a age² and the
+//! closing speed grows by a age.
+
+use config::Map;
+use nalgebra::Vector3;
+
+use crate::neighbours::NeighbourTable;
+use crate::obstacles::ObstacleSet;
+use crate::replanner::InputSet;
+
+/// Largest number of surfaces and of neighbours the filter guards at once (the most demanding
+/// of each are kept).
+pub const MAX_GUARDED: usize = 8;
+
+/// Parameters of the barrier.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SafetyParams {
+    /// Vehicle radius (m).
+    pub radius_m: f64,
+    /// Clearance kept beyond the radius (m).
+    pub margin_m: f64,
+    /// Reaction lag τ between a commanded and a flown acceleration (s).
+    pub lag_s: f64,
+    /// Class-K gain α of ḣ ≥ −α h (1/s).
+    pub rate_ps: f64,
+    /// Share of the deliverable acceleration along n assumed for braking.
+    pub braking_share: f64,
+}
+
+impl SafetyParams {
+    /// The parameters a scenario gives (its `[safety]` table) for its vehicles.
+    pub fn for_scenario(s: &config::Scenario) -> SafetyParams {
+        SafetyParams::from_spec(s.vehicles.radius_m, &s.safety)
+    }
+
+    /// The parameters of `spec` for a vehicle of radius `radius_m`.
+    pub fn from_spec(radius_m: f64, spec: &config::scenario::SafetySpec) -> SafetyParams {
+        SafetyParams {
+            radius_m,
+            margin_m: spec.margin_m,
+            lag_s: spec.lag_s,
+            rate_ps: spec.rate_ps,
+            braking_share: spec.braking_share,
+        }
+    }
+}
+
+/// One guarded surface: a half-space n·a ≥ bound on the acceleration.
+#[derive(Debug, Clone, Copy, Default)]
+struct HalfSpace {
+    normal: Vector3<f64>,
+    bound_mps2: f64,
+}
+
+/// The filter of one vehicle, with its intervention count.
+#[derive(Debug, Clone)]
+pub struct SafetyFilter {
+    /// Barrier parameters.
+    pub params: SafetyParams,
+    /// What the controller can deliver (m/s²): the filter's output stays inside it.
+    pub deliverable: InputSet,
+    /// Whether the filter acts (off: the controller's command passes unchanged, for ablations).
+    pub enabled: bool,
+    /// Control steps at which the filter changed the command.
+    pub interventions: u32,
+    /// Barriers of buildings and obstacles.
+    surfaces: Guarded,
+    /// Barriers of neighbours.
+    vehicles: Guarded,
+    /// Time and measured velocity of the last filtered step, for the flown acceleration.
+    last_velocity: Option<(f64, Vector3<f64>)>,
+}
+
+/// A fixed-capacity set of half-spaces that keeps the most demanding ones.
+#[derive(Debug, Clone, Copy, Default)]
+struct Guarded {
+    halves: [HalfSpace; MAX_GUARDED],
+    count: usize,
+}
+
+impl Guarded {
+    fn as_slice(&self) -> &[HalfSpace] {
+        &self.halves[..self.count]
+    }
+
+    /// Keeps `half`, replacing the least demanding one when full.
+    fn push(&mut self, half: HalfSpace) {
+        if self.count < MAX_GUARDED {
+            self.halves[self.count] = half;
+            self.count += 1;
+        } else if let Some(weakest) = self.halves[..self.count]
+            .iter_mut()
+            .min_by(|a, b| a.bound_mps2.total_cmp(&b.bound_mps2))
+            .filter(|w| w.bound_mps2 < half.bound_mps2)
+        {
+            *weakest = half;
+        }
+    }
+}
+
+/// Vertical gap beyond the collision distance and margin inside which a neighbour's cylinder is
+/// guarded (m): room for a climb or descent at the climb limit to be met by a horizontal push.
+pub const VERTICAL_OVERLAP_M: f64 = 2.0;
+
+/// Longest gap between two filtered steps over which the flown acceleration is estimated (s).
+const MAX_VELOCITY_GAP_S: f64 = 0.1;
+
+/// Alternating projections per filtered command (a handful converge for a few walls).
+const MAX_PROJECTION_ROUNDS: usize = 16;
+
+/// Below this distance from a surface point its normal is not defined.
+const MIN_NORMAL_SPAN_M: f64 = 1e-9;
+
+impl SafetyFilter {
+    /// A filter with `params` whose output stays in `deliverable`.
+    pub fn new(params: SafetyParams, deliverable: InputSet) -> SafetyFilter {
+        SafetyFilter {
+            params,
+            deliverable,
+            enabled: true,
+            interventions: 0,
+            surfaces: Guarded::default(),
+            vehicles: Guarded::default(),
+            last_velocity: None,
+        }
+    }
+
+    /// The braking acceleration assumed along the unit normal `n` (m/s²).
+    pub fn braking_mps2(&self, n: &Vector3<f64>) -> f64 {
+        self.params.braking_share * self.deliverable.support(n)
+    }
+
+    /// How far from a surface the filter looks at speed `speed_mps` (m): the margin, the lag's
+    /// travel and the stopping distance at the weakest braking, plus a metre.
+    pub fn reach_m(&self, speed_mps: f64) -> f64 {
+        let weakest = self.params.braking_share
+            * self
+                .deliverable
+                .horizontal_mps2
+                .min(self.deliverable.vertical_mps2)
+                .max(1e-3);
+        self.params.radius_m
+            + self.params.margin_m
+            + self.params.lag_s * speed_mps
+            + speed_mps * speed_mps / (2.0 * weakest)
+            + 1.0
+    }
+
+    /// The barrier h of a surface point `q` at signed distance `dist_m` (negative inside) from
+    /// a vehicle at `p` moving at `v` and accelerating at `a_now`, with the outward normal and
+    /// the normal closing speed after the lag; `None` where the normal is undefined.
+    ///
+    /// The lag is counted on the state it leads to: an acceleration towards the surface goes
+    /// on for τ before braking starts (the helicopter must tilt back through level first), so
+    /// h is the clearance left at the end of a full stop from p + τ v + ½ τ² a_t, v + τ a_t,
+    /// a_t = min(0, n·a_now); an acceleration away from the surface earns no credit.
+    pub fn barrier(
+        &self,
+        p: &Vector3<f64>,
+        v: &Vector3<f64>,
+        a_now: &Vector3<f64>,
+        q: &Vector3<f64>,
+        dist_m: f64,
+    ) -> Option<(f64, Vector3<f64>, f64)> {
+        let span = (p - q).norm();
+        if span < MIN_NORMAL_SPAN_M {
+            return None;
+        }
+        let n = if dist_m < 0.0 {
+            (q - p) / span
+        } else {
+            (p - q) / span
+        };
+        let sp = &self.params;
+        let toward = n.dot(a_now).min(0.0);
+        let vn = n.dot(v) + sp.lag_s * toward;
+        let closing = (-vn).max(0.0);
+        let a_b = self.braking_mps2(&n);
+        let dist_after_lag = dist_m + sp.lag_s * n.dot(v) + 0.5 * sp.lag_s * sp.lag_s * toward;
+        let h = dist_after_lag - (sp.radius_m + sp.margin_m) - closing * closing / (2.0 * a_b);
+        Some((h, n, vn))
+    }
+
+    /// Adds the half-space of one surface point, keeping the most demanding ones.
+    fn guard(
+        &mut self,
+        p: &Vector3<f64>,
+        v: &Vector3<f64>,
+        a_now: &Vector3<f64>,
+        q: &Vector3<f64>,
+        dist_m: f64,
+    ) {
+        let Some((h, n, vn)) = self.barrier(p, v, a_now, q, dist_m) else {
+            return;
+        };
+        let a_b = self.braking_mps2(&n);
+        let sp = &self.params;
+        let gain = sp.lag_s + (-vn).max(0.0) / a_b;
+        let bound = ((-sp.rate_ps * h - vn) / gain).min(a_b);
+        self.surfaces.push(HalfSpace {
+            normal: n,
+            bound_mps2: bound,
+        });
+    }
+
+    /// Adds the reciprocal half-space of one neighbour at `q` moving at `vq`, last heard
+    /// `age_s` ago.
+    fn guard_neighbour(
+        &mut self,
+        p: &Vector3<f64>,
+        v: &Vector3<f64>,
+        q: &Vector3<f64>,
+        vq: &Vector3<f64>,
+        age_s: f64,
+    ) {
+        let sp = &self.params;
+        // A vertical cylinder around the neighbour: separations are kept horizontally, so a
+        // crowd below the roofs spreads out rather than pushing its members up or down out of
+        // their team's band (and into the ground, which a sphere's normal did on slow radios).
+        if (p.z - q.z).abs() >= 2.0 * sp.radius_m + sp.margin_m + VERTICAL_OVERLAP_M {
+            return;
+        }
+        let d = Vector3::new(p.x - q.x, p.y - q.y, 0.0);
+        let span = d.norm();
+        if span < MIN_NORMAL_SPAN_M {
+            return;
+        }
+        let n = d / span;
+        let a_b = self.braking_mps2(&n);
+        // Since its report the neighbour may have accelerated towards us (braking in front of
+        // us, for a wall) at up to what a vehicle delivers: its estimate may be ½ a age² too far
+        // and its closing speed a age too slow.
+        let age = age_s.max(0.0);
+        let a_max = self.deliverable.support(&n);
+        let vn = n.dot(&(v - vq)) - a_max * age;
+        let closing = (-vn).max(0.0);
+        let uncertainty = 0.5 * a_max * age * age;
+        let h = span - (2.0 * sp.radius_m + sp.margin_m + uncertainty) + sp.lag_s * vn
+            - closing * closing / (4.0 * a_b);
+        let gain = sp.lag_s + closing / (2.0 * a_b);
+        let bound = (0.5 * (-sp.rate_ps * h - vn) / gain).min(a_b);
+        self.vehicles.push(HalfSpace {
+            normal: n,
+            bound_mps2: bound,
+        });
+    }
+
+    /// The acceleration to command instead of `desired_mps2` for a vehicle at `p` moving at `v`
+    /// at time `time_s`, near `map`, the sensed `obstacles` and the `neighbours` heard; counts
+    /// an intervention when it differs.
+    #[allow(clippy::too_many_arguments)]
+    pub fn filter(
+        &mut self,
+        p: Vector3<f64>,
+        v: Vector3<f64>,
+        desired_mps2: Vector3<f64>,
+        time_s: f64,
+        map: &Map,
+        obstacles: &ObstacleSet,
+        neighbours: &NeighbourTable,
+    ) -> Vector3<f64> {
+        if !self.enabled {
+            return desired_mps2;
+        }
+        self.surfaces.count = 0;
+        self.vehicles.count = 0;
+        // The flown acceleration, from the measured velocity of the last control step.
+        let a_now = match self.last_velocity {
+            Some((t, v_last)) if time_s > t && time_s - t <= MAX_VELOCITY_GAP_S => {
+                (v - v_last) / (time_s - t)
+            }
+            _ => Vector3::zeros(),
+        };
+        self.last_velocity = Some((time_s, v));
+        let reach = self.reach_m(v.norm() + self.params.lag_s * a_now.norm());
+        map.for_each_surface_within(p, reach, |s| self.guard(&p, &v, &a_now, &s.point_m, s.distance_m));
+        // The ground is a surface too (the map's floor, z = 0): a crowd must not press a
+        // vehicle into it either.
+        if p.z <= reach {
+            self.guard(&p, &v, &a_now, &Vector3::new(p.x, p.y, 0.0), p.z);
+        }
+        for o in obstacles.iter() {
+            let (q, d) = o.solid_at(time_s).nearest_point(p);
+            // Inside an obstacle its nearest point is p itself: no normal to push along.
+            if d > 0.0 && d <= reach {
+                self.guard(&p, &v, &a_now, &q, d);
+            }
+        }
+        for nb in neighbours.iter() {
+            let age = nb.age_s(time_s);
+            if age > neighbours.expiry_s {
+                continue;
+            }
+            let q = nb.predicted_position_m(time_s);
+            if (q - p).norm() <= 2.0 * reach {
+                self.guard_neighbour(&p, &v, &q, &nb.velocity_mps, age);
+            }
+        }
+        let satisfied =
+            |a: &Vector3<f64>, hs: &[HalfSpace]| hs.iter().all(|h| h.normal.dot(a) >= h.bound_mps2 - 1e-9);
+        let (surfaces, vehicles) = (self.surfaces.as_slice(), self.vehicles.as_slice());
+        if satisfied(&desired_mps2, surfaces) && satisfied(&desired_mps2, vehicles) {
+            return desired_mps2;
+        }
+        // Every barrier first, surfaces last in each round; then, if they conflict (a
+        // neighbour pushing towards a wall), the surfaces alone: a building is never traded
+        // for a neighbour.
+        let mut a = self.project_onto(desired_mps2, vehicles, surfaces);
+        if !satisfied(&a, surfaces) {
+            a = self.project_onto(a, &[], surfaces);
+        }
+        self.interventions = self.interventions.saturating_add(1);
+        a
+    }
+
+    /// Alternating projections of `a` onto the half-spaces and the deliverable set.
+    fn project_onto(&self, mut a: Vector3<f64>, first: &[HalfSpace], then: &[HalfSpace]) -> Vector3<f64> {
+        for _ in 0..MAX_PROJECTION_ROUNDS {
+            let mut violated = false;
+            for h in first.iter().chain(then) {
+                let slack = h.normal.dot(&a) - h.bound_mps2;
+                if slack < 0.0 {
+                    a -= h.normal * slack;
+                    violated = true;
+                }
+            }
+            a = self.deliverable.project(a);
+            if !violated {
+                break;
+            }
+        }
+        a
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn filter() -> SafetyFilter {
+        SafetyFilter::new(
+            SafetyParams::from_spec(1.0, &config::scenario::SafetySpec::default()),
+            InputSet::disk(4.5, 4.0),
+        )
+    }
+
+    /// A 20 m tall block whose west wall is the plane x = 0.
+    fn block_east_of_x0() -> Map {
+        Map::from_spec(&config::scenario::MapSpec {
+            min_m: [-100.0, -50.0, 0.0],
+            max_m: [50.0, 50.0, 30.0],
+            buildings: vec![config::scenario::BuildingSpec {
+                name: "block".into(),
+                height_m: 20.0,
+                center_m: Some([20.0, 0.0]),
+                size_m: Some([40.0, 40.0]),
+                footprint_m: None,
+            }],
+        })
+    }
+
+    #[test]
+    fn far_from_a_wall_the_command_passes_bit_for_bit() {
+        let mut f = filter();
+        let map = block_east_of_x0();
+        let a = Vector3::new(1.0, 0.3, -0.2);
+        let out = f.filter(
+            Vector3::new(-30.0, 0.0, 4.0),
+            Vector3::new(2.0, 0.0, 0.0),
+            a,
+            0.0,
+            &map,
+            &ObstacleSet::default(),
+            &NeighbourTable::default(),
+        );
+        assert_eq!(out, a);
+        assert_eq!(f.interventions, 0);
+    }
+
+    /// Flies a double integrator at 10 m/s at the wall, commanded to keep accelerating into
+    /// it; returns the smallest clearance of its centre (m) and the filter.
+    fn chase_into_the_wall(enabled: bool) -> (f64, SafetyFilter) {
+        let mut f = filter();
+        f.enabled = enabled;
+        let map = block_east_of_x0();
+        let obstacles = ObstacleSet::default();
+        let mut p = Vector3::new(-40.0, 0.0, 4.0);
+        let mut v = Vector3::new(10.0, 0.0, 0.0);
+        let dt = 0.02;
+        let mut min_clearance = f64::INFINITY;
+        for k in 0..500 {
+            let a = f.filter(
+                p,
+                v,
+                Vector3::new(3.0, 0.0, 0.0),
+                k as f64 * dt,
+                &map,
+                &obstacles,
+                &NeighbourTable::default(),
+            );
+            if enabled {
+                assert!(
+                    f.deliverable.contains(&a, 1e-9),
+                    "{a:?} outside what can be flown"
+                );
+            }
+            v += a * dt;
+            p += v * dt;
+            min_clearance = min_clearance.min(-p.x);
+        }
+        (min_clearance, f)
+    }
+
+    #[test]
+    fn a_vehicle_commanded_into_a_wall_stops_outside_the_margin() {
+        let (unfiltered, _) = chase_into_the_wall(false);
+        assert!(
+            unfiltered < 0.0,
+            "the test needs a command that flies into the wall"
+        );
+        let (clearance, f) = chase_into_the_wall(true);
+        assert!(
+            clearance >= 1.0 + f.params.margin_m - 0.05,
+            "came within {clearance} m of the wall"
+        );
+        assert!(f.interventions > 0);
+    }
+
+    #[test]
+    fn a_vehicle_commanded_down_stops_above_the_ground() {
+        let mut f = filter();
+        let map = block_east_of_x0();
+        let (mut p, mut v) = (Vector3::new(-40.0, 0.0, 6.0), Vector3::new(0.0, 0.0, -3.0));
+        let mut lowest = f64::INFINITY;
+        for k in 0..300 {
+            let a = f.filter(
+                p,
+                v,
+                Vector3::new(0.0, 0.0, -4.0),
+                k as f64 * 0.02,
+                &map,
+                &ObstacleSet::default(),
+                &NeighbourTable::default(),
+            );
+            v += a * 0.02;
+            p += v * 0.02;
+            lowest = lowest.min(p.z);
+        }
+        assert!(lowest >= 1.0 + f.params.margin_m - 0.05, "down to {lowest} m");
+    }
+
+    #[test]
+    fn inside_the_margin_a_hovering_vehicle_is_pushed_out() {
+        let mut f = filter();
+        let map = block_east_of_x0();
+        let a = f.filter(
+            Vector3::new(-1.1, 0.0, 4.0),
+            Vector3::zeros(),
+            Vector3::zeros(),
+            0.0,
+            &map,
+            &ObstacleSet::default(),
+            &NeighbourTable::default(),
+        );
+        assert!(a.x < -0.1, "not pushed out: {a:?}");
+        assert_eq!(f.interventions, 1);
+    }
+}
