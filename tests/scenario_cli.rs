@@ -242,7 +242,12 @@ fn malformed_scenarios_exit_2_with_one_line_naming_the_field() {
         (
             "zero knee of the tracking term",
             mutate("contact_weight = 3.0e4", "tracking_linear_beyond_m = 0.0\ncontact_weight = 3.0e4"),
-            "replanner.tracking_linear_beyond_m: must be greater than zero (inf for the paper's quadratic)",
+            "replanner.tracking_linear_beyond_m: must be a finite number greater than zero",
+        ),
+        (
+            "infinite knee of the tracking term (JSON has no infinity)",
+            mutate("contact_weight = 3.0e4", "tracking_linear_beyond_m = inf\ncontact_weight = 3.0e4"),
+            "replanner.tracking_linear_beyond_m: must be a finite number greater than zero",
         ),
         (
             "safety filter braking on more than the controller delivers",

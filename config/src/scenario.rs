@@ -411,7 +411,7 @@ pub struct ReplannerSpec {
     #[serde(default = "default_pass_right_bias_m")]
     pub pass_right_bias_m: f64,
     /// Position error beyond which the tracking pull grows linearly (pseudo-Huber) instead of
-    /// quadratically (m); `inf` is the paper's quadratic.
+    /// quadratically (m); [`QUADRATIC_TRACKING_BEYOND_M`] or more is the paper's quadratic.
     #[serde(default = "default_tracking_linear_beyond_m")]
     pub tracking_linear_beyond_m: f64,
     /// Iteration cap of one solve.
@@ -432,6 +432,9 @@ pub const DEFAULT_CONTACT_MARGIN_M: f64 = 0.3;
 
 /// The pass-right bias every shipped scenario uses (m).
 pub const DEFAULT_PASS_RIGHT_BIAS_M: f64 = 1.0;
+
+/// A `tracking_linear_beyond_m` at or beyond this is the paper's quadratic tracking term (m).
+pub const QUADRATIC_TRACKING_BEYOND_M: f64 = 1e6;
 
 /// The tracking term's linear-beyond distance every shipped scenario uses (m).
 pub const DEFAULT_TRACKING_LINEAR_BEYOND_M: f64 = 3.0;

@@ -563,11 +563,13 @@ fn check_replanner(s: &Scenario) -> Check {
     positive("replanner.wall_influence_m", r.wall_influence_m)?;
     non_negative("replanner.contact_weight", r.contact_weight)?;
     non_negative("replanner.pass_right_bias_m", r.pass_right_bias_m)?;
-    if r.tracking_linear_beyond_m.is_nan() || r.tracking_linear_beyond_m <= 0.0 {
+    // Finite: the brief travels as JSON, which has no infinity (1e6 m or more is the paper's
+    // quadratic, see `QUADRATIC_TRACKING_BEYOND_M`).
+    if !r.tracking_linear_beyond_m.is_finite() || r.tracking_linear_beyond_m <= 0.0 {
         return fail(
             "replanner.tracking_linear_beyond_m",
             format!(
-                "must be greater than zero (inf for the paper's quadratic), got {}",
+                "must be a finite number greater than zero (1e6 or more for the paper's quadratic), got {}",
                 r.tracking_linear_beyond_m
             ),
         );

@@ -43,7 +43,7 @@ pub struct CostWeights {
     pub max_climb_mps: f64,
     /// Vehicle radius: the lowest allowed altitude (m).
     pub radius_m: f64,
-    /// Position error beyond which the tracking pull grows linearly (m); infinite: quadratic.
+    /// Position error beyond which the tracking pull grows linearly (m); 1e6 or more: quadratic.
     ///
     /// Eq. 5's ½(pʳ−p)ᵀQ(pʳ−p) pulls a vehicle that has fallen behind (held back by its
     /// neighbours) in a straight line towards a reference point already around the next
@@ -112,7 +112,7 @@ impl CostWeights {
 
 /// ½(vʳ−v)ᵀQ_v(vʳ−v) plus the position term δ²(√(1 + a²/δ²) − 1) with a² = (pʳ−p)ᵀQ_p(pʳ−p),
 /// which is ½a² for a ≪ δ (Eq. 5) and linear beyond; δ = `tracking_linear_beyond_m` √q_x
-/// (an infinite δ is the paper's ½a²).
+/// (`tracking_linear_beyond_m` ≥ 1e6 is the paper's ½a²).
 pub fn tracking(
     p: &Vector3<f64>,
     v: &Vector3<f64>,
@@ -124,7 +124,7 @@ pub fn tracking(
     let ev = v - vr;
     let a2 = ep.component_mul(&w.q_position).dot(&ep);
     let d2 = tracking_delta2(w);
-    let position = if d2.is_finite() {
+    let position = if w.tracking_linear_beyond_m < config::scenario::QUADRATIC_TRACKING_BEYOND_M {
         d2 * ((1.0 + a2 / d2).sqrt() - 1.0)
     } else {
         0.5 * a2
@@ -146,7 +146,11 @@ pub fn tracking_gradient(
 ) -> (Vector3<f64>, Vector3<f64>) {
     let ep = p - pr;
     let a2 = ep.component_mul(&w.q_position).dot(&ep);
-    let scale = 1.0 / (1.0 + a2 / tracking_delta2(w)).sqrt();
+    let scale = if w.tracking_linear_beyond_m < config::scenario::QUADRATIC_TRACKING_BEYOND_M {
+        1.0 / (1.0 + a2 / tracking_delta2(w)).sqrt()
+    } else {
+        1.0
+    };
     (
         ep.component_mul(&w.q_position) * scale,
         (v - vr).component_mul(&w.q_velocity),
