@@ -42,7 +42,7 @@ use nalgebra::Vector3;
 
 use crate::neighbours::NeighbourTable;
 use crate::obstacles::ObstacleSet;
-use crate::replanner::InputSet;
+use crate::replanner::{InputSet, outward_normal};
 
 /// Largest number of surfaces and of neighbours the filter guards at once (the most demanding
 /// of each are kept).
@@ -144,9 +144,6 @@ const MAX_VELOCITY_GAP_S: f64 = 0.1;
 /// Alternating projections per filtered command (a handful converge for a few walls).
 const MAX_PROJECTION_ROUNDS: usize = 16;
 
-/// Below this distance from a surface point its normal is not defined.
-const MIN_NORMAL_SPAN_M: f64 = 1e-9;
-
 impl SafetyFilter {
     /// A filter with `params` whose output stays in `deliverable`.
     pub fn new(params: SafetyParams, deliverable: InputSet) -> SafetyFilter {
@@ -198,15 +195,7 @@ impl SafetyFilter {
         q: &Vector3<f64>,
         dist_m: f64,
     ) -> Option<(f64, Vector3<f64>, f64)> {
-        let span = (p - q).norm();
-        if span < MIN_NORMAL_SPAN_M {
-            return None;
-        }
-        let n = if dist_m < 0.0 {
-            (q - p) / span
-        } else {
-            (p - q) / span
-        };
+        let n = outward_normal(p, q, dist_m)?;
         let sp = &self.params;
         let toward = n.dot(a_now).min(0.0);
         let vn = n.dot(v) + sp.lag_s * toward;
@@ -256,12 +245,11 @@ impl SafetyFilter {
         if (p.z - q.z).abs() >= 2.0 * sp.radius_m + sp.margin_m + VERTICAL_OVERLAP_M {
             return;
         }
-        let d = Vector3::new(p.x - q.x, p.y - q.y, 0.0);
-        let span = d.norm();
-        if span < MIN_NORMAL_SPAN_M {
+        let level = |x: &Vector3<f64>| Vector3::new(x.x, x.y, 0.0);
+        let span = (level(p) - level(q)).norm();
+        let Some(n) = outward_normal(&level(p), &level(q), span) else {
             return;
-        }
-        let n = d / span;
+        };
         let a_b = self.braking_mps2(&n);
         // Since its report the neighbour may have accelerated towards us (braking in front of
         // us, for a wall) at up to what a vehicle delivers: its estimate may be ½ a age² too far

@@ -294,6 +294,20 @@ pub fn input_set_for(scenario: &Scenario) -> InputSet {
 /// Below this distance from a surface point its normal is not defined by the two points.
 const MIN_NORMAL_DISTANCE_M: f64 = 1e-9;
 
+/// The outward unit normal of a surface at its point `q` nearest `p`, given the signed distance
+/// `dist_m` (negative inside): from q to p outside, from p to q inside; `None` when p is on q.
+/// The replanner's contact term and the safety filter both push along it.
+pub fn outward_normal(p: &Vector3<f64>, q: &Vector3<f64>, dist_m: f64) -> Option<Vector3<f64>> {
+    let span = (p - q).norm();
+    if span < MIN_NORMAL_DISTANCE_M {
+        None
+    } else if dist_m < 0.0 {
+        Some((q - p) / span)
+    } else {
+        Some((p - q) / span)
+    }
+}
+
 /// The `MAX_WALLS_PER_STEP` nearest wall points of one horizon step with their outward
 /// normals, sorted by signed distance (insertion, no heap).
 struct NearestWalls {
@@ -323,14 +337,7 @@ impl NearestWalls {
     /// contact_weight × (radius + margin), 39 000 per metre with the shipped weights, over
     /// twice Eq. 7's strongest, about 14 500.)
     fn insert(&mut self, p: Vector3<f64>, q: Vector3<f64>, dist: f64) {
-        let span = (p - q).norm();
-        let normal = if span < MIN_NORMAL_DISTANCE_M {
-            Vector3::zeros()
-        } else if dist < 0.0 {
-            (q - p) / span
-        } else {
-            (p - q) / span
-        };
+        let normal = outward_normal(&p, &q, dist).unwrap_or_else(Vector3::zeros);
         let mut i = self.count;
         if i == MAX_WALLS_PER_STEP {
             if dist >= self.dists[MAX_WALLS_PER_STEP - 1] {
