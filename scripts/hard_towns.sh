@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Hard generated towns flown by a new and a baseline binary (the study of docs/REPLANNER.md §6).
 #   scripts/hard_towns.sh NEW_BIN AGENTS SEEDS OUTDIR   (baseline binary: $BASE, default /tmp/swarm-base, a build of an
-#   earlier commit; its scenario copies have the keys it does not know stripped)
+#   earlier commit; its scenario copies have the keys it does not know stripped; BASE=none flies the new binary only)
 set -u
 new=$1; n=$2; seeds=$3; out=$4
 mkdir -p $out
@@ -21,7 +21,8 @@ for l in src:
     out.append(l)
 open(sys.argv[2],"w").write("\n".join(out)+"\n")
 PY
-  for v in new base; do
+  versions="new base"; [ "${BASE:-}" = none ] && versions=new
+  for v in $versions; do
     if [ $v = new ]; then bin=$new; sc=$f; else bin=${BASE:-/tmp/swarm-base}; sc=$out/h${n}_${s}_base.toml; fi
     d=$out/run_${n}_${s}_$v
     $bin run --scenario $sc --out $d --quiet --force > $d.log 2>&1; code=$?

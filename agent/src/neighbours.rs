@@ -200,6 +200,26 @@ impl NeighbourTable {
         self.entries[slot] = Some(fresh);
     }
 
+    /// Records the launch manifest as vehicle `id` hears it at t = 0: the start state of every
+    /// other vehicle of `s` within the sensing range of its own start.
+    ///
+    /// Before the clock starts the swarm sits at its start and can exchange states for as long
+    /// as it takes (retries beat loss, latency does not count), so a vehicle knows its
+    /// neighbours from the first tick rather than from the first broadcast that gets through.
+    /// On a 640 ms radio with 200 ms latency and 30 % loss that first broadcast came 0.84 s
+    /// after the start at the earliest, and two vehicles converging on their team's reference
+    /// collided before either had heard of the other (docs/COMMUNICATION.md).
+    pub fn hear_launch_manifest(&mut self, s: &config::Scenario, id: u32) {
+        let own = Vector3::from(s.start_state(id).position_m);
+        for other in (0..s.vehicles.count).filter(|&j| j != id) {
+            let start = s.start_state(other);
+            let position_m = Vector3::from(start.position_m);
+            if (position_m - own).norm() <= s.radio.sensing_range_m {
+                self.update(other, 0.0, position_m, start.velocity_mps.into());
+            }
+        }
+    }
+
     /// Drops every neighbour silent for longer than `expiry_s` at simulated time `now_s`.
     pub fn expire(&mut self, now_s: f64) {
         let expiry = self.expiry_s;
@@ -256,6 +276,31 @@ mod tests {
         radio.latency_ms = 200;
         radio.jitter_ms = 40;
         assert!((expiry_for(&radio) - 1.2).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_launch_manifest_gives_the_neighbours_in_range_at_their_start_states() {
+        let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("../config/scenarios/fort_benning.toml");
+        let mut s = config::load_scenario(&path).expect("scenario loads");
+        s.vehicles.formation.position_jitter_m = 2.0;
+        s.radio.sensing_range_m = 15.0;
+        let mut table = NeighbourTable::for_scenario(&s);
+        table.hear_launch_manifest(&s, 5);
+        let own = Vector3::from(s.start_state(5).position_m);
+        let in_range: Vec<u32> = (0..s.vehicles.count)
+            .filter(|&j| j != 5 && (Vector3::from(s.start_state(j).position_m) - own).norm() <= 15.0)
+            .collect();
+        // Vehicle 5's four side neighbours (10 m, 14 m at most with the jitter) are always in range.
+        assert!(in_range.len() >= 4, "in range: {in_range:?}");
+        assert_eq!(table.len(), in_range.len());
+        for j in in_range {
+            let n = table.get(j).expect("a neighbour in range is known");
+            let start = s.start_state(j);
+            assert_eq!((n.time_s, n.position_m), (0.0, Vector3::from(start.position_m)));
+            assert_eq!(n.velocity_mps, Vector3::from(start.velocity_mps));
+        }
+        assert!(table.get(5).is_none(), "a vehicle is not its own neighbour");
     }
 
     #[test]

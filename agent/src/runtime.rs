@@ -283,6 +283,8 @@ struct FlyingAgent {
     stuck_since: Option<(f64, Vector3<f64>)>,
     /// Whether it already asked for a plan from where it is stuck, on the current plan.
     asked_unstuck: bool,
+    /// Whether it joined a clock already running (a replacement), so missed the preflight.
+    joined_late: bool,
 }
 
 impl FlyingAgent {
@@ -318,6 +320,7 @@ impl FlyingAgent {
             shared: Vec::with_capacity(SHARED_CAPACITY),
             stuck_since: None,
             asked_unstuck: false,
+            joined_late: false,
         })
     }
 
@@ -459,6 +462,11 @@ impl FlyingAgent {
         let p0 = self.vehicle.position_m();
         self.take_obstacles(ports, tick, p0, t0_s)?;
         let table = self.vehicle.neighbours_mut();
+        if tick == 1 && !self.joined_late {
+            // Only a vehicle flying from the start hears the preflight exchange; a replacement
+            // launched later learns of its neighbours by radio.
+            table.hear_launch_manifest(&self.brief.scenario, id);
+        }
         self.radio.deliver(tick, p0, |state| {
             let newer = table.get(state.id).is_none_or(|n| state.time_s > n.time_s);
             if newer {
@@ -634,6 +642,7 @@ impl FlyingAgent {
                 if tick.command == ClockCommand::Stop as u32 {
                     return Ok(AgentExit::Stopped);
                 }
+                self.joined_late = tick.tick > 1;
                 break;
             }
             // The world starts the clock once the whole swarm has joined.

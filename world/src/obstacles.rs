@@ -7,6 +7,7 @@
 //! to that vehicle alone. Its own planning map, though, holds only what vehicles reported.
 
 use config::obstacles::{SHAPE_BOX, SHAPE_CYLINDER, kind_code, reported_solid, sense};
+use config::scenario::BuildingSpec;
 use config::scenario::{ObstacleKind, ObstacleShape, ObstacleSpec, SensingSpec};
 use config::wire::{ObstacleReport, TelemetrySample};
 use config::{Map, ReferencePath, Scenario};
@@ -208,7 +209,14 @@ impl ObstacleTracker {
     /// The planning map for vehicle `v`: the known buildings plus the fixed obstacles the world
     /// knows of — everything shared, or with sharing off only what `v` reported itself.
     pub fn planning_map(&self, scenario: &Scenario, v: u32) -> Map {
+        self.planning_map_with(scenario, v, &[])
+    }
+
+    /// [`ObstacleTracker::planning_map`] with `extra` solids added (vehicles parked at their
+    /// cells, for a vehicle stuck behind one).
+    pub fn planning_map_with(&self, scenario: &Scenario, v: u32, extra: &[BuildingSpec]) -> Map {
         let mut spec = scenario.map.clone();
+        spec.buildings.extend_from_slice(extra);
         let own = self.reported_by.get(v as usize);
         for (k, o) in self.specs.iter().enumerate() {
             if o.kind == ObstacleKind::Moving {
@@ -221,6 +229,18 @@ impl ObstacleTracker {
             }
         }
         Map::from_spec(&spec)
+    }
+}
+
+/// Vehicle `id` hovering at `position_m`, as a solid for the global planner: a square of its
+/// diameter from the ground up to its top.
+pub fn parked_solid(id: u32, position_m: [f64; 3], radius_m: f64) -> BuildingSpec {
+    BuildingSpec {
+        name: format!("parked:{id}"),
+        height_m: position_m[2] + radius_m,
+        footprint_m: None,
+        center_m: Some([position_m[0], position_m[1]]),
+        size_m: Some([2.0 * radius_m, 2.0 * radius_m]),
     }
 }
 

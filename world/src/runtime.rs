@@ -15,7 +15,7 @@ use iceoryx2::port::update_connections::UpdateConnections;
 
 use crate::events::EventKind;
 use crate::mission::{Mission, SurvivorState};
-use crate::obstacles::{Detection, ObstacleTracker, ReplanCause};
+use crate::obstacles::{Detection, ObstacleTracker, ReplanCause, parked_solid};
 use crate::planner::{LegRequest, MissionPlan, PlanError, Planner, PlannerSettings, plan_leg, plan_scenario};
 use crate::recorder::{FlightRecorder, MessageCounts, RecorderError, RunSummary, SolveTimes};
 use crate::referee::{Referee, RefereeSettings};
@@ -452,7 +452,19 @@ impl World<'_> {
             velocity_mps: sample.velocity_mps,
             start_time_s: time_s,
         };
-        match plan_leg(s, &map, &request) {
+        // A vehicle stuck behind a team-mate hovering at its cell in a narrow street would be
+        // sent down the same street again: its new plan goes around the parked vehicles when
+        // there is a way around, and through them (as before) when there is none.
+        let around_parked = match (cause, track) {
+            (ReplanCause::Asked, None) => {
+                let parked = self.parked_vehicles(v);
+                (!parked.is_empty())
+                    .then(|| plan_leg(s, &self.obstacles.planning_map_with(s, v, &parked), &request).ok())
+                    .flatten()
+            }
+            _ => None,
+        };
+        match around_parked.map_or_else(|| plan_leg(s, &map, &request), Ok) {
             Ok(plan) => {
                 self.send_plan(v, plan.reference)?;
                 self.obstacles.replans += 1;
@@ -473,6 +485,17 @@ impl World<'_> {
             ),
         }
         Ok(())
+    }
+
+    /// Every vehicle but `v` that has arrived and still flies, as a solid the global planner
+    /// keeps clear of: a square of its diameter from the ground to its top.
+    fn parked_vehicles(&self, v: u32) -> Vec<config::scenario::BuildingSpec> {
+        let r = self.args.scenario.vehicles.radius_m;
+        (0..self.agents.len() as u32)
+            .filter(|&u| u != v && !self.agents[u as usize].lost && self.referee.arrival_time_s(u).is_some())
+            .filter_map(|u| self.last_sample[u as usize].map(|sample| (u, sample)))
+            .map(|(u, sample)| parked_solid(u, sample.position_m, r))
+            .collect()
     }
 
     /// Asks the launcher to kill agent `id` and waits until iceoryx2 sees its node dead.
