@@ -10,6 +10,9 @@ use std::time::{Duration, Instant};
 mod common;
 use common::{FOUR, LiveRun, OutDir, summary, wait_all_gone, wait_for_rows};
 
+/// The prefix iceoryx2 0.10 gives every resource of a process without its own config.
+const ICEORYX2_DEFAULT_PREFIX: &str = "iox2_";
+
 fn flight(out: &Path) -> String {
     std::fs::read_to_string(out.join("flight.csv")).expect("flight.csv")
 }
@@ -74,21 +77,41 @@ fn a_rogue_publisher_is_refused_counted_and_changes_nothing() {
 #[test]
 fn two_concurrent_runs_never_meet() {
     let (a, b) = (OutDir::new("concurrent-a"), OutDir::new("concurrent-b"));
+    let iceoryx2_default = || {
+        let mut names: Vec<String> = std::fs::read_dir("/dev/shm")
+            .map(|d| {
+                d.flatten()
+                    .map(|e| e.file_name().to_string_lossy().into_owned())
+                    .collect()
+            })
+            .unwrap_or_default();
+        names.retain(|n| n.starts_with(ICEORYX2_DEFAULT_PREFIX));
+        names
+    };
+    let before = iceoryx2_default();
     let mut first = LiveRun::start(&a.0, &["--speed", "4"]);
     let mut second = LiveRun::start(&b.0, &["--speed", "4"]);
     assert_ne!(first.run, second.run);
-    // While both fly, each run's shared memory lies under its own prefix only.
+    // While both fly, each has shared memory under its own prefix and none is created under
+    // iceoryx2's default prefix, which every process not given the run's config would share.
     let deadline = Instant::now() + Duration::from_secs(30);
-    let (files_a, files_b) = loop {
+    loop {
         let files_a = config::ipc::leftover_run_files(&first.run);
         let files_b = config::ipc::leftover_run_files(&second.run);
         if !files_a.is_empty() && !files_b.is_empty() {
-            break (files_a, files_b);
+            break;
         }
         assert!(Instant::now() < deadline, "both runs have shared memory");
         std::thread::sleep(Duration::from_millis(20));
-    };
-    assert!(files_a.iter().all(|f| !files_b.contains(f)));
+    }
+    let stray: Vec<String> = iceoryx2_default()
+        .into_iter()
+        .filter(|f| !before.contains(f))
+        .collect();
+    assert!(
+        stray.is_empty(),
+        "shared memory outside the runs' prefixes: {stray:?}"
+    );
     assert_eq!(first.wait(Duration::from_secs(120)), Some(0));
     assert_eq!(second.wait(Duration::from_secs(120)), Some(0));
     let (sa, sb) = (summary(&a.0), summary(&b.0));

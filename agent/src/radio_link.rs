@@ -37,11 +37,11 @@ pub struct RadioCounters {
     /// Broadcasts accepted from senders in range.
     pub received: u32,
     /// Broadcasts discarded because the sender was beyond the sensing range.
-    pub filtered: u32,
+    pub out_of_range: u32,
     /// Broadcasts rejected as malformed, per [`config::wire::REJECTION_REASONS`].
     pub rejected: [u32; config::wire::REJECTION_KINDS],
-    /// Broadcasts lost to radio impairments or buffer overflow.
-    pub dropped: u32,
+    /// Broadcasts lost to radio impairments or a full receive buffer.
+    pub lost: u32,
 }
 
 /// The radio cell (ix, iy) of a horizontal position for cells of side `side_m`.
@@ -248,7 +248,7 @@ impl RadioLink {
                     if self.early.len() < self.early.capacity() {
                         self.early.push((sub.cell, state));
                     } else {
-                        self.counters.dropped += 1;
+                        self.counters.lost += 1;
                     }
                     continue;
                 }
@@ -271,7 +271,7 @@ impl RadioLink {
         // hears never depends on which neighbour stepped first.
         match self.inbox.offer(state, state.tick + 1) {
             Ok(Admission::DeliverAt { .. }) => {}
-            Ok(Admission::Lost) | Err(_) => self.counters.dropped += 1,
+            Ok(Admission::Lost) | Err(_) => self.counters.lost += 1,
         }
     }
 
@@ -287,7 +287,7 @@ impl RadioLink {
         while let Some(state) = self.inbox.pop_due(now_tick) {
             let distance = (Vector3::from(state.position_m) - own_position_m).norm();
             if distance > self.range_m {
-                self.counters.filtered += 1;
+                self.counters.out_of_range += 1;
                 continue;
             }
             self.counters.received += 1;

@@ -140,11 +140,11 @@ pub struct StepReport {
     /// Radio messages accepted from neighbours in range so far.
     pub messages_received: u32,
     /// Radio messages discarded as out of range so far.
-    pub messages_filtered: u32,
+    pub messages_out_of_range: u32,
     /// Wall-mode steps that missed their deadline so far.
     pub deadline_misses: u32,
-    /// Radio messages lost to the radio model's impairments so far.
-    pub messages_dropped: u32,
+    /// Radio messages lost to the radio model's impairments or a full receive buffer so far.
+    pub messages_lost: u32,
     /// Radio messages rejected as malformed so far, per [`REJECTION_REASONS`].
     pub messages_rejected: [u32; REJECTION_KINDS],
     /// Wall mode: the 99th percentile of how late steps started so far (µs); 0 in lockstep.

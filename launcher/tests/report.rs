@@ -227,7 +227,8 @@ fn sample_summary() -> serde_json::Value {
         messages: world::recorder::MessageCounts {
             sent: 60_000,
             received: 51_234,
-            dropped: 8_766,
+            out_of_range: 8_766,
+            lost: 12,
             rejected: world::recorder::RejectedCounts {
                 total: 5,
                 replayed: 5,
@@ -255,47 +256,49 @@ fn sample_summary() -> serde_json::Value {
 fn summary_table_prints_every_key_of_a_run_summary() {
     let table = summary_table(&sample_summary());
     for row in [
-        "scenario                     fort_benning",
-        "seed                         7",
-        "clock                        lockstep",
-        "broadcast period             40 ms",
-        "sensing range                30.0 m",
-        "agents                       16",
-        "arrived                      15",
-        "lost                         1",
-        "cells covered                14",
-        "vehicle collisions           2",
-        "building collisions          3",
-        "ground collisions            1",
-        "conflicts (< σ_min)          11",
-        "min separation               1.23 m",
-        "min building clearance       —",
-        "min altitude                 0.80 m",
-        "obstacle collisions          1",
-        "min threat clearance         -0.25 m",
-        "replans (obstacles, stuck)   4",
-        "mission time                 61.50 s",
-        "tracking error mean / max    0.42 / 3.81 m",
-        "MPC solve p50 / p99 / max    0.71 / 2.52 / 4.93 ms",
-        "MPC converged / capped       900 / 80",
-        "MPC out of time / stalled    3 / 17",
-        "safety interventions         42",
-        "messages sent / received     60000 / 51234",
-        "messages dropped / rejected  8766 / 5",
-        "deadline misses              9",
-        "loop lateness p99 / max      1.25 / 7.50 ms",
-        "sim time                     150.00 s",
-        "wall time                    37.50 s",
-        "interrupted                  no",
-        "sim / wall speed-up          4.00× real time",
+        "scenario                    fort_benning",
+        "seed                        7",
+        "clock                       lockstep",
+        "broadcast period            40 ms",
+        "sensing range               30.0 m",
+        "agents                      16",
+        "arrived                     15",
+        "lost                        1",
+        "cells covered               14",
+        "vehicle collisions          2",
+        "building collisions         3",
+        "ground collisions           1",
+        "conflicts (< σ_min)         11",
+        "min separation              1.23 m",
+        "min building clearance      —",
+        "min altitude                0.80 m",
+        "obstacle collisions         1",
+        "min threat clearance        -0.25 m",
+        "replans (obstacles, stuck)  4",
+        "mission time                61.50 s",
+        "tracking error mean / max   0.42 / 3.81 m",
+        "MPC solve p50 / p99 / max   0.71 / 2.52 / 4.93 ms",
+        "MPC converged / capped      900 / 80",
+        "MPC out of time / stalled   3 / 17",
+        "safety interventions        42",
+        "messages sent / received    60000 / 51234",
+        "messages out of range       8766",
+        "messages lost               12",
+        "messages rejected           5",
+        "deadline misses             9",
+        "loop lateness p99 / max     1.25 / 7.50 ms",
+        "sim time                    150.00 s",
+        "wall time                   37.50 s",
+        "interrupted                 no",
+        "sim / wall speed-up         4.00× real time",
     ] {
         assert!(
             table.contains(&format!("  {row}\n")),
             "missing '{row}' in\n{table}"
         );
     }
-    // Every key was known, so no row beyond the 32 figures and the speed-up.
-    assert_eq!(table.lines().count(), 1 + 33, "{table}");
+    // Every key was known, so no row beyond the 34 figures and the speed-up.
+    assert_eq!(table.lines().count(), 1 + 35, "{table}");
 }
 
 /// A flight that follows the plan: each vehicle keeps its formation slot around its team's

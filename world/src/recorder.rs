@@ -63,8 +63,11 @@ pub struct MessageCounts {
     pub sent: u64,
     /// Broadcasts accepted from neighbours in range.
     pub received: u64,
-    /// Broadcasts dropped (out of range, or lost by the radio model).
-    pub dropped: u64,
+    /// Broadcasts heard on a subscribed radio cell from a sender beyond the sensing range
+    /// (the cells are coarser than the range), so not delivered.
+    pub out_of_range: u64,
+    /// Broadcasts lost to the radio model's impairments or a full receive buffer.
+    pub lost: u64,
     /// Broadcasts rejected as malformed, per reason.
     pub rejected: RejectedCounts,
 }

@@ -299,6 +299,9 @@ pub fn run_world(
         }
         for event in world.referee.new_events() {
             world.recorder.record_event(event)?;
+            if event.kind == EventKind::Arrival {
+                world.mission.record_arrival(event.vehicle);
+            }
         }
         sim_s = time_s;
         let summary = world.referee.summary();
@@ -823,7 +826,7 @@ impl World<'_> {
     ) -> Result<WorldOutcome, WorldError> {
         let s = &self.args.scenario;
         let referee_summary = self.referee.summary();
-        let cells_covered = count_cells_covered(&self.mission, &self.referee);
+        let cells_covered = self.mission.cells_covered().len() as u32;
         let mut summary = RunSummary::new(s, &referee_summary, cells_covered);
         summary.mpc_solve_ms = percentiles(&mut self.solve_ms);
         summary.messages = message_counts(&self.agents);
@@ -1019,7 +1022,7 @@ fn write_agent_table(
     mission: &Mission,
 ) -> Result<(), WorldError> {
     let mut text = String::from(
-        "id,team,cell,arrival_s,lost,messages_sent,messages_received,messages_filtered,messages_dropped,messages_rejected,deadline_misses,loop_late_p99_ms,loop_late_max_ms,min_separation_m,min_building_clearance_m,mpc_converged,mpc_iteration_cap,mpc_time_budget,mpc_stalled,safety_interventions\n",
+        "id,team,cell,arrival_s,lost,messages_sent,messages_received,messages_out_of_range,messages_lost,messages_rejected,deadline_misses,loop_late_p99_ms,loop_late_max_ms,min_separation_m,min_building_clearance_m,mpc_converged,mpc_iteration_cap,mpc_time_budget,mpc_stalled,safety_interventions\n",
     );
     for (i, a) in agents.iter().enumerate() {
         let id = i as u32;
@@ -1041,9 +1044,9 @@ fn write_agent_table(
             iterations: 0,
             messages_sent: 0,
             messages_received: 0,
-            messages_filtered: 0,
+            messages_out_of_range: 0,
             deadline_misses: 0,
-            messages_dropped: 0,
+            messages_lost: 0,
             messages_rejected: [0; config::wire::REJECTION_KINDS],
             loop_late_p99_us: 0,
             loop_late_max_us: 0,
@@ -1056,8 +1059,8 @@ fn write_agent_table(
             a.lost,
             r.messages_sent,
             r.messages_received,
-            r.messages_filtered,
-            r.messages_dropped,
+            r.messages_out_of_range,
+            r.messages_lost,
             r.messages_rejected.iter().sum::<u32>(),
             r.deadline_misses,
             f64::from(r.loop_late_p99_us) / 1e3,
@@ -1078,13 +1081,6 @@ fn write_agent_table(
         .map_err(|source| WorldError::Recorder(RecorderError::Io { path, source }))
 }
 
-fn count_cells_covered(mission: &Mission, referee: &Referee) -> u32 {
-    mission
-        .assignments()
-        .filter(|(id, _)| referee.arrival_time_s(*id).is_some())
-        .count() as u32
-}
-
 fn percentiles(values: &mut [f64]) -> SolveTimes {
     if values.is_empty() {
         return SolveTimes::default();
@@ -1103,7 +1099,8 @@ fn message_counts(agents: &[AgentStatus]) -> MessageCounts {
     for r in agents.iter().filter_map(|a| a.last_report) {
         m.sent += r.messages_sent as u64;
         m.received += r.messages_received as u64;
-        m.dropped += r.messages_filtered as u64 + r.messages_dropped as u64;
+        m.out_of_range += r.messages_out_of_range as u64;
+        m.lost += r.messages_lost as u64;
         m.rejected.add(&r.messages_rejected);
     }
     m

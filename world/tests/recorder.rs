@@ -139,7 +139,8 @@ fn events_csv_quotes_details_and_summary_json_has_every_key() {
     assert_eq!(json["min_separation_m"], 1.0);
     assert_eq!(json["min_building_clearance_m"], serde_json::Value::Null);
     assert_eq!(json["mpc_solve_ms"]["p99"], 0.0);
-    assert_eq!(json["messages"]["dropped"], 0);
+    assert_eq!(json["messages"]["out_of_range"], 0);
+    assert_eq!(json["messages"]["lost"], 0);
     assert_eq!(json["wall_s"], 1.25);
     assert!(!dir.join("summary.json.tmp").exists());
     let _ = std::fs::remove_dir_all(&dir);

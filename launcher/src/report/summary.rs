@@ -15,7 +15,7 @@ enum Format {
 }
 
 /// Rows of the table: label, JSON pointers of the values (joined by " / "), format.
-const ROWS: [(&str, &[&str], Format); 32] = [
+const ROWS: [(&str, &[&str], Format); 34] = [
     ("scenario", &["/scenario"], Format::Plain),
     ("seed", &["/seed"], Format::Count),
     ("clock", &["/clock"], Format::Plain),
@@ -70,11 +70,9 @@ const ROWS: [(&str, &[&str], Format); 32] = [
         &["/messages/sent", "/messages/received"],
         Format::Count,
     ),
-    (
-        "messages dropped / rejected",
-        &["/messages/dropped", "/messages/rejected/total"],
-        Format::Count,
-    ),
+    ("messages out of range", &["/messages/out_of_range"], Format::Count),
+    ("messages lost", &["/messages/lost"], Format::Count),
+    ("messages rejected", &["/messages/rejected/total"], Format::Count),
     ("deadline misses", &["/deadline_misses"], Format::Count),
     (
         "loop lateness p99 / max",

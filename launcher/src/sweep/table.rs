@@ -10,7 +10,7 @@ use super::stats::{COLLISIONS, Figure, Group, spread};
 
 /// The summary's keys, flattened, in the order of a run's report; keys a summary has beyond
 /// these follow in alphabetical order.
-pub const SUMMARY_COLUMNS: [&str; 31] = [
+pub const SUMMARY_COLUMNS: [&str; 32] = [
     "scenario",
     "seed",
     "clock",
@@ -37,7 +37,8 @@ pub const SUMMARY_COLUMNS: [&str; 31] = [
     "mpc_solves_stalled",
     "messages_sent",
     "messages_received",
-    "messages_dropped",
+    "messages_out_of_range",
+    "messages_lost",
     "messages_rejected_total",
     "deadline_misses",
     "sim_s",
