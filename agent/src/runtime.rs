@@ -21,17 +21,10 @@ use crate::obstacles::Learned;
 use crate::pacer::ReferencePacer;
 use crate::radio_link::{RadioLink, RadioLinkError};
 use crate::vehicle::Vehicle;
-
-/// Margin around the cells' extent inside which a team's altitude band holds (m); the same as
-/// the planner's, so the replanner never fights the reference on the approach.
-const TOWN_MARGIN_M: f64 = 10.0;
+use config::layout::{PATH_BLOCK_MARGIN_M, TOWN_MARGIN_M};
 
 /// How far ahead on its reference a vehicle looks for a sensed obstacle that blocks it (s).
 const BLOCK_LOOKAHEAD_S: f64 = 6.0;
-
-/// Clearance from a sensed obstacle under which the reference counts as blocked, beyond the
-/// vehicle's radius (m).
-const BLOCK_MARGIN_M: f64 = 1.0;
 
 /// A vehicle farther than this from its reference counts as behind it (m).
 const STUCK_BEHIND_M: f64 = 3.0;
@@ -400,7 +393,7 @@ impl FlyingAgent {
         let s = &self.brief.scenario;
         let (range_m, noise_m, share) = (s.sensing.range_m, s.sensing.noise_m, s.sensing.share);
         let radio_m = s.radio.sensing_range_m;
-        let clearance_m = s.vehicles.radius_m + BLOCK_MARGIN_M;
+        let clearance_m = s.vehicles.radius_m + PATH_BLOCK_MARGIN_M;
         let set = &mut self.vehicle.replanner_mut().obstacles;
         set.expire(t0_s);
         while let Some(r) = ports.sensor.receive().map_err(|e| transport_error("sensor", e))? {

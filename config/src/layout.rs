@@ -2,6 +2,16 @@
 
 use crate::scenario::{Scenario, TeamSpec};
 
+/// Margin around the cells' extent inside which a team's altitude band holds (m): the global
+/// planner's bands and the agent's replanner use the same one, so the replanner never fights
+/// the reference on the approach.
+pub const TOWN_MARGIN_M: f64 = 10.0;
+
+/// Clearance from a sensed obstacle, beyond the vehicle's radius, under which a reference counts
+/// as blocked (m): the agent asks for a replan by it and the world replans every vehicle whose
+/// reference passes that close to a shared obstacle.
+pub const PATH_BLOCK_MARGIN_M: f64 = 1.0;
+
 /// A vehicle's state at the start of a mission.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StartState {

@@ -11,9 +11,11 @@ pub mod obstacles;
 pub mod reference;
 pub mod scenario;
 pub mod services;
+pub mod summary;
 pub mod transport;
 mod validate;
 pub mod wire;
+pub mod world_lines;
 
 pub use load::{ScenarioError, check_scenario, load_scenario, parse_scenario};
 pub use map::Map;

@@ -9,6 +9,7 @@ use std::time::Duration;
 
 use agent::runtime::{AgentArgs, AgentExit, run_agent};
 use clap::Args;
+use config::world_lines::WorldLine;
 use world::runtime::{AgentOrder, WorldArgs, WorldError, run_world};
 
 use crate::cli::{CliError, EXIT_BAD_INPUT, EXIT_MISSION_FAILED};
@@ -119,15 +120,7 @@ pub fn world(flags: &WorldFlags) -> Result<(), CliError> {
         &stop,
         |p| {
             // The launcher reads these; if it is gone the run goes on and ends cleanly.
-            let _ = writeln!(
-                std::io::stdout(),
-                "progress {:.3} {:.3} {} {} {:.4}",
-                p.time_s,
-                p.time_limit_s,
-                p.arrived,
-                p.lost,
-                p.min_separation_m
-            );
+            let _ = writeln!(std::io::stdout(), "{}", WorldLine::Progress(*p));
         },
         |line| {
             // The launcher acts on these lines at once: flush so it sees them before we wait.

@@ -10,6 +10,7 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use clap::Args;
+use config::world_lines::{Progress, WorldLine};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::cli::{CliError, EXIT_BAD_INPUT, EXIT_MISSION_FAILED};
@@ -379,57 +380,43 @@ fn act_on(processes: &mut Vec<Process>, bar: &ProgressBar, line: &str, agents: &
             bar.println(said)
         }
     };
-    if let Some(id) = line
-        .strip_prefix("restart ")
-        .and_then(|i| i.trim().parse::<u32>().ok())
-    {
-        match agents.spawn(id) {
+    // Anything else the world prints is its own log, not for the launcher to act on.
+    let Ok(line) = line.parse::<WorldLine>() else {
+        return;
+    };
+    match line {
+        WorldLine::Restart { id } => match agents.spawn(id) {
             Ok(p) => {
                 say(format!("restarted agent {id} (pid {})", p.child.id()));
                 processes.push(p);
             }
             Err(e) => say(format!("could not restart agent {id}: {}", e.message)),
-        }
-        return;
-    }
-    if let Some(id) = line
-        .strip_prefix("kill ")
-        .and_then(|i| i.trim().parse::<usize>().ok())
-    {
-        // The newest process of that agent: a restarted one replaces the first.
-        let role = format!("agent {id}");
-        match processes.iter().rev().find(|p| p.role == role) {
-            Some(p) => {
-                signal(p, libc::SIGKILL);
-                let said = format!("killed {} (pid {})", p.role, p.child.id());
-                if bar.is_hidden() {
-                    println!("{said}")
-                } else {
-                    bar.println(said)
+        },
+        WorldLine::Kill { id } => {
+            // The newest process of that agent: a restarted one replaces the first.
+            let role = format!("agent {id}");
+            match processes.iter().rev().find(|p| p.role == role) {
+                Some(p) => {
+                    signal(p, libc::SIGKILL);
+                    say(format!("killed {} (pid {})", p.role, p.child.id()));
                 }
+                None => say(format!("the world asked to kill unknown agent {id}")),
             }
-            None => bar.println(format!("the world asked to kill unknown agent {id}")),
         }
-        return;
+        WorldLine::Progress(p) => show_progress(bar, &p),
     }
-    show_progress(bar, line);
 }
 
-fn show_progress(bar: &ProgressBar, line: &str) {
-    let fields: Vec<&str> = line.split_whitespace().collect();
-    if fields.first() != Some(&"progress") || fields.len() < 6 {
-        return;
-    }
-    let num = |k: usize| fields[k].parse::<f64>().unwrap_or(f64::NAN);
-    let (t, limit, arrived, lost, sep) = (num(1), num(2), fields[3], fields[4], num(5));
-    bar.set_position((t * 10.0).max(0.0) as u64);
-    let sep = if sep.is_finite() {
-        format!("{sep:.2} m")
+fn show_progress(bar: &ProgressBar, p: &Progress) {
+    bar.set_position((p.time_s * 10.0).max(0.0) as u64);
+    let sep = if p.min_separation_m.is_finite() {
+        format!("{:.2} m", p.min_separation_m)
     } else {
         "-".into()
     };
     bar.set_message(format!(
-        "{t:6.1}/{limit:.0} s · arrived {arrived} · lost {lost} · min sep {sep}"
+        "{:6.1}/{:.0} s · arrived {} · lost {} · min sep {sep}",
+        p.time_s, p.time_limit_s, p.arrived, p.lost
     ));
 }
 
@@ -556,7 +543,13 @@ mod tests {
     #[test]
     fn progress_line_sets_position_and_message() {
         let bar = ProgressBar::hidden();
-        show_progress(&bar, "progress 12.340 150.000 3 0 5.1234");
+        let line: WorldLine = "progress 12.340 150.000 3 0 5.1234"
+            .parse()
+            .expect("a progress line");
+        let WorldLine::Progress(p) = line else {
+            panic!("{line:?} is not progress");
+        };
+        show_progress(&bar, &p);
         assert_eq!(bar.position(), 123);
         assert!(bar.message().contains("arrived 3"));
         assert!(bar.message().contains("5.12 m"));

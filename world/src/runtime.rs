@@ -43,20 +43,8 @@ pub struct WorldArgs {
     pub restarts: Vec<AgentOrder>,
 }
 
-/// What the world reports while it runs, for a progress display.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Progress {
-    /// Simulated time (s).
-    pub time_s: f64,
-    /// Mission time limit (s).
-    pub time_limit_s: f64,
-    /// Vehicles arrived.
-    pub arrived: u32,
-    /// Vehicles lost.
-    pub lost: u32,
-    /// Smallest separation so far (m), infinite before any pair.
-    pub min_separation_m: f64,
-}
+pub use config::world_lines::Progress;
+use config::world_lines::WorldLine;
 
 /// How the mission ended.
 #[derive(Debug, Clone, PartialEq)]
@@ -197,7 +185,7 @@ pub fn run_world(
     args: &WorldArgs,
     stop: &AtomicBool,
     mut progress: impl FnMut(&Progress),
-    mut request: impl FnMut(&str),
+    mut request: impl FnMut(WorldLine),
 ) -> Result<WorldOutcome, WorldError> {
     let wall_start = Instant::now();
     let s = &args.scenario;
@@ -369,7 +357,7 @@ impl World<'_> {
     /// where it is.
     fn take_obstacle_reports(&mut self, time_s: f64) -> Result<(), WorldError> {
         let s = &self.args.scenario;
-        let clearance_m = s.vehicles.radius_m + 1.0;
+        let clearance_m = s.vehicles.radius_m + config::layout::PATH_BLOCK_MARGIN_M;
         let mut reports = std::mem::take(&mut self.reports_in);
         while let Some(r) = self
             .ports
@@ -502,14 +490,14 @@ impl World<'_> {
     }
 
     /// Asks the launcher to kill agent `id` and waits until iceoryx2 sees its node dead.
-    fn kill(&mut self, id: u32, time_s: f64, request: &mut impl FnMut(&str)) -> Result<(), WorldError> {
+    fn kill(&mut self, id: u32, time_s: f64, request: &mut impl FnMut(WorldLine)) -> Result<(), WorldError> {
         if self.agents.get(id as usize).is_none_or(|a| a.lost) {
             return Ok(());
         }
         self.referee
             .note(time_s, EventKind::Kill, id, None, "scheduled kill (SIGKILL)");
         let asked = Instant::now();
-        request(&format!("kill {id}"));
+        request(WorldLine::Kill { id });
         let deadline = asked + self.args.silence_timeout;
         loop {
             let dead = self
@@ -540,7 +528,7 @@ impl World<'_> {
         &mut self,
         id: u32,
         time_s: f64,
-        request: &mut impl FnMut(&str),
+        request: &mut impl FnMut(WorldLine),
         stop: &AtomicBool,
     ) -> Result<(), WorldError> {
         let s = &self.args.scenario;
@@ -601,7 +589,7 @@ impl World<'_> {
                 reserved: 0,
             })
             .map_err(|e| transport_error("assignment send", e))?;
-        request(&format!("restart {id}"));
+        request(WorldLine::Restart { id });
         let asked = Instant::now();
         self.agents[id as usize] = AgentStatus::default();
         while !self.agents[id as usize].joined {

@@ -106,33 +106,29 @@ fn events_csv_quotes_details_and_summary_json_has_every_key() {
     assert_eq!(lines[3], "2.5000,kill,7,,,\"schedule, \"\"t=2.5\"\"\"");
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&path).expect("readable")).expect("valid JSON");
-    for key in [
-        "scenario",
-        "seed",
-        "clock",
-        "broadcast_ms",
-        "sensing_m",
-        "agents",
-        "arrived",
-        "lost",
-        "cells_covered",
-        "vehicle_collisions",
-        "building_collisions",
-        "conflicts",
-        "min_separation_m",
-        "min_building_clearance_m",
-        "mission_time_s",
-        "tracking_error_mean_m",
-        "tracking_error_max_m",
-        "mpc_solve_ms",
-        "messages",
-        "deadline_misses",
-        "sim_s",
-        "wall_s",
-        "interrupted",
-    ] {
-        assert!(json.get(key).is_some(), "summary.json lacks {key}");
+    // The writer's keys are the contract's, no more and no fewer: the sweep reads them by
+    // that list.
+    fn flatten(prefix: &str, v: &serde_json::Value, out: &mut Vec<String>) {
+        match v {
+            serde_json::Value::Object(map) => {
+                for (k, x) in map {
+                    let key = if prefix.is_empty() {
+                        k.clone()
+                    } else {
+                        format!("{prefix}_{k}")
+                    };
+                    flatten(&key, x, out);
+                }
+            }
+            _ => out.push(prefix.to_string()),
+        }
     }
+    let mut keys = Vec::new();
+    flatten("", &json, &mut keys);
+    keys.sort();
+    let mut contract = config::summary::SUMMARY_KEYS.to_vec();
+    contract.sort_unstable();
+    assert_eq!(keys, contract);
     assert_eq!(json["scenario"], "fort_benning");
     assert_eq!(json["clock"], "lockstep");
     assert_eq!(json["vehicle_collisions"], 1);

@@ -70,7 +70,11 @@ const ROWS: [(&str, &[&str], Format); 34] = [
         &["/messages/sent", "/messages/received"],
         Format::Count,
     ),
-    ("messages out of range", &["/messages/out_of_range"], Format::Count),
+    (
+        "messages out of range",
+        &["/messages/out_of_range"],
+        Format::Count,
+    ),
     ("messages lost", &["/messages/lost"], Format::Count),
     ("messages rejected", &["/messages/rejected/total"], Format::Count),
     ("deadline misses", &["/deadline_misses"], Format::Count),
@@ -160,6 +164,19 @@ mod tests {
             .find(|l| l.trim_start().starts_with(label))
             .unwrap_or_else(|| panic!("no row '{label}' in\n{table}"));
         row.trim_start()[label.len()..].trim()
+    }
+
+    #[test]
+    fn every_row_reads_a_key_of_the_summary_contract() {
+        for (label, pointers, _) in ROWS.iter() {
+            for p in pointers.iter() {
+                let key = p.trim_start_matches('/').replace('/', "_");
+                assert!(
+                    config::summary::SUMMARY_KEYS.contains(&key.as_str()),
+                    "row '{label}' reads {p}, which summary.json does not have"
+                );
+            }
+        }
     }
 
     #[test]

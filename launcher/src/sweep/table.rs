@@ -8,51 +8,10 @@ use super::grid::{Cell, Grid};
 use super::runner::RunRecord;
 use super::stats::{COLLISIONS, Figure, Group, spread};
 
-/// The summary's keys, flattened, in the order of a run's report; keys a summary has beyond
-/// these follow in alphabetical order.
-pub const SUMMARY_COLUMNS: [&str; 32] = [
-    "scenario",
-    "seed",
-    "clock",
-    "broadcast_ms",
-    "sensing_m",
-    "agents",
-    "arrived",
-    "lost",
-    "cells_covered",
-    "vehicle_collisions",
-    "building_collisions",
-    "ground_collisions",
-    "conflicts",
-    "min_separation_m",
-    "min_building_clearance_m",
-    "min_altitude_m",
-    "mission_time_s",
-    "tracking_error_mean_m",
-    "tracking_error_max_m",
-    "safety_interventions",
-    "mpc_solves_converged",
-    "mpc_solves_iteration_cap",
-    "mpc_solves_time_budget",
-    "mpc_solves_stalled",
-    "messages_sent",
-    "messages_received",
-    "messages_out_of_range",
-    "messages_lost",
-    "messages_rejected_total",
-    "deadline_misses",
-    "sim_s",
-    "interrupted",
-];
-
-/// Columns measured on the wall clock: the only ones that differ between two identical
-/// sweeps.
-pub const WALL_TIME_COLUMNS: [&str; 4] = [
-    "mpc_solve_ms_p50",
-    "mpc_solve_ms_p99",
-    "mpc_solve_ms_max",
-    "wall_s",
-];
+/// The summary's keys, flattened, in the order of a run's report (keys a summary has beyond
+/// these, from a newer world, follow in alphabetical order), and those measured on the wall
+/// clock, which come last.
+pub use config::summary::{SUMMARY_KEYS as SUMMARY_COLUMNS, WALL_TIME_KEYS as WALL_TIME_COLUMNS};
 
 /// `summary` as (column, value) pairs: nested objects joined with `_` (`messages_sent`).
 pub fn flatten(summary: &Value) -> Vec<(String, Value)> {
@@ -89,7 +48,10 @@ pub fn columns(grid: &Grid, records: &[RunRecord]) -> Vec<String> {
         .filter_map(|r| r.summary.as_ref())
         .flat_map(|s| flatten(s).into_iter().map(|(k, _)| k))
         .collect();
-    let known = SUMMARY_COLUMNS.iter().map(|s| s.to_string());
+    let known = SUMMARY_COLUMNS
+        .iter()
+        .filter(|k| !WALL_TIME_COLUMNS.contains(k))
+        .map(|s| s.to_string());
     let extra = present
         .iter()
         .filter(|k| !SUMMARY_COLUMNS.contains(&k.as_str()) && !WALL_TIME_COLUMNS.contains(&k.as_str()))

@@ -47,7 +47,7 @@ impl Default for PlannerSettings {
             lattice_allowance_m: 0.2,
             sample_allowance_m: 0.01,
             node_budget: 400_000,
-            town_margin_m: 10.0,
+            town_margin_m: config::layout::TOWN_MARGIN_M,
             lead_in_s: 2.0,
             max_blend_m: 6.0,
             split_run_m: 10.0,

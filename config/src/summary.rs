@@ -1,0 +1,64 @@
+//! The keys of a run's `summary.json`, flattened (`messages_sent` for `messages.sent`), in the
+//! order of a run's report: the world writes them and the launcher's sweep reads them, so the
+//! list lives here once.
+
+/// Every key of `summary.json`, flattened with `_`, in report order.
+pub const SUMMARY_KEYS: [&str; 48] = [
+    "scenario",
+    "seed",
+    "clock",
+    "broadcast_ms",
+    "sensing_m",
+    "agents",
+    "arrived",
+    "lost",
+    "cells_covered",
+    "vehicle_collisions",
+    "building_collisions",
+    "ground_collisions",
+    "min_altitude_m",
+    "conflicts",
+    "min_separation_m",
+    "min_building_clearance_m",
+    "obstacle_collisions",
+    "min_threat_clearance_m",
+    "replans",
+    "mission_time_s",
+    "tracking_error_mean_m",
+    "tracking_error_max_m",
+    "mpc_solve_ms_p50",
+    "mpc_solve_ms_p99",
+    "mpc_solve_ms_max",
+    "mpc_solves_converged",
+    "mpc_solves_iteration_cap",
+    "mpc_solves_time_budget",
+    "mpc_solves_stalled",
+    "safety_interventions",
+    "messages_sent",
+    "messages_received",
+    "messages_out_of_range",
+    "messages_lost",
+    "messages_rejected_total",
+    "messages_rejected_not_finite",
+    "messages_rejected_bad_id",
+    "messages_rejected_outside_map",
+    "messages_rejected_too_fast",
+    "messages_rejected_wrong_service",
+    "messages_rejected_replayed",
+    "messages_rejected_bad_time",
+    "deadline_misses",
+    "loop_late_ms_p99",
+    "loop_late_ms_max",
+    "sim_s",
+    "wall_s",
+    "interrupted",
+];
+
+/// The keys measured on the wall clock: the only ones that differ between two lockstep runs
+/// of the same scenario and seed.
+pub const WALL_TIME_KEYS: [&str; 4] = [
+    "mpc_solve_ms_p50",
+    "mpc_solve_ms_p99",
+    "mpc_solve_ms_max",
+    "wall_s",
+];
