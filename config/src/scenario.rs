@@ -420,8 +420,9 @@ pub struct ReplannerSpec {
     pub time_budget_ms: f64,
 }
 
+/// The reach every shipped and generated scenario uses (docs/REPLANNER.md §1): half the 5 m alley.
 fn default_wall_influence_m() -> f64 {
-    4.0
+    2.5
 }
 
 /// The contact weight every shipped scenario uses (docs/REPLANNER.md, "Contact penalty").
