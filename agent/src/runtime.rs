@@ -11,8 +11,8 @@ use config::transport::{
     wait_for_event,
 };
 use config::wire::{
-    Assignment, ClockCommand, ClockTick, ObstacleReport, StepReport, TelemetrySample, VehicleMode,
-    VehicleState,
+    Assignment, ClockCommand, ClockTick, ObstacleReport, ReplanRequest, StepReport, TelemetrySample,
+    VehicleMode, VehicleState,
 };
 use config::{Map, ReferencePath, Scenario};
 use nalgebra::Vector3;
@@ -131,6 +131,8 @@ struct Ports {
     /// Obstacles shared by the swarm and replans asked of the world.
     obstacles_out: Pub<ObstacleReport>,
     obstacles_in: Sub<ObstacleReport>,
+    /// Replans asked of the world from where the vehicle is stuck.
+    replans_out: Pub<ReplanRequest>,
 }
 
 fn decode<T: serde::de::DeserializeOwned>(
@@ -173,6 +175,7 @@ pub fn run_agent(args: &AgentArgs, stop: &AtomicBool) -> Result<AgentExit, Agent
         sensor: transport.subscriber(&names.sensor(id), ServiceKind::Report)?,
         obstacles_out: transport.publisher(&names.obstacle_reports(), ServiceKind::Report)?,
         obstacles_in: transport.subscriber(&names.obstacle_reports(), ServiceKind::Report)?,
+        replans_out: transport.publisher(&names.replan_requests(), ServiceKind::Report)?,
     };
     let Some(brief) = wait_for_brief(args, &ports, stop)? else {
         return Ok(AgentExit::Interrupted);
@@ -371,8 +374,14 @@ impl FlyingAgent {
                     id = self.id,
                     "stuck behind the reference: asking the world for a new plan"
                 );
-                let ask = config::obstacles::stuck_request(tick, time_s, self.id, [p.x, p.y, p.z]);
-                send(&ports.obstacles_out, ask, "replan request")?;
+                let ask = ReplanRequest {
+                    tick,
+                    time_s,
+                    position_m: [p.x, p.y, p.z],
+                    vehicle: self.id,
+                    reserved: 0,
+                };
+                send(&ports.replans_out, ask, "replan request")?;
             }
             Some(_) => {}
         }

@@ -185,36 +185,6 @@ pub fn reported_solid(r: &ObstacleReport) -> Solid {
     }
 }
 
-/// [`ObstacleReport::track`] of a replan request that names no obstacle: the vehicle is stuck
-/// (the MPC in a local minimum, a cul-de-sac of §II-C) and asks for a plan from where it is.
-pub const STUCK_TRACK: u32 = u32::MAX;
-
-/// The replan request of vehicle `observer`, stuck at `position_m` at tick `tick`.
-pub fn stuck_request(tick: u64, time_s: f64, observer: u32, position_m: [f64; 3]) -> ObstacleReport {
-    ObstacleReport {
-        tick,
-        time_s,
-        center_m: [position_m[0], position_m[1]],
-        velocity_mps: [0.0; 2],
-        half_size_m: [0.0; 2],
-        base_m: 0.0,
-        top_m: 0.0,
-        range_m: 0.0,
-        observer_m: position_m,
-        track: STUCK_TRACK,
-        shape: SHAPE_BOX,
-        kind: 0,
-        observer,
-        blocks_path: 1,
-        reserved: 0,
-    }
-}
-
-/// Whether `r` is a stuck vehicle's replan request rather than an obstacle.
-pub fn is_stuck_request(r: &ObstacleReport) -> bool {
-    r.track == STUCK_TRACK && r.blocks_path == 1
-}
-
 /// [`ObstacleReport::shape`] of a box.
 pub const SHAPE_BOX: u32 = 0;
 /// [`ObstacleReport::shape`] of a cylinder.

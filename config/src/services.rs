@@ -62,9 +62,15 @@ impl ServiceNames {
         format!("urban-swarm/{}/sensor/{vehicle}", self.run)
     }
 
-    /// Obstacles the vehicles share (cooperative map) and replans they ask the world for.
+    /// Obstacles the vehicles share (cooperative map) and replans around them they ask the
+    /// world for.
     pub fn obstacle_reports(&self) -> String {
         format!("urban-swarm/{}/obstacle-reports", self.run)
+    }
+
+    /// Replans the vehicles ask the world for from where they are stuck.
+    pub fn replan_requests(&self) -> String {
+        format!("urban-swarm/{}/replan-requests", self.run)
     }
 
     /// The reference path of one vehicle, as JSON bytes.

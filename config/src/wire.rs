@@ -215,3 +215,22 @@ pub struct ObstacleReport {
     /// Explicit padding, always zero.
     pub reserved: u32,
 }
+
+/// A vehicle's request for a new global plan from where it is, naming no obstacle: it has stayed
+/// behind its reference without moving on (the MPC caught in a local minimum, a cul-de-sac of
+/// §II-C). A plan around a blocking obstacle is asked with that obstacle's [`ObstacleReport`].
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("urban_swarm::ReplanRequest@1")]
+pub struct ReplanRequest {
+    /// Tick of the request.
+    pub tick: u64,
+    /// Simulated time of the request (s).
+    pub time_s: f64,
+    /// Where the vehicle is (m).
+    pub position_m: [f64; 3],
+    /// The asking vehicle's id.
+    pub vehicle: u32,
+    /// Explicit padding, always zero.
+    pub reserved: u32,
+}

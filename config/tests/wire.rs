@@ -11,7 +11,9 @@ use std::time::{Duration, Instant};
 
 use config::ServiceNames;
 use config::ipc::{RunLimits, run_config};
-use config::wire::{Assignment, ClockTick, ObstacleReport, StepReport, TelemetrySample, VehicleState};
+use config::wire::{
+    Assignment, ClockTick, ObstacleReport, ReplanRequest, StepReport, TelemetrySample, VehicleState,
+};
 use iceoryx2::prelude::*;
 
 const CHILD_ENV: &str = "URBAN_SWARM_WIRE_CHILD_RUN";
@@ -30,6 +32,7 @@ fn wire_types_have_fixed_size_and_alignment() {
         (size_of::<ObstacleReport>(), align_of::<ObstacleReport>()),
         (136, 8)
     );
+    assert_eq!((size_of::<ReplanRequest>(), align_of::<ReplanRequest>()), (48, 8));
 }
 
 #[test]
@@ -42,6 +45,7 @@ fn wire_type_names_are_stable() {
         assert_eq!(StepReport::type_name(), "urban_swarm::StepReport@4");
         assert_eq!(Assignment::type_name(), "urban_swarm::Assignment@1");
         assert_eq!(ObstacleReport::type_name(), "urban_swarm::ObstacleReport@1");
+        assert_eq!(ReplanRequest::type_name(), "urban_swarm::ReplanRequest@1");
     }
 }
 

@@ -9,7 +9,9 @@ use config::scenario::ClockMode;
 use config::transport::{
     BlobPub, Listen, Notify, Pub, ServiceKind, Sub, Transport, TransportError, send_blob, wait_for_event,
 };
-use config::wire::{Assignment, ClockCommand, ClockTick, ObstacleReport, StepReport, TelemetrySample};
+use config::wire::{
+    Assignment, ClockCommand, ClockTick, ObstacleReport, ReplanRequest, StepReport, TelemetrySample,
+};
 use config::{Map, ReferencePath, Scenario};
 use iceoryx2::port::update_connections::UpdateConnections;
 
@@ -103,8 +105,10 @@ struct Ports {
     report_event: Listen,
     /// Each vehicle's simulated obstacle sensor.
     sensors: Vec<Pub<ObstacleReport>>,
-    /// What the vehicles share and the replans they ask for.
+    /// What the vehicles share and the replans around obstacles they ask for.
     obstacle_reports: Sub<ObstacleReport>,
+    /// Replans the vehicles ask for from where they are stuck.
+    replan_requests: Sub<ReplanRequest>,
 }
 
 impl Ports {
@@ -146,6 +150,25 @@ struct AgentStatus {
     last_heard: Option<Instant>,
 }
 
+/// What the vehicles sent the world in one tick: obstacles (shared, or blocking a reference)
+/// and replans asked from where a vehicle is stuck.
+#[derive(Debug, Clone, Copy)]
+enum Intake {
+    Obstacle(ObstacleReport),
+    Stuck(ReplanRequest),
+}
+
+impl Intake {
+    /// The order the world takes them in: by tick and vehicle, a vehicle's stuck request after
+    /// its obstacle reports of the same tick.
+    fn order(&self) -> (u64, u32, bool, u32, u32) {
+        match self {
+            Intake::Obstacle(r) => (r.tick, r.observer, false, r.track, r.blocks_path),
+            Intake::Stuck(q) => (q.tick, q.vehicle, true, 0, 0),
+        }
+    }
+}
+
 /// A scheduled fault for agent `id` at simulated time `at_s`: a kill (SIGKILL) or a restart.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AgentOrder {
@@ -176,7 +199,7 @@ struct World<'a> {
     /// This tick's detections (a buffer reused every tick).
     detections: Vec<Detection>,
     /// This tick's obstacle reports and replan requests (a buffer reused every tick).
-    reports_in: Vec<ObstacleReport>,
+    reports_in: Vec<Intake>,
 }
 
 /// Runs the mission to its end; `progress` is called about twice a second of wall time, and
@@ -365,25 +388,34 @@ impl World<'_> {
             .receive()
             .map_err(|e| transport_error("obstacle reports", e))?
         {
-            reports.push(*r);
+            reports.push(Intake::Obstacle(*r));
+        }
+        while let Some(q) = self
+            .ports
+            .replan_requests
+            .receive()
+            .map_err(|e| transport_error("replan requests", e))?
+        {
+            reports.push(Intake::Stuck(*q));
         }
         // Agents step in any order; sorting makes the world's reaction deterministic.
-        reports.sort_by_key(|r| (r.tick, r.observer, r.track, r.blocks_path));
-        for r in reports.drain(..) {
-            if r.track == config::obstacles::STUCK_TRACK {
-                if config::obstacles::is_stuck_request(&r)
-                    && !self.agents.get(r.observer as usize).is_none_or(|a| a.lost)
-                {
-                    self.replan_around(
-                        r.observer,
-                        None,
-                        "from where it was stuck",
-                        ReplanCause::Asked,
-                        time_s,
-                    )?;
+        reports.sort_by_key(Intake::order);
+        for intake in reports.drain(..) {
+            let r = match intake {
+                Intake::Stuck(q) => {
+                    if !self.agents.get(q.vehicle as usize).is_none_or(|a| a.lost) {
+                        self.replan_around(
+                            q.vehicle,
+                            None,
+                            "from where it was stuck",
+                            ReplanCause::Asked,
+                            time_s,
+                        )?;
+                    }
+                    continue;
                 }
-                continue;
-            }
+                Intake::Obstacle(r) => r,
+            };
             let agents = &self.agents;
             let referee = &self.referee;
             let outcome = self.obstacles.take_report(
@@ -694,8 +726,13 @@ impl World<'_> {
     }
 
     /// Declares lost every agent whose node iceoryx2 sees dead, or that is silent past the
-    /// timeout.
-    fn check_liveness(&mut self, time_s: f64) -> Result<(), WorldError> {
+    /// timeout, counted from its last report or from `asked_at`, the instant the world asked
+    /// for the report it waits for, whichever is later.
+    ///
+    /// In lockstep an agent can report nothing before it has its tick: without `asked_at`, a
+    /// world that spent longer than the timeout on a scheduled kill (8.6 s once, on a machine
+    /// loaded with a 257-process run) declared every other agent silent at the next tick.
+    fn check_liveness(&mut self, time_s: f64, asked_at: Option<Instant>) -> Result<(), WorldError> {
         let dead: Vec<u32> = self
             .transport
             .agent_nodes(true)?
@@ -708,14 +745,18 @@ impl World<'_> {
             if a.lost {
                 continue;
             }
-            let silent_ms = a.last_heard.map_or(0.0, |t| t.elapsed().as_secs_f64() * 1e3);
+            let since = match (a.last_heard, asked_at) {
+                (Some(t), Some(asked)) => Some(t.max(asked)),
+                (t, _) => t,
+            };
+            let silent_ms = since.map_or(0.0, |t| t.elapsed().as_secs_f64() * 1e3);
             if dead.contains(&(i as u32)) {
                 self.lose(
                     i as u32,
                     time_s,
                     &format!("dead node detected {silent_ms:.0} ms (wall) after its last report"),
                 )?;
-            } else if a.last_heard.is_some_and(|t| t.elapsed() > timeout) {
+            } else if since.is_some_and(|t| t.elapsed() > timeout) {
                 self.lose(
                     i as u32,
                     time_s,
@@ -771,7 +812,7 @@ impl World<'_> {
                 && last_check.elapsed() > Duration::from_millis(20)
             {
                 last_check = Instant::now();
-                self.check_liveness(start_s)?;
+                self.check_liveness(start_s, Some(waiting_since))?;
             }
             wait_for_event(&self.ports.report_event, Duration::from_millis(10))?;
         }
@@ -800,7 +841,7 @@ impl World<'_> {
         }
         take_telemetry(&self.ports, tick, &mut self.samples)?;
         if tick.is_multiple_of(5) {
-            self.check_liveness(start_s)?;
+            self.check_liveness(start_s, None)?;
         }
         Ok(())
     }
@@ -891,6 +932,7 @@ fn open_ports(transport: &Transport, s: &Scenario, plan: &MissionPlan) -> Result
         sensors.push(transport.publisher(&names.sensor(id), ServiceKind::Report)?);
     }
     let obstacle_reports = transport.subscriber(&names.obstacle_reports(), ServiceKind::Report)?;
+    let replan_requests = transport.subscriber(&names.replan_requests(), ServiceKind::Report)?;
     for v in &plan.vehicles {
         let a = Assignment {
             version: 1,
@@ -915,6 +957,7 @@ fn open_ports(transport: &Transport, s: &Scenario, plan: &MissionPlan) -> Result
         report_event,
         sensors,
         obstacle_reports,
+        replan_requests,
     })
 }
 
