@@ -1,0 +1,414 @@
+//! The world as an OS process: plan, brief the agents over iceoryx2, run the clock, referee the
+//! ground truth, record the flight, end the mission and stop every agent.
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use config::scenario::ClockMode;
+use config::transport::{
+    BlobPub, Listen, Notify, Pub, ServiceKind, Sub, Transport, TransportError, send_blob, wait_for_event,
+};
+use config::wire::{
+    Assignment, ClockCommand, ClockTick, ObstacleReport, ReplanRequest, StepReport, TelemetrySample,
+};
+use config::{Map, ReferencePath, Scenario};
+use iceoryx2::port::update_connections::UpdateConnections;
+
+use crate::events::EventKind;
+use crate::mission::{Mission, SurvivorState};
+use crate::obstacles::{Detection, ObstacleTracker, ReplanCause, parked_solid};
+use crate::planner::{LegRequest, MissionPlan, PlanError, Planner, PlannerSettings, plan_leg, plan_scenario};
+use crate::recorder::{FlightRecorder, MessageCounts, RecorderError, RunSummary, SolveTimes};
+use crate::referee::{Referee, RefereeSettings};
+
+/// How the launcher started the world.
+#[derive(Debug, Clone)]
+pub struct WorldArgs {
+    /// The run's effective scenario (file plus command-line overrides), already validated.
+    pub scenario: Scenario,
+    /// Run id.
+    pub run: String,
+    /// iceoryx2 root directory of the run.
+    pub root: String,
+    /// Where the flight log and summary go.
+    pub out_dir: PathBuf,
+    /// Lockstep pacing: at most this many simulated seconds per wall second.
+    pub speed: Option<f64>,
+    /// How long to wait for every agent to join.
+    pub join_timeout: Duration,
+    /// How long a live agent may stay silent before it is declared lost.
+    pub silence_timeout: Duration,
+    /// Scheduled kills.
+    pub kills: Vec<AgentOrder>,
+    /// Scheduled restarts: a replacement vehicle from the start area.
+    pub restarts: Vec<AgentOrder>,
+}
+
+pub use config::world_lines::Progress;
+use config::world_lines::WorldLine;
+
+/// How the mission ended.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WorldOutcome {
+    /// The summary written to `summary.json`.
+    pub summary: RunSummary,
+    /// Every live vehicle arrived and nothing collided.
+    pub success: bool,
+}
+
+/// Why the world could not run the mission.
+#[derive(Debug, thiserror::Error)]
+pub enum WorldError {
+    /// The scenario cannot be planned (an unreachable cell): bad input.
+    #[error("planning failed: {0}")]
+    Plan(#[from] PlanError),
+    /// An iceoryx2 port or node failed.
+    #[error(transparent)]
+    Transport(#[from] TransportError),
+    /// Writing the flight log or summary failed.
+    #[error(transparent)]
+    Recorder(#[from] RecorderError),
+    /// Agents never joined.
+    #[error("agents {missing:?} did not join within {seconds:.0} s")]
+    JoinTimeout {
+        /// Ids that never reported ready.
+        missing: Vec<u32>,
+        /// How long the world waited.
+        seconds: f64,
+    },
+    /// A blob could not be encoded.
+    #[error("cannot encode the {what}: {reason}")]
+    Encode {
+        /// Which blob.
+        what: &'static str,
+        /// The encoder's message.
+        reason: String,
+    },
+}
+
+fn transport_error(what: &str, e: impl std::fmt::Debug) -> TransportError {
+    TransportError {
+        what: what.into(),
+        reason: format!("{e:?}"),
+    }
+}
+
+struct Ports {
+    brief: BlobPub,
+    plans: Vec<BlobPub>,
+    assignments: Pub<Assignment>,
+    clock: Pub<ClockTick>,
+    clock_event: Notify,
+    reports: Sub<StepReport>,
+    telemetry: Sub<TelemetrySample>,
+    report_event: Listen,
+    /// Each vehicle's simulated obstacle sensor.
+    sensors: Vec<Pub<ObstacleReport>>,
+    /// What the vehicles share and the replans around obstacles they ask for.
+    obstacle_reports: Sub<ObstacleReport>,
+    /// Replans the vehicles ask for from where they are stuck.
+    replan_requests: Sub<ReplanRequest>,
+}
+
+impl Ports {
+    /// Delivers history (brief, plans, assignments) to agents that joined since the last call.
+    fn welcome_late_joiners(&self) -> Result<(), TransportError> {
+        self.brief
+            .update_connections()
+            .map_err(|e| transport_error("brief", e))?;
+        for p in &self.plans {
+            p.update_connections().map_err(|e| transport_error("plan", e))?;
+        }
+        self.assignments
+            .update_connections()
+            .map_err(|e| transport_error("assignments", e))
+    }
+
+    fn tick(&self, tick: u64, time_s: f64, command: ClockCommand) -> Result<(), TransportError> {
+        self.clock
+            .send_copy(ClockTick {
+                tick,
+                time_s,
+                command: command as u32,
+                reserved: 0,
+            })
+            .map_err(|e| transport_error("clock send", e))?;
+        self.clock_event
+            .notify()
+            .map_err(|e| transport_error("clock event", e))?;
+        Ok(())
+    }
+}
+
+/// Per-agent bookkeeping from step reports.
+#[derive(Debug, Clone, Copy, Default)]
+struct AgentStatus {
+    joined: bool,
+    lost: bool,
+    last_report: Option<StepReport>,
+    last_heard: Option<Instant>,
+}
+
+/// What the vehicles sent the world in one tick: obstacles (shared, or blocking a reference)
+/// and replans asked from where a vehicle is stuck.
+#[derive(Debug, Clone, Copy)]
+enum Intake {
+    Obstacle(ObstacleReport),
+    Stuck(ReplanRequest),
+}
+
+impl Intake {
+    /// The order the world takes them in: by tick and vehicle, a vehicle's stuck request after
+    /// its obstacle reports of the same tick.
+    fn order(&self) -> (u64, u32, bool, u32, u32) {
+        match self {
+            Intake::Obstacle(r) => (r.tick, r.observer, false, r.track, r.blocks_path),
+            Intake::Stuck(q) => (q.tick, q.vehicle, true, 0, 0),
+        }
+    }
+}
+
+/// A scheduled fault for agent `id` at simulated time `at_s`: a kill (SIGKILL) or a restart.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AgentOrder {
+    /// Vehicle id.
+    pub id: u32,
+    /// Simulated time of the kill (s).
+    pub at_s: f64,
+}
+
+/// The world in flight: everything one tick reads and writes.
+struct World<'a> {
+    args: &'a WorldArgs,
+    transport: Transport,
+    ports: Ports,
+    mission: Mission,
+    planner: Planner<'a>,
+    recorder: FlightRecorder,
+    referee: Referee,
+    agents: Vec<AgentStatus>,
+    /// The latest ground truth of each vehicle (for replanning survivors from where they are).
+    last_sample: Vec<Option<TelemetrySample>>,
+    samples: Vec<Option<TelemetrySample>>,
+    solve_ms: Vec<f64>,
+    /// Unmapped obstacles: ground truth, sensors, cooperative map.
+    obstacles: ObstacleTracker,
+    /// Each vehicle's current reference path, as last sent.
+    plans: Vec<Option<ReferencePath>>,
+    /// This tick's detections (a buffer reused every tick).
+    detections: Vec<Detection>,
+    /// This tick's obstacle reports and replan requests (a buffer reused every tick).
+    reports_in: Vec<Intake>,
+}
+
+/// Runs the mission to its end; `progress` is called about twice a second of wall time, and
+/// `request` with lines for the launcher (`kill <id>`), which owns the processes.
+pub fn run_world(
+    args: &WorldArgs,
+    stop: &AtomicBool,
+    mut progress: impl FnMut(&Progress),
+    mut request: impl FnMut(WorldLine),
+) -> Result<WorldOutcome, WorldError> {
+    let wall_start = Instant::now();
+    let s = &args.scenario;
+    let n = s.vehicles.count as usize;
+    let map = Map::from_spec(&s.map);
+    let plan = plan_scenario(s, &map)?;
+    let transport = Transport::join(&args.run, &args.root, n, "world")?;
+    let ports = open_ports(&transport, s, &plan)?;
+    let mut world = World {
+        args,
+        transport,
+        ports,
+        mission: Mission::new(s),
+        planner: Planner::new(s, &map, PlannerSettings::default()),
+        recorder: FlightRecorder::create(&args.out_dir)?,
+        referee: Referee::new(s, &map, RefereeSettings::default()),
+        agents: vec![AgentStatus::default(); n],
+        last_sample: vec![None; n],
+        samples: vec![None; n],
+        solve_ms: Vec::with_capacity(n * 2048),
+        obstacles: ObstacleTracker::new(s),
+        detections: Vec::with_capacity(n * s.obstacles.len()),
+        reports_in: Vec::with_capacity(n),
+        plans: {
+            let mut plans = vec![None; n];
+            for v in &plan.vehicles {
+                if let Some(slot) = plans.get_mut(v.id as usize) {
+                    *slot = Some(v.reference.clone());
+                }
+            }
+            plans
+        },
+    };
+    wait_for_agents(args, &world.ports, &mut world.agents, stop)?;
+    // Silence counts from the start of the clock, not from each agent's join: starting hundreds
+    // of processes on two cores takes longer than the silence timeout.
+    let clock_start = Instant::now();
+    for a in &mut world.agents {
+        a.last_heard = Some(clock_start);
+    }
+
+    let tick_s = s.clock.tick_ms as f64 / 1000.0;
+    let max_ticks = (s.mission.time_limit_s / tick_s).ceil() as u64;
+    let mut kills = args.kills.clone();
+    kills.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
+    let mut next_kill = 0;
+    let mut restarts = args.restarts.clone();
+    restarts.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
+    let mut next_restart = 0;
+    let mut tick_samples: Vec<TelemetrySample> = Vec::with_capacity(n);
+    let mut last_progress = Instant::now();
+    let mut interrupted = false;
+    let mut sim_s = 0.0;
+    let run_start = Instant::now();
+
+    for tick in 1..=max_ticks {
+        if stop.load(Ordering::Relaxed) {
+            interrupted = true;
+            break;
+        }
+        let time_s = tick as f64 * tick_s;
+        let start_s = time_s - tick_s;
+        // Kills due before this tick's step happen now, and the tick waits until the loss is
+        // detected, so a lockstep run with kills stays deterministic.
+        while next_kill < kills.len() && kills[next_kill].at_s <= start_s + 1e-9 {
+            let order = kills[next_kill];
+            next_kill += 1;
+            world.kill(order.id, start_s, &mut request)?;
+        }
+        while next_restart < restarts.len() && restarts[next_restart].at_s <= start_s + 1e-9 {
+            let order = restarts[next_restart];
+            next_restart += 1;
+            world.restart(order.id, start_s, &mut request, stop)?;
+        }
+        if let Some(speed) = args.speed {
+            let due = run_start + Duration::from_secs_f64(start_s / speed);
+            if let Some(wait) = due.checked_duration_since(Instant::now()) {
+                std::thread::sleep(wait);
+            }
+        }
+        world.sense(tick, start_s)?;
+        world.ports.tick(tick, time_s, ClockCommand::Step)?;
+        match s.clock.mode {
+            ClockMode::Lockstep => world.collect_lockstep(tick, start_s, stop)?,
+            ClockMode::Wall => world.collect_wall(tick, start_s, time_s, &run_start, stop)?,
+        }
+        world.take_obstacle_reports(time_s)?;
+        tick_samples.clear();
+        for (slot, last) in world.samples.iter_mut().zip(world.last_sample.iter_mut()) {
+            if let Some(sample) = slot.take() {
+                *last = Some(sample);
+                tick_samples.push(sample);
+            }
+        }
+        world.referee.observe_tick(&tick_samples);
+        world.referee.observe_obstacles(world.obstacles.truth(time_s));
+        for sample in &tick_samples {
+            world.recorder.record_sample(sample)?;
+        }
+        for event in world.referee.new_events() {
+            world.recorder.record_event(event)?;
+            if event.kind == EventKind::Arrival {
+                world.mission.record_arrival(event.vehicle);
+            }
+        }
+        sim_s = time_s;
+        let summary = world.referee.summary();
+        if last_progress.elapsed() > Duration::from_millis(500) {
+            last_progress = Instant::now();
+            progress(&Progress {
+                time_s,
+                time_limit_s: s.mission.time_limit_s,
+                arrived: summary.arrived,
+                lost: summary.lost,
+                min_separation_m: summary.min_separation_m,
+            });
+        }
+        if summary.all_arrived || world.agents.iter().all(|a| a.lost) {
+            break;
+        }
+    }
+    world.ports.tick(u64::MAX, sim_s, ClockCommand::Stop)?;
+    world.finish(wall_start, sim_s, interrupted, &mut progress)
+}
+impl World<'_> {
+    /// Takes every step report that has arrived.
+    pub(super) fn drain_reports(&mut self) -> Result<(), WorldError> {
+        while let Some(r) = self
+            .ports
+            .reports
+            .receive()
+            .map_err(|e| transport_error("step reports", e))?
+        {
+            take_report(&r, &mut self.agents, &mut self.solve_ms);
+        }
+        Ok(())
+    }
+
+    /// Waits until every live agent reported `tick`; dead or silent agents are lost.
+    pub(super) fn collect_lockstep(
+        &mut self,
+        tick: u64,
+        start_s: f64,
+        stop: &AtomicBool,
+    ) -> Result<(), WorldError> {
+        let waiting_since = Instant::now();
+        let mut last_check = Instant::now();
+        loop {
+            self.drain_reports()?;
+            let done = self
+                .agents
+                .iter()
+                .all(|a| a.lost || a.last_report.is_some_and(|r| r.tick >= tick));
+            if done || stop.load(Ordering::Relaxed) {
+                break;
+            }
+            // A healthy tick takes well under a millisecond; only a slow one pays for a look at
+            // the node list.
+            if waiting_since.elapsed() > Duration::from_millis(20)
+                && last_check.elapsed() > Duration::from_millis(20)
+            {
+                last_check = Instant::now();
+                self.check_liveness(start_s, Some(waiting_since))?;
+            }
+            wait_for_event(&self.ports.report_event, Duration::from_millis(10))?;
+        }
+        // Each agent publishes its telemetry before its report, so all of this tick's is here.
+        take_telemetry(&self.ports, tick, &mut self.samples)?;
+        Ok(())
+    }
+
+    /// Wall mode: the world keeps its own pace and takes whatever telemetry has arrived.
+    pub(super) fn collect_wall(
+        &mut self,
+        tick: u64,
+        start_s: f64,
+        time_s: f64,
+        run_start: &Instant,
+        stop: &AtomicBool,
+    ) -> Result<(), WorldError> {
+        let due = *run_start + Duration::from_secs_f64(time_s);
+        while Instant::now() < due && !stop.load(Ordering::Relaxed) {
+            wait_for_event(
+                &self.ports.report_event,
+                due.saturating_duration_since(Instant::now())
+                    .min(Duration::from_millis(5)),
+            )?;
+            self.drain_reports()?;
+        }
+        take_telemetry(&self.ports, tick, &mut self.samples)?;
+        if tick.is_multiple_of(5) {
+            self.check_liveness(start_s, None)?;
+        }
+        Ok(())
+    }
+}
+
+mod faults;
+mod ports;
+mod record;
+mod replans;
+
+use ports::{erased, open_ports, take_report, take_telemetry, wait_for_agents};

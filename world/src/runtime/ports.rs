@@ -1,0 +1,154 @@
+//! The world's iceoryx2 ports: opening them, the join handshake, and reading what the agents
+//! send each tick.
+
+use super::*;
+
+pub(super) fn open_ports(
+    transport: &Transport,
+    s: &Scenario,
+    plan: &MissionPlan,
+) -> Result<Ports, WorldError> {
+    let names = transport.names().clone();
+    let encode = |what: &'static str, value: &dyn erased::Json| {
+        value
+            .to_json()
+            .map_err(|reason| WorldError::Encode { what, reason })
+    };
+    // Listen before briefing: an agent may report ready as soon as it has the brief, and a
+    // report sent before the world's subscriber exists would be lost.
+    let reports = transport.subscriber(&names.step_reports(), ServiceKind::Report)?;
+    let telemetry = transport.subscriber(&names.telemetry(), ServiceKind::Report)?;
+    let report_event = transport.listener(&names.report_event())?;
+    let clock = transport.publisher(&names.clock(), ServiceKind::Clock)?;
+    let clock_event = transport.notifier(&names.clock_event())?;
+    // The agents get the map, never the unmapped obstacles: those they must sense.
+    let mut brief_scenario = s.clone();
+    brief_scenario.obstacles.clear();
+    let brief_bytes = encode("brief", &brief_scenario)?;
+    let brief = transport.blob_publisher(&names.brief(), brief_bytes.len())?;
+    send_blob(&brief, &brief_bytes)?;
+    let mut plans = Vec::with_capacity(plan.vehicles.len());
+    for v in &plan.vehicles {
+        let bytes = encode("plan", &v.reference)?;
+        let publisher = transport.blob_publisher(&names.plan(v.id), bytes.len())?;
+        send_blob(&publisher, &bytes)?;
+        plans.push(publisher);
+    }
+    let assignments = transport.publisher::<Assignment>(&names.assignments(), ServiceKind::Assignments)?;
+    let mut sensors = Vec::with_capacity(plan.vehicles.len());
+    for id in 0..s.vehicles.count {
+        sensors.push(transport.publisher(&names.sensor(id), ServiceKind::Report)?);
+    }
+    let obstacle_reports = transport.subscriber(&names.obstacle_reports(), ServiceKind::Report)?;
+    let replan_requests = transport.subscriber(&names.replan_requests(), ServiceKind::Report)?;
+    for v in &plan.vehicles {
+        let a = Assignment {
+            version: 1,
+            target_m: v.target_m,
+            id: v.id,
+            cell: v.cell,
+            team: v.team as u32,
+            reserved: 0,
+        };
+        assignments
+            .send_copy(a)
+            .map_err(|e| transport_error("assignment send", e))?;
+    }
+    Ok(Ports {
+        brief,
+        plans,
+        assignments,
+        clock,
+        clock_event,
+        reports,
+        telemetry,
+        report_event,
+        sensors,
+        obstacle_reports,
+        replan_requests,
+    })
+}
+
+/// JSON encoding behind a trait object, so one closure encodes both blob types.
+pub(super) mod erased {
+    /// A value that encodes as JSON.
+    pub trait Json {
+        /// The JSON bytes, or the encoder's message.
+        fn to_json(&self) -> Result<Vec<u8>, String>;
+    }
+    impl<T: serde::Serialize> Json for T {
+        fn to_json(&self) -> Result<Vec<u8>, String> {
+            serde_json::to_vec(self).map_err(|e| e.to_string())
+        }
+    }
+}
+
+pub(super) fn wait_for_agents(
+    args: &WorldArgs,
+    ports: &Ports,
+    agents: &mut [AgentStatus],
+    stop: &AtomicBool,
+) -> Result<(), WorldError> {
+    let start = Instant::now();
+    loop {
+        ports.welcome_late_joiners()?;
+        while let Some(r) = ports
+            .reports
+            .receive()
+            .map_err(|e| transport_error("step reports", e))?
+        {
+            if let Some(a) = agents.get_mut(r.id as usize)
+                && r.tick == 0
+            {
+                a.joined = true;
+                a.last_heard = Some(Instant::now());
+            }
+        }
+        if agents.iter().all(|a| a.joined) || stop.load(Ordering::Relaxed) {
+            return Ok(());
+        }
+        if start.elapsed() > args.join_timeout {
+            let missing = agents
+                .iter()
+                .enumerate()
+                .filter(|(_, a)| !a.joined)
+                .map(|(i, _)| i as u32)
+                .collect();
+            return Err(WorldError::JoinTimeout {
+                missing,
+                seconds: args.join_timeout.as_secs_f64(),
+            });
+        }
+        wait_for_event(&ports.report_event, Duration::from_millis(10))?;
+    }
+}
+
+pub(super) fn take_report(r: &StepReport, agents: &mut [AgentStatus], solve_ms: &mut Vec<f64>) {
+    if let Some(a) = agents.get_mut(r.id as usize) {
+        a.last_report = Some(*r);
+        a.last_heard = Some(Instant::now());
+        if r.solve_time_ns > 0 {
+            solve_ms.push(r.solve_time_ns as f64 / 1e6);
+        }
+    }
+}
+
+pub(super) fn take_telemetry(
+    ports: &Ports,
+    tick: u64,
+    samples: &mut [Option<TelemetrySample>],
+) -> Result<(), TransportError> {
+    while let Some(t) = ports
+        .telemetry
+        .receive()
+        .map_err(|e| transport_error("telemetry", e))?
+    {
+        if let Some(slot) = samples.get_mut(t.id as usize)
+            && t.tick <= tick
+            && slot.is_none_or(|old| t.tick >= old.tick)
+        {
+            *slot = Some(*t);
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,213 @@
+//! What the world does with the vehicles' sensing and requests: runs their obstacle sensors,
+//! takes shared obstacles into its map, and replans blocked, stuck and reassigned vehicles.
+
+use super::*;
+
+impl World<'_> {
+    /// Runs every live vehicle's sensor on the ground truth at `time_s` (the start of tick
+    /// `tick`) and sends each its detections; a vehicle's first detection of an obstacle is an
+    /// event.
+    pub(super) fn sense(&mut self, tick: u64, time_s: f64) -> Result<(), WorldError> {
+        if self.obstacles.is_empty() {
+            return Ok(());
+        }
+        let agents = &self.agents;
+        // A buffer kept across ticks: detections are sent every tick, allocations are not.
+        let mut found = std::mem::take(&mut self.detections);
+        self.obstacles.detect(
+            tick,
+            time_s,
+            &self.last_sample,
+            |v| !agents[v].lost,
+            |d| found.push(d),
+        );
+        for (v, report, first) in found.drain(..) {
+            if let Some(sensor) = self.ports.sensors.get(v as usize) {
+                sensor
+                    .send_copy(report)
+                    .map_err(|e| transport_error("sensor send", e))?;
+            }
+            if first {
+                let what = config::obstacles::kind_of(report.kind).map_or("?", kind_name);
+                let detail = format!("sensed {} ({what})", self.obstacles.name(report.track));
+                self.referee.note_distance(
+                    time_s,
+                    EventKind::Detection,
+                    v,
+                    Some(report.track),
+                    report.range_m,
+                    &detail,
+                );
+            }
+        }
+        self.detections = found;
+        Ok(())
+    }
+
+    /// Takes what the vehicles reported this tick: shared obstacles enter the map, every
+    /// vehicle blocked by one gets a new global plan around it, and a stuck vehicle one from
+    /// where it is.
+    pub(super) fn take_obstacle_reports(&mut self, time_s: f64) -> Result<(), WorldError> {
+        let s = &self.args.scenario;
+        let clearance_m = s.vehicles.radius_m + config::layout::PATH_BLOCK_MARGIN_M;
+        let mut reports = std::mem::take(&mut self.reports_in);
+        while let Some(r) = self
+            .ports
+            .obstacle_reports
+            .receive()
+            .map_err(|e| transport_error("obstacle reports", e))?
+        {
+            reports.push(Intake::Obstacle(*r));
+        }
+        while let Some(q) = self
+            .ports
+            .replan_requests
+            .receive()
+            .map_err(|e| transport_error("replan requests", e))?
+        {
+            reports.push(Intake::Stuck(*q));
+        }
+        // Agents step in any order; sorting makes the world's reaction deterministic.
+        reports.sort_by_key(Intake::order);
+        for intake in reports.drain(..) {
+            let r = match intake {
+                Intake::Stuck(q) => {
+                    if !self.agents.get(q.vehicle as usize).is_none_or(|a| a.lost) {
+                        self.replan_around(
+                            q.vehicle,
+                            None,
+                            "from where it was stuck",
+                            ReplanCause::Asked,
+                            time_s,
+                        )?;
+                    }
+                    continue;
+                }
+                Intake::Obstacle(r) => r,
+            };
+            let agents = &self.agents;
+            let referee = &self.referee;
+            let outcome = self.obstacles.take_report(
+                &r,
+                &self.plans,
+                |v| !agents[v].lost && referee.arrival_time_s(v as u32).is_none(),
+                time_s,
+                clearance_m,
+            );
+            let name = self.obstacles.name(r.track).to_string();
+            if outcome.newly_mapped {
+                self.referee.note(
+                    time_s,
+                    EventKind::Shared,
+                    r.observer,
+                    Some(r.track),
+                    &format!("{name} mapped from vehicle {}'s report", r.observer),
+                );
+            }
+            for (v, cause) in outcome.replan {
+                self.replan_around(v, Some(r.track), &format!("around {name}"), cause, time_s)?;
+            }
+        }
+        self.reports_in = reports;
+        Ok(())
+    }
+
+    /// Plans vehicle `v` anew from where it is to its cell, around the obstacles it may know;
+    /// `track` is the obstacle that caused it, `name` says what for the event.
+    pub(super) fn replan_around(
+        &mut self,
+        v: u32,
+        track: Option<u32>,
+        name: &str,
+        cause: ReplanCause,
+        time_s: f64,
+    ) -> Result<(), WorldError> {
+        let s = &self.args.scenario;
+        let (Some(sample), Some(cell)) = (
+            self.last_sample.get(v as usize).copied().flatten(),
+            self.mission.assignment(v).map(|a| a.cell),
+        ) else {
+            return Ok(());
+        };
+        if track.is_some() {
+            self.obstacles.mark_replanned(v, track);
+        }
+        let why = match cause {
+            ReplanCause::Asked => "asked by the vehicle".to_string(),
+            ReplanCause::Shared { by } => format!("shared by vehicle {by}"),
+        };
+        let map = self.obstacles.planning_map(s, v);
+        let request = LegRequest {
+            vehicle: v,
+            cell,
+            from_m: sample.position_m,
+            velocity_mps: sample.velocity_mps,
+            start_time_s: time_s,
+        };
+        // A vehicle stuck behind a team-mate hovering at its cell in a narrow street would be
+        // sent down the same street again: its new plan goes around the parked vehicles when
+        // there is a way around, and through them (as before) when there is none.
+        let around_parked = match (cause, track) {
+            (ReplanCause::Asked, None) => {
+                let parked = self.parked_vehicles(v);
+                (!parked.is_empty())
+                    .then(|| plan_leg(s, &self.obstacles.planning_map_with(s, v, &parked), &request).ok())
+                    .flatten()
+            }
+            _ => None,
+        };
+        match around_parked.map_or_else(|| plan_leg(s, &map, &request), Ok) {
+            Ok(plan) => {
+                self.send_plan(v, plan.reference)?;
+                self.obstacles.replans += 1;
+                self.referee.note(
+                    time_s,
+                    EventKind::Replan,
+                    v,
+                    track,
+                    &format!("new plan to cell {cell} {name} ({why})"),
+                );
+            }
+            Err(e) => self.referee.note(
+                time_s,
+                EventKind::Replan,
+                v,
+                track,
+                &format!("no plan {name} ({why}): {e}"),
+            ),
+        }
+        Ok(())
+    }
+
+    /// Every vehicle but `v` that has arrived and still flies, as a solid the global planner
+    /// keeps clear of: a square of its diameter from the ground to its top.
+    pub(super) fn parked_vehicles(&self, v: u32) -> Vec<config::scenario::BuildingSpec> {
+        let r = self.args.scenario.vehicles.radius_m;
+        (0..self.agents.len() as u32)
+            .filter(|&u| u != v && !self.agents[u as usize].lost && self.referee.arrival_time_s(u).is_some())
+            .filter_map(|u| self.last_sample[u as usize].map(|sample| (u, sample)))
+            .map(|(u, sample)| parked_solid(u, sample.position_m, r))
+            .collect()
+    }
+
+    /// Sends vehicle `id` a new reference path and keeps it as the vehicle's current one.
+    pub(super) fn send_plan(&mut self, id: u32, reference: ReferencePath) -> Result<(), WorldError> {
+        let bytes = erased::Json::to_json(&reference)
+            .map_err(|reason| WorldError::Encode { what: "plan", reason })?;
+        if let Some(publisher) = self.ports.plans.get(id as usize) {
+            send_blob(publisher, &bytes)?;
+        }
+        if let Some(slot) = self.plans.get_mut(id as usize) {
+            *slot = Some(reference);
+        }
+        Ok(())
+    }
+}
+
+fn kind_name(kind: config::scenario::ObstacleKind) -> &'static str {
+    match kind {
+        config::scenario::ObstacleKind::Static => "static",
+        config::scenario::ObstacleKind::Popup => "pop-up threat",
+        config::scenario::ObstacleKind::Moving => "moving",
+    }
+}
