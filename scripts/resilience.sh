@@ -7,6 +7,7 @@ set -euo pipefail
 n="${1:-20}"; k="${2:-4}"; out="${3:-/tmp/urban-swarm-resilience}"
 cd "$(dirname "$0")/.."
 swarm="${SWARM:-./target/release/swarm}"
+mkdir -p "$out"
 [ -n "${SWARM:-}" ] || cargo build --release --quiet
 echo "| seed | killed (id@s) | arrived | lost | cells covered | vehicle collisions | building collisions | ground collisions | conflicts | min separation (m) | mission time (s) | exit |"
 echo "|---|---|---|---|---|---|---|---|---|---|---|---|"
