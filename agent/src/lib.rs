@@ -39,6 +39,7 @@ pub mod radio_link;
 pub mod replanner;
 pub mod runtime;
 pub mod safety;
+pub mod stuck;
 mod vehicle;
 
 pub use controller::{ControllerGains, TrackingController, TrackingSetpoint};

@@ -20,20 +20,12 @@ use nalgebra::Vector3;
 use crate::obstacles::Learned;
 use crate::pacer::ReferencePacer;
 use crate::radio_link::{RadioLink, RadioLinkError};
+use crate::stuck::StuckWatch;
 use crate::vehicle::Vehicle;
 use config::layout::{PATH_BLOCK_MARGIN_M, TOWN_MARGIN_M};
 
 /// How far ahead on its reference a vehicle looks for a sensed obstacle that blocks it (s).
 const BLOCK_LOOKAHEAD_S: f64 = 6.0;
-
-/// A vehicle farther than this from its reference counts as behind it (m).
-const STUCK_BEHIND_M: f64 = 3.0;
-
-/// A vehicle behind its reference that moved less than this ... (m)
-const STUCK_MOVED_M: f64 = 1.0;
-
-/// ... for this long is stuck and asks the world for a new plan from where it is (s).
-const STUCK_AFTER_S: f64 = 4.0;
 
 /// Shared obstacle reports held until the tick after they were sent (lockstep determinism).
 const SHARED_CAPACITY: usize = 64;
@@ -275,10 +267,8 @@ struct FlyingAgent {
     pacer: ReferencePacer,
     /// Shared reports of this tick, applied at the next one.
     shared: Vec<ObstacleReport>,
-    /// Since when and where the vehicle has been behind its reference without moving on.
-    stuck_since: Option<(f64, Vector3<f64>)>,
-    /// Whether it already asked for a plan from where it is stuck, on the current plan.
-    asked_unstuck: bool,
+    /// Whether it is stuck behind its reference (asks the world for a plan once per plan).
+    stuck: StuckWatch,
     /// Whether it joined a clock already running (a replacement), so missed the preflight.
     joined_late: bool,
 }
@@ -291,7 +281,7 @@ impl FlyingAgent {
         if s.clock.mode == ClockMode::Lockstep {
             // A wall-time budget would make lockstep results depend on machine load; the
             // iteration cap alone bounds each solve there.
-            vehicle.replanner_mut().limits.time_budget = Duration::MAX;
+            vehicle.lift_time_budget();
         }
         let band = s
             .team_of(id)
@@ -314,8 +304,7 @@ impl FlyingAgent {
             solve_exits: [0; config::wire::SOLVE_EXIT_KINDS],
             pacer: ReferencePacer::default(),
             shared: Vec::with_capacity(SHARED_CAPACITY),
-            stuck_since: None,
-            asked_unstuck: false,
+            stuck: StuckWatch::default(),
             joined_late: false,
         })
     }
@@ -343,9 +332,8 @@ impl FlyingAgent {
             self.brief.plan = decode(self.id, "plan", &bytes)?;
             self.pacer = ReferencePacer::default();
             // A new plan may be blocked again; it deserves its own request.
-            self.vehicle.replanner_mut().obstacles.new_plan();
-            self.asked_unstuck = false;
-            self.stuck_since = None;
+            self.vehicle.obstacles_mut().new_plan();
+            self.stuck.new_plan();
         }
         Ok(())
     }
@@ -361,29 +349,19 @@ impl FlyingAgent {
         p: Vector3<f64>,
     ) -> Result<(), AgentRunError> {
         let (reference, _) = self.brief.plan.at(time_s);
-        if (p - Vector3::from(reference)).norm() < STUCK_BEHIND_M {
-            self.stuck_since = None;
-            return Ok(());
-        }
-        match self.stuck_since {
-            Some((_, at)) if (p - at).norm() > STUCK_MOVED_M => self.stuck_since = Some((time_s, p)),
-            None => self.stuck_since = Some((time_s, p)),
-            Some((since, _)) if time_s - since > STUCK_AFTER_S && !self.asked_unstuck => {
-                self.asked_unstuck = true;
-                tracing::info!(
-                    id = self.id,
-                    "stuck behind the reference: asking the world for a new plan"
-                );
-                let ask = ReplanRequest {
-                    tick,
-                    time_s,
-                    position_m: [p.x, p.y, p.z],
-                    vehicle: self.id,
-                    reserved: 0,
-                };
-                send(&ports.replans_out, ask, "replan request")?;
-            }
-            Some(_) => {}
+        if self.stuck.observe(time_s, p, Vector3::from(reference)) {
+            tracing::info!(
+                id = self.id,
+                "stuck behind the reference: asking the world for a new plan"
+            );
+            let ask = ReplanRequest {
+                tick,
+                time_s,
+                position_m: [p.x, p.y, p.z],
+                vehicle: self.id,
+                reserved: 0,
+            };
+            send(&ports.replans_out, ask, "replan request")?;
         }
         Ok(())
     }
@@ -403,7 +381,7 @@ impl FlyingAgent {
         let (range_m, noise_m, share) = (s.sensing.range_m, s.sensing.noise_m, s.sensing.share);
         let radio_m = s.radio.sensing_range_m;
         let clearance_m = s.vehicles.radius_m + PATH_BLOCK_MARGIN_M;
-        let set = &mut self.vehicle.replanner_mut().obstacles;
+        let set = self.vehicle.obstacles_mut();
         set.expire(t0_s);
         while let Some(r) = ports.sensor.receive().map_err(|e| transport_error("sensor", e))? {
             let r = *r;

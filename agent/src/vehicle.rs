@@ -139,6 +139,18 @@ impl Vehicle {
         &mut self.replanner
     }
 
+    /// Lets every solve run to its iteration cap: in lockstep a wall-time budget would make
+    /// the results depend on the machine's load.
+    pub fn lift_time_budget(&mut self) {
+        self.replanner.limits.time_budget = std::time::Duration::MAX;
+    }
+
+    /// The obstacles the vehicle knows (the replanner avoids them), to take detections and
+    /// shared reports into.
+    pub fn obstacles_mut(&mut self) -> &mut crate::obstacles::ObstacleSet {
+        &mut self.replanner.obstacles
+    }
+
     /// The safety filter between the replanner and the controller.
     pub fn safety(&self) -> &SafetyFilter {
         &self.safety
