@@ -209,10 +209,9 @@ impl RadioLink {
     pub fn broadcast(&mut self, mut state: VehicleState) -> Result<(), TransportError> {
         state.sequence = self.sequence;
         self.sequence += 1;
-        self.publisher.send_copy(state).map_err(|e| TransportError {
-            what: "radio send".into(),
-            reason: format!("{e:?}"),
-        })?;
+        self.publisher
+            .send_copy(state)
+            .map_err(|e| TransportError::of("radio send", e))?;
         self.counters.sent += 1;
         Ok(())
     }

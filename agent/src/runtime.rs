@@ -144,10 +144,9 @@ fn send<T: Copy + std::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
     value: T,
     what: &str,
 ) -> Result<(), TransportError> {
-    p.send_copy(value).map(|_| ()).map_err(|e| TransportError {
-        what: what.into(),
-        reason: format!("{e:?}"),
-    })
+    p.send_copy(value)
+        .map(|_| ())
+        .map_err(|e| TransportError::of(what, e))
 }
 
 /// Runs vehicle `args.id` until the world stops the run, the world is lost, or `stop` is set.
@@ -206,7 +205,7 @@ fn wait_for_brief(
         while let Some(a) = ports
             .assignments
             .receive()
-            .map_err(|e| transport_error("assignments", e))?
+            .map_err(|e| TransportError::of("assignments", e))?
         {
             if a.id == id && assignment.is_none_or(|old: Assignment| a.version >= old.version) {
                 assignment = Some(*a);
@@ -237,13 +236,6 @@ fn wait_for_brief(
         }
         // Hundreds of agents may be waiting on two cores: poll gently.
         std::thread::sleep(Duration::from_millis(20));
-    }
-}
-
-fn transport_error(what: &str, e: impl std::fmt::Debug) -> TransportError {
-    TransportError {
-        what: what.into(),
-        reason: format!("{e:?}"),
     }
 }
 
@@ -322,7 +314,7 @@ impl FlyingAgent {
         while let Some(a) = ports
             .assignments
             .receive()
-            .map_err(|e| transport_error("assignments", e))?
+            .map_err(|e| TransportError::of("assignments", e))?
         {
             if a.id == self.id && a.version > self.brief.assignment.version {
                 self.brief.assignment = *a;
@@ -383,7 +375,11 @@ impl FlyingAgent {
         let clearance_m = s.vehicles.radius_m + PATH_BLOCK_MARGIN_M;
         let set = self.vehicle.obstacles_mut();
         set.expire(t0_s);
-        while let Some(r) = ports.sensor.receive().map_err(|e| transport_error("sensor", e))? {
+        while let Some(r) = ports
+            .sensor
+            .receive()
+            .map_err(|e| TransportError::of("sensor", e))?
+        {
             let r = *r;
             if r.observer == id && set.sense(&r, p0, range_m, noise_m) == Learned::New {
                 tracing::info!(id, track = r.track, range_m = r.range_m, "obstacle sensed");
@@ -407,7 +403,7 @@ impl FlyingAgent {
             while let Some(r) = ports
                 .obstacles_in
                 .receive()
-                .map_err(|e| transport_error("obstacles", e))?
+                .map_err(|e| TransportError::of("obstacles", e))?
             {
                 let r = *r;
                 if r.observer == id {
@@ -545,7 +541,7 @@ impl FlyingAgent {
         ports
             .report_event
             .notify()
-            .map_err(|e| transport_error("report event", e))?;
+            .map_err(|e| TransportError::of("report event", e))?;
         Ok(())
     }
 
@@ -570,7 +566,11 @@ impl FlyingAgent {
             }
             // Woken by the world's clock event; the timeout bounds the wait for a dead world.
             wait_for_event(&ports.clock_event, Duration::from_millis(50))?;
-            while let Some(tick) = ports.clock.receive().map_err(|e| transport_error("clock", e))? {
+            while let Some(tick) = ports
+                .clock
+                .receive()
+                .map_err(|e| TransportError::of("clock", e))?
+            {
                 last_heard = Instant::now();
                 if tick.command == ClockCommand::Stop as u32 {
                     return Ok(AgentExit::Stopped);
@@ -618,7 +618,11 @@ impl FlyingAgent {
                 self.report(ports, 0, None)?;
             }
             wait_for_event(&ports.clock_event, Duration::from_millis(50))?;
-            if let Some(tick) = ports.clock.receive().map_err(|e| transport_error("clock", e))? {
+            if let Some(tick) = ports
+                .clock
+                .receive()
+                .map_err(|e| TransportError::of("clock", e))?
+            {
                 if tick.command == ClockCommand::Stop as u32 {
                     return Ok(AgentExit::Stopped);
                 }
@@ -639,7 +643,11 @@ impl FlyingAgent {
             if stop.load(Ordering::Relaxed) {
                 return Ok(AgentExit::Interrupted);
             }
-            while let Some(t) = ports.clock.receive().map_err(|e| transport_error("clock", e))? {
+            while let Some(t) = ports
+                .clock
+                .receive()
+                .map_err(|e| TransportError::of("clock", e))?
+            {
                 last_heard = Instant::now();
                 if t.command == ClockCommand::Stop as u32 {
                     return Ok(AgentExit::Stopped);

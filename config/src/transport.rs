@@ -33,7 +33,8 @@ pub type Notify = Notifier<ipc::Service>;
 /// A listener woken by the notifiers of an event service.
 pub type Listen = Listener<ipc::Service>;
 
-/// Why a port or the node could not be made; one line naming the service.
+/// Why a port or the node could not be made, or a send or receive failed; one line naming the
+/// service or operation.
 #[derive(Debug, Clone, thiserror::Error)]
 #[error("iceoryx2: {what}: {reason}")]
 pub struct TransportError {
@@ -43,11 +44,19 @@ pub struct TransportError {
     pub reason: String,
 }
 
-fn err(what: impl Into<String>, reason: impl Debug) -> TransportError {
-    TransportError {
-        what: what.into(),
-        reason: format!("{reason:?}"),
+impl TransportError {
+    /// The error of operation `what` (a service and port kind, or what was sent or read), with
+    /// what iceoryx2 said.
+    pub fn of(what: impl Into<String>, reason: impl Debug) -> TransportError {
+        TransportError {
+            what: what.into(),
+            reason: format!("{reason:?}"),
+        }
     }
+}
+
+fn err(what: impl Into<String>, reason: impl Debug) -> TransportError {
+    TransportError::of(what, reason)
 }
 
 /// How a service of one kind keeps and buffers samples.

@@ -108,7 +108,7 @@ impl World<'_> {
                 team: a.team as u32,
                 reserved: 0,
             })
-            .map_err(|e| transport_error("assignment send", e))?;
+            .map_err(|e| TransportError::of("assignment send", e))?;
         request(WorldLine::Restart { id });
         let asked = Instant::now();
         self.agents[id as usize] = AgentStatus::default();
@@ -129,7 +129,7 @@ impl World<'_> {
                 .ports
                 .reports
                 .receive()
-                .map_err(|e| transport_error("step reports", e))?
+                .map_err(|e| TransportError::of("step reports", e))?
             {
                 if r.id == id && r.tick == 0 {
                     self.agents[id as usize].joined = true;
@@ -189,7 +189,7 @@ impl World<'_> {
                         team,
                         reserved: 0,
                     })
-                    .map_err(|e| transport_error("assignment send", e))?;
+                    .map_err(|e| TransportError::of("assignment send", e))?;
                 self.referee.set_target(r.vehicle, a.target_m);
                 let note = format!(
                     "takes over cell {} of lost vehicle {id}; leaves cell {}",

@@ -87,13 +87,6 @@ pub enum WorldError {
     },
 }
 
-fn transport_error(what: &str, e: impl std::fmt::Debug) -> TransportError {
-    TransportError {
-        what: what.into(),
-        reason: format!("{e:?}"),
-    }
-}
-
 struct Ports {
     brief: BlobPub,
     plans: Vec<BlobPub>,
@@ -116,13 +109,14 @@ impl Ports {
     fn welcome_late_joiners(&self) -> Result<(), TransportError> {
         self.brief
             .update_connections()
-            .map_err(|e| transport_error("brief", e))?;
+            .map_err(|e| TransportError::of("brief", e))?;
         for p in &self.plans {
-            p.update_connections().map_err(|e| transport_error("plan", e))?;
+            p.update_connections()
+                .map_err(|e| TransportError::of("plan", e))?;
         }
         self.assignments
             .update_connections()
-            .map_err(|e| transport_error("assignments", e))
+            .map_err(|e| TransportError::of("assignments", e))
     }
 
     fn tick(&self, tick: u64, time_s: f64, command: ClockCommand) -> Result<(), TransportError> {
@@ -133,10 +127,10 @@ impl Ports {
                 command: command as u32,
                 reserved: 0,
             })
-            .map_err(|e| transport_error("clock send", e))?;
+            .map_err(|e| TransportError::of("clock send", e))?;
         self.clock_event
             .notify()
-            .map_err(|e| transport_error("clock event", e))?;
+            .map_err(|e| TransportError::of("clock event", e))?;
         Ok(())
     }
 }
@@ -340,7 +334,7 @@ impl World<'_> {
             .ports
             .reports
             .receive()
-            .map_err(|e| transport_error("step reports", e))?
+            .map_err(|e| TransportError::of("step reports", e))?
         {
             take_report(&r, &mut self.agents, &mut self.solve_ms);
         }
