@@ -206,53 +206,12 @@ pub fn run_world(
 ) -> Result<WorldOutcome, WorldError> {
     let wall_start = Instant::now();
     let s = &args.scenario;
-    let n = s.vehicles.count as usize;
     let map = Map::from_spec(&s.map);
-    let plan = plan_scenario(s, &map)?;
-    let transport = Transport::join(&args.run, &args.root, n, "world")?;
-    let ports = open_ports(&transport, s, &plan)?;
-    let mut world = World {
-        args,
-        transport,
-        ports,
-        mission: Mission::new(s),
-        planner: Planner::new(s, &map, PlannerSettings::default()),
-        recorder: FlightRecorder::create(&args.out_dir)?,
-        referee: Referee::new(s, &map, RefereeSettings::default()),
-        agents: vec![AgentStatus::default(); n],
-        last_sample: vec![None; n],
-        samples: vec![None; n],
-        solve_ms: Vec::with_capacity(n * 2048),
-        obstacles: ObstacleTracker::new(s),
-        detections: Vec::with_capacity(n * s.obstacles.len()),
-        reports_in: Vec::with_capacity(n),
-        plans: {
-            let mut plans = vec![None; n];
-            for v in &plan.vehicles {
-                if let Some(slot) = plans.get_mut(v.id as usize) {
-                    *slot = Some(v.reference.clone());
-                }
-            }
-            plans
-        },
-    };
-    wait_for_agents(args, &world.ports, &mut world.agents, stop)?;
-    // Silence counts from the start of the clock, not from each agent's join: starting hundreds
-    // of processes on two cores takes longer than the silence timeout.
-    let clock_start = Instant::now();
-    for a in &mut world.agents {
-        a.last_heard = Some(clock_start);
-    }
-
+    let mut world = World::start(args, &map, stop)?;
     let tick_s = s.clock.tick_ms as f64 / 1000.0;
     let max_ticks = (s.mission.time_limit_s / tick_s).ceil() as u64;
-    let mut kills = args.kills.clone();
-    kills.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
-    let mut next_kill = 0;
-    let mut restarts = args.restarts.clone();
-    restarts.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
-    let mut next_restart = 0;
-    let mut tick_samples: Vec<TelemetrySample> = Vec::with_capacity(n);
+    let mut faults = FaultSchedule::new(args);
+    let mut tick_samples: Vec<TelemetrySample> = Vec::with_capacity(world.agents.len());
     let mut last_progress = Instant::now();
     let mut interrupted = false;
     let mut sim_s = 0.0;
@@ -265,24 +224,8 @@ pub fn run_world(
         }
         let time_s = tick as f64 * tick_s;
         let start_s = time_s - tick_s;
-        // Kills due before this tick's step happen now, and the tick waits until the loss is
-        // detected, so a lockstep run with kills stays deterministic.
-        while next_kill < kills.len() && kills[next_kill].at_s <= start_s + 1e-9 {
-            let order = kills[next_kill];
-            next_kill += 1;
-            world.kill(order.id, start_s, &mut request)?;
-        }
-        while next_restart < restarts.len() && restarts[next_restart].at_s <= start_s + 1e-9 {
-            let order = restarts[next_restart];
-            next_restart += 1;
-            world.restart(order.id, start_s, &mut request, stop)?;
-        }
-        if let Some(speed) = args.speed {
-            let due = run_start + Duration::from_secs_f64(start_s / speed);
-            if let Some(wait) = due.checked_duration_since(Instant::now()) {
-                std::thread::sleep(wait);
-            }
-        }
+        world.apply_faults(&mut faults, start_s, &mut request, stop)?;
+        world.pace(&run_start, start_s);
         world.sense(tick, start_s)?;
         world.ports.tick(tick, time_s, ClockCommand::Step)?;
         match s.clock.mode {
@@ -290,26 +233,8 @@ pub fn run_world(
             ClockMode::Wall => world.collect_wall(tick, start_s, time_s, &run_start, stop)?,
         }
         world.take_obstacle_reports(time_s)?;
-        tick_samples.clear();
-        for (slot, last) in world.samples.iter_mut().zip(world.last_sample.iter_mut()) {
-            if let Some(sample) = slot.take() {
-                *last = Some(sample);
-                tick_samples.push(sample);
-            }
-        }
-        world.referee.observe_tick(&tick_samples);
-        world.referee.observe_obstacles(world.obstacles.truth(time_s));
-        for sample in &tick_samples {
-            world.recorder.record_sample(sample)?;
-        }
-        for event in world.referee.new_events() {
-            world.recorder.record_event(event)?;
-            if event.kind == EventKind::Arrival {
-                world.mission.record_arrival(event.vehicle);
-            }
-        }
+        let summary = world.judge_and_record(time_s, &mut tick_samples)?;
         sim_s = time_s;
-        let summary = world.referee.summary();
         if last_progress.elapsed() > Duration::from_millis(500) {
             last_progress = Instant::now();
             progress(&Progress {
@@ -326,6 +251,152 @@ pub fn run_world(
     }
     world.ports.tick(u64::MAX, sim_s, ClockCommand::Stop)?;
     world.finish(wall_start, sim_s, interrupted, &mut progress)
+}
+
+/// The scheduled kills and restarts, in time order, and how far the run has got through them.
+struct FaultSchedule {
+    kills: Vec<AgentOrder>,
+    next_kill: usize,
+    restarts: Vec<AgentOrder>,
+    next_restart: usize,
+}
+
+impl FaultSchedule {
+    fn new(args: &WorldArgs) -> FaultSchedule {
+        let sorted = |orders: &[AgentOrder]| {
+            let mut orders = orders.to_vec();
+            orders.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
+            orders
+        };
+        FaultSchedule {
+            kills: sorted(&args.kills),
+            next_kill: 0,
+            restarts: sorted(&args.restarts),
+            next_restart: 0,
+        }
+    }
+
+    /// The next kill due at or before `time_s`, if any.
+    fn kill_due(&mut self, time_s: f64) -> Option<AgentOrder> {
+        let order = *self
+            .kills
+            .get(self.next_kill)
+            .filter(|o| o.at_s <= time_s + 1e-9)?;
+        self.next_kill += 1;
+        Some(order)
+    }
+
+    /// The next restart due at or before `time_s`, if any.
+    fn restart_due(&mut self, time_s: f64) -> Option<AgentOrder> {
+        let order = *self
+            .restarts
+            .get(self.next_restart)
+            .filter(|o| o.at_s <= time_s + 1e-9)?;
+        self.next_restart += 1;
+        Some(order)
+    }
+}
+
+impl<'a> World<'a> {
+    /// Plans the mission on `map`, opens the ports, waits until every agent has joined and
+    /// starts the silence clocks.
+    fn start(args: &'a WorldArgs, map: &'a Map, stop: &AtomicBool) -> Result<World<'a>, WorldError> {
+        let s = &args.scenario;
+        let n = s.vehicles.count as usize;
+        let plan = plan_scenario(s, map)?;
+        let transport = Transport::join(&args.run, &args.root, n, "world")?;
+        let ports = open_ports(&transport, s, &plan)?;
+        let mut plans = vec![None; n];
+        for v in &plan.vehicles {
+            if let Some(slot) = plans.get_mut(v.id as usize) {
+                *slot = Some(v.reference.clone());
+            }
+        }
+        let mut world = World {
+            args,
+            transport,
+            ports,
+            mission: Mission::new(s),
+            planner: Planner::new(s, map, PlannerSettings::default()),
+            recorder: FlightRecorder::create(&args.out_dir)?,
+            referee: Referee::new(s, map, RefereeSettings::default()),
+            agents: vec![AgentStatus::default(); n],
+            last_sample: vec![None; n],
+            samples: vec![None; n],
+            solve_ms: Vec::with_capacity(n * 2048),
+            obstacles: ObstacleTracker::new(s),
+            detections: Vec::with_capacity(n * s.obstacles.len()),
+            reports_in: Vec::with_capacity(n),
+            plans,
+        };
+        wait_for_agents(args, &world.ports, &mut world.agents, stop)?;
+        // Silence counts from the start of the clock, not from each agent's join: starting
+        // hundreds of processes on two cores takes longer than the silence timeout.
+        let clock_start = Instant::now();
+        for a in &mut world.agents {
+            a.last_heard = Some(clock_start);
+        }
+        Ok(world)
+    }
+}
+
+impl World<'_> {
+    /// Kills and restarts due at or before `start_s` happen now, and the tick waits until each
+    /// is done (the loss detected, the replacement joined), so a lockstep run with faults stays
+    /// deterministic.
+    fn apply_faults(
+        &mut self,
+        faults: &mut FaultSchedule,
+        start_s: f64,
+        request: &mut impl FnMut(WorldLine),
+        stop: &AtomicBool,
+    ) -> Result<(), WorldError> {
+        while let Some(order) = faults.kill_due(start_s) {
+            self.kill(order.id, start_s, request)?;
+        }
+        while let Some(order) = faults.restart_due(start_s) {
+            self.restart(order.id, start_s, request, stop)?;
+        }
+        Ok(())
+    }
+
+    /// With `--speed X`, sleeps until `start_s` / X of wall time has passed since `run_start`.
+    fn pace(&self, run_start: &Instant, start_s: f64) {
+        if let Some(speed) = self.args.speed {
+            let due = *run_start + Duration::from_secs_f64(start_s / speed);
+            if let Some(wait) = due.checked_duration_since(Instant::now()) {
+                std::thread::sleep(wait);
+            }
+        }
+    }
+
+    /// Judges the tick's telemetry (it becomes each vehicle's last sample), records it and the
+    /// new events, and records arrivals in the mission; the referee's summary so far.
+    fn judge_and_record(
+        &mut self,
+        time_s: f64,
+        tick_samples: &mut Vec<TelemetrySample>,
+    ) -> Result<crate::referee::RefereeSummary, WorldError> {
+        tick_samples.clear();
+        for (slot, last) in self.samples.iter_mut().zip(self.last_sample.iter_mut()) {
+            if let Some(sample) = slot.take() {
+                *last = Some(sample);
+                tick_samples.push(sample);
+            }
+        }
+        self.referee.observe_tick(tick_samples);
+        self.referee.observe_obstacles(self.obstacles.truth(time_s));
+        for sample in tick_samples.iter() {
+            self.recorder.record_sample(sample)?;
+        }
+        for event in self.referee.new_events() {
+            self.recorder.record_event(event)?;
+            if event.kind == EventKind::Arrival {
+                self.mission.record_arrival(event.vehicle);
+            }
+        }
+        Ok(self.referee.summary())
+    }
 }
 impl World<'_> {
     /// Takes every step report that has arrived.
