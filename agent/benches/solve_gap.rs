@@ -27,17 +27,7 @@ fn record(
     for tick in 0..(seconds / dt) as usize {
         let t = tick as f64 * dt;
         if tick % 2 == 0 {
-            let states: Vec<_> = flyers
-                .iter()
-                .map(|f| (f.vehicle.id, f.vehicle.position_m(), f.vehicle.velocity_mps()))
-                .collect();
-            for f in flyers.iter_mut() {
-                for &(id, p, v) in &states {
-                    if id != f.vehicle.id {
-                        f.vehicle.neighbours_mut().update(id, t, p, v);
-                    }
-                }
-            }
+            common::exchange_states(flyers, t, f64::INFINITY);
         }
         for f in flyers.iter_mut() {
             // The warm start this solve will use: the last plan shifted, as the replanner does.

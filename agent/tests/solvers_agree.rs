@@ -28,17 +28,7 @@ fn recorded_problems(alley: bool) -> Vec<HorizonProblem> {
     for tick in 0..400 {
         let t = tick as f64 * dt;
         if tick % 2 == 0 {
-            let states: Vec<_> = flyers
-                .iter()
-                .map(|f| (f.vehicle.id, f.vehicle.position_m(), f.vehicle.velocity_mps()))
-                .collect();
-            for f in flyers.iter_mut() {
-                for &(id, p, v) in &states {
-                    if id != f.vehicle.id {
-                        f.vehicle.neighbours_mut().update(id, t, p, v);
-                    }
-                }
-            }
+            common::exchange_states(&mut flyers, t, f64::INFINITY);
         }
         for f in flyers.iter_mut() {
             let out = f.vehicle.step(t, dt, &f.reference, &m, band).expect("step");

@@ -88,6 +88,22 @@ pub fn flyer(s: &Scenario, id: u32, reference: ReferencePath) -> Flyer {
     }
 }
 
+/// Every flyer hears every other within `range_m` at time `t`: an ideal radio, in process.
+pub fn exchange_states(flyers: &mut [Flyer], t: f64, range_m: f64) {
+    let states: Vec<(u32, Vector3<f64>, Vector3<f64>)> = flyers
+        .iter()
+        .map(|f| (f.vehicle.id, f.vehicle.position_m(), f.vehicle.velocity_mps()))
+        .collect();
+    for f in flyers.iter_mut() {
+        let own = f.vehicle.position_m();
+        for &(id, p, v) in &states {
+            if id != f.vehicle.id && (p - own).norm() <= range_m {
+                f.vehicle.neighbours_mut().update(id, t, p, v);
+            }
+        }
+    }
+}
+
 /// Runs the flyers in lockstep for `duration_s` at the scenario's tick, sharing states every
 /// `broadcast_s` within the sensing range. `trace` is called with (time, positions) each tick.
 pub fn run(
@@ -110,18 +126,7 @@ pub fn run(
     for tick in 0..ticks {
         let t = tick as f64 * dt;
         if tick % broadcast_every == 0 {
-            let states: Vec<(u32, Vector3<f64>, Vector3<f64>)> = flyers
-                .iter()
-                .map(|f| (f.vehicle.id, f.vehicle.position_m(), f.vehicle.velocity_mps()))
-                .collect();
-            for f in flyers.iter_mut() {
-                let own = f.vehicle.position_m();
-                for &(id, p, v) in &states {
-                    if id != f.vehicle.id && (p - own).norm() <= s.radio.sensing_range_m {
-                        f.vehicle.neighbours_mut().update(id, t, p, v);
-                    }
-                }
-            }
+            exchange_states(flyers, t, s.radio.sensing_range_m);
         }
         for (i, f) in flyers.iter_mut().enumerate() {
             let out = f

@@ -253,46 +253,38 @@ pub fn run_world(
     world.finish(wall_start, sim_s, interrupted, &mut progress)
 }
 
-/// The scheduled kills and restarts, in time order, and how far the run has got through them.
+/// The scheduled kills and restarts, each in time order with how far the run has got.
 struct FaultSchedule {
-    kills: Vec<AgentOrder>,
-    next_kill: usize,
-    restarts: Vec<AgentOrder>,
-    next_restart: usize,
+    kills: DueOrders,
+    restarts: DueOrders,
 }
 
 impl FaultSchedule {
     fn new(args: &WorldArgs) -> FaultSchedule {
-        let sorted = |orders: &[AgentOrder]| {
-            let mut orders = orders.to_vec();
-            orders.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
-            orders
-        };
         FaultSchedule {
-            kills: sorted(&args.kills),
-            next_kill: 0,
-            restarts: sorted(&args.restarts),
-            next_restart: 0,
+            kills: DueOrders::new(&args.kills),
+            restarts: DueOrders::new(&args.restarts),
         }
     }
+}
 
-    /// The next kill due at or before `time_s`, if any.
-    fn kill_due(&mut self, time_s: f64) -> Option<AgentOrder> {
-        let order = *self
-            .kills
-            .get(self.next_kill)
-            .filter(|o| o.at_s <= time_s + 1e-9)?;
-        self.next_kill += 1;
-        Some(order)
+/// Orders sorted by time, taken one by one as they fall due.
+struct DueOrders {
+    orders: Vec<AgentOrder>,
+    next: usize,
+}
+
+impl DueOrders {
+    fn new(orders: &[AgentOrder]) -> DueOrders {
+        let mut orders = orders.to_vec();
+        orders.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
+        DueOrders { orders, next: 0 }
     }
 
-    /// The next restart due at or before `time_s`, if any.
-    fn restart_due(&mut self, time_s: f64) -> Option<AgentOrder> {
-        let order = *self
-            .restarts
-            .get(self.next_restart)
-            .filter(|o| o.at_s <= time_s + 1e-9)?;
-        self.next_restart += 1;
+    /// The next order due at or before `time_s`, if any.
+    fn due(&mut self, time_s: f64) -> Option<AgentOrder> {
+        let order = *self.orders.get(self.next).filter(|o| o.at_s <= time_s + 1e-9)?;
+        self.next += 1;
         Some(order)
     }
 }
@@ -351,10 +343,10 @@ impl World<'_> {
         request: &mut impl FnMut(WorldLine),
         stop: &AtomicBool,
     ) -> Result<(), WorldError> {
-        while let Some(order) = faults.kill_due(start_s) {
+        while let Some(order) = faults.kills.due(start_s) {
             self.kill(order.id, start_s, request)?;
         }
-        while let Some(order) = faults.restart_due(start_s) {
+        while let Some(order) = faults.restarts.due(start_s) {
             self.restart(order.id, start_s, request, stop)?;
         }
         Ok(())
