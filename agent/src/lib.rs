@@ -31,6 +31,7 @@ mod error;
 pub mod lateness;
 pub mod message_check;
 pub mod neighbours;
+pub mod obstacle_intake;
 pub mod obstacles;
 pub mod pacer;
 pub mod plant;

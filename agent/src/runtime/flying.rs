@@ -1,0 +1,298 @@
+//! The vehicle in flight: one [`FlyingAgent::step`] per tick takes what the sensor and the radio
+//! delivered, steps plant and replanner, and publishes telemetry, the broadcast and the report.
+
+use config::scenario::ClockMode;
+use config::transport::{Transport, TransportError, receive_latest_blob};
+use config::wire::{
+    ObstacleReport, ReplanRequest, SOLVE_EXIT_KINDS, StepReport, TelemetrySample, VehicleMode, VehicleState,
+};
+use nalgebra::Vector3;
+
+use super::link::{Brief, Ports, decode, send};
+use super::{AgentArgs, AgentRunError};
+use crate::lateness::LatenessHistogram;
+use crate::obstacle_intake::ObstacleIntake;
+use crate::pacer::ReferencePacer;
+use crate::radio_link::RadioLink;
+use crate::stuck::StuckWatch;
+use crate::vehicle::Vehicle;
+use config::layout::TOWN_MARGIN_M;
+
+/// One vehicle in flight with its ports and everything it needs each tick.
+pub struct FlyingAgent {
+    pub(super) args: AgentArgs,
+    transport: Transport,
+    pub(super) ports: Ports,
+    brief: Brief,
+    vehicle: Vehicle,
+    radio: RadioLink,
+    pub(super) tick_s: f64,
+    broadcast_every: u64,
+    /// The team's altitude band, flown inside the town's extent.
+    band: Option<(f64, f64)>,
+    town_min_m: [f64; 2],
+    town_max_m: [f64; 2],
+    pub(super) deadline_misses: u32,
+    /// Wall mode: how late each step started against its schedule.
+    pub(super) lateness: LatenessHistogram,
+    /// Solves so far per [`config::wire::SOLVE_EXITS`].
+    solve_exits: [u32; SOLVE_EXIT_KINDS],
+    pacer: ReferencePacer,
+    obstacles: ObstacleIntake,
+    /// Whether it is stuck behind its reference (asks the world for a plan once per plan).
+    stuck: StuckWatch,
+    /// Whether it joined a clock already running (a replacement), so missed the preflight.
+    pub(super) joined_late: bool,
+}
+
+impl FlyingAgent {
+    pub(super) fn new(
+        args: &AgentArgs,
+        transport: Transport,
+        ports: Ports,
+        brief: Brief,
+    ) -> Result<FlyingAgent, AgentRunError> {
+        let id = args.id;
+        let s = &brief.scenario;
+        let mut vehicle = Vehicle::new(s, id).map_err(|source| AgentRunError::Vehicle { id, source })?;
+        if s.clock.mode == ClockMode::Lockstep {
+            // A wall-time budget would make lockstep results depend on machine load; the
+            // iteration cap alone bounds each solve there.
+            vehicle.lift_time_budget();
+        }
+        let band = s
+            .team_of(id)
+            .map(|(t, _)| (s.teams[t].altitude_min_m, s.teams[t].altitude_max_m));
+        let (lo, hi) = s.cells.extent_m();
+        let radio = RadioLink::open(&transport, id, s, vehicle.position_m())?;
+        Ok(FlyingAgent {
+            args: args.clone(),
+            tick_s: s.clock.tick_ms as f64 / 1000.0,
+            broadcast_every: (s.radio.broadcast_period_ms / s.clock.tick_ms).max(1) as u64,
+            band,
+            town_min_m: [lo[0] - TOWN_MARGIN_M, lo[1] - TOWN_MARGIN_M],
+            town_max_m: [hi[0] + TOWN_MARGIN_M, hi[1] + TOWN_MARGIN_M],
+            obstacles: ObstacleIntake::new(s, id),
+            vehicle,
+            radio,
+            transport,
+            ports,
+            brief,
+            deadline_misses: 0,
+            lateness: Default::default(),
+            solve_exits: [0; SOLVE_EXIT_KINDS],
+            pacer: ReferencePacer::default(),
+            stuck: StuckWatch::default(),
+            joined_late: false,
+        })
+    }
+
+    /// Lockstep or wall, as the scenario says.
+    pub fn clock_mode(&self) -> ClockMode {
+        self.brief.scenario.clock.mode
+    }
+
+    fn id(&self) -> u32 {
+        self.args.id
+    }
+
+    /// The team's altitude band at `p`: inside the town's extent only.
+    fn band_here(&self, p: Vector3<f64>) -> Option<(f64, f64)> {
+        let inside = p.x >= self.town_min_m[0]
+            && p.x <= self.town_max_m[0]
+            && p.y >= self.town_min_m[1]
+            && p.y <= self.town_max_m[1];
+        if inside { self.band } else { None }
+    }
+
+    /// Takes a newer plan or assignment from the world, if one was sent (reallocation).
+    pub(super) fn refresh_mission(&mut self) -> Result<(), AgentRunError> {
+        while let Some(a) = self
+            .ports
+            .assignments
+            .receive()
+            .map_err(|e| TransportError::of("assignments", e))?
+        {
+            if a.id == self.id() && a.version > self.brief.assignment.version {
+                self.brief.assignment = *a;
+            }
+        }
+        if let Some(bytes) = receive_latest_blob(&self.ports.plan)? {
+            self.brief.plan = decode(self.id(), "plan", &bytes)?;
+            self.pacer = ReferencePacer::default();
+            // A new plan may be blocked again; it deserves its own request.
+            self.vehicle.obstacles_mut().new_plan();
+            self.stuck.new_plan();
+        }
+        Ok(())
+    }
+
+    /// Asks the world for a plan from here when the vehicle has stayed behind its reference
+    /// without moving on: the MPC is caught in a local minimum (a corner, a cul-de-sac) that
+    /// only the global planner gets it out of (§II-C).
+    fn watch_for_stuck(&mut self, tick: u64, time_s: f64, p: Vector3<f64>) -> Result<(), AgentRunError> {
+        let (reference, _) = self.brief.plan.at(time_s);
+        if self.stuck.observe(time_s, p, Vector3::from(reference)) {
+            tracing::info!(
+                id = self.id(),
+                "stuck behind the reference: asking the world for a new plan"
+            );
+            let ask = ReplanRequest {
+                tick,
+                time_s,
+                position_m: [p.x, p.y, p.z],
+                vehicle: self.id(),
+                reserved: 0,
+            };
+            send(&self.ports.replans_out, ask, "replan request")?;
+        }
+        Ok(())
+    }
+
+    /// Takes this tick's detections and the neighbours' shared obstacles into the local map;
+    /// shares what is new and asks the world for a new plan when a fixed obstacle blocks the
+    /// reference ahead.
+    fn take_obstacles(&mut self, tick: u64, p0: Vector3<f64>, t0_s: f64) -> Result<(), AgentRunError> {
+        let set = self.vehicle.obstacles_mut();
+        set.expire(t0_s);
+        while let Some(r) = self
+            .ports
+            .sensor
+            .receive()
+            .map_err(|e| TransportError::of("sensor", e))?
+        {
+            if let Some(share) = self.obstacles.sensed(set, *r, p0) {
+                send(&self.ports.obstacles_out, share, "obstacle share")?;
+            }
+        }
+        if self.obstacles.shares() {
+            self.obstacles.release_held(set, tick, p0);
+            while let Some(r) = self
+                .ports
+                .obstacles_in
+                .receive()
+                .map_err(|e| TransportError::of("obstacles", e))?
+            {
+                self.obstacles.heard(set, *r, tick, p0);
+            }
+        }
+        if let Some(ask) = self
+            .obstacles
+            .blocked_request(set, &self.brief.plan, t0_s, tick, p0)
+        {
+            send::<ObstacleReport>(&self.ports.obstacles_out, ask, "replan request")?;
+        }
+        Ok(())
+    }
+
+    /// Hears the radio's states delivered at tick `tick` (and, at tick 1, the launch manifest).
+    fn hear_neighbours(&mut self, tick: u64, p0: Vector3<f64>) {
+        let table = self.vehicle.neighbours_mut();
+        if tick == 1 && !self.joined_late {
+            // Only a vehicle flying from the start hears the preflight exchange; a replacement
+            // launched later learns of its neighbours by radio.
+            table.hear_launch_manifest(&self.brief.scenario, self.args.id);
+        }
+        self.radio.deliver(tick, p0, |state| {
+            let newer = table.get(state.id).is_none_or(|n| state.time_s > n.time_s);
+            if newer {
+                table.update(
+                    state.id,
+                    state.time_s,
+                    state.position_m.into(),
+                    state.velocity_mps.into(),
+                );
+            }
+        });
+    }
+
+    /// One tick: hear sensor and radio, step the vehicle to the end of tick `tick`, publish.
+    pub fn step(&mut self, tick: u64) -> Result<(), AgentRunError> {
+        let id = self.id();
+        let t0_s = (tick - 1) as f64 * self.tick_s;
+        let p0 = self.vehicle.position_m();
+        self.take_obstacles(tick, p0, t0_s)?;
+        self.hear_neighbours(tick, p0);
+        self.pacer.pace(&mut self.brief.plan, t0_s, self.tick_s, p0);
+        let band = self.band_here(p0);
+        let out = self
+            .vehicle
+            .step(t0_s, self.tick_s, &self.brief.plan, &self.brief.map, band)
+            .map_err(|source| AgentRunError::Vehicle { id, source })?;
+        if let Some(r) = out.solve {
+            self.solve_exits[r.exit.index()] += 1;
+        }
+        let target = Vector3::from(self.brief.assignment.target_m);
+        let arrived = (out.position_m - target).norm() <= self.brief.scenario.mission.arrival_radius_m;
+        if !arrived {
+            self.watch_for_stuck(tick, out.time_s, out.position_m)?;
+        }
+        let mode = if arrived {
+            VehicleMode::Arrived
+        } else {
+            VehicleMode::Cruise
+        } as u32;
+        let (reference, _) = self.brief.plan.at(out.time_s);
+        let to_array = |v: Vector3<f64>| [v.x, v.y, v.z];
+        let sample = TelemetrySample {
+            tick,
+            time_s: out.time_s,
+            position_m: to_array(out.position_m),
+            velocity_mps: to_array(out.velocity_mps),
+            attitude_rad: to_array(out.attitude_rad),
+            reference_m: reference,
+            id,
+            mode,
+        };
+        send(&self.ports.telemetry, sample, "telemetry send")?;
+        if tick.is_multiple_of(self.broadcast_every) {
+            self.radio.follow(&self.transport, out.position_m, tick)?;
+            self.radio.broadcast(VehicleState {
+                sequence: 0,
+                tick,
+                time_s: out.time_s,
+                position_m: sample.position_m,
+                velocity_mps: sample.velocity_mps,
+                id,
+                mode,
+            })?;
+        }
+        self.report(tick, out.solve)
+    }
+
+    /// Reports tick `tick` to the world (tick 0: ready) and wakes it.
+    pub(super) fn report(
+        &mut self,
+        tick: u64,
+        solve: Option<crate::SolveReport>,
+    ) -> Result<(), AgentRunError> {
+        let c = self.radio.counters;
+        let (solve_time_ns, iterations) = match solve {
+            Some(r) => (((r.solve_time_s * 1e9) as u64).max(1), r.iterations),
+            None => (0, 0),
+        };
+        let report = StepReport {
+            tick,
+            solve_time_ns,
+            id: self.id(),
+            iterations,
+            messages_sent: c.sent,
+            messages_received: c.received,
+            messages_out_of_range: c.out_of_range,
+            deadline_misses: self.deadline_misses,
+            messages_lost: c.lost,
+            messages_rejected: c.rejected,
+            loop_late_p99_us: self.lateness.recent_p99_us().min(u64::from(u32::MAX)) as u32,
+            loop_late_max_us: self.lateness.max_us().min(u64::from(u32::MAX)) as u32,
+            solve_exits: self.solve_exits,
+            safety_interventions: self.vehicle.safety().interventions,
+            reserved: 0,
+        };
+        send(&self.ports.reports, report, "step report send")?;
+        self.ports
+            .report_event
+            .notify()
+            .map_err(|e| TransportError::of("report event", e))?;
+        Ok(())
+    }
+}

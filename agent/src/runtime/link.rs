@@ -1,0 +1,145 @@
+//! The agent's iceoryx2 ports apart from the radio, and the join: waiting for the world's
+//! brief, plan and assignment.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use config::transport::{
+    BlobSub, Listen, Notify, Pub, ServiceKind, Sub, Transport, TransportError, receive_latest_blob,
+};
+use config::wire::{Assignment, ClockTick, ObstacleReport, ReplanRequest, StepReport, TelemetrySample};
+use config::{Map, ReferencePath, Scenario};
+
+use super::{AgentArgs, AgentRunError};
+
+/// What the agent holds from the world.
+pub(super) struct Brief {
+    pub scenario: Scenario,
+    pub map: Map,
+    pub plan: ReferencePath,
+    pub assignment: Assignment,
+}
+
+/// The agent's ports apart from the radio.
+pub(super) struct Ports {
+    pub brief: BlobSub,
+    pub plan: BlobSub,
+    pub assignments: Sub<Assignment>,
+    pub clock: Sub<ClockTick>,
+    pub clock_event: Listen,
+    pub telemetry: Pub<TelemetrySample>,
+    pub reports: Pub<StepReport>,
+    pub report_event: Notify,
+    /// This vehicle's obstacle sensor (the world's sensor model).
+    pub sensor: Sub<ObstacleReport>,
+    /// Obstacles shared by the swarm, and plans asked around a blocking one.
+    pub obstacles_out: Pub<ObstacleReport>,
+    pub obstacles_in: Sub<ObstacleReport>,
+    /// Replans asked of the world from where the vehicle is stuck.
+    pub replans_out: Pub<ReplanRequest>,
+}
+
+impl Ports {
+    /// Opens vehicle `id`'s ports on the run's services.
+    pub fn open(transport: &Transport, id: u32) -> Result<Ports, TransportError> {
+        let names = transport.names();
+        Ok(Ports {
+            brief: transport.blob_subscriber(&names.brief())?,
+            plan: transport.blob_subscriber(&names.plan(id))?,
+            assignments: transport.subscriber(&names.assignments(), ServiceKind::Assignments)?,
+            clock: transport.subscriber(&names.clock(), ServiceKind::Clock)?,
+            clock_event: transport.listener(&names.clock_event())?,
+            telemetry: transport.publisher(&names.telemetry(), ServiceKind::Report)?,
+            reports: transport.publisher(&names.step_reports(), ServiceKind::Report)?,
+            report_event: transport.notifier(&names.report_event())?,
+            sensor: transport.subscriber(&names.sensor(id), ServiceKind::Report)?,
+            obstacles_out: transport.publisher(&names.obstacle_reports(), ServiceKind::Report)?,
+            obstacles_in: transport.subscriber(&names.obstacle_reports(), ServiceKind::Report)?,
+            replans_out: transport.publisher(&names.replan_requests(), ServiceKind::Report)?,
+        })
+    }
+}
+
+/// Decodes one of the world's JSON blobs.
+pub(super) fn decode<T: serde::de::DeserializeOwned>(
+    id: u32,
+    what: &'static str,
+    bytes: &[u8],
+) -> Result<T, AgentRunError> {
+    serde_json::from_slice(bytes).map_err(|e| AgentRunError::BadBlob {
+        id,
+        what,
+        reason: e.to_string(),
+    })
+}
+
+/// Sends one sample by copy, naming the port in the error.
+pub(super) fn send<T: Copy + std::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
+    p: &Pub<T>,
+    value: T,
+    what: &str,
+) -> Result<(), TransportError> {
+    p.send_copy(value)
+        .map(|_| ())
+        .map_err(|e| TransportError::of(what, e))
+}
+
+/// Waits for the brief, this vehicle's plan and its newest assignment; `None` when `stop` is set.
+pub(super) fn wait_for_brief(
+    args: &AgentArgs,
+    ports: &Ports,
+    stop: &AtomicBool,
+) -> Result<Option<Brief>, AgentRunError> {
+    let id = args.id;
+    let start = Instant::now();
+    let (mut scenario, mut plan, mut assignment) = (None, None, None);
+    loop {
+        if stop.load(Ordering::Relaxed) {
+            return Ok(None);
+        }
+        if scenario.is_none()
+            && let Some(bytes) = receive_latest_blob(&ports.brief)?
+        {
+            scenario = Some(decode::<Scenario>(id, "brief", &bytes)?);
+        }
+        if plan.is_none()
+            && let Some(bytes) = receive_latest_blob(&ports.plan)?
+        {
+            plan = Some(decode::<ReferencePath>(id, "plan", &bytes)?);
+        }
+        while let Some(a) = ports
+            .assignments
+            .receive()
+            .map_err(|e| TransportError::of("assignments", e))?
+        {
+            if a.id == id && assignment.is_none_or(|old: Assignment| a.version >= old.version) {
+                assignment = Some(*a);
+            }
+        }
+        if let (Some(s), Some(p), Some(a)) = (&scenario, &plan, &assignment) {
+            let map = Map::from_spec(&s.map);
+            return Ok(Some(Brief {
+                scenario: s.clone(),
+                map,
+                plan: p.clone(),
+                assignment: *a,
+            }));
+        }
+        if start.elapsed() > args.join_timeout {
+            let what = if scenario.is_none() {
+                "brief"
+            } else if plan.is_none() {
+                "plan"
+            } else {
+                "assignment"
+            };
+            return Err(AgentRunError::JoinTimeout {
+                id,
+                what,
+                seconds: args.join_timeout.as_secs_f64(),
+            });
+        }
+        // Hundreds of agents may be waiting on two cores: poll gently.
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
