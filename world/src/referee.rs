@@ -177,14 +177,16 @@ impl Referee {
     }
 
     /// A replacement for lost vehicle `id` joins, heading for `target_m`: it is judged again.
-    pub fn revive(&mut self, id: u32, time_s: f64, target_m: [f64; 3], detail: &str) {
+    /// False when `id` was not lost.
+    pub fn revive(&mut self, id: u32, target_m: [f64; 3]) -> bool {
         let i = id as usize;
         if i < self.count && self.lost[i] {
             self.lost[i] = false;
             self.present[i] = false;
             self.set_target(id, target_m);
-            self.push(time_s, EventKind::Restart, id, None, None, detail);
+            return true;
         }
+        false
     }
 
     /// Judges the live vehicles of the last tick against the unmapped obstacles' true solids
@@ -224,32 +226,14 @@ impl Referee {
         }
     }
 
-    /// Records an event with a distance (a detection's range).
-    pub fn note_distance(
-        &mut self,
-        time_s: f64,
-        kind: EventKind,
-        vehicle: u32,
-        other: Option<u32>,
-        value_m: f64,
-        detail: &str,
-    ) {
-        self.push(time_s, kind, vehicle, other, Some(value_m), detail);
-    }
-
-    /// Records an event the referee did not judge itself (a kill, a reassignment), so every
-    /// event reaches `events.csv` in time order.
-    pub fn note(&mut self, time_s: f64, kind: EventKind, vehicle: u32, other: Option<u32>, detail: &str) {
-        self.push(time_s, kind, vehicle, other, None, detail);
-    }
-
-    /// Declares vehicle `id` lost at `time_s`: it is judged no more and need not arrive.
-    pub fn mark_lost(&mut self, id: u32, time_s: f64, detail: &str) {
+    /// Vehicle `id` is lost: it is judged no more and need not arrive. False when it already was.
+    pub fn mark_lost(&mut self, id: u32) -> bool {
         let i = id as usize;
         if i < self.count && !self.lost[i] {
             self.lost[i] = true;
-            self.push(time_s, EventKind::Lost, id, None, None, detail);
+            return true;
         }
+        false
     }
 
     /// Judges one tick: the ground truth of every live vehicle at the same time.
@@ -392,12 +376,12 @@ impl Referee {
         });
     }
 
-    /// Every event so far, in the order they happened.
+    /// Every event the referee judged so far, in the order they happened.
     pub fn events(&self) -> &[Event] {
         &self.events
     }
 
-    /// The events since the last call (for writing `events.csv` as the run goes).
+    /// The events judged since the last call (the world appends them to its log).
     pub fn new_events(&mut self) -> &[Event] {
         let from = self.reported;
         self.reported = self.events.len();

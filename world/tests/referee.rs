@@ -155,7 +155,7 @@ fn arrival_time_is_the_first_sample_within_the_arrival_radius_and_ends_the_missi
     let mut referee = Referee::new(&s, &map, RefereeSettings::default());
     for id in 0..16 {
         if id != 3 && id != 7 {
-            referee.mark_lost(id, 0.0, "not flown in this test");
+            referee.mark_lost(id);
         }
     }
     referee.set_target(3, [-140.0, 20.0, 8.0]);
@@ -185,7 +185,8 @@ fn arrival_time_is_the_first_sample_within_the_arrival_radius_and_ends_the_missi
         .filter(|e| e.kind == EventKind::Arrival)
         .count();
     assert_eq!(arrivals, 2);
-    assert_eq!(referee.new_events().len(), 16);
+    // Only the two judged arrivals: a loss is the world's to log, not the referee's.
+    assert_eq!(referee.new_events().len(), 2);
     assert!(referee.new_events().is_empty());
 }
 
@@ -193,7 +194,7 @@ fn arrival_time_is_the_first_sample_within_the_arrival_radius_and_ends_the_missi
 fn samples_of_lost_vehicles_and_unknown_ids_are_ignored() {
     let (s, map) = fort_benning();
     let mut referee = Referee::new(&s, &map, RefereeSettings::default());
-    referee.mark_lost(1, 0.0, "killed");
+    referee.mark_lost(1);
     let p = [-150.0, 50.0, 10.0];
     referee.observe_tick(&[sample(0, 1.0, p, p), sample(1, 1.0, p, p), sample(99, 1.0, p, p)]);
     let summary = referee.summary();

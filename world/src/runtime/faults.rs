@@ -14,7 +14,7 @@ impl World<'_> {
         if self.agents.get(id as usize).is_none_or(|a| a.lost) {
             return Ok(());
         }
-        self.referee
+        self.events
             .note(time_s, EventKind::Kill, id, None, "scheduled kill (SIGKILL)");
         let asked = Instant::now();
         request(WorldLine::Kill { id });
@@ -53,7 +53,7 @@ impl World<'_> {
     ) -> Result<(), WorldError> {
         let s = &self.args.scenario;
         if self.agents.get(id as usize).is_none_or(|a| !a.lost) {
-            self.referee.note(
+            self.events.note(
                 time_s,
                 EventKind::Restart,
                 id,
@@ -74,7 +74,7 @@ impl World<'_> {
         let (assignment, plan) = match rejoined {
             Ok(Some(found)) => found,
             Ok(None) => {
-                self.referee.note(
+                self.events.note(
                     time_s,
                     EventKind::Restart,
                     id,
@@ -84,7 +84,7 @@ impl World<'_> {
                 return Ok(());
             }
             Err(e) => {
-                self.referee.note(
+                self.events.note(
                     time_s,
                     EventKind::Restart,
                     id,
@@ -97,7 +97,34 @@ impl World<'_> {
         self.send_plan(id, plan.reference)?;
         // A new mission leg: every obstacle may block it again.
         self.obstacles.mark_replanned(id, None);
+        self.send_assignment(id, &assignment)?;
+        request(WorldLine::Restart { id });
+        let asked = Instant::now();
+        if !self.wait_for_replacement(id, stop)? {
+            self.agents[id as usize].lost = true;
+            self.events.note(
+                time_s,
+                EventKind::Restart,
+                id,
+                None,
+                "restart failed: the replacement never joined",
+            );
+            return Ok(());
+        }
         let a = assignment;
+        let detail = format!(
+            "replacement launched from the start area, joined after {:.0} ms (wall); flies to cell {}",
+            asked.elapsed().as_secs_f64() * 1e3,
+            a.cell
+        );
+        if self.referee.revive(id, a.target_m) {
+            self.events.note(time_s, EventKind::Restart, id, None, &detail);
+        }
+        Ok(())
+    }
+
+    /// Sends vehicle `id`'s new assignment.
+    fn send_assignment(&mut self, id: u32, a: &crate::mission::CellAssignment) -> Result<(), WorldError> {
         self.ports
             .assignments
             .send_copy(Assignment {
@@ -109,20 +136,17 @@ impl World<'_> {
                 reserved: 0,
             })
             .map_err(|e| TransportError::of("assignment send", e))?;
-        request(WorldLine::Restart { id });
+        Ok(())
+    }
+
+    /// Waits until the replacement for `id` has reported "ready", welcoming it and taking the
+    /// others' reports meanwhile; false when it never joined within the join timeout.
+    fn wait_for_replacement(&mut self, id: u32, stop: &AtomicBool) -> Result<bool, WorldError> {
         let asked = Instant::now();
         self.agents[id as usize] = AgentStatus::default();
         while !self.agents[id as usize].joined {
             if stop.load(Ordering::Relaxed) || asked.elapsed() > self.args.join_timeout {
-                self.agents[id as usize].lost = true;
-                self.referee.note(
-                    time_s,
-                    EventKind::Restart,
-                    id,
-                    None,
-                    "restart failed: the replacement never joined",
-                );
-                return Ok(());
+                return Ok(false);
             }
             self.ports.welcome_late_joiners()?;
             while let Some(r) = self
@@ -138,13 +162,7 @@ impl World<'_> {
             }
             wait_for_event(&self.ports.report_event, Duration::from_millis(10))?;
         }
-        let detail = format!(
-            "replacement launched from the start area, joined after {:.0} ms (wall); flies to cell {}",
-            asked.elapsed().as_secs_f64() * 1e3,
-            a.cell
-        );
-        self.referee.revive(id, time_s, a.target_m, &detail);
-        Ok(())
+        Ok(true)
     }
 
     /// Declares `id` lost: the referee stops judging it, and its cell goes to a survivor of its
@@ -158,7 +176,9 @@ impl World<'_> {
         }
         agent.lost = true;
         tracing::warn!(vehicle = id, "lost: {detail}");
-        self.referee.mark_lost(id, time_s, detail);
+        if self.referee.mark_lost(id) {
+            self.events.note(time_s, EventKind::Lost, id, None, detail);
+        }
         let survivors: Vec<SurvivorState> = self
             .last_sample
             .iter()
@@ -178,30 +198,19 @@ impl World<'_> {
                 self.send_plan(r.vehicle, r.plan.reference)?;
                 self.obstacles.mark_replanned(r.vehicle, None);
                 let a = &r.assignment;
-                let team = a.team as u32;
-                self.ports
-                    .assignments
-                    .send_copy(Assignment {
-                        version: a.version,
-                        target_m: a.target_m,
-                        id: r.vehicle,
-                        cell: a.cell,
-                        team,
-                        reserved: 0,
-                    })
-                    .map_err(|e| TransportError::of("assignment send", e))?;
+                self.send_assignment(r.vehicle, a)?;
                 self.referee.set_target(r.vehicle, a.target_m);
                 let note = format!(
                     "takes over cell {} of lost vehicle {id}; leaves cell {}",
                     r.to_cell, r.from_cell
                 );
-                self.referee
+                self.events
                     .note(time_s, EventKind::Reassignment, r.vehicle, Some(id), &note);
             }
             Ok(None) => {}
             Err(e) => {
                 tracing::warn!(vehicle = id, "no survivor could be replanned to its cell: {e}");
-                self.referee.note(
+                self.events.note(
                     time_s,
                     EventKind::Reassignment,
                     id,

@@ -15,11 +15,13 @@ use config::wire::{
 use config::{Map, ReferencePath, Scenario};
 use iceoryx2::port::update_connections::UpdateConnections;
 
-use crate::events::EventKind;
+use crate::events::{EventKind, EventLog};
 use crate::mission::{Mission, SurvivorState};
 use crate::obstacles::{Detection, ObstacleTracker, ReplanCause, parked_solid};
 use crate::planner::{LegRequest, MissionPlan, PlanError, Planner, PlannerSettings, plan_leg, plan_scenario};
-use crate::recorder::{FlightRecorder, MessageCounts, RecorderError, RunSummary, SolveTimes};
+use crate::recorder::{
+    AgentRow, FlightRecorder, MessageCounts, RecorderError, RunSummary, SolveTimes, write_agent_table,
+};
 use crate::referee::{Referee, RefereeSettings};
 
 /// How the launcher started the world.
@@ -181,6 +183,8 @@ struct World<'a> {
     planner: Planner<'a>,
     recorder: FlightRecorder,
     referee: Referee,
+    /// Every event of the run, the referee's judgments and the world's actions, in order.
+    events: EventLog,
     agents: Vec<AgentStatus>,
     /// The latest ground truth of each vehicle (for replanning survivors from where they are).
     last_sample: Vec<Option<TelemetrySample>>,
@@ -312,6 +316,7 @@ impl<'a> World<'a> {
             planner: Planner::new(s, map, PlannerSettings::default()),
             recorder: FlightRecorder::create(&args.out_dir)?,
             referee: Referee::new(s, map, RefereeSettings::default()),
+            events: EventLog::new(),
             agents: vec![AgentStatus::default(); n],
             last_sample: vec![None; n],
             samples: vec![None; n],
@@ -378,10 +383,11 @@ impl World<'_> {
         }
         self.referee.observe_tick(tick_samples);
         self.referee.observe_obstacles(self.obstacles.truth(time_s));
+        self.events.extend(self.referee.new_events());
         for sample in tick_samples.iter() {
             self.recorder.record_sample(sample)?;
         }
-        for event in self.referee.new_events() {
+        for event in self.events.unwritten() {
             self.recorder.record_event(event)?;
             if event.kind == EventKind::Arrival {
                 self.mission.record_arrival(event.vehicle);

@@ -38,10 +38,12 @@ impl World<'_> {
             lost: referee_summary.lost,
             min_separation_m: referee_summary.min_separation_m,
         });
-        for event in self.referee.new_events() {
+        self.events.extend(self.referee.new_events());
+        for event in self.events.unwritten() {
             self.recorder.record_event(event)?;
         }
-        write_agent_table(&self.args.out_dir, s, &self.agents, &self.referee, &self.mission)?;
+        let rows = agent_rows(s, &self.agents, &self.referee, &self.mission);
+        write_agent_table(&self.args.out_dir, &rows).map_err(WorldError::Recorder)?;
         self.recorder.finish(&summary)?;
         // A mission in which every vehicle was lost has not succeeded, even though every
         // survivor (none) arrived.
@@ -56,71 +58,32 @@ impl World<'_> {
     }
 }
 
-pub(super) fn write_agent_table(
-    dir: &std::path::Path,
-    s: &Scenario,
+/// Each vehicle's row of `agents.csv`: its team, the cell it holds now (after reallocations,
+/// or the one it first held when lost), and what the referee measured of it.
+fn agent_rows<'a>(
+    s: &'a Scenario,
     agents: &[AgentStatus],
     referee: &Referee,
     mission: &Mission,
-) -> Result<(), WorldError> {
-    let mut text = String::from(
-        "id,team,cell,arrival_s,lost,messages_sent,messages_received,messages_out_of_range,messages_lost,messages_rejected,deadline_misses,loop_late_p99_ms,loop_late_max_ms,min_separation_m,min_building_clearance_m,mpc_converged,mpc_iteration_cap,mpc_time_budget,mpc_stalled,safety_interventions\n",
-    );
-    for (i, a) in agents.iter().enumerate() {
-        let id = i as u32;
-        let (team, first_cell) = s.team_of(id).map_or((String::new(), 0), |(t, k)| {
-            (s.teams[t].name.clone(), s.teams[t].cells[k])
-        });
-        // The cell it holds now (after reallocations), or the one it first held when lost.
-        let cell = mission.assignment(id).map_or(first_cell, |a| a.cell);
-        // An empty cell where nothing was measured.
-        let cell_of =
-            |v: Option<f64>, decimals: usize| v.map_or(String::new(), |x| format!("{x:.decimals$}"));
-        let arrival = cell_of(referee.arrival_time_s(id), 2);
-        let separation = cell_of(referee.vehicle_min_separation_m(id), 3);
-        let clearance = cell_of(referee.vehicle_min_building_clearance_m(id), 3);
-        let r = a.last_report.unwrap_or(StepReport {
-            tick: 0,
-            solve_time_ns: 0,
-            id,
-            iterations: 0,
-            messages_sent: 0,
-            messages_received: 0,
-            messages_out_of_range: 0,
-            deadline_misses: 0,
-            messages_lost: 0,
-            messages_rejected: [0; config::wire::REJECTION_KINDS],
-            loop_late_p99_us: 0,
-            loop_late_max_us: 0,
-            solve_exits: [0; config::wire::SOLVE_EXIT_KINDS],
-            safety_interventions: 0,
-            reserved: 0,
-        });
-        text.push_str(&format!(
-            "{id},{team},{cell},{arrival},{},{},{},{},{},{},{},{:.2},{:.2},{},{},{},{},{},{},{}\n",
-            a.lost,
-            r.messages_sent,
-            r.messages_received,
-            r.messages_out_of_range,
-            r.messages_lost,
-            r.messages_rejected.iter().sum::<u32>(),
-            r.deadline_misses,
-            f64::from(r.loop_late_p99_us) / 1e3,
-            f64::from(r.loop_late_max_us) / 1e3,
-            separation,
-            clearance,
-            r.solve_exits[0],
-            r.solve_exits[1],
-            r.solve_exits[2],
-            r.solve_exits[3],
-            r.safety_interventions
-        ));
-    }
-    let path = dir.join("agents.csv");
-    let tmp = dir.join("agents.csv.tmp");
-    std::fs::write(&tmp, text)
-        .and_then(|()| std::fs::rename(&tmp, &path))
-        .map_err(|source| WorldError::Recorder(RecorderError::Io { path, source }))
+) -> Vec<AgentRow<'a>> {
+    (0..agents.len() as u32)
+        .map(|id| {
+            let (team, first_cell) = s
+                .team_of(id)
+                .map_or(("", 0), |(t, k)| (s.teams[t].name.as_str(), s.teams[t].cells[k]));
+            let a = &agents[id as usize];
+            AgentRow {
+                id,
+                team,
+                cell: mission.assignment(id).map_or(first_cell, |a| a.cell),
+                arrival_s: referee.arrival_time_s(id),
+                lost: a.lost,
+                report: a.last_report,
+                min_separation_m: referee.vehicle_min_separation_m(id),
+                min_building_clearance_m: referee.vehicle_min_building_clearance_m(id),
+            }
+        })
+        .collect()
 }
 
 pub(super) fn percentiles(values: &mut [f64]) -> SolveTimes {

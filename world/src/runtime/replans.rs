@@ -30,7 +30,7 @@ impl World<'_> {
             if first {
                 let what = config::obstacles::kind_of(report.kind).map_or("?", kind_name);
                 let detail = format!("sensed {} ({what})", self.obstacles.name(report.track));
-                self.referee.note_distance(
+                self.events.note_distance(
                     time_s,
                     EventKind::Detection,
                     v,
@@ -96,7 +96,7 @@ impl World<'_> {
             );
             let name = self.obstacles.name(r.track).to_string();
             if outcome.newly_mapped {
-                self.referee.note(
+                self.events.note(
                     time_s,
                     EventKind::Shared,
                     r.observer,
@@ -160,7 +160,7 @@ impl World<'_> {
             Ok(plan) => {
                 self.send_plan(v, plan.reference)?;
                 self.obstacles.replans += 1;
-                self.referee.note(
+                self.events.note(
                     time_s,
                     EventKind::Replan,
                     v,
@@ -168,7 +168,7 @@ impl World<'_> {
                     &format!("new plan to cell {cell} {name} ({why})"),
                 );
             }
-            Err(e) => self.referee.note(
+            Err(e) => self.events.note(
                 time_s,
                 EventKind::Replan,
                 v,

@@ -1,5 +1,5 @@
 //! The flight recorder: `flight.csv` (one row per agent per telemetry sample), `events.csv`
-//! and `summary.json` of a run.
+//! and `summary.json` of a run, and `agents.csv` at its end ([`agents`]).
 //!
 //! The CSV files are written as the run goes, through buffers flushed every
 //! [`FLUSH_EVERY_ROWS`] rows and at the end, so an interrupted run still leaves a readable
@@ -15,6 +15,10 @@ use config::scenario::ClockMode;
 use config::wire::{TelemetrySample, VehicleMode};
 use serde::Serialize;
 use thiserror::Error;
+
+mod agents;
+
+pub use agents::{AGENTS_HEADER, AgentRow, agent_table, write_agent_table};
 
 use crate::events::Event;
 use crate::referee::RefereeSummary;
