@@ -214,7 +214,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
             }
             ScenarioAction::Plot { file, out } => {
                 let s = load(&file)?;
-                let svg = crate::map_plot::scenario_svg(&s);
+                let svg = report::map_plot::scenario_svg(&s);
                 write_file(&out, svg.as_bytes())?;
                 println!("wrote {}", out.display());
                 Ok(())

@@ -206,7 +206,7 @@ pub fn run(flags: &RunFlags) -> Result<u8, CliError> {
             if let Err(e) = write_pictures(&out, &scenario) {
                 eprintln!("warning: pictures not written: {e}");
             }
-            print!("{}", crate::report::summary_table(s));
+            print!("{}", report::summary_table(s));
             if s["clock"] == "wall" {
                 println!(
                     "  deadline misses per agent    {}",
@@ -255,7 +255,7 @@ pub fn run(flags: &RunFlags) -> Result<u8, CliError> {
 fn write_pictures(out: &Path, scenario: &config::Scenario) -> Result<(), String> {
     let map = config::Map::from_spec(&scenario.map);
     let plan = world::planner::plan_scenario(scenario, &map).map_err(|e| e.to_string())?;
-    crate::report::render_report(out, scenario, &plan)
+    report::render_report(out, scenario, &plan)
         .map(|_| ())
         .map_err(|e| e.to_string())
 }

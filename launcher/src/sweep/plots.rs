@@ -1,31 +1,14 @@
-//! The sweep's pictures: each figure against the broadcast period (log-2 axis), one line
-//! per level, mean over the seeds with ± one sample standard deviation as error bars.
+//! The sweep's pictures: each figure of the finished runs gathered per level and broadcast
+//! period, drawn by [`report::sweep_plot`].
 
 use std::path::{Path, PathBuf};
 
-use crate::chart::{LineChart, ReferenceLine, Series, XScale};
+use report::chart::ReferenceLine;
+use report::sweep_plot::{Level, SpreadPoint, SweepPlot};
 
 use super::grid::Grid;
 use super::stats::{COLLISIONS, Figure, Group, spread};
 use super::{SweepError, write_atomic};
-
-/// Line colours, one per level, cycled (Tableau 10).
-const COLOURS: [&str; 10] = [
-    "#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22",
-    "#17becf",
-];
-
-/// Horizontal offset between the levels' points, in doublings, so error bars do not overlap.
-const DODGE_DOUBLINGS: f64 = 0.04;
-
-/// Largest spread of one broadcast period's points over all levels, in doublings.
-const DODGE_SPAN_DOUBLINGS: f64 = 0.2;
-
-/// Room left of the first and right of the last broadcast period, in doublings.
-const X_MARGIN_DOUBLINGS: f64 = 0.25;
-
-/// Smallest top of the y axis of a count plot, so a plot of zeros reads as zeros.
-const MIN_COUNT_AXIS: f64 = 1.0;
 
 /// One picture: file name, title, y label, the figure and whether y starts at zero.
 struct PlotSpec {
@@ -105,7 +88,7 @@ pub fn write_plots(
 ) -> Result<Vec<PathBuf>, SweepError> {
     let mut written = Vec::with_capacity(PLOTS.len());
     for spec in &PLOTS {
-        let svg = chart(spec, grid, groups, refs).render();
+        let svg = plot(spec, grid, groups, refs).render();
         let path = dir.join(spec.file);
         write_atomic(&path, svg.as_bytes())?;
         written.push(path);
@@ -113,97 +96,53 @@ pub fn write_plots(
     Ok(written)
 }
 
-fn chart(spec: &PlotSpec, grid: &Grid, groups: &[Group<'_>], refs: References) -> LineChart {
-    let seeds = grid.seeds;
-    let title = if seeds > 1 {
-        format!("{} — mean of {seeds} seeds ± 1 std", spec.title)
-    } else {
-        format!("{} — seed 1", spec.title)
-    };
-    let mut c = LineChart::new(&title, "broadcast period (ms, log scale)", spec.y_label);
-    c.x_scale = XScale::Log2;
-    c.x_ticks = Some(grid.broadcast_values());
-    c.y_from_zero = spec.y_from_zero;
-    let levels = grid.level_count();
-    let header = grid.level_axes();
-    if !header.is_empty() {
-        // A text-only legend row naming the axes, so each line's label is just its values.
-        let mut names = Series::line(&header, "none", Vec::new());
-        names.stroke_width = 0.0;
-        c.series.push(names);
-    }
-    for level in 0..levels {
-        let step = DODGE_DOUBLINGS.min(DODGE_SPAN_DOUBLINGS / (levels.max(2) - 1) as f64);
-        let offset = 2f64.powf((level as f64 - (levels as f64 - 1.0) / 2.0) * step);
-        let (mut points, mut bars) = (Vec::new(), Vec::new());
-        for g in groups.iter().filter(|g| g.level == level) {
-            if let Some(s) = spread(g, spec.figure) {
-                points.push((g.broadcast_ms * offset, s.mean));
-                bars.push(s.std);
-            }
-        }
-        let label = grid.level_values(level);
-        let label = if label.is_empty() {
-            "scenario's radio".to_string()
-        } else {
-            label
-        };
-        let mut series = Series::line(&label, COLOURS[level % COLOURS.len()], points);
-        series.error_bars = bars;
-        series.markers = true;
-        series.stroke_width = 2.0;
-        c.series.push(series);
-    }
-    c.series.push(frame_series(grid, &c.series, spec.y_from_zero));
-    match spec.file {
-        "plot_min_separation.svg" => {
-            c.references.push(ReferenceLine {
+/// What one picture shows: the figure's spread per level and broadcast period, and its
+/// reference lines.
+fn plot(spec: &PlotSpec, grid: &Grid, groups: &[Group<'_>], refs: References) -> SweepPlot {
+    let levels = (0..grid.level_count())
+        .map(|level| Level {
+            label: grid.level_values(level),
+            points: groups
+                .iter()
+                .filter(|g| g.level == level)
+                .filter_map(|g| {
+                    spread(g, spec.figure).map(|s| SpreadPoint {
+                        broadcast_ms: g.broadcast_ms,
+                        mean: s.mean,
+                        std: s.std,
+                    })
+                })
+                .collect(),
+        })
+        .collect();
+    let references = match spec.file {
+        "plot_min_separation.svg" => vec![
+            ReferenceLine {
                 label: format!("σ_min = {:.1} m (conflict)", refs.sigma_min_m),
                 y: refs.sigma_min_m,
                 colour: "#e69f00".into(),
-            });
-            c.references.push(ReferenceLine {
+            },
+            ReferenceLine {
                 label: format!("2 × radius = {:.1} m (collision)", refs.collision_m),
                 y: refs.collision_m,
                 colour: "#b2182b".into(),
-            });
-        }
-        "plot_mission_time.svg" => c.references.push(ReferenceLine {
+            },
+        ],
+        "plot_mission_time.svg" => vec![ReferenceLine {
             label: format!("time limit {:.0} s", refs.time_limit_s),
             y: refs.time_limit_s,
             colour: "#b2182b".into(),
-        }),
-        _ => {}
+        }],
+        _ => Vec::new(),
+    };
+    SweepPlot {
+        title: spec.title.to_string(),
+        y_label: spec.y_label.to_string(),
+        y_from_zero: spec.y_from_zero,
+        seeds: grid.seeds,
+        broadcast_ms: grid.broadcast_values(),
+        level_axes: grid.level_axes(),
+        levels,
+        references,
     }
-    c
-}
-
-/// An invisible series (no line, no marker, no label) that widens the axes: a margin
-/// around the broadcast periods so the end markers are not cut, and a y range from 0 up to at
-/// least [`MIN_COUNT_AXIS`] (an all-zero count plot would otherwise span −0.5..0.5).
-fn frame_series(grid: &Grid, series: &[Series], from_zero: bool) -> Series {
-    let xs = grid.broadcast_values();
-    let (x_lo, x_hi) = xs
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| {
-            (lo.min(x), hi.max(x))
-        });
-    let ys = series.iter().flat_map(|s| s.points.iter().map(|p| p.1));
-    let (y_lo, y_hi) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), y| {
-        (lo.min(y), hi.max(y))
-    });
-    let (y_lo, y_hi) = if y_lo.is_finite() {
-        (y_lo, y_hi)
-    } else {
-        (0.0, 0.0)
-    };
-    let (y_lo, y_hi) = if from_zero {
-        (0.0, y_hi.max(MIN_COUNT_AXIS))
-    } else {
-        (y_lo, y_hi)
-    };
-    let margin = 2f64.powf(X_MARGIN_DOUBLINGS);
-    let mut frame = Series::line("", "none", vec![(x_lo / margin, y_lo), (x_hi * margin, y_hi)]);
-    frame.stroke_width = 0.0;
-    frame
 }

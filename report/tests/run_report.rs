@@ -5,7 +5,7 @@ use std::sync::OnceLock;
 
 use config::Scenario;
 use config::wire::TelemetrySample;
-use launcher::report::{FlightLog, ReportError, render_report, separation_curve, summary_table};
+use report::run::{FlightLog, ReportError, render_report, separation_curve, summary_table};
 use world::planner::{MissionPlan, plan_scenario};
 use world::recorder::{FLIGHT_HEADER, FlightRecorder, RunSummary};
 use world::referee::{Referee, RefereeSettings};
