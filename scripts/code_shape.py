@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Issue 15's shape limits: source files over 500 lines (outside tests) and functions over 80 lines.
+"""Issue 15's shape limits: source files over 500 lines (outside tests), functions over 80 lines,
+import circles between a crate's top-level modules, and `agent` and `world` importing each other.
 
     python3 scripts/code_shape.py [--files N] [--fns N]
 
@@ -86,5 +87,50 @@ for path in sorted(root.glob("*/src/**/*.rs")) + sorted(root.glob("*/tests/**/*.
     for name, line, length in functions(path):
         if length > FN_LIMIT:
             print(f"fn {rel}:{line} {name}: {length} lines"); bad += 1
-print(f"{bad} over the limits (files > {FILE_LIMIT} lines outside tests, functions > {FN_LIMIT} lines)")
+
+
+def top_module(rel_parts):
+    """`src/a/b.rs` and `src/a.rs` belong to module `a`; lib.rs and main.rs to none."""
+    name = rel_parts[2].removesuffix(".rs")
+    return None if name in ("lib", "main") else name
+
+
+for crate in sorted(p.parent for p in root.glob("*/Cargo.toml")):
+    edges = {}
+    for path in sorted((crate / "src").glob("**/*.rs")):
+        module = top_module(path.relative_to(root).parts)
+        if module is None:
+            continue
+        text = code_only(path.read_text())
+        # Test modules may reach anywhere; only the code that ships counts.
+        text = text.split("#[cfg(test)]")[0]
+        for used in re.findall(r"\bcrate::(\w+)", text):
+            if used != module:
+                edges.setdefault(module, set()).add(used)
+    # Depth-first search for a cycle among the modules.
+    state, stack = {}, []
+
+    def visit(m):
+        global bad
+        state[m] = 1
+        stack.append(m)
+        for n in sorted(edges.get(m, ())):
+            if state.get(n) == 1:
+                cycle = stack[stack.index(n):] + [n]
+                print(f"import circle in {crate.name}: {' -> '.join(cycle)}"); bad += 1
+            elif n not in state:
+                visit(n)
+        stack.pop()
+        state[m] = 2
+
+    for m in sorted(edges):
+        if m not in state:
+            visit(m)
+
+for a, b in (("agent", "world"), ("world", "agent")):
+    toml = (root / a / "Cargo.toml").read_text()
+    if re.search(rf"^{b}(\.workspace|\s*=)", toml, re.M):
+        print(f"{a} depends on {b}"); bad += 1
+
+print(f"{bad} over the limits (files > {FILE_LIMIT} lines outside tests, functions > {FN_LIMIT} lines, import circles)")
 sys.exit(1 if bad else 0)

@@ -178,17 +178,6 @@ impl TrackingController {
         }
     }
 
-    /// The accelerations the inner loops fly without saturating at hover: the tilt limit's
-    /// horizontal g·tan(tilt) (capped by the acceleration limit) and the acceleration limit
-    /// vertically.
-    pub fn deliverable(&self) -> crate::replanner::InputSet {
-        let g = &self.gains;
-        crate::replanner::InputSet::disk(
-            (helicopter_gravity_mps2() * g.max_tilt_rad.tan()).min(g.max_accel_mps2),
-            g.max_accel_mps2,
-        )
-    }
-
     /// The yaw damper's steady-state output r_fb = −K_r/K_rfb · r (the gyro is on board; the
     /// controller knows its law, not its state).
     fn damper_estimate(&self, plant: &dyn Plant) -> f64 {

@@ -4,8 +4,7 @@
 use config::wire::VehicleState;
 use nalgebra::Vector3;
 
-use crate::radio::MAX_SENDERS;
-use crate::radio_link::radio_cell;
+use crate::radio::{MAX_SENDERS, radio_cell};
 
 /// How far beyond its limits a real vehicle's reported speed may be (control overshoot).
 const SPEED_TOLERANCE: f64 = 1.5;

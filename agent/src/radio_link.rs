@@ -12,7 +12,7 @@ use config::wire::VehicleState;
 use nalgebra::Vector3;
 
 use crate::message_check::{MessageCheck, Rejection, WALL_FUTURE_TICKS};
-use crate::radio::{Admission, BurstLoss, ImpairedInbox, RadioError, RadioImpairments};
+use crate::radio::{Admission, BurstLoss, ImpairedInbox, RadioError, RadioImpairments, radio_cell};
 
 /// Broadcasts held between arrival and delivery (in flight, or waiting out their latency).
 const INBOX_CAPACITY: usize = 1024;
@@ -42,14 +42,6 @@ pub struct RadioCounters {
     pub rejected: [u32; config::wire::REJECTION_KINDS],
     /// Broadcasts lost to radio impairments or a full receive buffer.
     pub lost: u32,
-}
-
-/// The radio cell (ix, iy) of a horizontal position for cells of side `side_m`.
-pub fn radio_cell(position_m: Vector3<f64>, side_m: f64) -> (i32, i32) {
-    (
-        (position_m.x / side_m).floor() as i32,
-        (position_m.y / side_m).floor() as i32,
-    )
 }
 
 /// The 3×3 cells around `cell`.

@@ -106,7 +106,10 @@ impl Vehicle {
             ..ControllerGains::default()
         };
         let controller = TrackingController::new(gains, params);
-        let mut safety = SafetyFilter::new(SafetyParams::for_scenario(scenario), controller.deliverable());
+        let mut safety = SafetyFilter::new(
+            SafetyParams::for_scenario(scenario),
+            crate::replanner::InputSet::deliverable_by(&controller.gains),
+        );
         safety.enabled = scenario.safety.enabled;
         Ok(Vehicle {
             id,

@@ -109,7 +109,7 @@ fn stopping_distances_m(before_mps2: f64, brake_mps2: f64, lag_s: f64) -> (f64, 
 fn the_filter_lag_covers_the_helicopters_braking_reversal() {
     let s = scenario();
     let c = TrackingController::new(ControllerGains::default(), HelicopterParams::default());
-    let brake = s.safety.braking_share * c.deliverable().horizontal_mps2;
+    let brake = s.safety.braking_share * agent::replanner::InputSet::deliverable_by(&c.gains).horizontal_mps2;
     for before in [0.0, 3.0, s.vehicles.max_accel_mps2] {
         let (flown, predicted) = stopping_distances_m(before, brake, s.safety.lag_s);
         println!(

@@ -47,15 +47,6 @@ fn field_prefix(field: &Option<String>) -> String {
     field.as_ref().map(|f| format!("{f}: ")).unwrap_or_default()
 }
 
-/// A semantic error before the file name is attached.
-#[derive(Debug, Clone, PartialEq)]
-pub struct FieldError {
-    /// Dotted path of the offending field.
-    pub field: String,
-    /// What is wrong.
-    pub reason: String,
-}
-
 /// Reads, parses and validates the scenario at `path`.
 pub fn load_scenario(path: &Path) -> Result<Scenario, ScenarioError> {
     let read_error = |reason: String| ScenarioError::Read {

@@ -3,10 +3,12 @@
 
 pub mod cli;
 pub mod faults;
+pub mod outcome;
 pub mod overrides;
 pub mod plan_cmd;
 pub mod process_cmds;
 pub mod rogue;
 pub mod run_cmd;
+pub mod scenario_cmd;
 pub mod scenario_table;
 pub mod sweep;

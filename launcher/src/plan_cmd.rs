@@ -9,7 +9,7 @@ use config::Scenario;
 use config::map::Map;
 use world::planner::{MissionPlan, plan_scenario};
 
-use crate::cli::{CliError, EXIT_BAD_INPUT, write_file};
+use crate::outcome::{CliError, EXIT_BAD_INPUT, write_file};
 use report::map_plot::{
     CELL_MARKER, SPLIT_MARKER, START_MARKER, draw_designated_cells, draw_legend, draw_split_points,
     draw_start_positions, draw_targets, map_canvas, reference_points, team_colour,

@@ -12,7 +12,7 @@ use clap::Args;
 use config::world_lines::WorldLine;
 use world::runtime::{AgentOrder, WorldArgs, WorldError, run_world};
 
-use crate::cli::{CliError, EXIT_BAD_INPUT, EXIT_MISSION_FAILED};
+use crate::outcome::{CliError, EXIT_BAD_INPUT, EXIT_MISSION_FAILED};
 use crate::overrides::{Overrides, effective_scenario};
 
 /// Flags of `swarm world`.

@@ -14,7 +14,7 @@ use config::Scenario;
 use config::transport::{Pub, ServiceKind, Sub, Transport, receive_latest_blob};
 use config::wire::{ClockCommand, ClockTick, REJECTION_KINDS, REJECTION_REASONS, VehicleState};
 
-use crate::cli::CliError;
+use crate::outcome::CliError;
 
 /// Flags of `swarm rogue`.
 #[derive(Debug, clap::Args)]
@@ -43,7 +43,7 @@ struct Target {
 pub fn run(flags: &RogueFlags) -> Result<(), CliError> {
     let bad = |message: String| CliError {
         message,
-        code: crate::cli::EXIT_BAD_INPUT,
+        code: crate::outcome::EXIT_BAD_INPUT,
     };
     if !(flags.rate_hz.is_finite() && flags.rate_hz > 0.0 && flags.rate_hz <= 10_000.0) {
         return Err(bad(format!("--rate-hz {}: must be in (0, 10000]", flags.rate_hz)));

@@ -13,14 +13,14 @@ use clap::Args;
 use config::world_lines::{Progress, WorldLine};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use crate::cli::{CliError, EXIT_BAD_INPUT, EXIT_MISSION_FAILED};
+use crate::outcome::{CliError, EXIT_BAD_INPUT, EXIT_MISSION_FAILED};
 use crate::overrides::{Overrides, effective_scenario};
 
 /// Flags of `swarm run`.
 #[derive(Debug, Clone, Args)]
 pub struct RunFlags {
     /// The scenario file.
-    #[arg(long, default_value = crate::cli::DEFAULT_SCENARIO)]
+    #[arg(long, default_value = crate::outcome::DEFAULT_SCENARIO)]
     pub scenario: PathBuf,
     /// Output directory (default: runs/<UTC timestamp>).
     #[arg(long)]
@@ -463,7 +463,7 @@ fn write_process_table(out: &Path, processes: &[Process]) {
             .map_or("running".to_string(), |s| s.to_string().replace(',', ";"));
         text.push_str(&format!("{},{},{}\n", p.role, p.child.id(), exit));
     }
-    let _ = crate::cli::write_file(&out.join("processes.csv"), text.as_bytes());
+    let _ = crate::outcome::write_file(&out.join("processes.csv"), text.as_bytes());
 }
 
 /// Creates `out`, refusing one that already holds a run unless `force`, and proves it writable.

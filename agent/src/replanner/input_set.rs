@@ -35,6 +35,16 @@ pub struct InputSet {
 }
 
 impl InputSet {
+    /// The accelerations a tracking controller with `gains` flies without saturating at
+    /// hover: the tilt limit's horizontal g·tan(tilt) (capped by the acceleration limit) and
+    /// the acceleration limit vertically.
+    pub fn deliverable_by(gains: &crate::controller::ControllerGains) -> InputSet {
+        InputSet::disk(
+            (crate::plant::helicopter_gravity_mps2() * gains.max_tilt_rad.tan()).min(gains.max_accel_mps2),
+            gains.max_accel_mps2,
+        )
+    }
+
     /// The set a controller with tilt limit `max_tilt_rad` can follow, for a vehicle whose
     /// acceleration limit is `max_accel_mps2`, under gravity `gravity_mps2`.
     pub fn for_vehicle(max_accel_mps2: f64, max_tilt_rad: f64, gravity_mps2: f64) -> InputSet {

@@ -9,11 +9,19 @@
 mod fleet;
 mod geometry;
 
-use crate::load::FieldError;
 use crate::map::Map;
 use crate::scenario::Scenario;
 use fleet::{check_start_positions, check_teams, check_vehicles};
 use geometry::{check_map, check_obstacles};
+
+/// A semantic error before the file name is attached.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FieldError {
+    /// Dotted path of the offending field.
+    pub field: String,
+    /// What is wrong.
+    pub reason: String,
+}
 
 /// A check's outcome: the first failing field and why.
 pub(crate) type Check = Result<(), FieldError>;

@@ -19,7 +19,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use clap::Args;
 use thiserror::Error;
 
-use crate::cli::{CliError, DEFAULT_SCENARIO};
+use crate::outcome::{CliError, DEFAULT_SCENARIO};
 use axes::AXES;
 use grid::{Cell, Grid};
 use runner::{Launcher, ProcessLauncher, RunJob, RunRecord};
@@ -80,7 +80,7 @@ impl SweepError {
     pub fn exit_code(&self) -> u8 {
         match self {
             SweepError::Launch { .. } => 1,
-            _ => crate::cli::EXIT_BAD_INPUT,
+            _ => crate::outcome::EXIT_BAD_INPUT,
         }
     }
 }

@@ -1,0 +1,113 @@
+//! `swarm scenario`: check, show, plot and generate scenario files.
+
+use std::path::PathBuf;
+
+use clap::Subcommand;
+
+use crate::outcome::{CliError, describe, load_scenario_file, write_file};
+
+/// What `swarm scenario` does.
+#[derive(Debug, Subcommand)]
+pub enum ScenarioAction {
+    /// Validate a scenario file: exit 0, or one line naming the file, field and reason and exit 2.
+    Check {
+        /// The scenario file (TOML).
+        file: PathBuf,
+    },
+    /// Print the scenario as tables: buildings, cells, teams, vehicles.
+    Show {
+        /// The scenario file (TOML).
+        file: PathBuf,
+    },
+    /// Draw the scenario's top view as SVG.
+    Plot {
+        /// The scenario file (TOML).
+        file: PathBuf,
+        /// Where to write the picture.
+        #[arg(long, default_value = "map.svg")]
+        out: PathBuf,
+    },
+    /// Write a generated urban-grid scenario of N vehicles at Fort Benning's vehicle density.
+    Generate {
+        /// Number of vehicles (1 to 1024, the scenario limit).
+        #[arg(long, value_parser = clap::value_parser!(u32).range(1..=i64::from(config::MAX_VEHICLES)))]
+        agents: u32,
+        /// Seed of the town and the cell draw (also the scenario's seed).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Width of the streets between buildings, 8 to 20 m; the 40 m blocks keep their pitch,
+        /// so a narrower street makes wider buildings.
+        #[arg(long, value_name = "M", default_value_t = world::generate::DEFAULT_STREET_M)]
+        street_m: f64,
+        /// Cut a 5 m alley through about one building in three (north-south or east-west);
+        /// every team below the roofs sends one member down an alley of its region.
+        #[arg(long)]
+        alleys: bool,
+        /// Raise about one building in five (at least one) to a tower 30–60 m tall; the
+        /// above-roofs bands and the map's ceiling rise over the tallest.
+        #[arg(long)]
+        towers: bool,
+        /// Give the buildings seeded sizes and offsets within their blocks: about half the walls
+        /// move inwards, up to a fifth of the building's side (streets only widen).
+        #[arg(long)]
+        irregular: bool,
+        /// Put the split points of teams below the roofs between two streets, so each team
+        /// turns into its street at the town's edge instead of flying straight down it.
+        #[arg(long)]
+        corner_entry: bool,
+        /// Where to write the scenario file (TOML).
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+/// Runs one `swarm scenario` action.
+pub fn run(action: ScenarioAction) -> Result<(), CliError> {
+    match action {
+        ScenarioAction::Check { file } => {
+            let s = load_scenario_file(&file)?;
+            println!("{}: ok — {}", file.display(), describe(&s));
+            Ok(())
+        }
+        ScenarioAction::Show { file } => {
+            let s = load_scenario_file(&file)?;
+            print!("{}", crate::scenario_table::scenario_tables(&s));
+            Ok(())
+        }
+        ScenarioAction::Plot { file, out } => {
+            let s = load_scenario_file(&file)?;
+            let svg = report::map_plot::scenario_svg(&s);
+            write_file(&out, svg.as_bytes())?;
+            println!("wrote {}", out.display());
+            Ok(())
+        }
+        ScenarioAction::Generate {
+            agents,
+            seed,
+            street_m,
+            alleys,
+            towers,
+            irregular,
+            corner_entry,
+            out,
+        } => {
+            use world::generate::{TownOptions, TownOptionsError, generate_scenario_with};
+            let options = TownOptions {
+                street_m,
+                alleys,
+                towers,
+                irregular,
+                corner_entry,
+            };
+            let s = generate_scenario_with(agents, seed, &options).map_err(|e| match e {
+                TownOptionsError::StreetWidth(_) => CliError::bad_input(format!("--street-m: {e}")),
+            })?;
+            config::check_scenario(&s, &out).map_err(|e| CliError::bad_input(e.to_string()))?;
+            let text = world::generate::scenario_toml(&s)
+                .map_err(|e| CliError::bad_input(format!("{}: cannot serialise: {e}", out.display())))?;
+            write_file(&out, text.as_bytes())?;
+            println!("wrote {}: {}", out.display(), describe(&s));
+            Ok(())
+        }
+    }
+}
