@@ -89,32 +89,7 @@ pub fn world(flags: &WorldFlags) -> Result<(), CliError> {
     let stop = stop_flag()?;
     // Safety: getppid has no preconditions.
     let parent = unsafe { libc::getppid() };
-    let timeouts = config::ipc::RunTimeouts::for_agents(scenario.vehicles.count as usize);
-    let args = WorldArgs {
-        scenario,
-        run: flags.run.clone(),
-        root: flags.root.clone(),
-        out_dir: flags.out.clone(),
-        speed: flags.speed,
-        join_timeout: timeouts.join,
-        silence_timeout: timeouts.silence,
-        kills: flags
-            .kill
-            .iter()
-            .map(|k| AgentOrder {
-                id: k.id,
-                at_s: k.at_s,
-            })
-            .collect(),
-        restarts: flags
-            .restart
-            .iter()
-            .map(|k| AgentOrder {
-                id: k.id,
-                at_s: k.at_s,
-            })
-            .collect(),
-    };
+    let args = world_args(flags, scenario);
     let outcome = run_world(
         &args,
         &stop,
@@ -149,10 +124,32 @@ pub fn world(flags: &WorldFlags) -> Result<(), CliError> {
     if outcome.success {
         Ok(())
     } else {
-        Err(CliError {
-            message: String::new(),
-            code: EXIT_MISSION_FAILED,
-        })
+        Err(CliError::exit(EXIT_MISSION_FAILED))
+    }
+}
+
+/// The world's arguments: the scenario with the launcher's flags, the timeouts for its size.
+fn world_args(flags: &WorldFlags, scenario: config::Scenario) -> WorldArgs {
+    let timeouts = config::ipc::RunTimeouts::for_agents(scenario.vehicles.count as usize);
+    let orders = |kills: &[crate::faults::Kill]| {
+        kills
+            .iter()
+            .map(|k| AgentOrder {
+                id: k.id,
+                at_s: k.at_s,
+            })
+            .collect()
+    };
+    WorldArgs {
+        scenario,
+        run: flags.run.clone(),
+        root: flags.root.clone(),
+        out_dir: flags.out.clone(),
+        speed: flags.speed,
+        join_timeout: timeouts.join,
+        silence_timeout: timeouts.silence,
+        kills: orders(&flags.kill),
+        restarts: orders(&flags.restart),
     }
 }
 

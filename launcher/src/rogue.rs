@@ -41,10 +41,45 @@ struct Target {
 
 /// Runs `swarm rogue`; prints how many garbage states of each kind it sent.
 pub fn run(flags: &RogueFlags) -> Result<(), CliError> {
-    let bad = |message: String| CliError {
-        message,
-        code: crate::outcome::EXIT_BAD_INPUT,
+    check_flags(flags)?;
+    let (run, root) = find_run(flags.run.as_deref())?;
+    let failed = |e: config::transport::TransportError| CliError {
+        message: format!("run {run}: {e}"),
+        code: 1,
     };
+    let scenario = read_brief(&run, &root).map_err(|m| CliError { message: m, code: 1 })?;
+    // Services the rogue is first to open get the run's limits, so they must be the swarm's.
+    let transport =
+        Transport::join(&run, &root, scenario.vehicles.count as usize, "rogue").map_err(failed)?;
+    let clock: Sub<ClockTick> = transport
+        .subscriber(&transport.names().clock(), ServiceKind::Clock)
+        .map_err(failed)?;
+    let mut targets = open_targets(&transport, &scenario).map_err(failed)?;
+    println!(
+        "rogue: attacking run {run} on {} radio cells at {} rounds/s",
+        targets.len(),
+        flags.rate_hz
+    );
+    let sent = attack(flags, &run, &scenario, &clock, &mut targets)?;
+    let counts: Vec<String> = REJECTION_REASONS
+        .iter()
+        .zip(sent)
+        .map(|(name, n)| format!("{name} {n}"))
+        .collect();
+    println!(
+        "rogue: sent {} garbage states ({})",
+        sent.iter().sum::<u64>(),
+        counts.join(", ")
+    );
+    Ok(())
+}
+
+fn bad(message: String) -> CliError {
+    CliError::bad_input(message)
+}
+
+/// The rate and duration must be positive (and the rate at most 10 kHz).
+fn check_flags(flags: &RogueFlags) -> Result<(), CliError> {
     if !(flags.rate_hz.is_finite() && flags.rate_hz > 0.0 && flags.rate_hz <= 10_000.0) {
         return Err(bad(format!("--rate-hz {}: must be in (0, 10000]", flags.rate_hz)));
     }
@@ -54,28 +89,29 @@ pub fn run(flags: &RogueFlags) -> Result<(), CliError> {
             flags.seconds
         )));
     }
+    Ok(())
+}
+
+/// The live run to attack: the one named, or the only one running.
+fn find_run(named: Option<&str>) -> Result<(String, String), CliError> {
     // A run named on the command line may be starting: its world creates the root a moment
     // after the launcher prints the run id.
-    let patience = Instant::now() + Duration::from_secs(if flags.run.is_some() { 10 } else { 0 });
-    let (run, root) = loop {
-        match crate::faults::find_live_run(flags.run.as_deref()) {
-            Ok(found) => break found,
+    let patience = Instant::now() + Duration::from_secs(if named.is_some() { 10 } else { 0 });
+    loop {
+        match crate::faults::find_live_run(named) {
+            Ok(found) => return Ok(found),
             Err(e) if Instant::now() >= patience => return Err(bad(e)),
             Err(_) => std::thread::sleep(Duration::from_millis(50)),
         }
-    };
-    let failed = |e: config::transport::TransportError| CliError {
-        message: format!("run {run}: {e}"),
-        code: 1,
-    };
-    let scenario = read_brief(&run, &root).map_err(|m| CliError { message: m, code: 1 })?;
-    // Services the rogue is first to open get the run's limits, so they must be the swarm's.
-    let transport =
-        Transport::join(&run, &root, scenario.vehicles.count as usize, "rogue").map_err(failed)?;
-    let names = transport.names().clone();
-    let clock: Sub<ClockTick> = transport
-        .subscriber(&names.clock(), ServiceKind::Clock)
-        .map_err(failed)?;
+    }
+}
+
+/// A publisher and a subscriber on every radio cell over the map.
+fn open_targets(
+    transport: &Transport,
+    scenario: &Scenario,
+) -> Result<Vec<Target>, config::transport::TransportError> {
+    let names = transport.names();
     let side_m = scenario.radio.sensing_range_m;
     let (min_m, max_m) = (scenario.map.min_m, scenario.map.max_m);
     let cells_x = (min_m[0] / side_m).floor() as i32..=(max_m[0] / side_m).floor() as i32;
@@ -86,22 +122,24 @@ pub fn run(flags: &RogueFlags) -> Result<(), CliError> {
             let service = names.radio_cell(ix, iy);
             targets.push(Target {
                 cell: (ix, iy),
-                publisher: transport
-                    .publisher(&service, ServiceKind::Radio)
-                    .map_err(failed)?,
-                listener: transport
-                    .subscriber(&service, ServiceKind::Radio)
-                    .map_err(failed)?,
+                publisher: transport.publisher(&service, ServiceKind::Radio)?,
+                listener: transport.subscriber(&service, ServiceKind::Radio)?,
                 heard: None,
             });
         }
     }
-    println!(
-        "rogue: attacking run {run} on {} radio cells at {} rounds/s",
-        targets.len(),
-        flags.rate_hz
-    );
+    Ok(targets)
+}
 
+/// Sends one kind of garbage per round on every cell until the time is up, the run stops or
+/// its launcher is gone; the states sent per kind.
+fn attack(
+    flags: &RogueFlags,
+    run: &str,
+    scenario: &Scenario,
+    clock: &Sub<ClockTick>,
+    targets: &mut [Target],
+) -> Result<[u64; REJECTION_KINDS], CliError> {
     let tick_s = scenario.clock.tick_ms as f64 / 1000.0;
     let period = Duration::from_secs_f64(1.0 / flags.rate_hz);
     let start = Instant::now();
@@ -115,7 +153,7 @@ pub fn run(flags: &RogueFlags) -> Result<(), CliError> {
             }
             now_tick = now_tick.max(t.tick);
         }
-        if crate::faults::launcher_pid(&run).is_none_or(|pid| !crate::faults::process_alive(pid)) {
+        if crate::faults::launcher_pid(run).is_none_or(|pid| !crate::faults::process_alive(pid)) {
             break;
         }
         let kind = (round % REJECTION_KINDS as u64) as usize;
@@ -129,7 +167,7 @@ pub fn run(flags: &RogueFlags) -> Result<(), CliError> {
             }
             let other = targets[(k + 1) % n].cell;
             let t = &targets[k];
-            let Some(state) = garbage(kind, &scenario, t.cell, other, now_tick, tick_s, t.heard) else {
+            let Some(state) = garbage(kind, scenario, t.cell, other, now_tick, tick_s, t.heard) else {
                 continue;
             };
             if t.publisher.send_copy(state).is_ok() {
@@ -139,17 +177,7 @@ pub fn run(flags: &RogueFlags) -> Result<(), CliError> {
         round += 1;
         std::thread::sleep(period);
     }
-    let counts: Vec<String> = REJECTION_REASONS
-        .iter()
-        .zip(sent)
-        .map(|(name, n)| format!("{name} {n}"))
-        .collect();
-    println!(
-        "rogue: sent {} garbage states ({})",
-        sent.iter().sum::<u64>(),
-        counts.join(", ")
-    );
-    Ok(())
+    Ok(sent)
 }
 
 /// The scenario of run `run`, from the brief the world publishes for its agents.

@@ -10,6 +10,16 @@ use config::scenario::AltitudeBand;
 pub fn scenario_tables(s: &Scenario) -> String {
     let map = Map::from_spec(&s.map);
     let mut out = String::new();
+    overview(&mut out, s);
+    buildings(&mut out, &map);
+    cells(&mut out, s);
+    teams(&mut out, s);
+    vehicles(&mut out, s);
+    out
+}
+
+/// The map's extent, radio, replanner, clock and mission in a few lines.
+fn overview(out: &mut String, s: &Scenario) {
     let _ = writeln!(out, "Scenario '{}' (seed {})", s.name, s.seed);
     let _ = writeln!(
         out,
@@ -32,7 +42,10 @@ pub fn scenario_tables(s: &Scenario) -> String {
         "  clock      {:?}, tick {} ms; mission ends at {} s, arrival within {} m",
         s.clock.mode, s.clock.tick_ms, s.mission.time_limit_s, s.mission.arrival_radius_m
     );
+}
 
+/// One row per building: height, area, vertices, bounding box.
+fn buildings(out: &mut String, map: &Map) {
     let _ = writeln!(out, "\nBuildings ({})", map.buildings.len());
     let _ = writeln!(
         out,
@@ -53,7 +66,10 @@ pub fn scenario_tables(s: &Scenario) -> String {
             b.bbox_max_m[1]
         );
     }
+}
 
+/// The cell grid's size, numbering and extent.
+fn cells(out: &mut String, s: &Scenario) {
     let c = &s.cells;
     let (lo, hi) = c.extent_m();
     let _ = writeln!(
@@ -68,7 +84,10 @@ pub fn scenario_tables(s: &Scenario) -> String {
         lo[1],
         hi[1]
     );
+}
 
+/// One row per team: band, altitudes, members, split point and vehicle→cell pairs.
+fn teams(out: &mut String, s: &Scenario) {
     let _ = writeln!(out, "\nTeams ({})", s.teams.len());
     let _ = writeln!(
         out,
@@ -100,7 +119,10 @@ pub fn scenario_tables(s: &Scenario) -> String {
             pairs.join(" ")
         );
     }
+}
 
+/// One row per vehicle: team, start, cell and designated point.
+fn vehicles(out: &mut String, s: &Scenario) {
     let v = &s.vehicles;
     let _ = writeln!(
         out,
@@ -132,5 +154,4 @@ pub fn scenario_tables(s: &Scenario) -> String {
             id, team, p[0], p[1], p[2], cell, point
         );
     }
-    out
 }

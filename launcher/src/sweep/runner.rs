@@ -79,21 +79,7 @@ pub fn run_all(
     stop: &AtomicBool,
     bar: &ProgressBar,
 ) -> Result<Vec<RunRecord>, SweepError> {
-    let mut records: Vec<RunRecord> = jobs
-        .iter()
-        .map(|j| match complete_summary(&j.dir) {
-            Some(s) => RunRecord {
-                exit_code: Some(recorded_exit_code(&j.dir, &s)),
-                summary: Some(s),
-                reused: true,
-            },
-            None => RunRecord {
-                exit_code: None,
-                summary: None,
-                reused: false,
-            },
-        })
-        .collect();
+    let mut records = finished_before(jobs);
     let pending: Vec<usize> = (0..jobs.len()).filter(|&k| !records[k].reused).collect();
     let reused = jobs.len() - pending.len();
     bar.set_length(jobs.len() as u64);
@@ -136,24 +122,13 @@ pub fn run_all(
         }
         drop(tx);
         for (k, result) in rx {
-            let job = &jobs[k];
             match result {
                 Ok(code) => {
-                    let _ = write_atomic(&job.dir.join("exit_code"), format!("{code}\n").as_bytes());
-                    let summary = complete_summary(&job.dir);
-                    say(bar, &finished_line(job, code, summary.as_ref()));
-                    if code == EXIT_BAD_INPUT && first_error.is_none() {
-                        first_error = Some(SweepError::RunRefused {
-                            key: job.key.clone(),
-                            message: last_error_line(&job.dir),
-                        });
+                    let (record, refusal) = record_exit(&jobs[k], code, bar);
+                    records[k] = record;
+                    if let Some(e) = refusal {
+                        first_error.get_or_insert(e);
                     }
-                    records[k] = RunRecord {
-                        exit_code: Some(code),
-                        summary,
-                        reused: false,
-                    };
-                    bar.inc(1);
                 }
                 Err(e) => {
                     first_error.get_or_insert(e);
@@ -165,6 +140,43 @@ pub fn run_all(
         Some(e) => Err(e),
         None => Ok(records),
     }
+}
+
+/// One record per job: complete summaries found in the job directories are reused.
+fn finished_before(jobs: &[RunJob]) -> Vec<RunRecord> {
+    jobs.iter()
+        .map(|j| match complete_summary(&j.dir) {
+            Some(s) => RunRecord {
+                exit_code: Some(recorded_exit_code(&j.dir, &s)),
+                summary: Some(s),
+                reused: true,
+            },
+            None => RunRecord {
+                exit_code: None,
+                summary: None,
+                reused: false,
+            },
+        })
+        .collect()
+}
+
+/// Records a finished run's exit code beside it and says so; a run refused as bad input
+/// also gives the error that stops the sweep.
+fn record_exit(job: &RunJob, code: i32, bar: &ProgressBar) -> (RunRecord, Option<SweepError>) {
+    let _ = write_atomic(&job.dir.join("exit_code"), format!("{code}\n").as_bytes());
+    let summary = complete_summary(&job.dir);
+    say(bar, &finished_line(job, code, summary.as_ref()));
+    let refusal = (code == EXIT_BAD_INPUT).then(|| SweepError::RunRefused {
+        key: job.key.clone(),
+        message: last_error_line(&job.dir),
+    });
+    bar.inc(1);
+    let record = RunRecord {
+        exit_code: Some(code),
+        summary,
+        reused: false,
+    };
+    (record, refusal)
 }
 
 /// A progress bar of runs done out of the total, with the time left (hidden if `quiet`).

@@ -129,8 +129,22 @@ fn draw_panel(svg: &mut Svg, p: &Panel, run: &Run) {
     ));
     draw_designated_cells(svg, view, s, run.plan);
     draw_obstacles(svg, view, s);
-    let thin = if p.whole_map { 1.0 } else { 1.3 };
-    for t in &run.plan.teams {
+    draw_references(svg, view, run.plan, if p.whole_map { 1.0 } else { 1.3 });
+    draw_tracks(svg, p, run);
+    if p.whole_map {
+        draw_split_points(svg, view, s, run.plan);
+        draw_start_positions(svg, view, s);
+    }
+    draw_end_markers(svg, view, run);
+    draw_targets(svg, view, run.plan);
+    draw_incidents(svg, view, run.incidents);
+    svg.raw("</g>");
+    panel_label(svg, p, (x0, y0, w));
+}
+
+/// The planned references, dashed in team colours: each team's common path and each leg.
+fn draw_references(svg: &mut Svg, view: &View, plan: &MissionPlan, thin: f64) {
+    for t in &plan.teams {
         let pts = reference_points(view, &t.common, t.common.start_time_s);
         let style = format!(
             "stroke=\"{}\" stroke-width=\"{thin:.1}\" stroke-dasharray=\"4 3\"",
@@ -138,7 +152,7 @@ fn draw_panel(svg: &mut Svg, p: &Panel, run: &Run) {
         );
         svg.polyline(&pts, &style);
     }
-    for v in &run.plan.vehicles {
+    for v in &plan.vehicles {
         let pts = reference_points(view, &v.reference, v.leg_start_s);
         let style = format!(
             "stroke=\"{}\" stroke-width=\"{thin:.1}\" stroke-dasharray=\"4 3\"",
@@ -146,12 +160,21 @@ fn draw_panel(svg: &mut Svg, p: &Panel, run: &Run) {
         );
         svg.polyline(&pts, &style);
     }
-    let colour_of = |id: u32| s.team_of(id).map_or("#777", |(t, _)| team_colour(t));
+}
+
+/// Vehicle `id`'s team colour (grey when in no team).
+fn colour_of(s: &Scenario, id: u32) -> &'static str {
+    s.team_of(id).map_or("#777", |(t, _)| team_colour(t))
+}
+
+/// The flown tracks, solid in team colours, with a dot every [`DOT_EVERY_S`].
+fn draw_tracks(svg: &mut Svg, p: &Panel, run: &Run) {
+    let (view, s) = (&p.view, run.scenario);
     let solid = if p.whole_map { 1.6 } else { 2.2 };
     for (&id, track) in &run.log.tracks {
         let style = format!(
             "stroke=\"{}\" stroke-width=\"{solid:.1}\" stroke-opacity=\"0.9\" stroke-linejoin=\"round\"",
-            colour_of(id)
+            colour_of(s, id)
         );
         svg.polyline(&track_points(view, track), &style);
         // The team leader's dots carry their time on panel (a), so the approach reads as a
@@ -164,7 +187,7 @@ fn draw_panel(svg: &mut Svg, p: &Panel, run: &Run) {
         for (t, q) in track {
             if *t + 1e-6 >= next_dot_s {
                 let (x, y) = view.px(q[0], q[1]);
-                svg.circle((x, y), 2.2, &format!("fill=\"{}\"", colour_of(id)));
+                svg.circle((x, y), 2.2, &format!("fill=\"{}\"", colour_of(s, id)));
                 if leader {
                     svg.text(
                         (x, y - 6.0),
@@ -176,10 +199,10 @@ fn draw_panel(svg: &mut Svg, p: &Panel, run: &Run) {
             }
         }
     }
-    if p.whole_map {
-        draw_split_points(svg, view, s, run.plan);
-        draw_start_positions(svg, view, s);
-    }
+}
+
+/// Where each vehicle's track ends: a square in its team colour.
+fn draw_end_markers(svg: &mut Svg, view: &View, run: &Run) {
     for (&id, track) in &run.log.tracks {
         if let Some((_, q)) = track.last() {
             let (x, y) = view.px(q[0], q[1]);
@@ -188,13 +211,17 @@ fn draw_panel(svg: &mut Svg, p: &Panel, run: &Run) {
                 y - 4.5,
                 9.0,
                 9.0,
-                &format!("class=\"end-marker\" fill=\"{}\" stroke=\"#222\"", colour_of(id)),
+                &format!(
+                    "class=\"end-marker\" fill=\"{}\" stroke=\"#222\"",
+                    colour_of(run.scenario, id)
+                ),
             );
         }
     }
-    draw_targets(svg, view, run.plan);
-    draw_incidents(svg, view, run.incidents);
-    svg.raw("</g>");
+}
+
+/// The panel's title above its top-left corner `x0, y0` and width `w` (px).
+fn panel_label(svg: &mut Svg, p: &Panel, (x0, y0, w): (f64, f64, f64)) {
     let label = if p.whole_map {
         "(a) whole map: the 4×4 formation splits into three teams before the town".to_string()
     } else {
@@ -324,44 +351,7 @@ pub fn top_view_svg(
     log: &FlightLog,
     events: &[EventRow],
 ) -> String {
-    let full_lo = [map.min_m[0], map.min_m[1]];
-    let full_hi = [map.max_m[0], map.max_m[1]];
-    let (cells_lo, cells_hi) = scenario.cells.extent_m();
-    let town_lo = [cells_lo[0] - TOWN_MARGIN_M, cells_lo[1] - TOWN_MARGIN_M];
-    let town_hi = [cells_hi[0] + TOWN_MARGIN_M, cells_hi[1] + TOWN_MARGIN_M];
-    let full_w = (full_hi[0] - full_lo[0]) * FULL_SCALE_PX_PER_M;
-    let full_h = (full_hi[1] - full_lo[1]) * FULL_SCALE_PX_PER_M;
-    let town_w = (town_hi[0] - town_lo[0]) * TOWN_SCALE_PX_PER_M;
-    let town_h = (town_hi[1] - town_lo[1]) * TOWN_SCALE_PX_PER_M;
-    let town_top = TOP_PX + full_h + PANEL_GAP_PX;
-    let width = (LEFT_PX + full_w + LEGEND_PX).max(LEFT_PX + town_w + 380.0);
-    let height = town_top + town_h + 60.0;
-    let full = Panel {
-        view: View {
-            x0_m: full_lo[0],
-            y1_m: full_hi[1],
-            scale_px_per_m: FULL_SCALE_PX_PER_M,
-            left_px: LEFT_PX,
-            top_px: TOP_PX,
-        },
-        lo: full_lo,
-        hi: full_hi,
-        id: "full",
-        whole_map: true,
-    };
-    let town = Panel {
-        view: View {
-            x0_m: town_lo[0],
-            y1_m: town_hi[1],
-            scale_px_per_m: TOWN_SCALE_PX_PER_M,
-            left_px: LEFT_PX,
-            top_px: town_top,
-        },
-        lo: town_lo,
-        hi: town_hi,
-        id: "town",
-        whole_map: false,
-    };
+    let layout = Layout::of(scenario, map);
     let incidents = incidents(scenario, log, events);
     let run = Run {
         scenario,
@@ -371,7 +361,7 @@ pub fn top_view_svg(
         incidents: &incidents,
     };
     let end_s = log.ticks.last().map_or(0.0, |t| t.time_s);
-    let mut svg = Svg::new(width, height);
+    let mut svg = Svg::new(layout.width_px, layout.height_px);
     svg.text(
         (LEFT_PX, 26.0),
         &format!(
@@ -381,14 +371,112 @@ pub fn top_view_svg(
         ),
         "font-size=\"17\" font-weight=\"bold\"",
     );
-    draw_panel(&mut svg, &full, &run);
-    // Where panel (b) lies on panel (a).
-    let (zx, zy) = full.view.px(town_lo[0], town_hi[1]);
+    draw_panel(&mut svg, &layout.full, &run);
+    draw_zoom_frame(&mut svg, &layout.full, &layout.town);
+    draw_panel(&mut svg, &layout.town, &run);
+    let mut canvas = MapCanvas {
+        svg,
+        view: layout.full.view,
+        legend_left_px: LEFT_PX + layout.full_w_px + 16.0,
+    };
+    draw_legend(&mut canvas, scenario, map, &LEGEND);
+    let mut svg = canvas.svg;
+    let box_x = LEFT_PX + layout.town_w_px + 40.0;
+    let mut y = layout.town.view.top_px + 14.0;
+    svg.text((box_x, y), "Events", "font-size=\"14\" font-weight=\"bold\"");
+    for line in event_lines(events) {
+        y += 18.0;
+        svg.text((box_x, y), &line, "font-size=\"12\"");
+    }
+    svg.finish()
+}
+
+/// The legend's entries beside the whole-map panel: marker and what it means.
+const LEGEND: [(&str, &str); 9] = [
+    (START_MARKER, "start position (id)"),
+    (PLANNED_MARKER, "planned path"),
+    (FLOWN_MARKER, "flown path"),
+    (DOT_MARKER, "flown position every 10 s"),
+    (SPLIT_MARKER, "team split point"),
+    (CELL_MARKER, "designated cell (vehicle)"),
+    (END_MARKER, "end position"),
+    (
+        "<circle r=\"4.5\" fill=\"#ff7f0e\" fill-opacity=\"0.35\" stroke=\"#ff7f0e\" stroke-width=\"1.8\"/>",
+        "conflict (< σ_min), closest point",
+    ),
+    (
+        "<g stroke=\"#d62728\" stroke-width=\"3\"><line x1=\"-6\" y1=\"-6\" x2=\"6\" y2=\"6\"/><line x1=\"-6\" y1=\"6\" x2=\"6\" y2=\"-6\"/></g>",
+        "collision (vehicle ids)",
+    ),
+];
+
+/// The picture's two panels, (a) the whole map above (b) the town, and the canvas size.
+struct Layout {
+    full: Panel<'static>,
+    town: Panel<'static>,
+    full_w_px: f64,
+    town_w_px: f64,
+    width_px: f64,
+    height_px: f64,
+}
+
+impl Layout {
+    fn of(scenario: &Scenario, map: &Map) -> Layout {
+        let full_lo = [map.min_m[0], map.min_m[1]];
+        let full_hi = [map.max_m[0], map.max_m[1]];
+        let (cells_lo, cells_hi) = scenario.cells.extent_m();
+        let town_lo = [cells_lo[0] - TOWN_MARGIN_M, cells_lo[1] - TOWN_MARGIN_M];
+        let town_hi = [cells_hi[0] + TOWN_MARGIN_M, cells_hi[1] + TOWN_MARGIN_M];
+        let full_w = (full_hi[0] - full_lo[0]) * FULL_SCALE_PX_PER_M;
+        let full_h = (full_hi[1] - full_lo[1]) * FULL_SCALE_PX_PER_M;
+        let town_w = (town_hi[0] - town_lo[0]) * TOWN_SCALE_PX_PER_M;
+        let town_h = (town_hi[1] - town_lo[1]) * TOWN_SCALE_PX_PER_M;
+        let town_top = TOP_PX + full_h + PANEL_GAP_PX;
+        let full = Panel {
+            view: View {
+                x0_m: full_lo[0],
+                y1_m: full_hi[1],
+                scale_px_per_m: FULL_SCALE_PX_PER_M,
+                left_px: LEFT_PX,
+                top_px: TOP_PX,
+            },
+            lo: full_lo,
+            hi: full_hi,
+            id: "full",
+            whole_map: true,
+        };
+        let town = Panel {
+            view: View {
+                x0_m: town_lo[0],
+                y1_m: town_hi[1],
+                scale_px_per_m: TOWN_SCALE_PX_PER_M,
+                left_px: LEFT_PX,
+                top_px: town_top,
+            },
+            lo: town_lo,
+            hi: town_hi,
+            id: "town",
+            whole_map: false,
+        };
+        Layout {
+            full,
+            town,
+            full_w_px: full_w,
+            town_w_px: town_w,
+            width_px: (LEFT_PX + full_w + LEGEND_PX).max(LEFT_PX + town_w + 380.0),
+            height_px: town_top + town_h + 60.0,
+        }
+    }
+}
+
+/// Where panel (b) lies on panel (a): a dashed frame marked "(b)".
+fn draw_zoom_frame(svg: &mut Svg, full: &Panel, town: &Panel) {
+    let (zx, zy) = full.view.px(town.lo[0], town.hi[1]);
     svg.rect(
         zx,
         zy,
-        full.view.len(town_hi[0] - town_lo[0]),
-        full.view.len(town_hi[1] - town_lo[1]),
+        full.view.len(town.hi[0] - town.lo[0]),
+        full.view.len(town.hi[1] - town.lo[1]),
         "fill=\"none\" stroke=\"#333\" stroke-width=\"1.2\" stroke-dasharray=\"8 4\"",
     );
     svg.text(
@@ -396,41 +484,4 @@ pub fn top_view_svg(
         "(b)",
         "font-size=\"13\" font-weight=\"bold\" fill=\"#333\"",
     );
-    draw_panel(&mut svg, &town, &run);
-    let mut canvas = MapCanvas {
-        svg,
-        view: full.view,
-        legend_left_px: LEFT_PX + full_w + 16.0,
-    };
-    draw_legend(
-        &mut canvas,
-        scenario,
-        map,
-        &[
-            (START_MARKER, "start position (id)"),
-            (PLANNED_MARKER, "planned path"),
-            (FLOWN_MARKER, "flown path"),
-            (DOT_MARKER, "flown position every 10 s"),
-            (SPLIT_MARKER, "team split point"),
-            (CELL_MARKER, "designated cell (vehicle)"),
-            (END_MARKER, "end position"),
-            (
-                "<circle r=\"4.5\" fill=\"#ff7f0e\" fill-opacity=\"0.35\" stroke=\"#ff7f0e\" stroke-width=\"1.8\"/>",
-                "conflict (< σ_min), closest point",
-            ),
-            (
-                "<g stroke=\"#d62728\" stroke-width=\"3\"><line x1=\"-6\" y1=\"-6\" x2=\"6\" y2=\"6\"/><line x1=\"-6\" y1=\"6\" x2=\"6\" y2=\"-6\"/></g>",
-                "collision (vehicle ids)",
-            ),
-        ],
-    );
-    let mut svg = canvas.svg;
-    let box_x = LEFT_PX + town_w + 40.0;
-    let mut y = town_top + 14.0;
-    svg.text((box_x, y), "Events", "font-size=\"14\" font-weight=\"bold\"");
-    for line in event_lines(events) {
-        y += 18.0;
-        svg.text((box_x, y), &line, "font-size=\"12\"");
-    }
-    svg.finish()
 }
