@@ -81,7 +81,7 @@ done
 
 plot=target/release/examples/scaling_plot
 if [ ! -x "$plot" ]; then
-    cargo build --release -p launcher --example scaling_plot >&2
+    cargo build --release -p report --example scaling_plot >&2
 fi
 "$plot" "$csv" "$out/scaling.svg"
 column -s, -t <"$csv"

@@ -203,7 +203,7 @@ impl RadioLink {
         self.sequence += 1;
         self.publisher
             .send_copy(state)
-            .map_err(|e| TransportError::of("radio send", e))?;
+            .map_err(|e| TransportError::send("radio", e))?;
         self.counters.sent += 1;
         Ok(())
     }

@@ -33,30 +33,188 @@ pub type Notify = Notifier<ipc::Service>;
 /// A listener woken by the notifiers of an event service.
 pub type Listen = Listener<ipc::Service>;
 
-/// Why a port or the node could not be made, or a send or receive failed; one line naming the
-/// service or operation.
-#[derive(Debug, Clone, thiserror::Error)]
-#[error("iceoryx2: {what}: {reason}")]
-pub struct TransportError {
-    /// What was being made (node, or a service name and port kind).
-    pub what: String,
-    /// What iceoryx2 said.
-    pub reason: String,
+/// What iceoryx2 (or our run configuration) said, kept as the error's source.
+pub type TransportSource = Box<dyn std::error::Error + Send + Sync + 'static>;
+
+/// The kind of port being made.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PortKind {
+    /// A publish-subscribe publisher.
+    Publisher,
+    /// A publish-subscribe subscriber.
+    Subscriber,
+    /// An event notifier.
+    Notifier,
+    /// An event listener.
+    Listener,
 }
 
-impl TransportError {
-    /// The error of operation `what` (a service and port kind, or what was sent or read), with
-    /// what iceoryx2 said.
-    pub fn of(what: impl Into<String>, reason: impl Debug) -> TransportError {
-        TransportError {
-            what: what.into(),
-            reason: format!("{reason:?}"),
-        }
+impl std::fmt::Display for PortKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            PortKind::Publisher => "publisher",
+            PortKind::Subscriber => "subscriber",
+            PortKind::Notifier => "notifier",
+            PortKind::Listener => "listener",
+        })
     }
 }
 
-fn err(what: impl Into<String>, reason: impl Debug) -> TransportError {
-    TransportError::of(what, reason)
+/// Why the node, a service or a port could not be made, or a send, receive, notification or
+/// wait failed: one variant per operation, one line naming the service or what was sent, and
+/// iceoryx2's own error as the source.
+#[derive(Debug, thiserror::Error)]
+pub enum TransportError {
+    /// The run's iceoryx2 configuration could not be built.
+    #[error("iceoryx2: run configuration: {0}")]
+    Config(#[from] crate::ipc::RunConfigError),
+    /// The node could not be created.
+    #[error("iceoryx2: node '{name}': {source}")]
+    Node {
+        /// The node's name.
+        name: String,
+        /// What iceoryx2 said.
+        source: TransportSource,
+    },
+    /// A service could not be opened or created.
+    #[error("iceoryx2: service {service}: {source}")]
+    Service {
+        /// The service's name.
+        service: String,
+        /// What iceoryx2 said.
+        source: TransportSource,
+    },
+    /// A port of a service could not be created.
+    #[error("iceoryx2: service {service} ({port}): {source}")]
+    Port {
+        /// The service's name.
+        service: String,
+        /// Which port.
+        port: PortKind,
+        /// What iceoryx2 said.
+        source: TransportSource,
+    },
+    /// A sample could not be loaned or sent.
+    #[error("iceoryx2: {what}: cannot send: {source}")]
+    Send {
+        /// What was being sent.
+        what: String,
+        /// What iceoryx2 said.
+        source: TransportSource,
+    },
+    /// A sample could not be received.
+    #[error("iceoryx2: {what}: cannot receive: {source}")]
+    Receive {
+        /// What was being read.
+        what: String,
+        /// What iceoryx2 said.
+        source: TransportSource,
+    },
+    /// A port could not connect to the ports that joined since (history delivery).
+    #[error("iceoryx2: {what}: cannot update connections: {source}")]
+    Connect {
+        /// Which port.
+        what: String,
+        /// What iceoryx2 said.
+        source: TransportSource,
+    },
+    /// An event could not be notified.
+    #[error("iceoryx2: {what}: cannot notify: {source}")]
+    Notify {
+        /// Which event.
+        what: String,
+        /// What iceoryx2 said.
+        source: TransportSource,
+    },
+    /// Waiting for an event failed.
+    #[error("iceoryx2: event wait: {source}")]
+    Wait {
+        /// What iceoryx2 said.
+        source: TransportSource,
+    },
+    /// The run's nodes could not be listed.
+    #[error("iceoryx2: node list: {source}")]
+    NodeList {
+        /// What iceoryx2 said.
+        source: TransportSource,
+    },
+}
+
+/// An iceoryx2 error that has `Debug` but no `std::error::Error`, kept by its description.
+#[derive(Debug)]
+struct Described(String);
+
+impl std::fmt::Display for Described {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Described {}
+
+impl TransportError {
+    /// Sending `what` failed with `source`.
+    pub fn send(
+        what: impl Into<String>,
+        source: impl std::error::Error + Send + Sync + 'static,
+    ) -> TransportError {
+        TransportError::Send {
+            what: what.into(),
+            source: Box::new(source),
+        }
+    }
+
+    /// Receiving `what` failed with `source`.
+    pub fn receive(
+        what: impl Into<String>,
+        source: impl std::error::Error + Send + Sync + 'static,
+    ) -> TransportError {
+        TransportError::Receive {
+            what: what.into(),
+            source: Box::new(source),
+        }
+    }
+
+    /// Notifying event `what` failed with `source`.
+    pub fn notify(
+        what: impl Into<String>,
+        source: impl std::error::Error + Send + Sync + 'static,
+    ) -> TransportError {
+        TransportError::Notify {
+            what: what.into(),
+            source: Box::new(source),
+        }
+    }
+
+    /// Port `what` could not update its connections.
+    pub fn connect(
+        what: impl Into<String>,
+        source: impl std::error::Error + Send + Sync + 'static,
+    ) -> TransportError {
+        TransportError::Connect {
+            what: what.into(),
+            source: Box::new(source),
+        }
+    }
+
+    fn service(service: &str, source: impl std::error::Error + Send + Sync + 'static) -> TransportError {
+        TransportError::Service {
+            service: service.to_string(),
+            source: Box::new(source),
+        }
+    }
+
+    fn port(
+        service: &str,
+        port: PortKind,
+        source: impl std::error::Error + Send + Sync + 'static,
+    ) -> TransportError {
+        TransportError::Port {
+            service: service.to_string(),
+            port,
+            source: Box::new(source),
+        }
+    }
 }
 
 /// How a service of one kind keeps and buffers samples.
@@ -122,15 +280,19 @@ impl Transport {
     /// Joins run `run` (iceoryx2 root `root`) as node `node_name`, for a swarm of `agents`.
     pub fn join(run: &str, root: &str, agents: usize, node_name: &str) -> Result<Transport, TransportError> {
         let limits = RunLimits::for_agents(agents);
-        let config = run_config(run, root, limits).map_err(|e| err("run configuration", e.to_string()))?;
-        let name = NodeName::new(node_name).map_err(|e| err(format!("node name '{node_name}'"), e))?;
+        let config = run_config(run, root, limits)?;
+        let node_error = |source: TransportSource| TransportError::Node {
+            name: node_name.to_string(),
+            source,
+        };
+        let name = NodeName::new(node_name).map_err(|e| node_error(Box::new(Described(format!("{e:?}")))))?;
         let node = NodeBuilder::new()
             .name(&name)
             .config(&config)
             // Each process handles its own signals; iceoryx2 must not swallow them.
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
-            .map_err(|e| err(format!("node '{node_name}'"), e))?;
+            .map_err(|e| node_error(Box::new(e)))?;
         Ok(Transport {
             node,
             names: ServiceNames::new(run),
@@ -162,7 +324,7 @@ impl Transport {
         TransportError,
     > {
         let s = kind.settings(&self.limits);
-        let name = ServiceName::new(service).map_err(|e| err(service, e))?;
+        let name = ServiceName::new(service).map_err(|e| TransportError::service(service, e))?;
         self.node
             .service_builder(&name)
             .publish_subscribe::<T>()
@@ -172,7 +334,7 @@ impl Transport {
             .max_subscribers(self.limits.max_subscribers)
             .max_nodes(self.limits.max_nodes)
             .open_or_create()
-            .map_err(|e| err(service, e))
+            .map_err(|e| TransportError::service(service, e))
     }
 
     /// A publisher of `T` on `service`.
@@ -184,7 +346,7 @@ impl Transport {
         self.pubsub::<T>(service, kind)?
             .publisher_builder()
             .create()
-            .map_err(|e| err(format!("{service} (publisher)"), e))
+            .map_err(|e| TransportError::port(service, PortKind::Publisher, e))
     }
 
     /// A subscriber of `T` on `service`.
@@ -196,7 +358,7 @@ impl Transport {
         self.pubsub::<T>(service, kind)?
             .subscriber_builder()
             .create()
-            .map_err(|e| err(format!("{service} (subscriber)"), e))
+            .map_err(|e| TransportError::port(service, PortKind::Subscriber, e))
     }
 
     fn blob_builder(
@@ -205,7 +367,7 @@ impl Transport {
     ) -> Result<iceoryx2::service::builder::publish_subscribe::Builder<[u8], (), ipc::Service>, TransportError>
     {
         let s = ServiceKind::Blob.settings(&self.limits);
-        let name = ServiceName::new(service).map_err(|e| err(service, e))?;
+        let name = ServiceName::new(service).map_err(|e| TransportError::service(service, e))?;
         Ok(self
             .node
             .service_builder(&name)
@@ -226,7 +388,7 @@ impl Transport {
     > {
         self.blob_builder(service)?
             .open_or_create()
-            .map_err(|e| err(service, e))
+            .map_err(|e| TransportError::service(service, e))
     }
 
     /// A subscriber of byte blobs on `service` if another process has created it, `None` if
@@ -236,13 +398,13 @@ impl Transport {
         let factory = match self.blob_builder(service)?.open() {
             Ok(factory) => factory,
             Err(PublishSubscribeOpenError::DoesNotExist) => return Ok(None),
-            Err(e) => return Err(err(service, e)),
+            Err(e) => return Err(TransportError::service(service, e)),
         };
         factory
             .subscriber_builder()
             .create()
             .map(Some)
-            .map_err(|e| err(format!("{service} (subscriber)"), e))
+            .map_err(|e| TransportError::port(service, PortKind::Subscriber, e))
     }
 
     /// A publisher of byte blobs on `service`, growing as larger blobs are sent.
@@ -252,7 +414,7 @@ impl Transport {
             .initial_max_slice_len(initial_len.max(1))
             .allocation_strategy(AllocationStrategy::PowerOfTwo)
             .create()
-            .map_err(|e| err(format!("{service} (publisher)"), e))
+            .map_err(|e| TransportError::port(service, PortKind::Publisher, e))
     }
 
     /// A subscriber of byte blobs on `service`.
@@ -260,14 +422,14 @@ impl Transport {
         self.blob_service(service)?
             .subscriber_builder()
             .create()
-            .map_err(|e| err(format!("{service} (subscriber)"), e))
+            .map_err(|e| TransportError::port(service, PortKind::Subscriber, e))
     }
 
     fn event(
         &self,
         service: &str,
     ) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, TransportError> {
-        let name = ServiceName::new(service).map_err(|e| err(service, e))?;
+        let name = ServiceName::new(service).map_err(|e| TransportError::service(service, e))?;
         self.node
             .service_builder(&name)
             .event()
@@ -275,7 +437,7 @@ impl Transport {
             .max_listeners(self.limits.max_event_ports)
             .max_nodes(self.limits.max_nodes)
             .open_or_create()
-            .map_err(|e| err(service, e))
+            .map_err(|e| TransportError::service(service, e))
     }
 
     /// A notifier on event service `service`.
@@ -283,7 +445,7 @@ impl Transport {
         self.event(service)?
             .notifier_builder()
             .create()
-            .map_err(|e| err(format!("{service} (notifier)"), e))
+            .map_err(|e| TransportError::port(service, PortKind::Notifier, e))
     }
 
     /// A listener on event service `service`.
@@ -291,7 +453,7 @@ impl Transport {
         self.event(service)?
             .listener_builder()
             .create()
-            .map_err(|e| err(format!("{service} (listener)"), e))
+            .map_err(|e| TransportError::port(service, PortKind::Listener, e))
     }
 }
 
@@ -352,7 +514,7 @@ pub fn list_agent_nodes(
         }
         CallbackProgression::Continue
     })
-    .map_err(|e| err("node list", e))?;
+    .map_err(|e| TransportError::NodeList { source: Box::new(e) })?;
     for view in dead_views {
         // Another process may be cleaning the same node; that is fine.
         let _ = view.try_remove_stale_resources();
@@ -366,7 +528,9 @@ pub fn list_agent_nodes(
 pub fn wait_for_event(listener: &Listen, timeout: std::time::Duration) -> Result<(), TransportError> {
     match listener.timed_wait(|_| {}, timeout) {
         Ok(_) | Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => Ok(()),
-        Err(e) => Err(err("event wait", e)),
+        Err(e) => Err(TransportError::Wait {
+            source: Box::new(Described(format!("{e:?}"))),
+        }),
     }
 }
 
@@ -374,16 +538,19 @@ pub fn wait_for_event(listener: &Listen, timeout: std::time::Duration) -> Result
 pub fn send_blob(publisher: &BlobPub, bytes: &[u8]) -> Result<(), TransportError> {
     let sample = publisher
         .loan_slice_uninit(bytes.len())
-        .map_err(|e| err("blob loan", e))?;
+        .map_err(|e| TransportError::send("blob loan", e))?;
     let sample = sample.write_from_slice(bytes);
-    sample.send().map_err(|e| err("blob send", e))?;
+    sample.send().map_err(|e| TransportError::send("blob", e))?;
     Ok(())
 }
 
 /// The newest blob waiting on `subscriber`, if any (older ones are skipped).
 pub fn receive_latest_blob(subscriber: &BlobSub) -> Result<Option<Vec<u8>>, TransportError> {
     let mut latest = None;
-    while let Some(sample) = subscriber.receive().map_err(|e| err("blob receive", e))? {
+    while let Some(sample) = subscriber
+        .receive()
+        .map_err(|e| TransportError::receive("blob", e))?
+    {
         latest = Some(sample.payload().to_vec());
     }
     Ok(latest)

@@ -36,7 +36,7 @@ impl FlyingAgent {
                 .ports
                 .clock
                 .receive()
-                .map_err(|e| TransportError::of("clock", e))?
+                .map_err(|e| TransportError::receive("clock", e))?
             {
                 last_heard = Instant::now();
                 if tick.command == ClockCommand::Stop as u32 {
@@ -82,7 +82,7 @@ impl FlyingAgent {
                 .ports
                 .clock
                 .receive()
-                .map_err(|e| TransportError::of("clock", e))?
+                .map_err(|e| TransportError::receive("clock", e))?
             {
                 if tick.command == ClockCommand::Stop as u32 {
                     return Ok(Some(AgentExit::Stopped));
@@ -118,7 +118,7 @@ impl FlyingAgent {
                 .ports
                 .clock
                 .receive()
-                .map_err(|e| TransportError::of("clock", e))?
+                .map_err(|e| TransportError::receive("clock", e))?
             {
                 last_heard = Instant::now();
                 if t.command == ClockCommand::Stop as u32 {

@@ -111,7 +111,7 @@ impl FlyingAgent {
             .ports
             .assignments
             .receive()
-            .map_err(|e| TransportError::of("assignments", e))?
+            .map_err(|e| TransportError::receive("assignments", e))?
         {
             if a.id == self.id() && a.version > self.brief.assignment.version {
                 self.brief.assignment = *a;
@@ -159,7 +159,7 @@ impl FlyingAgent {
             .ports
             .sensor
             .receive()
-            .map_err(|e| TransportError::of("sensor", e))?
+            .map_err(|e| TransportError::receive("sensor", e))?
         {
             if let Some(share) = self.obstacles.sensed(set, *r, p0) {
                 send(&self.ports.obstacles_out, share, "obstacle share")?;
@@ -171,7 +171,7 @@ impl FlyingAgent {
                 .ports
                 .obstacles_in
                 .receive()
-                .map_err(|e| TransportError::of("obstacles", e))?
+                .map_err(|e| TransportError::receive("obstacles", e))?
             {
                 self.obstacles.heard(set, *r, tick, p0);
             }
@@ -244,7 +244,7 @@ impl FlyingAgent {
             id,
             mode,
         };
-        send(&self.ports.telemetry, sample, "telemetry send")?;
+        send(&self.ports.telemetry, sample, "telemetry")?;
         if tick.is_multiple_of(self.broadcast_every) {
             self.radio.follow(&self.transport, out.position_m, tick)?;
             self.radio.broadcast(VehicleState {
@@ -288,11 +288,11 @@ impl FlyingAgent {
             safety_interventions: self.vehicle.safety().interventions,
             reserved: 0,
         };
-        send(&self.ports.reports, report, "step report send")?;
+        send(&self.ports.reports, report, "step report")?;
         self.ports
             .report_event
             .notify()
-            .map_err(|e| TransportError::of("report event", e))?;
+            .map_err(|e| TransportError::notify("report event", e))?;
         Ok(())
     }
 }

@@ -81,7 +81,7 @@ pub(super) fn send<T: Copy + std::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
 ) -> Result<(), TransportError> {
     p.send_copy(value)
         .map(|_| ())
-        .map_err(|e| TransportError::of(what, e))
+        .map_err(|e| TransportError::send(what, e))
 }
 
 /// Waits for the brief, this vehicle's plan and its newest assignment; `None` when `stop` is set.
@@ -110,7 +110,7 @@ pub(super) fn wait_for_brief(
         while let Some(a) = ports
             .assignments
             .receive()
-            .map_err(|e| TransportError::of("assignments", e))?
+            .map_err(|e| TransportError::receive("assignments", e))?
         {
             if a.id == id && assignment.is_none_or(|old: Assignment| a.version >= old.version) {
                 assignment = Some(*a);

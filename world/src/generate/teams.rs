@@ -42,7 +42,7 @@ impl TeamLayout<'_> {
         if t % 2 == 1 {
             let (lo, hi) = ABOVE_ROOFS_BAND_M;
             (AltitudeBand::AboveRoofs, self.tallest_m + lo, self.tallest_m + hi)
-        } else if t % 4 == 0 {
+        } else if t.is_multiple_of(4) {
             (AltitudeBand::BelowRoofLine, 3.0, 5.0)
         } else {
             (AltitudeBand::BelowRoofLine, 4.0, 6.0)

@@ -109,7 +109,7 @@ mod tests {
             arrival_s: None,
             lost: true,
             report: None,
-            min_separation_m: Some(3.14159),
+            min_separation_m: Some(4.12345),
             min_building_clearance_m: None,
         }];
         let text = agent_table(&rows);
@@ -117,7 +117,7 @@ mod tests {
         assert_eq!(lines.next(), Some(AGENTS_HEADER));
         assert_eq!(
             lines.next(),
-            Some("4,B,17,,true,0,0,0,0,0,0,0.00,0.00,3.142,,0,0,0,0,0")
+            Some("4,B,17,,true,0,0,0,0,0,0,0.00,0.00,4.123,,0,0,0,0,0")
         );
         assert_eq!(lines.next(), None);
         assert_eq!(AGENTS_HEADER.split(',').count(), 20);

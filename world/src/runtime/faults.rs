@@ -135,7 +135,7 @@ impl World<'_> {
                 team: a.team as u32,
                 reserved: 0,
             })
-            .map_err(|e| TransportError::of("assignment send", e))?;
+            .map_err(|e| TransportError::send("assignment", e))?;
         Ok(())
     }
 
@@ -153,7 +153,7 @@ impl World<'_> {
                 .ports
                 .reports
                 .receive()
-                .map_err(|e| TransportError::of("step reports", e))?
+                .map_err(|e| TransportError::receive("step reports", e))?
             {
                 if r.id == id && r.tick == 0 {
                     self.agents[id as usize].joined = true;

@@ -111,14 +111,14 @@ impl Ports {
     fn welcome_late_joiners(&self) -> Result<(), TransportError> {
         self.brief
             .update_connections()
-            .map_err(|e| TransportError::of("brief", e))?;
+            .map_err(|e| TransportError::connect("brief", e))?;
         for p in &self.plans {
             p.update_connections()
-                .map_err(|e| TransportError::of("plan", e))?;
+                .map_err(|e| TransportError::connect("plan", e))?;
         }
         self.assignments
             .update_connections()
-            .map_err(|e| TransportError::of("assignments", e))
+            .map_err(|e| TransportError::connect("assignments", e))
     }
 
     fn tick(&self, tick: u64, time_s: f64, command: ClockCommand) -> Result<(), TransportError> {
@@ -129,10 +129,10 @@ impl Ports {
                 command: command as u32,
                 reserved: 0,
             })
-            .map_err(|e| TransportError::of("clock send", e))?;
+            .map_err(|e| TransportError::send("clock tick", e))?;
         self.clock_event
             .notify()
-            .map_err(|e| TransportError::of("clock event", e))?;
+            .map_err(|e| TransportError::notify("clock event", e))?;
         Ok(())
     }
 }
@@ -403,7 +403,7 @@ impl World<'_> {
             .ports
             .reports
             .receive()
-            .map_err(|e| TransportError::of("step reports", e))?
+            .map_err(|e| TransportError::receive("step reports", e))?
         {
             take_report(&r, &mut self.agents, &mut self.solve_ms);
         }

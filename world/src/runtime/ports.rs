@@ -52,7 +52,7 @@ pub(super) fn open_ports(
         };
         assignments
             .send_copy(a)
-            .map_err(|e| TransportError::of("assignment send", e))?;
+            .map_err(|e| TransportError::send("assignment", e))?;
     }
     Ok(Ports {
         brief,
@@ -95,7 +95,7 @@ pub(super) fn wait_for_agents(
         while let Some(r) = ports
             .reports
             .receive()
-            .map_err(|e| TransportError::of("step reports", e))?
+            .map_err(|e| TransportError::receive("step reports", e))?
         {
             if let Some(a) = agents.get_mut(r.id as usize)
                 && r.tick == 0
@@ -141,7 +141,7 @@ pub(super) fn take_telemetry(
     while let Some(t) = ports
         .telemetry
         .receive()
-        .map_err(|e| TransportError::of("telemetry", e))?
+        .map_err(|e| TransportError::receive("telemetry", e))?
     {
         if let Some(slot) = samples.get_mut(t.id as usize)
             && t.tick <= tick

@@ -25,7 +25,7 @@ impl World<'_> {
             if let Some(sensor) = self.ports.sensors.get(v as usize) {
                 sensor
                     .send_copy(report)
-                    .map_err(|e| TransportError::of("sensor send", e))?;
+                    .map_err(|e| TransportError::send("sensor", e))?;
             }
             if first {
                 let what = config::obstacles::kind_of(report.kind).map_or("?", kind_name);
@@ -55,7 +55,7 @@ impl World<'_> {
             .ports
             .obstacle_reports
             .receive()
-            .map_err(|e| TransportError::of("obstacle reports", e))?
+            .map_err(|e| TransportError::receive("obstacle reports", e))?
         {
             reports.push(Intake::Obstacle(*r));
         }
@@ -63,7 +63,7 @@ impl World<'_> {
             .ports
             .replan_requests
             .receive()
-            .map_err(|e| TransportError::of("replan requests", e))?
+            .map_err(|e| TransportError::receive("replan requests", e))?
         {
             reports.push(Intake::Stuck(*q));
         }

@@ -1,9 +1,9 @@
 //! Draws the scaling plot of `scripts/scaling.sh`: each figure of its CSV relative to its value
 //! at the smallest swarm, against the number of agents (log-2 axis).
 //!
-//! `cargo run --release -p launcher --example scaling_plot -- scaling.csv scaling.svg`
+//! `cargo run --release -p report --example scaling_plot -- scaling.csv scaling.svg`
 
-use launcher::chart::{LineChart, ReferenceLine, Series, XScale};
+use report::chart::{LineChart, ReferenceLine, Series, XScale};
 
 /// The CSV columns drawn, with their legend text and colour.
 const FIGURES: [(&str, &str, &str); 3] = [
