@@ -7,7 +7,7 @@
 
 use config::Scenario;
 use config::scenario::RadioSpec;
-use config::transport::{Pub, ServiceKind, Sub, Transport, TransportError};
+use config::transport::{Pub, Sub, Transport, TransportError};
 use config::wire::VehicleState;
 use nalgebra::Vector3;
 
@@ -54,7 +54,7 @@ fn window((ix, iy): (i32, i32)) -> [(i32, i32); 9] {
 }
 
 fn open_cell(transport: &Transport, (ix, iy): (i32, i32)) -> Result<Sub<VehicleState>, TransportError> {
-    transport.subscriber(&transport.names().radio_cell(ix, iy), ServiceKind::Radio)
+    transport.subscriber(&transport.names().radio_cell(ix, iy))
 }
 
 /// Why the radio could not be opened.
@@ -132,8 +132,7 @@ impl RadioLink {
         let side_m = range_m;
         let inbox = Box::new(ImpairedInbox::new(impairments(radio), seed, own_id, tick_ms)?);
         let cell = radio_cell(position_m, side_m);
-        let publisher =
-            transport.publisher(&transport.names().radio_cell(cell.0, cell.1), ServiceKind::Radio)?;
+        let publisher = transport.publisher(&transport.names().radio_cell(cell.0, cell.1))?;
         let mut subscribers = Vec::with_capacity(9);
         for c in window(cell) {
             subscribers.push(CellSubscriber {
@@ -191,8 +190,7 @@ impl RadioLink {
                 });
             }
         }
-        self.publisher =
-            transport.publisher(&transport.names().radio_cell(cell.0, cell.1), ServiceKind::Radio)?;
+        self.publisher = transport.publisher(&transport.names().radio_cell(cell.0, cell.1))?;
         self.cell = cell;
         Ok(())
     }

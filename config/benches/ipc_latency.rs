@@ -15,7 +15,7 @@ use std::process::{Child, Command};
 use std::time::{Duration, Instant};
 
 use config::ipc::remove_run_files;
-use config::transport::{Pub, ServiceKind, Sub, Transport};
+use config::transport::{Pub, Sub, Transport};
 use config::wire::VehicleState;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
@@ -146,12 +146,8 @@ fn transport_ends(transport: &Transport, leader: bool) -> Result<Ends<VehicleSta
     let names = transport.names();
     let (ping, pong) = (names.radio_cell(0, 0), names.radio_cell(1, 0));
     let (out, inp) = if leader { (ping, pong) } else { (pong, ping) };
-    let out: Pub<VehicleState> = transport
-        .publisher(&out, ServiceKind::Radio)
-        .map_err(|e| e.to_string())?;
-    let inp: Sub<VehicleState> = transport
-        .subscriber(&inp, ServiceKind::Radio)
-        .map_err(|e| e.to_string())?;
+    let out: Pub<VehicleState> = transport.publisher(&out).map_err(|e| e.to_string())?;
+    let inp: Sub<VehicleState> = transport.subscriber(&inp).map_err(|e| e.to_string())?;
     Ok(Ends { out, inp })
 }
 

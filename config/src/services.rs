@@ -1,4 +1,67 @@
-//! Names of the iceoryx2 services of one run, all under a per-run prefix.
+//! The iceoryx2 services of one run, all under a per-run prefix: each a typed topic that
+//! carries its payload type and its kind's settings, so a port of the wrong type or settings
+//! cannot be opened on it.
+
+use std::marker::PhantomData;
+
+use crate::transport::ServiceKind;
+use crate::wire::{
+    Assignment, ClockTick, ObstacleReport, ReplanRequest, StepReport, TelemetrySample, VehicleState,
+};
+
+/// A publish-subscribe service of fixed-size `T` samples with its kind's settings.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Topic<T> {
+    name: String,
+    kind: ServiceKind,
+    payload: PhantomData<fn() -> T>,
+}
+
+impl<T> Topic<T> {
+    fn new(name: String, kind: ServiceKind) -> Topic<T> {
+        Topic {
+            name,
+            kind,
+            payload: PhantomData,
+        }
+    }
+
+    /// The iceoryx2 service name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// How the service keeps and buffers samples.
+    pub fn kind(&self) -> ServiceKind {
+        self.kind
+    }
+}
+
+/// A publish-subscribe service of byte blobs (JSON), the latest kept for late joiners.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct BlobTopic {
+    name: String,
+}
+
+impl BlobTopic {
+    /// The iceoryx2 service name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+}
+
+/// An event service: notifiers wake listeners.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct EventTopic {
+    name: String,
+}
+
+impl EventTopic {
+    /// The iceoryx2 service name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+}
 
 /// Builds the service names of one run; two runs with different prefixes never share one.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -18,64 +81,90 @@ impl ServiceNames {
     }
 
     /// Radio broadcasts of the vehicles inside horizontal radio cell (ix, iy).
-    pub fn radio_cell(&self, ix: i32, iy: i32) -> String {
-        format!("urban-swarm/{}/radio/cell/{ix}/{iy}", self.run)
+    pub fn radio_cell(&self, ix: i32, iy: i32) -> Topic<VehicleState> {
+        Topic::new(
+            format!("urban-swarm/{}/radio/cell/{ix}/{iy}", self.run),
+            ServiceKind::Radio,
+        )
     }
 
     /// Ground-truth telemetry of all vehicles.
-    pub fn telemetry(&self) -> String {
-        format!("urban-swarm/{}/telemetry", self.run)
+    pub fn telemetry(&self) -> Topic<TelemetrySample> {
+        Topic::new(format!("urban-swarm/{}/telemetry", self.run), ServiceKind::Report)
     }
 
     /// Lockstep clock ticks from the world.
-    pub fn clock(&self) -> String {
-        format!("urban-swarm/{}/clock", self.run)
+    pub fn clock(&self) -> Topic<ClockTick> {
+        Topic::new(format!("urban-swarm/{}/clock", self.run), ServiceKind::Clock)
     }
 
     /// Agents' step reports to the world.
-    pub fn step_reports(&self) -> String {
-        format!("urban-swarm/{}/step-reports", self.run)
+    pub fn step_reports(&self) -> Topic<StepReport> {
+        Topic::new(
+            format!("urban-swarm/{}/step-reports", self.run),
+            ServiceKind::Report,
+        )
     }
 
     /// Mission assignments from the world.
-    pub fn assignments(&self) -> String {
-        format!("urban-swarm/{}/assignments", self.run)
+    pub fn assignments(&self) -> Topic<Assignment> {
+        Topic::new(
+            format!("urban-swarm/{}/assignments", self.run),
+            ServiceKind::Assignments,
+        )
     }
 
     /// The world's brief to the agents: the run's effective scenario, map included, as JSON bytes.
-    pub fn brief(&self) -> String {
-        format!("urban-swarm/{}/brief", self.run)
+    pub fn brief(&self) -> BlobTopic {
+        BlobTopic {
+            name: format!("urban-swarm/{}/brief", self.run),
+        }
     }
 
     /// Event: the world published a clock tick (or the brief); agents wake on it.
-    pub fn clock_event(&self) -> String {
-        format!("urban-swarm/{}/clock-event", self.run)
+    pub fn clock_event(&self) -> EventTopic {
+        EventTopic {
+            name: format!("urban-swarm/{}/clock-event", self.run),
+        }
     }
 
     /// Event: an agent sent a step report or telemetry; the world wakes on it.
-    pub fn report_event(&self) -> String {
-        format!("urban-swarm/{}/report-event", self.run)
+    pub fn report_event(&self) -> EventTopic {
+        EventTopic {
+            name: format!("urban-swarm/{}/report-event", self.run),
+        }
     }
 
     /// What one vehicle's onboard obstacle sensor detects, from the world's sensor model.
-    pub fn sensor(&self, vehicle: u32) -> String {
-        format!("urban-swarm/{}/sensor/{vehicle}", self.run)
+    pub fn sensor(&self, vehicle: u32) -> Topic<ObstacleReport> {
+        Topic::new(
+            format!("urban-swarm/{}/sensor/{vehicle}", self.run),
+            ServiceKind::Report,
+        )
     }
 
     /// Obstacles the vehicles share (cooperative map) and replans around them they ask the
     /// world for.
-    pub fn obstacle_reports(&self) -> String {
-        format!("urban-swarm/{}/obstacle-reports", self.run)
+    pub fn obstacle_reports(&self) -> Topic<ObstacleReport> {
+        Topic::new(
+            format!("urban-swarm/{}/obstacle-reports", self.run),
+            ServiceKind::Report,
+        )
     }
 
     /// Replans the vehicles ask the world for from where they are stuck.
-    pub fn replan_requests(&self) -> String {
-        format!("urban-swarm/{}/replan-requests", self.run)
+    pub fn replan_requests(&self) -> Topic<ReplanRequest> {
+        Topic::new(
+            format!("urban-swarm/{}/replan-requests", self.run),
+            ServiceKind::Report,
+        )
     }
 
     /// The reference path of one vehicle, as JSON bytes.
-    pub fn plan(&self, vehicle: u32) -> String {
-        format!("urban-swarm/{}/plan/{vehicle}", self.run)
+    pub fn plan(&self, vehicle: u32) -> BlobTopic {
+        BlobTopic {
+            name: format!("urban-swarm/{}/plan/{vehicle}", self.run),
+        }
     }
 }
 
@@ -89,6 +178,17 @@ mod tests {
         assert_ne!(a.clock(), b.clock());
         assert_ne!(a.radio_cell(-1, 2), b.radio_cell(-1, 2));
         assert_ne!(a.radio_cell(-1, 2), a.radio_cell(2, -1));
-        assert!(a.plan(3).starts_with("urban-swarm/r1/"));
+        assert!(a.plan(3).name().starts_with("urban-swarm/r1/"));
+    }
+
+    #[test]
+    fn each_topic_carries_its_kind() {
+        let names = ServiceNames::new("r1");
+        assert_eq!(names.radio_cell(0, 0).kind(), ServiceKind::Radio);
+        assert_eq!(names.clock().kind(), ServiceKind::Clock);
+        assert_eq!(names.assignments().kind(), ServiceKind::Assignments);
+        // Obstacles shared and sensed are one payload type on two services of one kind.
+        assert_eq!(names.sensor(2).kind(), names.obstacle_reports().kind());
+        assert_ne!(names.sensor(2).name(), names.obstacle_reports().name());
     }
 }

@@ -18,7 +18,7 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
 
 use crate::ipc::{RunLimits, run_config};
-use crate::services::ServiceNames;
+use crate::services::{BlobTopic, EventTopic, ServiceNames, Topic};
 
 /// A publisher of fixed-size messages in this run.
 pub type Pub<T> = Publisher<ipc::Service, T, ()>;
@@ -227,7 +227,7 @@ pub struct ServiceSettings {
 }
 
 /// The settings of each service kind of a run.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ServiceKind {
     /// Radio state broadcasts: no history, a second of broadcasts buffered.
     Radio,
@@ -337,25 +337,25 @@ impl Transport {
             .map_err(|e| TransportError::service(service, e))
     }
 
-    /// A publisher of `T` on `service`.
+    /// A publisher on `topic`.
     pub fn publisher<T: Debug + ZeroCopySend + 'static>(
         &self,
-        service: &str,
-        kind: ServiceKind,
+        topic: &Topic<T>,
     ) -> Result<Pub<T>, TransportError> {
-        self.pubsub::<T>(service, kind)?
+        let service = topic.name();
+        self.pubsub::<T>(service, topic.kind())?
             .publisher_builder()
             .create()
             .map_err(|e| TransportError::port(service, PortKind::Publisher, e))
     }
 
-    /// A subscriber of `T` on `service`.
+    /// A subscriber on `topic`.
     pub fn subscriber<T: Debug + ZeroCopySend + 'static>(
         &self,
-        service: &str,
-        kind: ServiceKind,
+        topic: &Topic<T>,
     ) -> Result<Sub<T>, TransportError> {
-        self.pubsub::<T>(service, kind)?
+        let service = topic.name();
+        self.pubsub::<T>(service, topic.kind())?
             .subscriber_builder()
             .create()
             .map_err(|e| TransportError::port(service, PortKind::Subscriber, e))
@@ -394,7 +394,8 @@ impl Transport {
     /// A subscriber of byte blobs on `service` if another process has created it, `None` if
     /// not yet; never creates the service, so that a process with smaller limits than the
     /// run's (a probe that does not know the swarm size yet) cannot fix them for everyone.
-    pub fn existing_blob_subscriber(&self, service: &str) -> Result<Option<BlobSub>, TransportError> {
+    pub fn existing_blob_subscriber(&self, topic: &BlobTopic) -> Result<Option<BlobSub>, TransportError> {
+        let service = topic.name();
         let factory = match self.blob_builder(service)?.open() {
             Ok(factory) => factory,
             Err(PublishSubscribeOpenError::DoesNotExist) => return Ok(None),
@@ -407,8 +408,9 @@ impl Transport {
             .map_err(|e| TransportError::port(service, PortKind::Subscriber, e))
     }
 
-    /// A publisher of byte blobs on `service`, growing as larger blobs are sent.
-    pub fn blob_publisher(&self, service: &str, initial_len: usize) -> Result<BlobPub, TransportError> {
+    /// A publisher of byte blobs on `topic`, growing as larger blobs are sent.
+    pub fn blob_publisher(&self, topic: &BlobTopic, initial_len: usize) -> Result<BlobPub, TransportError> {
+        let service = topic.name();
         self.blob_service(service)?
             .publisher_builder()
             .initial_max_slice_len(initial_len.max(1))
@@ -417,8 +419,9 @@ impl Transport {
             .map_err(|e| TransportError::port(service, PortKind::Publisher, e))
     }
 
-    /// A subscriber of byte blobs on `service`.
-    pub fn blob_subscriber(&self, service: &str) -> Result<BlobSub, TransportError> {
+    /// A subscriber of byte blobs on `topic`.
+    pub fn blob_subscriber(&self, topic: &BlobTopic) -> Result<BlobSub, TransportError> {
+        let service = topic.name();
         self.blob_service(service)?
             .subscriber_builder()
             .create()
@@ -440,16 +443,18 @@ impl Transport {
             .map_err(|e| TransportError::service(service, e))
     }
 
-    /// A notifier on event service `service`.
-    pub fn notifier(&self, service: &str) -> Result<Notify, TransportError> {
+    /// A notifier on event service `topic`.
+    pub fn notifier(&self, topic: &EventTopic) -> Result<Notify, TransportError> {
+        let service = topic.name();
         self.event(service)?
             .notifier_builder()
             .create()
             .map_err(|e| TransportError::port(service, PortKind::Notifier, e))
     }
 
-    /// A listener on event service `service`.
-    pub fn listener(&self, service: &str) -> Result<Listen, TransportError> {
+    /// A listener on event service `topic`.
+    pub fn listener(&self, topic: &EventTopic) -> Result<Listen, TransportError> {
+        let service = topic.name();
         self.event(service)?
             .listener_builder()
             .create()
@@ -554,4 +559,26 @@ pub fn receive_latest_blob(subscriber: &BlobSub) -> Result<Option<Vec<u8>>, Tran
         latest = Some(sample.payload().to_vec());
     }
     Ok(latest)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::error::Error as _;
+
+    #[test]
+    fn a_transport_error_names_the_operation_and_keeps_the_source() {
+        let e = Transport::join("bad run id!", "/tmp/urban-swarm-test-bad/", 1, "t")
+            .err()
+            .expect("a bad run id is refused");
+        assert!(matches!(e, TransportError::Config(_)), "{e:?}");
+        assert!(e.to_string().starts_with("iceoryx2: run configuration: "), "{e}");
+        assert!(e.source().is_some());
+        let e = TransportError::receive("clock", Described("connection lost".into()));
+        assert_eq!(e.to_string(), "iceoryx2: clock: cannot receive: connection lost");
+        assert_eq!(
+            e.source().map(ToString::to_string).as_deref(),
+            Some("connection lost")
+        );
+    }
 }

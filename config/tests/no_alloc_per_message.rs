@@ -4,7 +4,7 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
-use config::transport::{ServiceKind, Transport};
+use config::transport::Transport;
 use config::wire::VehicleState;
 
 /// The system allocator, counting the allocations made by the thread that enabled counting.
@@ -83,12 +83,8 @@ fn count_allocations(tag: &str) -> (u64, u64) {
     let _cleanup = RemoveRunOnDrop(run.clone(), root.clone());
     let transport = Transport::join(&run, &root, 16, "noalloc").expect("join run");
     let cell = transport.names().radio_cell(2, -1);
-    let publisher = transport
-        .publisher::<VehicleState>(&cell, ServiceKind::Radio)
-        .expect("publisher");
-    let subscriber = transport
-        .subscriber::<VehicleState>(&cell, ServiceKind::Radio)
-        .expect("subscriber");
+    let publisher = transport.publisher::<VehicleState>(&cell).expect("publisher");
+    let subscriber = transport.subscriber::<VehicleState>(&cell).expect("subscriber");
 
     // Exactly as the agents do: send_copy, then receive and copy the state out.
     let send = |sequence: u64| publisher.send_copy(state(sequence)).expect("send");

@@ -116,7 +116,7 @@ fn node_for(run: &str, root: &str) -> Node<ipc::Service> {
 macro_rules! service {
     ($node:expr, $name:expr, $ty:ty) => {
         $node
-            .service_builder(&ServiceName::new(&$name).expect("service name"))
+            .service_builder(&ServiceName::new($name.name()).expect("service name"))
             .publish_subscribe::<$ty>()
             .open_or_create()
             .expect("service")

@@ -11,7 +11,7 @@
 use std::time::{Duration, Instant};
 
 use config::Scenario;
-use config::transport::{Pub, ServiceKind, Sub, Transport, receive_latest_blob};
+use config::transport::{Pub, Sub, Transport, receive_latest_blob};
 use config::wire::{ClockCommand, ClockTick, REJECTION_KINDS, REJECTION_REASONS, VehicleState};
 
 use crate::outcome::CliError;
@@ -51,9 +51,7 @@ pub fn run(flags: &RogueFlags) -> Result<(), CliError> {
     // Services the rogue is first to open get the run's limits, so they must be the swarm's.
     let transport =
         Transport::join(&run, &root, scenario.vehicles.count as usize, "rogue").map_err(failed)?;
-    let clock: Sub<ClockTick> = transport
-        .subscriber(&transport.names().clock(), ServiceKind::Clock)
-        .map_err(failed)?;
+    let clock: Sub<ClockTick> = transport.subscriber(&transport.names().clock()).map_err(failed)?;
     let mut targets = open_targets(&transport, &scenario).map_err(failed)?;
     println!(
         "rogue: attacking run {run} on {} radio cells at {} rounds/s",
@@ -122,8 +120,8 @@ fn open_targets(
             let service = names.radio_cell(ix, iy);
             targets.push(Target {
                 cell: (ix, iy),
-                publisher: transport.publisher(&service, ServiceKind::Radio)?,
-                listener: transport.subscriber(&service, ServiceKind::Radio)?,
+                publisher: transport.publisher(&service)?,
+                listener: transport.subscriber(&service)?,
                 heard: None,
             });
         }

@@ -4,9 +4,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use config::transport::{
-    BlobSub, Listen, Notify, Pub, ServiceKind, Sub, Transport, TransportError, receive_latest_blob,
-};
+use config::transport::{BlobSub, Listen, Notify, Pub, Sub, Transport, TransportError, receive_latest_blob};
 use config::wire::{Assignment, ClockTick, ObstacleReport, ReplanRequest, StepReport, TelemetrySample};
 use config::{Map, ReferencePath, Scenario};
 
@@ -46,16 +44,16 @@ impl Ports {
         Ok(Ports {
             brief: transport.blob_subscriber(&names.brief())?,
             plan: transport.blob_subscriber(&names.plan(id))?,
-            assignments: transport.subscriber(&names.assignments(), ServiceKind::Assignments)?,
-            clock: transport.subscriber(&names.clock(), ServiceKind::Clock)?,
+            assignments: transport.subscriber(&names.assignments())?,
+            clock: transport.subscriber(&names.clock())?,
             clock_event: transport.listener(&names.clock_event())?,
-            telemetry: transport.publisher(&names.telemetry(), ServiceKind::Report)?,
-            reports: transport.publisher(&names.step_reports(), ServiceKind::Report)?,
+            telemetry: transport.publisher(&names.telemetry())?,
+            reports: transport.publisher(&names.step_reports())?,
             report_event: transport.notifier(&names.report_event())?,
-            sensor: transport.subscriber(&names.sensor(id), ServiceKind::Report)?,
-            obstacles_out: transport.publisher(&names.obstacle_reports(), ServiceKind::Report)?,
-            obstacles_in: transport.subscriber(&names.obstacle_reports(), ServiceKind::Report)?,
-            replans_out: transport.publisher(&names.replan_requests(), ServiceKind::Report)?,
+            sensor: transport.subscriber(&names.sensor(id))?,
+            obstacles_out: transport.publisher(&names.obstacle_reports())?,
+            obstacles_in: transport.subscriber(&names.obstacle_reports())?,
+            replans_out: transport.publisher(&names.replan_requests())?,
         })
     }
 }

@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use config::scenario::ClockMode;
 use config::transport::{
-    BlobPub, Listen, Notify, Pub, ServiceKind, Sub, Transport, TransportError, send_blob, wait_for_event,
+    BlobPub, Listen, Notify, Pub, Sub, Transport, TransportError, send_blob, wait_for_event,
 };
 use config::wire::{
     Assignment, ClockCommand, ClockTick, ObstacleReport, ReplanRequest, StepReport, TelemetrySample,

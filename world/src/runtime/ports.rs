@@ -16,10 +16,10 @@ pub(super) fn open_ports(
     };
     // Listen before briefing: an agent may report ready as soon as it has the brief, and a
     // report sent before the world's subscriber exists would be lost.
-    let reports = transport.subscriber(&names.step_reports(), ServiceKind::Report)?;
-    let telemetry = transport.subscriber(&names.telemetry(), ServiceKind::Report)?;
+    let reports = transport.subscriber(&names.step_reports())?;
+    let telemetry = transport.subscriber(&names.telemetry())?;
     let report_event = transport.listener(&names.report_event())?;
-    let clock = transport.publisher(&names.clock(), ServiceKind::Clock)?;
+    let clock = transport.publisher(&names.clock())?;
     let clock_event = transport.notifier(&names.clock_event())?;
     // The agents get the map, never the unmapped obstacles: those they must sense.
     let mut brief_scenario = s.clone();
@@ -34,13 +34,13 @@ pub(super) fn open_ports(
         send_blob(&publisher, &bytes)?;
         plans.push(publisher);
     }
-    let assignments = transport.publisher::<Assignment>(&names.assignments(), ServiceKind::Assignments)?;
+    let assignments = transport.publisher::<Assignment>(&names.assignments())?;
     let mut sensors = Vec::with_capacity(plan.vehicles.len());
     for id in 0..s.vehicles.count {
-        sensors.push(transport.publisher(&names.sensor(id), ServiceKind::Report)?);
+        sensors.push(transport.publisher(&names.sensor(id))?);
     }
-    let obstacle_reports = transport.subscriber(&names.obstacle_reports(), ServiceKind::Report)?;
-    let replan_requests = transport.subscriber(&names.replan_requests(), ServiceKind::Report)?;
+    let obstacle_reports = transport.subscriber(&names.obstacle_reports())?;
+    let replan_requests = transport.subscriber(&names.replan_requests())?;
     for v in &plan.vehicles {
         let a = Assignment {
             version: 1,
