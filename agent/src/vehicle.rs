@@ -137,11 +137,6 @@ impl Vehicle {
         &self.replanner
     }
 
-    /// The replanner, to change its limits.
-    pub fn replanner_mut(&mut self) -> &mut Replanner {
-        &mut self.replanner
-    }
-
     /// Lets every solve run to its iteration cap: in lockstep a wall-time budget would make
     /// the results depend on the machine's load.
     pub fn lift_time_budget(&mut self) {
