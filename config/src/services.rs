@@ -4,10 +4,62 @@
 
 use std::marker::PhantomData;
 
-use crate::transport::ServiceKind;
+use crate::ipc::RunLimits;
 use crate::wire::{
     Assignment, ClockTick, ObstacleReport, ReplanRequest, StepReport, TelemetrySample, VehicleState,
 };
+
+/// How a service of one kind keeps and buffers samples.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ServiceSettings {
+    /// Samples a late subscriber receives from the past.
+    pub history: usize,
+    /// Samples buffered per publisher → subscriber connection.
+    pub buffer: usize,
+}
+
+/// The settings of each service kind of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ServiceKind {
+    /// Radio state broadcasts: no history, a second of broadcasts buffered.
+    Radio,
+    /// Lockstep clock ticks: no history.
+    Clock,
+    /// Step reports and telemetry: no history; buffered for a world that falls behind.
+    Report,
+    /// Assignments: every vehicle's latest is kept for late joiners.
+    Assignments,
+    /// The brief and plans: the latest version is kept for late joiners.
+    Blob,
+}
+
+impl ServiceKind {
+    /// The settings of this kind for a swarm with `limits`.
+    pub fn settings(self, limits: &RunLimits) -> ServiceSettings {
+        match self {
+            ServiceKind::Radio => ServiceSettings {
+                history: 0,
+                buffer: limits.subscriber_max_buffer_size,
+            },
+            ServiceKind::Clock => ServiceSettings {
+                history: 0,
+                buffer: 4,
+            },
+            ServiceKind::Report => ServiceSettings {
+                history: 0,
+                buffer: 256,
+            },
+            ServiceKind::Assignments => ServiceSettings {
+                history: limits.max_publishers * 4,
+                buffer: limits.max_publishers * 4,
+            },
+            ServiceKind::Blob => ServiceSettings {
+                history: 1,
+                buffer: 2,
+            },
+        }
+    }
+}
 
 /// A publish-subscribe service of fixed-size `T` samples with its kind's settings.
 #[derive(Debug, Clone, PartialEq, Eq)]

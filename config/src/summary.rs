@@ -3,7 +3,7 @@
 //! list lives here once.
 
 /// Every key of `summary.json`, flattened with `_`, in report order.
-pub const SUMMARY_KEYS: [&str; 48] = [
+pub const SUMMARY_KEYS: [&str; 54] = [
     "scenario",
     "seed",
     "clock",
@@ -23,6 +23,12 @@ pub const SUMMARY_KEYS: [&str; 48] = [
     "obstacle_collisions",
     "min_threat_clearance_m",
     "replans",
+    "mob_corridor_mouths",
+    "mob_entries",
+    "mob_inversions",
+    "mob_pushed_away",
+    "mob_time_lost_s",
+    "mob_stop_and_go",
     "mission_time_s",
     "tracking_error_mean_m",
     "tracking_error_max_m",

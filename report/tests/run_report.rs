@@ -216,6 +216,14 @@ fn sample_summary() -> serde_json::Value {
         obstacle_collisions: 1,
         min_threat_clearance_m: Some(-0.25),
         replans: 4,
+        mob: world::mob::MobSummary {
+            corridor_mouths: 1,
+            entries: 3,
+            inversions: 1,
+            pushed_away: 2,
+            time_lost_s: 1.5,
+            stop_and_go: 0,
+        },
         mission_time_s: 61.5,
         tracking_error_mean_m: 0.42,
         tracking_error_max_m: 3.81,
@@ -276,6 +284,10 @@ fn summary_table_prints_every_key_of_a_run_summary() {
         "min threat clearance        -0.25 m",
         "replans (obstacles, stuck)  4",
         "mission time                61.50 s",
+        "mob mouths / entries        1 / 3",
+        "mob inversions / pushed     1 / 2",
+        "mob time lost at mouths     1.50 s",
+        "mob stop-and-go             0",
         "tracking error mean / max   0.42 / 3.81 m",
         "MPC solve p50 / p99 / max   0.71 / 2.52 / 4.93 ms",
         "MPC converged / capped      900 / 80",
@@ -297,8 +309,8 @@ fn summary_table_prints_every_key_of_a_run_summary() {
             "missing '{row}' in\n{table}"
         );
     }
-    // Every key was known, so no row beyond the 34 figures and the speed-up.
-    assert_eq!(table.lines().count(), 1 + 35, "{table}");
+    // Every key was known, so no row beyond the 38 figures and the speed-up.
+    assert_eq!(table.lines().count(), 1 + 39, "{table}");
 }
 
 /// A flight that follows the plan: each vehicle keeps its formation slot around its team's

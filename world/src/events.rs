@@ -30,6 +30,12 @@ pub enum EventKind {
     Replan,
     /// A vehicle sphere met an unmapped obstacle or entered a threat's keep-out.
     ObstacleCollision,
+    /// A vehicle was pushed away from a corridor mouth its reference led into (docs/COORDINATION.md).
+    Pushed,
+    /// A vehicle entered a corridor mouth before one whose reference was to enter first.
+    Inversion,
+    /// A vehicle stopped before arriving, after moving.
+    StopAndGo,
 }
 
 impl EventKind {
@@ -49,6 +55,9 @@ impl EventKind {
             EventKind::Shared => "shared",
             EventKind::Replan => "replan",
             EventKind::ObstacleCollision => "obstacle_collision",
+            EventKind::Pushed => "pushed",
+            EventKind::Inversion => "inversion",
+            EventKind::StopAndGo => "stop_and_go",
         }
     }
 }

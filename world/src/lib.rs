@@ -6,6 +6,7 @@
 pub mod events;
 pub mod generate;
 pub mod mission;
+pub mod mob;
 pub mod obstacles;
 pub mod planner;
 pub mod recorder;

@@ -7,6 +7,7 @@
 //!   and the collision distance.
 
 pub mod log;
+pub mod mob_marks;
 pub mod separation;
 pub mod summary;
 pub mod top_view;

@@ -15,7 +15,7 @@ enum Format {
 }
 
 /// Rows of the table: label, JSON pointers of the values (joined by " / "), format.
-const ROWS: [(&str, &[&str], Format); 34] = [
+const ROWS: [(&str, &[&str], Format); 38] = [
     ("scenario", &["/scenario"], Format::Plain),
     ("seed", &["/seed"], Format::Count),
     ("clock", &["/clock"], Format::Plain),
@@ -44,6 +44,10 @@ const ROWS: [(&str, &[&str], Format); 34] = [
     ),
     ("replans (obstacles, stuck)", &["/replans"], Format::Count),
     ("mission time", &["/mission_time_s"], Format::Number(2, "s")),
+    ("mob mouths / entries", &["/mob/corridor_mouths", "/mob/entries"], Format::Count),
+    ("mob inversions / pushed", &["/mob/inversions", "/mob/pushed_away"], Format::Count),
+    ("mob time lost at mouths", &["/mob/time_lost_s"], Format::Number(2, "s")),
+    ("mob stop-and-go", &["/mob/stop_and_go"], Format::Count),
     (
         "tracking error mean / max",
         &["/tracking_error_mean_m", "/tracking_error_max_m"],

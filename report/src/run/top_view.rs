@@ -9,6 +9,7 @@ use world::events::EventKind;
 use world::planner::MissionPlan;
 
 use super::log::{EventRow, FlightLog};
+use super::mob_marks::{MOB_LEGEND, MobMark, draw_mob_marks, mob_marks};
 use super::separation::{COLLISION_COLOUR, SIGMA_COLOUR, closest_approach};
 use crate::map_plot::{
     CELL_MARKER, MapCanvas, SPLIT_MARKER, START_MARKER, draw_designated_cells, draw_legend, draw_map,
@@ -116,6 +117,7 @@ struct Run<'a> {
     plan: &'a MissionPlan,
     log: &'a FlightLog,
     incidents: &'a [Incident],
+    mob: &'a [MobMark],
 }
 
 fn draw_panel(svg: &mut Svg, p: &Panel, run: &Run) {
@@ -138,6 +140,7 @@ fn draw_panel(svg: &mut Svg, p: &Panel, run: &Run) {
     draw_end_markers(svg, view, run);
     draw_targets(svg, view, run.plan);
     draw_incidents(svg, view, run.incidents);
+    draw_mob_marks(svg, view, run.mob);
     svg.raw("</g>");
     panel_label(svg, p, (x0, y0, w));
 }
@@ -310,6 +313,12 @@ fn event_lines(events: &[EventRow]) -> Vec<String> {
         format!("conflicts (< σ_min): {}", count(EventKind::Conflict)),
         format!("arrivals: {}", count(EventKind::Arrival)),
         format!(
+            "mob: inversions {}, pushed away {}, stop-and-go {}",
+            count(EventKind::Inversion),
+            count(EventKind::Pushed),
+            count(EventKind::StopAndGo)
+        ),
+        format!(
             "lost: {}   kills: {}",
             count(EventKind::Lost),
             count(EventKind::Kill)
@@ -353,12 +362,14 @@ pub fn top_view_svg(
 ) -> String {
     let layout = Layout::of(scenario, map);
     let incidents = incidents(scenario, log, events);
+    let mob = mob_marks(scenario, map, plan, log, events);
     let run = Run {
         scenario,
         map,
         plan,
         log,
         incidents: &incidents,
+        mob: &mob,
     };
     let end_s = log.ticks.last().map_or(0.0, |t| t.time_s);
     let mut svg = Svg::new(layout.width_px, layout.height_px);
@@ -379,7 +390,8 @@ pub fn top_view_svg(
         view: layout.full.view,
         legend_left_px: LEFT_PX + layout.full_w_px + 16.0,
     };
-    draw_legend(&mut canvas, scenario, map, &LEGEND);
+    let legend: Vec<(&str, &str)> = LEGEND.iter().chain(&MOB_LEGEND).copied().collect();
+    draw_legend(&mut canvas, scenario, map, &legend);
     let mut svg = canvas.svg;
     let box_x = LEFT_PX + layout.town_w_px + 40.0;
     let mut y = layout.town.view.top_px + 14.0;

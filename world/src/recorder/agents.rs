@@ -9,7 +9,7 @@ use config::wire::StepReport;
 use super::RecorderError;
 
 /// Header of `agents.csv`.
-pub const AGENTS_HEADER: &str = "id,team,cell,arrival_s,lost,messages_sent,messages_received,messages_out_of_range,messages_lost,messages_rejected,deadline_misses,loop_late_p99_ms,loop_late_max_ms,min_separation_m,min_building_clearance_m,mpc_converged,mpc_iteration_cap,mpc_time_budget,mpc_stalled,safety_interventions";
+pub const AGENTS_HEADER: &str = "id,team,cell,arrival_s,lost,messages_sent,messages_received,messages_out_of_range,messages_lost,messages_rejected,deadline_misses,loop_late_p99_ms,loop_late_max_ms,min_separation_m,min_building_clearance_m,mpc_converged,mpc_iteration_cap,mpc_time_budget,mpc_stalled,safety_interventions,mob_entries,mob_overtook,mob_pushed_away,mob_time_lost_s,mob_stop_and_go";
 
 /// One vehicle's row of `agents.csv`.
 #[derive(Debug, Clone, PartialEq)]
@@ -30,6 +30,8 @@ pub struct AgentRow<'a> {
     pub min_separation_m: Option<f64>,
     /// Its smallest clearance to a building (m).
     pub min_building_clearance_m: Option<f64>,
+    /// Its mob figures at corridor mouths.
+    pub mob: crate::mob::VehicleMob,
 }
 
 /// An empty cell where nothing was measured.
@@ -61,7 +63,7 @@ pub fn agent_table(rows: &[AgentRow]) -> String {
         // Writing to a String cannot fail.
         let _ = writeln!(
             text,
-            "{},{},{},{},{},{},{},{},{},{},{},{:.2},{:.2},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{:.2},{:.2},{},{},{},{},{},{},{},{},{},{},{:.2},{}",
             row.id,
             row.team,
             row.cell,
@@ -81,7 +83,12 @@ pub fn agent_table(rows: &[AgentRow]) -> String {
             r.solve_exits[1],
             r.solve_exits[2],
             r.solve_exits[3],
-            r.safety_interventions
+            r.safety_interventions,
+            row.mob.entries,
+            row.mob.overtook,
+            row.mob.pushed_away,
+            row.mob.time_lost_s,
+            row.mob.stop_and_go
         );
     }
     text
@@ -111,15 +118,16 @@ mod tests {
             report: None,
             min_separation_m: Some(4.12345),
             min_building_clearance_m: None,
+            mob: Default::default(),
         }];
         let text = agent_table(&rows);
         let mut lines = text.lines();
         assert_eq!(lines.next(), Some(AGENTS_HEADER));
         assert_eq!(
             lines.next(),
-            Some("4,B,17,,true,0,0,0,0,0,0,0.00,0.00,4.123,,0,0,0,0,0")
+            Some("4,B,17,,true,0,0,0,0,0,0,0.00,0.00,4.123,,0,0,0,0,0,0,0,0,0.00,0")
         );
         assert_eq!(lines.next(), None);
-        assert_eq!(AGENTS_HEADER.split(',').count(), 20);
+        assert_eq!(AGENTS_HEADER.split(',').count(), 25);
     }
 }

@@ -188,6 +188,8 @@ pub struct RunSummary {
     pub min_threat_clearance_m: Option<f64>,
     /// Global replans around sensed obstacles.
     pub replans: u32,
+    /// The mob at corridor mouths (docs/COORDINATION.md).
+    pub mob: crate::mob::MobSummary,
     /// Time all surviving vehicles had arrived, or the end of the run (s).
     pub mission_time_s: f64,
     /// Mean distance from the reference (m).
@@ -242,6 +244,7 @@ impl RunSummary {
             obstacle_collisions: referee.obstacle_collisions,
             min_threat_clearance_m: finite(referee.min_threat_clearance_m),
             replans: 0,
+            mob: crate::mob::MobSummary::default(),
             mission_time_s: referee.mission_time_s,
             tracking_error_mean_m: referee.tracking_error_mean_m,
             tracking_error_max_m: referee.tracking_error_max_m,

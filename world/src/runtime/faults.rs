@@ -117,6 +117,7 @@ impl World<'_> {
             asked.elapsed().as_secs_f64() * 1e3,
             a.cell
         );
+        self.mob.revive(id);
         if self.referee.revive(id, a.target_m) {
             self.events.note(time_s, EventKind::Restart, id, None, &detail);
         }
@@ -176,6 +177,7 @@ impl World<'_> {
         }
         agent.lost = true;
         tracing::warn!(vehicle = id, "lost: {detail}");
+        self.mob.mark_lost(id);
         if self.referee.mark_lost(id) {
             self.events.note(time_s, EventKind::Lost, id, None, detail);
         }

@@ -17,6 +17,7 @@ use iceoryx2::port::update_connections::UpdateConnections;
 
 use crate::events::{EventKind, EventLog};
 use crate::mission::{Mission, SurvivorState};
+use crate::mob::{MobEvent, MobMeter, MobSettings, log_mob_event};
 use crate::obstacles::{Detection, ObstacleTracker, ReplanCause, parked_solid};
 use crate::planner::{LegRequest, MissionPlan, PlanError, Planner, PlannerSettings, plan_leg, plan_scenario};
 use crate::recorder::{
@@ -185,6 +186,11 @@ struct World<'a> {
     referee: Referee,
     /// Every event of the run, the referee's judgments and the world's actions, in order.
     events: EventLog,
+    /// The mob at corridor mouths (docs/COORDINATION.md), and its events of the tick.
+    mob: MobMeter,
+    mob_events: Vec<MobEvent>,
+    /// The buildings, for finding corridors on new plans.
+    map: &'a Map,
     agents: Vec<AgentStatus>,
     /// The latest ground truth of each vehicle (for replanning survivors from where they are).
     last_sample: Vec<Option<TelemetrySample>>,
@@ -303,10 +309,12 @@ impl<'a> World<'a> {
         let transport = Transport::join(&args.run, &args.root, n, "world")?;
         let ports = open_ports(&transport, s, &plan)?;
         let mut plans = vec![None; n];
+        let mut mob = MobMeter::new(n, MobSettings::default());
         for v in &plan.vehicles {
             if let Some(slot) = plans.get_mut(v.id as usize) {
                 *slot = Some(v.reference.clone());
             }
+            mob.set_reference(v.id, &v.reference, 0.0, map);
         }
         let mut world = World {
             args,
@@ -317,6 +325,9 @@ impl<'a> World<'a> {
             recorder: FlightRecorder::create(&args.out_dir)?,
             referee: Referee::new(s, map, RefereeSettings::default()),
             events: EventLog::new(),
+            mob,
+            mob_events: Vec::with_capacity(n),
+            map,
             agents: vec![AgentStatus::default(); n],
             last_sample: vec![None; n],
             samples: vec![None; n],
@@ -384,6 +395,12 @@ impl World<'_> {
         self.referee.observe_tick(tick_samples);
         self.referee.observe_obstacles(self.obstacles.truth(time_s));
         self.events.extend(self.referee.new_events());
+        self.mob_events.clear();
+        let mob_events = &mut self.mob_events;
+        self.mob.observe_tick(tick_samples, |e| mob_events.push(e));
+        for &e in &self.mob_events {
+            log_mob_event(&mut self.events, self.mob.mouths(), time_s, e);
+        }
         for sample in tick_samples.iter() {
             self.recorder.record_sample(sample)?;
         }

@@ -26,6 +26,7 @@ impl World<'_> {
         summary.wall_s = wall_start.elapsed().as_secs_f64();
         summary.interrupted = interrupted;
         summary.replans = self.obstacles.replans;
+        summary.mob = self.mob.summary();
         summary.loop_late_ms = loop_lateness(&self.agents);
         for r in self.agents.iter().filter_map(|a| a.last_report) {
             summary.mpc_solves.add(&r.solve_exits);
@@ -42,7 +43,7 @@ impl World<'_> {
         for event in self.events.unwritten() {
             self.recorder.record_event(event)?;
         }
-        let rows = agent_rows(s, &self.agents, &self.referee, &self.mission);
+        let rows = agent_rows(s, &self.agents, &self.referee, &self.mission, &self.mob);
         write_agent_table(&self.args.out_dir, &rows).map_err(WorldError::Recorder)?;
         self.recorder.finish(&summary)?;
         // A mission in which every vehicle was lost has not succeeded, even though every
@@ -59,12 +60,13 @@ impl World<'_> {
 }
 
 /// Each vehicle's row of `agents.csv`: its team, the cell it holds now (after reallocations,
-/// or the one it first held when lost), and what the referee measured of it.
+/// or the one it first held when lost), and what the referee and the mob meter measured of it.
 fn agent_rows<'a>(
     s: &'a Scenario,
     agents: &[AgentStatus],
     referee: &Referee,
     mission: &Mission,
+    mob: &MobMeter,
 ) -> Vec<AgentRow<'a>> {
     (0..agents.len() as u32)
         .map(|id| {
@@ -81,6 +83,7 @@ fn agent_rows<'a>(
                 report: a.last_report,
                 min_separation_m: referee.vehicle_min_separation_m(id),
                 min_building_clearance_m: referee.vehicle_min_building_clearance_m(id),
+                mob: mob.vehicle(id),
             }
         })
         .collect()

@@ -197,6 +197,8 @@ impl World<'_> {
         if let Some(publisher) = self.ports.plans.get(id as usize) {
             send_blob(publisher, &bytes)?;
         }
+        self.mob
+            .set_reference(id, &reference, reference.start_time_s, self.map);
         if let Some(slot) = self.plans.get_mut(id as usize) {
             *slot = Some(reference);
         }
