@@ -78,6 +78,8 @@ pub struct PlannedEntry {
     pub width_m: f64,
     /// The reference's time at the mouth (s).
     pub time_s: f64,
+    /// The reference's horizontal heading there (unit).
+    pub heading: [f64; 2],
 }
 
 /// Distance from `p` to the first wall along horizontal direction `dir`, at `p`'s altitude,
@@ -125,10 +127,12 @@ pub fn planned_entries(
         let considered = time_s >= from_s;
         match (narrow, &mut run) {
             (Some(width_m), None) => {
+                let d = heading.normalize();
                 let entry = PlannedEntry {
                     at_m: [p.x, p.y, p.z],
                     width_m,
                     time_s,
+                    heading: [d.x, d.y],
                 };
                 run = Some((entry, 0.0, first));
             }
@@ -158,8 +162,12 @@ struct Crossing {
     approach_s: Option<f64>,
     /// When it entered (s).
     entered_s: Option<f64>,
-    /// Its closest approach so far, since the last push-away (m).
+    /// Its heading into the corridor (unit, horizontal).
+    heading: [f64; 2],
+    /// Its closest approach since the last push-away ended (m).
     closest_m: f64,
+    /// While being pushed away: the farthest it got (m).
+    pushed_to_m: Option<f64>,
 }
 
 /// A mob event of one tick, for the world's event log.
@@ -224,8 +232,9 @@ pub struct MobSummary {
 
 /// Counts the mob at corridor mouths as the run goes.
 ///
-/// - *Entry*: a vehicle enters a mouth when it first comes within the entry radius of it
-///   (after having approached it).
+/// - *Entry*: a vehicle enters a mouth when it is first past it along its reference's heading
+///   into the corridor and within half the corridor's width (at least the entry radius) of it
+///   across that heading (after having approached it).
 /// - *Inversion*: when a vehicle enters, one for every vehicle whose reference enters the same
 ///   mouth earlier and that has not entered yet (nor is lost).
 /// - *Time lost*: per entry, (entry − own approach) − (planned entry − reference's approach),
@@ -233,7 +242,8 @@ pub struct MobSummary {
 ///   approached but never entered counts until the end of the run.
 /// - *Pushed away*: while approaching and not yet entered, the vehicle is `push_m` farther from
 ///   the mouth than its closest approach and its reference is nearer the mouth than it is (or
-///   already in); the closest approach then starts again from there.
+///   already in). The push lasts until the vehicle turns back (`push_m` nearer than the
+///   farthest it got); only then can another one start, from a new closest approach.
 /// - *Stop-and-go*: a vehicle not yet arrived drops below `stop_mps` after being above `go_mps`.
 #[derive(Debug, Clone)]
 pub struct MobMeter {
@@ -296,7 +306,9 @@ impl MobMeter {
                 planned_approach_s,
                 approach_s: None,
                 entered_s: None,
+                heading: entry.heading,
                 closest_m: f64::INFINITY,
+                pushed_to_m: None,
             });
         }
     }
@@ -369,9 +381,28 @@ impl MobMeter {
             }
             let c = &mut self.crossings[k];
             c.approach_s.get_or_insert(s.time_s);
-            if d <= self.settings.entry_radius_m.max(mouth.width_m / 2.0) {
+            // Entered: past the mouth along its heading into the corridor, and within the
+            // corridor's width of the mouth across it.
+            let offset = (p - at).xy();
+            let heading = Vector2::from(c.heading);
+            let along_m = offset.dot(&heading);
+            let across_m = (offset - heading * along_m).norm();
+            let half_width_m = self.settings.entry_radius_m.max(mouth.width_m / 2.0);
+            if along_m >= 0.0 && across_m <= half_width_m && (p.z - at.z).abs() <= self.settings.same_mouth_m
+            {
                 c.entered_s = Some(s.time_s);
                 self.enter(k, event);
+                continue;
+            }
+            let push_m = self.settings.push_m;
+            if let Some(farthest_m) = c.pushed_to_m {
+                // A push-away lasts until the vehicle turns back towards the mouth.
+                if d <= farthest_m - push_m {
+                    c.pushed_to_m = None;
+                    c.closest_m = d;
+                } else {
+                    c.pushed_to_m = Some(farthest_m.max(d));
+                }
                 continue;
             }
             c.closest_m = c.closest_m.min(d);
@@ -379,14 +410,13 @@ impl MobMeter {
                 .as_ref()
                 .map_or(f64::INFINITY, |r| (Vector3::from(r.at(s.time_s).0) - at).norm());
             let led_in = reference_m < d || s.time_s >= c.planned_s;
-            if led_in && d >= c.closest_m + self.settings.push_m {
-                let back_m = d - c.closest_m;
-                c.closest_m = d;
+            if led_in && d >= c.closest_m + push_m {
+                c.pushed_to_m = Some(d);
                 self.per_vehicle[s.id as usize].pushed_away += 1;
                 event(MobEvent::Pushed {
                     vehicle: s.id,
                     mouth: c.mouth,
-                    back_m,
+                    back_m: d - c.closest_m,
                 });
             }
         }

@@ -83,8 +83,8 @@ fn the_follower_entering_first_is_an_inversion_and_the_leader_pushed_back_loses_
         (10.0, 18.0, 14.0),
         (13.0, 26.0, 20.0),
         (15.0, 23.0, 25.0),
-        (18.0, 23.0, 29.5),
-        (22.0, 29.5, 40.0),
+        (18.0, 23.0, 31.0),
+        (22.0, 31.0, 40.0),
     ] {
         tick(&mut meter, t, x0, x1);
     }
@@ -128,7 +128,7 @@ fn the_order_kept_is_no_inversion_and_a_lost_leader_is_not_waited_for() {
     meter.set_reference(0, &eastwards(0.0), 0.0, &map);
     meter.set_reference(1, &eastwards(-4.0), 0.0, &map);
     meter.mark_lost(0);
-    meter.observe_tick(&[sample(1, 17.0, 29.5, 2.0)], |_| {});
+    meter.observe_tick(&[sample(1, 17.0, 31.0, 2.0)], |_| {});
     assert_eq!(
         meter.summary().inversions,
         0,
@@ -155,4 +155,18 @@ fn stopping_before_arrival_is_stop_and_go_and_hovering_at_the_cell_is_not() {
         2,
         "stopping at the designated point is arriving"
     );
+}
+
+#[test]
+fn a_vehicle_backing_off_steadily_is_pushed_once_and_again_only_after_turning_back() {
+    let map = two_blocks(5.0);
+    let mut meter = MobMeter::new(1, MobSettings::default());
+    meter.set_reference(0, &eastwards(0.0), 0.0, &map);
+    // Within 3 m of the mouth at 16 s (its reference is in), then 1 m further back every
+    // second for 6 s: one push; back to 4 m, then out again to 7 m: a second one.
+    let xs = [27.0, 26.0, 25.0, 24.0, 23.0, 22.0, 21.0, 24.0, 26.0, 23.0, 22.0];
+    for (k, x) in xs.iter().enumerate() {
+        meter.observe_tick(&[sample(0, 16.0 + k as f64, *x, 1.0)], |_| {});
+    }
+    assert_eq!(meter.vehicle(0).pushed_away, 2);
 }

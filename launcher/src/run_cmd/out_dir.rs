@@ -43,7 +43,7 @@ pub(super) fn prepare_out_dir(out: &Path, force: bool) -> Result<(), CliError> {
 }
 
 /// Every file a run writes into its output directory.
-const RESULT_FILES: [&str; 7] = [
+const RESULT_FILES: [&str; 8] = [
     "summary.json",
     "flight.csv",
     "events.csv",
@@ -51,6 +51,7 @@ const RESULT_FILES: [&str; 7] = [
     "processes.csv",
     "top_view.svg",
     "separation.svg",
+    "snapshots.svg",
 ];
 
 /// `YYYYMMDD-HHMMSS` in UTC, for the default output directory.

@@ -35,6 +35,8 @@ pub struct MobMark {
     pub at_m: [f64; 2],
     /// Vehicle ids, or empty.
     pub label: String,
+    /// When it happened (s); none for a mouth.
+    pub time_s: Option<f64>,
 }
 
 /// Legend entries of the marks: marker SVG and meaning.
@@ -76,6 +78,7 @@ pub fn mob_marks(
             kind: MobMarkKind::Mouth,
             at_m: [m.at_m[0], m.at_m[1]],
             label: String::new(),
+            time_s: None,
         })
         .collect();
     for e in events {
@@ -97,13 +100,14 @@ pub fn mob_marks(
             kind,
             at_m: [p[0], p[1]],
             label,
+            time_s: Some(e.time_s),
         });
     }
     marks
 }
 
 /// Draws `marks` on a panel.
-pub fn draw_mob_marks(svg: &mut Svg, view: &View, marks: &[MobMark]) {
+pub fn draw_mob_marks<'m>(svg: &mut Svg, view: &View, marks: impl IntoIterator<Item = &'m MobMark>) {
     let halo = "stroke=\"white\" stroke-width=\"3\" paint-order=\"stroke\"";
     for m in marks {
         let (x, y) = view.px(m.at_m[0], m.at_m[1]);

@@ -4,11 +4,13 @@
 //! - `top_view.svg`: the map with planned and flown paths, start and end positions, designated
 //!   cells, collisions and conflicts, and a zoom on the town (the paper's Fig. 5 from above);
 //! - `separation.svg`: the smallest distance between any two vehicles over time, against σ_min
-//!   and the collision distance.
+//!   and the collision distance;
+//! - `snapshots.svg`: six snapshots (a)–(f) of the run, the paper's Fig. 5, with the mob marked.
 
 pub mod log;
 pub mod mob_marks;
 pub mod separation;
+pub mod snapshots;
 pub mod summary;
 pub mod top_view;
 
@@ -68,10 +70,12 @@ pub struct ReportFiles {
     pub top_view: PathBuf,
     /// `separation.svg`.
     pub separation: PathBuf,
+    /// `snapshots.svg`.
+    pub snapshots: PathBuf,
 }
 
-/// Reads `flight.csv` and `events.csv` from `out_dir` and writes `top_view.svg` and
-/// `separation.svg` beside them.
+/// Reads `flight.csv` and `events.csv` from `out_dir` and writes `top_view.svg`,
+/// `separation.svg` and `snapshots.svg` beside them.
 pub fn render_report(
     out_dir: &Path,
     scenario: &Scenario,
@@ -83,6 +87,7 @@ pub fn render_report(
     let files = ReportFiles {
         top_view: out_dir.join(TOP_VIEW_FILE),
         separation: out_dir.join(SEPARATION_FILE),
+        snapshots: out_dir.join(snapshots::SNAPSHOTS_FILE),
     };
     write_atomic(
         &files.top_view,
@@ -90,6 +95,10 @@ pub fn render_report(
     )?;
     let curve = separation_curve(&log, scenario);
     write_atomic(&files.separation, &separation_svg(&curve, scenario, &events))?;
+    write_atomic(
+        &files.snapshots,
+        &snapshots::snapshots_svg(scenario, &map, plan, &log, &events),
+    )?;
     Ok(files)
 }
 

@@ -44,9 +44,21 @@ const ROWS: [(&str, &[&str], Format); 38] = [
     ),
     ("replans (obstacles, stuck)", &["/replans"], Format::Count),
     ("mission time", &["/mission_time_s"], Format::Number(2, "s")),
-    ("mob mouths / entries", &["/mob/corridor_mouths", "/mob/entries"], Format::Count),
-    ("mob inversions / pushed", &["/mob/inversions", "/mob/pushed_away"], Format::Count),
-    ("mob time lost at mouths", &["/mob/time_lost_s"], Format::Number(2, "s")),
+    (
+        "mob mouths / entries",
+        &["/mob/corridor_mouths", "/mob/entries"],
+        Format::Count,
+    ),
+    (
+        "mob inversions / pushed",
+        &["/mob/inversions", "/mob/pushed_away"],
+        Format::Count,
+    ),
+    (
+        "mob time lost at mouths",
+        &["/mob/time_lost_s"],
+        Format::Number(2, "s"),
+    ),
     ("mob stop-and-go", &["/mob/stop_and_go"], Format::Count),
     (
         "tracking error mean / max",
