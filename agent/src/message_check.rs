@@ -57,6 +57,25 @@ pub struct MessageCheck {
     newest: Box<[Option<(u64, u64)>; MAX_SENDERS]>,
 }
 
+/// The longest spacing of an intent's points a sender may claim (ms).
+pub const MAX_INTENT_STEP_MS: u32 = 10_000;
+
+/// Slack on each leg of an intent beyond what the speed limits allow (m): the plan's points
+/// are rounded to single precision and the plan may start a little off the state.
+pub const INTENT_SLACK_M: f64 = 1.0;
+
+/// The points of `state`'s intent (none when its step is 0).
+fn intent_points(state: &VehicleState) -> impl Iterator<Item = [f64; 3]> + '_ {
+    let n = if state.intent_step_ms > 0 {
+        state.intent_m.len()
+    } else {
+        0
+    };
+    state.intent_m[..n]
+        .iter()
+        .map(|p| [f64::from(p[0]), f64::from(p[1]), f64::from(p[2])])
+}
+
 impl MessageCheck {
     /// Checks for receiver `own_id` in a map `min_m`..`max_m` with the vehicles' limits;
     /// senders may be at most `future_ticks` ahead.
@@ -86,6 +105,21 @@ impl MessageCheck {
         }
     }
 
+    /// Whether each leg of `state`'s intent, from its position on, can be flown in the
+    /// intent's step within the vehicles' limits (with the speed tolerance and
+    /// [`INTENT_SLACK_M`]): an intent inconsistent with the state is refused with it.
+    fn intent_flyable(&self, state: &VehicleState) -> bool {
+        let step_s = f64::from(state.intent_step_ms) / 1000.0;
+        let horizontal_m = self.max_speed_mps * SPEED_TOLERANCE * step_s + INTENT_SLACK_M;
+        let vertical_m = self.max_climb_mps * SPEED_TOLERANCE * step_s + INTENT_SLACK_M;
+        let mut from = Vector3::from(state.position_m);
+        intent_points(state).all(|p| {
+            let leg = Vector3::from(p) - from;
+            from = Vector3::from(p);
+            leg.xy().norm() <= horizontal_m && leg.z.abs() <= vertical_m
+        })
+    }
+
     /// Whether `state` claims a tick further ahead of `now_tick` than any real sender can be.
     pub fn from_the_future(&self, state: &VehicleState, now_tick: u64) -> bool {
         state.tick > now_tick.saturating_add(self.future_ticks)
@@ -101,20 +135,25 @@ impl MessageCheck {
     ) -> Result<(), Rejection> {
         let finite = state.time_s.is_finite()
             && state.position_m.iter().all(|v| v.is_finite())
-            && state.velocity_mps.iter().all(|v| v.is_finite());
+            && state.velocity_mps.iter().all(|v| v.is_finite())
+            && state.intent_m.iter().flatten().all(|v| v.is_finite());
         if !finite {
             return Err(Rejection::NotFinite);
         }
         if state.id == self.own_id || state.id >= self.vehicle_count {
             return Err(Rejection::BadId);
         }
-        if (0..3).any(|k| state.position_m[k] < self.min_m[k] || state.position_m[k] > self.max_m[k]) {
+        let outside = |p: [f64; 3]| (0..3).any(|k| p[k] < self.min_m[k] || p[k] > self.max_m[k]);
+        if outside(state.position_m) || intent_points(state).any(outside) {
             return Err(Rejection::OutsideMap);
         }
         let v = Vector3::from(state.velocity_mps);
         if v.xy().norm() > self.max_speed_mps * SPEED_TOLERANCE
             || v.z.abs() > self.max_climb_mps * SPEED_TOLERANCE
         {
+            return Err(Rejection::TooFast);
+        }
+        if state.intent_step_ms > MAX_INTENT_STEP_MS || !self.intent_flyable(state) {
             return Err(Rejection::TooFast);
         }
         if radio_cell(Vector3::from(state.position_m), self.cell_side_m) != service_cell {
@@ -162,6 +201,9 @@ mod tests {
             velocity_mps: v,
             id,
             mode: 0,
+            intent_m: config::wire::NO_INTENT,
+            intent_step_ms: 0,
+            reserved: 0,
         }
     }
 
@@ -180,6 +222,50 @@ mod tests {
             c.check(&state(3, 500, 0, [10.0, 10.0, 5.0], [0.0; 3]), (0, 0), 501),
             Ok(())
         );
+    }
+
+    #[test]
+    fn an_intent_is_checked_like_the_state_it_comes_with() {
+        let mut c = check();
+        // Flying east at 10 m/s: points 7.5 m apart every 750 ms.
+        let mut s = state(3, 10, 5, [10.0, 10.0, 5.0], [10.0, 0.0, 0.0]);
+        s.intent_m = [
+            [17.5, 10.0, 5.0],
+            [25.0, 10.0, 5.0],
+            [32.5, 10.0, 5.0],
+            [40.0, 10.0, 5.0],
+        ];
+        s.intent_step_ms = 750;
+        assert_eq!(c.check(&s, (0, 0), 11), Ok(()));
+        let with = |f: &dyn Fn(&mut VehicleState)| {
+            let mut bad = s;
+            bad.tick += 1;
+            bad.time_s = bad.tick as f64 * 0.02;
+            bad.sequence += 1;
+            f(&mut bad);
+            bad
+        };
+        let cases = [
+            (with(&|s| s.intent_m[2][1] = f32::NAN), Rejection::NotFinite),
+            (with(&|s| s.intent_m[3][0] = 400.0), Rejection::OutsideMap),
+            // 30 m in the first 750 ms: faster than 1.5 × 12 m/s.
+            (with(&|s| s.intent_m[0][0] = 40.0), Rejection::TooFast),
+            // Inconsistent with the state: the plan starts 20 m from where the state is.
+            (with(&|s| s.position_m[1] = -10.0), Rejection::TooFast),
+            (
+                with(&|s| s.intent_step_ms = MAX_INTENT_STEP_MS + 1),
+                Rejection::TooFast,
+            ),
+        ];
+        for (bad, why) in cases {
+            assert_eq!(c.check(&bad, (0, 0), 12), Err(why), "{bad:?}");
+        }
+        // Without a step the points say nothing and are not checked for flyability.
+        let none = with(&|s| {
+            s.intent_step_ms = 0;
+            s.intent_m[0][0] = 90.0;
+        });
+        assert_eq!(c.check(&none, (0, 0), 12), Ok(()));
     }
 
     #[test]

@@ -6,6 +6,7 @@
 //! `expiry_s`; then it is dropped. With [`Prediction::Kalman`] each report updates a
 //! constant-velocity Kalman filter and the prediction uses the filtered position and velocity.
 
+use config::wire::INTENT_POINTS;
 use nalgebra::{Matrix2, Vector2, Vector3};
 
 /// Capacity of the table.
@@ -37,6 +38,8 @@ pub enum Prediction {
     ConstantVelocity,
     /// The last reported position, held still: the baseline that ignores velocity.
     HoldLast,
+    /// The neighbour's shared intent, shifted by the report's age; Eq. 8 beyond it or without.
+    Intent,
     /// A constant-velocity Kalman filter per axis on the reports.
     Kalman {
         /// White-acceleration process noise spectral density (m²/s³).
@@ -70,6 +73,10 @@ pub struct Neighbour {
     /// Simulated time of the last report (s).
     pub time_s: f64,
     covariance: [Matrix2<f64>; 3],
+    /// Its intent: planned positions at `time_s` + (k + 1) × `intent_step_s` (m).
+    intent_m: [Vector3<f64>; INTENT_POINTS],
+    /// Spacing of the intent's points (s); 0 when there is none to use.
+    intent_step_s: f64,
 }
 
 impl Neighbour {
@@ -78,9 +85,35 @@ impl Neighbour {
         now_s - self.time_s
     }
 
-    /// Predicted position at simulated time `t_s` (Eq. 8).
+    /// Predicted position at simulated time `t_s`: along its intent where it has one (the
+    /// reported position, then the intent's points, linearly between them), else and beyond
+    /// it Eq. 8 (constant velocity: from the report, or along the intent's last leg).
     pub fn predicted_position_m(&self, t_s: f64) -> Vector3<f64> {
-        self.position_m + self.velocity_mps * (t_s - self.time_s)
+        let dt = t_s - self.time_s;
+        let step = self.intent_step_s;
+        if step <= 0.0 || dt <= 0.0 {
+            return self.position_m + self.velocity_mps * dt;
+        }
+        let s = dt / step;
+        let k = s.floor() as usize;
+        let point = |i: usize| {
+            if i == 0 {
+                self.position_m
+            } else {
+                self.intent_m[i - 1]
+            }
+        };
+        if k >= INTENT_POINTS {
+            let last = point(INTENT_POINTS);
+            let leg_mps = (last - point(INTENT_POINTS - 1)) / step;
+            return last + leg_mps * (dt - INTENT_POINTS as f64 * step);
+        }
+        point(k) + (point(k + 1) - point(k)) * (s - k as f64)
+    }
+
+    /// Whether it carries an intent the table uses.
+    pub fn has_intent(&self) -> bool {
+        self.intent_step_s > 0.0
     }
 }
 
@@ -107,6 +140,7 @@ impl NeighbourTable {
             config::scenario::NeighbourPrediction::ConstantVelocity => Prediction::ConstantVelocity,
             config::scenario::NeighbourPrediction::Kalman => Prediction::KALMAN,
             config::scenario::NeighbourPrediction::HoldLast => Prediction::HoldLast,
+            config::scenario::NeighbourPrediction::Intent => Prediction::Intent,
         };
         NeighbourTable::new(expiry_for(&s.radio), prediction)
     }
@@ -134,7 +168,7 @@ impl NeighbourTable {
                 return;
             }
             match prediction {
-                Prediction::ConstantVelocity | Prediction::HoldLast => {
+                Prediction::ConstantVelocity | Prediction::HoldLast | Prediction::Intent => {
                     e.position_m = position_m;
                     e.velocity_mps = velocity_mps;
                 }
@@ -167,10 +201,11 @@ impl NeighbourTable {
                 }
             }
             e.time_s = time_s;
+            e.intent_step_s = 0.0;
             return;
         }
         let initial_covariance = match prediction {
-            Prediction::ConstantVelocity | Prediction::HoldLast => Matrix2::zeros(),
+            Prediction::ConstantVelocity | Prediction::HoldLast | Prediction::Intent => Matrix2::zeros(),
             Prediction::Kalman {
                 position_sigma_m,
                 velocity_sigma_mps,
@@ -183,6 +218,8 @@ impl NeighbourTable {
             velocity_mps,
             time_s,
             covariance: [initial_covariance; 3],
+            intent_m: [Vector3::zeros(); INTENT_POINTS],
+            intent_step_s: 0.0,
         };
         let slot = match self.entries.iter().position(Option::is_none) {
             Some(free) => free,
@@ -198,6 +235,34 @@ impl NeighbourTable {
                 .map_or(0, |(i, _)| i),
         };
         self.entries[slot] = Some(fresh);
+    }
+
+    /// Records a report with the sender's intent (`intent_step_ms` = 0: none). The intent is
+    /// kept only under [`Prediction::Intent`]; a report without one clears the last.
+    pub fn update_with_intent(
+        &mut self,
+        id: u32,
+        time_s: f64,
+        position_m: Vector3<f64>,
+        velocity_mps: Vector3<f64>,
+        intent_m: &[[f32; 3]; INTENT_POINTS],
+        intent_step_ms: u32,
+    ) {
+        self.update(id, time_s, position_m, velocity_mps);
+        if self.prediction != Prediction::Intent || intent_step_ms == 0 {
+            return;
+        }
+        if let Some(e) = self
+            .entries
+            .iter_mut()
+            .flatten()
+            .find(|e| e.id == id && e.time_s == time_s)
+        {
+            for (slot, p) in e.intent_m.iter_mut().zip(intent_m) {
+                *slot = Vector3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
+            }
+            e.intent_step_s = f64::from(intent_step_ms) / 1000.0;
+        }
     }
 
     /// Records the launch manifest as vehicle `id` hears it at t = 0: the start state of every
@@ -276,6 +341,44 @@ mod tests {
         radio.latency_ms = 200;
         radio.jitter_ms = 40;
         assert!((expiry_for(&radio) - 1.2).abs() < 1e-12);
+    }
+
+    #[test]
+    fn an_intent_is_followed_shifted_by_its_age_and_extrapolated_beyond() {
+        let mut table = NeighbourTable::new(5.0, Prediction::Intent);
+        // Reported at 1 s at the origin flying east, planning to turn north: points every 0.5 s.
+        let intent = [
+            [5.0, 0.0, 4.0],
+            [10.0, 0.0, 4.0],
+            [10.0, 5.0, 4.0],
+            [10.0, 10.0, 4.0],
+        ];
+        let v = Vector3::new(10.0, 0.0, 0.0);
+        table.update_with_intent(3, 1.0, Vector3::new(0.0, 0.0, 4.0), v, &intent, 500);
+        let n = table.get(3).expect("known");
+        assert!(n.has_intent());
+        let at = |t: f64| n.predicted_position_m(t);
+        assert!((at(1.25) - Vector3::new(2.5, 0.0, 4.0)).norm() < 1e-9);
+        assert!(
+            (at(2.25) - Vector3::new(10.0, 2.5, 4.0)).norm() < 1e-9,
+            "{}",
+            at(2.25)
+        );
+        // Beyond the last point: along the last leg (north at 10 m/s).
+        assert!(
+            (at(3.5) - Vector3::new(10.0, 15.0, 4.0)).norm() < 1e-9,
+            "{}",
+            at(3.5)
+        );
+        // A report without an intent falls back to Eq. 8.
+        table.update_with_intent(3, 1.5, Vector3::new(5.0, 0.0, 4.0), v, &intent, 0);
+        let n = table.get(3).expect("known");
+        assert!(!n.has_intent());
+        assert!((n.predicted_position_m(2.5) - Vector3::new(15.0, 0.0, 4.0)).norm() < 1e-9);
+        // Under constant velocity the intent is not kept.
+        let mut cv = NeighbourTable::new(5.0, Prediction::ConstantVelocity);
+        cv.update_with_intent(3, 1.0, Vector3::new(0.0, 0.0, 4.0), v, &intent, 500);
+        assert!(!cv.get(3).expect("known").has_intent());
     }
 
     #[test]

@@ -137,6 +137,25 @@ impl Vehicle {
         &self.replanner
     }
 
+    /// Its intent at `time_s` for the broadcast: where its replanner's current plan puts it at
+    /// [`config::wire::INTENT_POINTS`] instants spread over the horizon, and their spacing (ms);
+    /// no intent (spacing 0) before the first solve.
+    pub fn intent(&self, time_s: f64) -> ([[f32; 3]; config::wire::INTENT_POINTS], u32) {
+        let mut intent = config::wire::NO_INTENT;
+        let Some(plan) = self.replanner.plan() else {
+            return (intent, 0);
+        };
+        let step_ms =
+            (plan.dt_s * plan.horizon as f64 * 1000.0 / config::wire::INTENT_POINTS as f64).round() as u32;
+        for (k, point) in intent.iter_mut().enumerate() {
+            let p = plan
+                .setpoint_at(time_s + (k + 1) as f64 * f64::from(step_ms) / 1000.0)
+                .position_m;
+            *point = [p.x as f32, p.y as f32, p.z as f32];
+        }
+        (intent, step_ms)
+    }
+
     /// Lets every solve run to its iteration cap: in lockstep a wall-time budget would make
     /// the results depend on the machine's load.
     pub fn lift_time_budget(&mut self) {

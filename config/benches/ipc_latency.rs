@@ -62,6 +62,9 @@ impl Message for VehicleState {
             velocity_mps: [10.0, 0.0, 0.0],
             id: 1,
             mode: 0,
+            intent_m: config::wire::NO_INTENT,
+            intent_step_ms: 0,
+            reserved: 0,
         }
     }
     fn sequence(&self) -> u64 {

@@ -332,6 +332,9 @@ pub enum NeighbourPrediction {
     Kalman,
     /// The last reported position, held.
     HoldLast,
+    /// The neighbour's shared intent (its plan's positions ahead), shifted by the report's
+    /// age; constant velocity beyond it or without one.
+    Intent,
 }
 
 /// Which optimiser solves the replanning problem.

@@ -31,10 +31,18 @@ impl VehicleMode {
     }
 }
 
-/// One vehicle's broadcast state on the radio (paper §III: position shared every 40 ms).
+/// Points of a vehicle's shared intent: its replanner's predicted positions ahead.
+pub const INTENT_POINTS: usize = 4;
+
+/// An intent that says nothing (`intent_step_ms` = 0).
+pub const NO_INTENT: [[f32; 3]; INTENT_POINTS] = [[0.0; 3]; INTENT_POINTS];
+
+/// One vehicle's broadcast state on the radio (paper §III: position shared every 40 ms), with
+/// its intent (paper §II-C, Fig. 2: "future intentions"): where its current plan puts it at
+/// [`INTENT_POINTS`] instants `intent_step_ms` apart after `time_s`.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("urban_swarm::VehicleState@1")]
+#[type_name("urban_swarm::VehicleState@2")]
 pub struct VehicleState {
     /// Broadcast sequence number of this sender, from 0.
     pub sequence: u64,
@@ -50,6 +58,13 @@ pub struct VehicleState {
     pub id: u32,
     /// A [`VehicleMode`] value.
     pub mode: u32,
+    /// Planned positions at `time_s` + (k + 1) × `intent_step_ms` (m, ENU; single precision:
+    /// millimetres over a 10 km map).
+    pub intent_m: [[f32; 3]; INTENT_POINTS],
+    /// Time between the intent's points (ms); 0: no intent (no plan yet, or not shared).
+    pub intent_step_ms: u32,
+    /// Explicit padding, always zero.
+    pub reserved: u32,
 }
 
 /// Ground truth of one vehicle for the referee and the flight log; never impaired.

@@ -63,6 +63,9 @@ fn state(sequence: u64) -> VehicleState {
         velocity_mps: [10.0, 0.0, 0.0],
         id: 3,
         mode: 0,
+        intent_m: config::wire::NO_INTENT,
+        intent_step_ms: 0,
+        reserved: 0,
     }
 }
 

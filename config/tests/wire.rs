@@ -20,7 +20,7 @@ const CHILD_ENV: &str = "URBAN_SWARM_WIRE_CHILD_RUN";
 
 #[test]
 fn wire_types_have_fixed_size_and_alignment() {
-    assert_eq!((size_of::<VehicleState>(), align_of::<VehicleState>()), (80, 8));
+    assert_eq!((size_of::<VehicleState>(), align_of::<VehicleState>()), (136, 8));
     assert_eq!(
         (size_of::<TelemetrySample>(), align_of::<TelemetrySample>()),
         (120, 8)
@@ -39,7 +39,7 @@ fn wire_types_have_fixed_size_and_alignment() {
 fn wire_type_names_are_stable() {
     // Safety: type_name only returns the literal given to the derive.
     unsafe {
-        assert_eq!(VehicleState::type_name(), "urban_swarm::VehicleState@1");
+        assert_eq!(VehicleState::type_name(), "urban_swarm::VehicleState@2");
         assert_eq!(TelemetrySample::type_name(), "urban_swarm::TelemetrySample@1");
         assert_eq!(ClockTick::type_name(), "urban_swarm::ClockTick@1");
         assert_eq!(StepReport::type_name(), "urban_swarm::StepReport@4");
@@ -59,6 +59,15 @@ fn samples() -> (VehicleState, TelemetrySample, ClockTick, StepReport, Assignmen
             velocity_mps: [10.0, 0.5, -0.125],
             id: 3,
             mode: 1,
+            // An intent whose every value differs, so a field out of place shows.
+            intent_m: [
+                [2.5, -2.0, 4.0],
+                [9.0, -1.5, 4.25],
+                [16.5, -1.0, 4.5],
+                [24.0, -0.5, 4.75],
+            ],
+            intent_step_ms: 750,
+            reserved: 0,
         },
         TelemetrySample {
             tick: 42,

@@ -24,6 +24,8 @@ pub enum PredictFlag {
     Kalman,
     /// The last reported position, held still.
     Hold,
+    /// The neighbours' shared intent (their plans ahead), constant velocity beyond it.
+    Intent,
 }
 
 /// Flags that replace scenario fields for one run.
@@ -117,6 +119,7 @@ impl Overrides {
                 PredictFlag::Cv => "cv",
                 PredictFlag::Kalman => "kalman",
                 PredictFlag::Hold => "hold",
+                PredictFlag::Intent => "intent",
             };
             args.extend(["--predict".into(), name.into()]);
         }
@@ -175,6 +178,7 @@ pub fn effective_scenario(path: &Path, overrides: &Overrides) -> Result<Scenario
             PredictFlag::Cv => NeighbourPrediction::ConstantVelocity,
             PredictFlag::Kalman => NeighbourPrediction::Kalman,
             PredictFlag::Hold => NeighbourPrediction::HoldLast,
+            PredictFlag::Intent => NeighbourPrediction::Intent,
         };
     }
     if let Some(seed) = overrides.seed {

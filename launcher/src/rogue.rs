@@ -236,6 +236,9 @@ fn garbage(
         velocity_mps: [1.0, 0.0, 0.0],
         id: (now_tick % n as u64) as u32,
         mode: 0,
+        intent_m: config::wire::NO_INTENT,
+        intent_step_ms: 0,
+        reserved: 0,
     };
     match REJECTION_REASONS[kind] {
         "not_finite" => s.position_m[0] = f64::NAN,

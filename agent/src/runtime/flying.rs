@@ -196,11 +196,13 @@ impl FlyingAgent {
         self.radio.deliver(tick, p0, |state| {
             let newer = table.get(state.id).is_none_or(|n| state.time_s > n.time_s);
             if newer {
-                table.update(
+                table.update_with_intent(
                     state.id,
                     state.time_s,
                     state.position_m.into(),
                     state.velocity_mps.into(),
+                    &state.intent_m,
+                    state.intent_step_ms,
                 );
             }
         });
@@ -247,6 +249,7 @@ impl FlyingAgent {
         send(&self.ports.telemetry, sample, "telemetry")?;
         if tick.is_multiple_of(self.broadcast_every) {
             self.radio.follow(&self.transport, out.position_m, tick)?;
+            let (intent_m, intent_step_ms) = self.vehicle.intent(out.time_s);
             self.radio.broadcast(VehicleState {
                 sequence: 0,
                 tick,
@@ -255,6 +258,9 @@ impl FlyingAgent {
                 velocity_mps: sample.velocity_mps,
                 id,
                 mode,
+                intent_m,
+                intent_step_ms,
+                reserved: 0,
             })?;
         }
         self.report(tick, out.solve)

@@ -102,7 +102,7 @@ pub const AXES: [AxisSpec; 7] = [
 ];
 
 /// Names `--predict` accepts.
-pub const PREDICTORS: [&str; 3] = ["cv", "kalman", "hold"];
+pub const PREDICTORS: [&str; 4] = ["cv", "kalman", "hold", "intent"];
 
 /// One value of an axis.
 #[derive(Debug, Clone, PartialEq)]

@@ -12,6 +12,10 @@
 
 use config::wire::{TelemetrySample, VehicleMode};
 
+mod corridors;
+
+pub use corridors::{PlannedEntry, planned_entries};
+
 use crate::events::{EventKind, EventLog};
 use config::{Map, ReferencePath};
 use nalgebra::{Vector2, Vector3};
@@ -57,9 +61,6 @@ impl Default for MobSettings {
     }
 }
 
-/// How far across the heading the walls are looked for, in steps of this (m).
-const RAY_STEP_M: f64 = 0.25;
-
 /// One corridor mouth of the run.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Mouth {
@@ -67,87 +68,6 @@ pub struct Mouth {
     pub at_m: [f64; 3],
     /// The corridor's width there (m).
     pub width_m: f64,
-}
-
-/// Where one reference enters a corridor, and when it plans to.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PlannedEntry {
-    /// The mouth (m).
-    pub at_m: [f64; 3],
-    /// The corridor's width there (m).
-    pub width_m: f64,
-    /// The reference's time at the mouth (s).
-    pub time_s: f64,
-    /// The reference's horizontal heading there (unit).
-    pub heading: [f64; 2],
-}
-
-/// Distance from `p` to the first wall along horizontal direction `dir`, at `p`'s altitude,
-/// within `max_m`.
-fn wall_distance_m(map: &Map, p: Vector3<f64>, dir: Vector2<f64>, max_m: f64) -> Option<f64> {
-    let steps = (max_m / RAY_STEP_M).ceil() as usize;
-    (1..=steps)
-        .map(|k| k as f64 * RAY_STEP_M)
-        .find(|&s| map.building_at(p + Vector3::new(dir.x, dir.y, 0.0) * s).is_some())
-}
-
-/// The corridor entries of `reference` after `from_s`, in time order.
-pub fn planned_entries(
-    reference: &ReferencePath,
-    from_s: f64,
-    map: &Map,
-    settings: &MobSettings,
-) -> Vec<PlannedEntry> {
-    let mut entries = Vec::new();
-    // The narrow stretch being followed: where it began, how long it is so far, and whether it
-    // began at `from_s` (already inside: no entry).
-    let mut run: Option<(PlannedEntry, f64, bool)> = None;
-    let mut last: Option<Vector3<f64>> = None;
-    let mut first = true;
-    for (k, (p, v)) in reference
-        .positions_m
-        .iter()
-        .zip(&reference.velocities_mps)
-        .enumerate()
-    {
-        let time_s = reference.start_time_s + k as f64 * reference.step_s;
-        let p = Vector3::from(*p);
-        let step_m = last.map_or(0.0, |q| (p - q).xy().norm());
-        last = Some(p);
-        let heading = Vector2::new(v[0], v[1]);
-        let narrow = (time_s >= from_s && heading.norm() > 0.5)
-            .then(|| {
-                let d = heading.normalize();
-                let left = Vector2::new(-d.y, d.x);
-                let w = settings.corridor_width_m;
-                Some(wall_distance_m(map, p, left, w)? + wall_distance_m(map, p, -left, w)?)
-            })
-            .flatten()
-            .filter(|&w| w < settings.corridor_width_m);
-        let considered = time_s >= from_s;
-        match (narrow, &mut run) {
-            (Some(width_m), None) => {
-                let d = heading.normalize();
-                let entry = PlannedEntry {
-                    at_m: [p.x, p.y, p.z],
-                    width_m,
-                    time_s,
-                    heading: [d.x, d.y],
-                };
-                run = Some((entry, 0.0, first));
-            }
-            (Some(_), Some((entry, length_m, inside))) => {
-                *length_m += step_m;
-                let long = *length_m >= settings.min_corridor_length_m;
-                if long && !*inside && entries.last() != Some(&*entry) {
-                    entries.push(*entry);
-                }
-            }
-            (None, _) => run = None,
-        }
-        first &= !considered;
-    }
-    entries
 }
 
 /// One vehicle's way through one mouth.
