@@ -1,15 +1,16 @@
 #!/usr/bin/env bash
 # The mob at corridor mouths (docs/COORDINATION.md), measured over seeds:
-#   scripts/mob.sh [OUT=/tmp/urban-swarm-mob] [SEEDS=10] [SWARM=target/release/swarm] [PREDICT=]
+#   [SWARM=target/release/swarm] [PREDICT=cv|intent|…] [CORRIDOR=on|off] scripts/mob.sh [OUT=/tmp/urban-swarm-mob] [SEEDS=10]
 # Sets: Fort Benning with the start perturbation (2 m, ±1 m/s; seeds differ), generated 16-agent
 # towns with 5 m alleys, and hard towns (8 m streets, alleys, towers, irregular, corner entry).
-# PREDICT, if given, is passed as --predict. Writes OUT/mob.csv and prints, per set, the median and
+# PREDICT and CORRIDOR, if given, are passed as --predict and --corridor-order. Writes OUT/mob.csv and prints, per set, the median and
 # range of each figure over the seeds.
 set -u
 out=${1:-/tmp/urban-swarm-mob}; seeds=${2:-10}; swarm=${SWARM:-target/release/swarm}
 cd "$(dirname "$0")/.."
 mkdir -p "$out"
-extra=(); [ -n "${PREDICT:-}" ] && extra=(--predict "$PREDICT")
+extra=(); [ -n "${PREDICT:-}" ] && extra+=(--predict "$PREDICT")
+[ -n "${CORRIDOR:-}" ] && extra+=(--corridor-order "$CORRIDOR")
 csv=$out/mob.csv
 echo "set,seed,exit,arrived,agents,vehicle_collisions,building_collisions,conflicts,min_separation_m,mission_time_s,mouths,entries,inversions,pushed_away,time_lost_s,stop_and_go,mob" > "$csv"
 row() { # set seed dir code

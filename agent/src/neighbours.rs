@@ -115,6 +115,11 @@ impl Neighbour {
     pub fn has_intent(&self) -> bool {
         self.intent_step_s > 0.0
     }
+
+    /// How far past its report its intent reaches (s); 0 without one.
+    pub fn intent_span_s(&self) -> f64 {
+        self.intent_step_s * INTENT_POINTS as f64
+    }
 }
 
 /// Fixed-capacity table of neighbours, at most [`MAX_NEIGHBOURS`].

@@ -56,6 +56,13 @@ impl ReferencePacer {
         best.1.min(reference.end_time_s())
     }
 
+    /// Holds `reference` for one tick of `tick_s`: its whole timing moves later by the tick, so
+    /// the vehicle waits where it is on the path (corridor ordering).
+    pub fn hold(&mut self, reference: &mut ReferencePath, tick_s: f64) {
+        reference.start_time_s += tick_s;
+        self.delay_s += tick_s;
+    }
+
     /// Delays `reference` so that at `time_s` it leads the vehicle at `position_m` by at most
     /// `max_lead_s`; the delay added in one call is at most `tick_s` (the reference stops, it
     /// never runs back). Returns the delay added (s).

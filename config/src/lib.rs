@@ -3,6 +3,7 @@
 //! names and the iceoryx2 configuration of a run. No process logic lives here.
 
 pub mod cells;
+pub mod corridors;
 pub mod ipc;
 pub mod layout;
 pub mod load;

@@ -417,6 +417,11 @@ pub struct ReplannerSpec {
     /// quadratically (m); [`QUADRATIC_TRACKING_BEYOND_M`] or more is the paper's quadratic.
     #[serde(default = "default_tracking_linear_beyond_m")]
     pub tracking_linear_beyond_m: f64,
+    /// Corridor ordering (docs/COORDINATION.md): at a corridor mouth, let a neighbour whose
+    /// shared intent reaches it first go first. Needs `prediction = "intent"` to hear intents.
+    /// Left out of a written scenario when off, so files written before it read the same.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub corridor_order: bool,
     /// Iteration cap of one solve.
     pub max_iterations: u32,
     /// Wall-time budget of one solve (ms).
@@ -487,4 +492,9 @@ pub struct MissionSpec {
     pub arrival_radius_m: f64,
     /// The mission ends at this simulated time at the latest (s).
     pub time_limit_s: f64,
+}
+
+/// Whether `b` is false (serde's `skip_serializing_if`).
+fn is_false(b: &bool) -> bool {
+    !*b
 }

@@ -66,6 +66,11 @@ pub struct Overrides {
     /// for ablations).
     #[arg(long, value_enum)]
     pub safety: Option<SharingFlag>,
+    /// Corridor ordering: at a corridor mouth a vehicle lets a neighbour whose intent reaches it
+    /// first go first (default: the scenario's `replanner.corridor_order`; needs
+    /// `--predict intent`).
+    #[arg(long, value_enum)]
+    pub corridor_order: Option<SharingFlag>,
     /// Each vehicle starts up to this far from its formation slot, drawn from the seed (m;
     /// default: the scenario's `vehicles.formation.position_jitter_m`).
     #[arg(long, value_name = "M")]
@@ -136,6 +141,9 @@ impl Overrides {
         if let Some(s) = self.safety {
             args.extend(["--safety".into(), on_off(s)]);
         }
+        if let Some(s) = self.corridor_order {
+            args.extend(["--corridor-order".into(), on_off(s)]);
+        }
         if let Some(v) = self.start_jitter_m {
             args.extend(["--start-jitter-m".into(), v.to_string()]);
         }
@@ -189,6 +197,9 @@ pub fn effective_scenario(path: &Path, overrides: &Overrides) -> Result<Scenario
     }
     if let Some(safety) = overrides.safety {
         s.safety.enabled = safety == SharingFlag::On;
+    }
+    if let Some(order) = overrides.corridor_order {
+        s.replanner.corridor_order = order == SharingFlag::On;
     }
     if let Some(v) = overrides.start_jitter_m {
         s.vehicles.formation.position_jitter_m = v;

@@ -49,7 +49,7 @@ fn sample(id: u32, time_s: f64, x_m: f64, speed_mps: f64) -> TelemetrySample {
 
 #[test]
 fn a_five_metre_alley_has_one_mouth_and_a_twenty_metre_street_none() {
-    let settings = MobSettings::default();
+    let settings = MobSettings::default().corridor;
     let entries = planned_entries(&eastwards(0.0), 0.0, &two_blocks(5.0), &settings);
     assert_eq!(entries.len(), 1, "{entries:?}");
     let e = entries[0];

@@ -10,6 +10,7 @@ use nalgebra::Vector3;
 
 use super::link::{Brief, Ports, decode, send};
 use super::{AgentArgs, AgentRunError};
+use crate::corridor_order::CorridorOrder;
 use crate::lateness::LatenessHistogram;
 use crate::obstacle_intake::ObstacleIntake;
 use crate::pacer::ReferencePacer;
@@ -41,6 +42,8 @@ pub struct FlyingAgent {
     obstacles: ObstacleIntake,
     /// Whether it is stuck behind its reference (asks the world for a plan once per plan).
     stuck: StuckWatch,
+    /// Corridor ordering, when the scenario asks for it.
+    corridors: Option<CorridorOrder>,
     /// Whether it joined a clock already running (a replacement), so missed the preflight.
     pub(super) joined_late: bool,
 }
@@ -65,6 +68,11 @@ impl FlyingAgent {
             .map(|(t, _)| (s.teams[t].altitude_min_m, s.teams[t].altitude_max_m));
         let (lo, hi) = s.cells.extent_m();
         let radio = RadioLink::open(&transport, id, s, vehicle.position_m())?;
+        let corridors = s.replanner.corridor_order.then(|| {
+            let mut order = CorridorOrder::default();
+            order.new_plan(&brief.plan, 0.0, &brief.map);
+            order
+        });
         Ok(FlyingAgent {
             args: args.clone(),
             tick_s: s.clock.tick_ms as f64 / 1000.0,
@@ -83,6 +91,7 @@ impl FlyingAgent {
             solve_exits: [0; SOLVE_EXIT_KINDS],
             pacer: ReferencePacer::default(),
             stuck: StuckWatch::default(),
+            corridors,
             joined_late: false,
         })
     }
@@ -123,6 +132,9 @@ impl FlyingAgent {
             // A new plan may be blocked again; it deserves its own request.
             self.vehicle.obstacles_mut().new_plan();
             self.stuck.new_plan();
+            if let Some(order) = &mut self.corridors {
+                order.new_plan(&self.brief.plan, self.brief.plan.start_time_s, &self.brief.map);
+            }
         }
         Ok(())
     }
@@ -216,6 +228,22 @@ impl FlyingAgent {
         self.take_obstacles(tick, p0, t0_s)?;
         self.hear_neighbours(tick, p0);
         self.pacer.pace(&mut self.brief.plan, t0_s, self.tick_s, p0);
+        if let Some(order) = &mut self.corridors {
+            let replanner = self.vehicle.replanner();
+            let own_span_s = replanner.plan().map_or(0.0, |p| p.dt_s * p.horizon as f64);
+            let own_at = |t: f64| replanner.setpoint_at(t).map_or(p0, |s| s.position_m);
+            if order.should_yield(
+                t0_s,
+                self.tick_s,
+                id,
+                p0,
+                own_at,
+                own_span_s,
+                self.vehicle.neighbours(),
+            ) {
+                self.pacer.hold(&mut self.brief.plan, self.tick_s);
+            }
+        }
         let band = self.band_here(p0);
         let out = self
             .vehicle

@@ -369,6 +369,7 @@ fn fort_benning_replanner() -> ReplannerSpec {
         input_set: config::scenario::InputSetKind::Tilt,
         pass_right_bias_m: config::scenario::DEFAULT_PASS_RIGHT_BIAS_M,
         tracking_linear_beyond_m: config::scenario::DEFAULT_TRACKING_LINEAR_BEYOND_M,
+        corridor_order: false,
         max_iterations: 50,
         time_budget_ms: 5.0,
     }

@@ -4,17 +4,15 @@
 //! it was about to enter; and, anywhere, how often a vehicle stopped and went again.
 //!
 //! A *corridor* is where a planned reference passes between walls closer together than
-//! [`MobSettings::corridor_width_m`] (measured across the reference's heading at its altitude,
-//! for at least [`MobSettings::min_corridor_length_m`]); its *mouth* is the point where the
+//! [`CorridorSettings::width_m`] (measured across the reference's heading at its altitude,
+//! for at least [`CorridorSettings::min_length_m`]); its *mouth* is the point where the
 //! reference enters it. Mouths of several vehicles within [`MobSettings::same_mouth_m`] of each
 //! other are one mouth. Definitions of each figure are on [`MobMeter`]; docs/COORDINATION.md
 //! says why they were chosen.
 
 use config::wire::{TelemetrySample, VehicleMode};
 
-mod corridors;
-
-pub use corridors::{PlannedEntry, planned_entries};
+pub use config::corridors::{CorridorSettings, PlannedEntry, planned_entries};
 
 use crate::events::{EventKind, EventLog};
 use config::{Map, ReferencePath};
@@ -24,11 +22,8 @@ use serde::Serialize;
 /// How corridors are found and mob events counted.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MobSettings {
-    /// Walls on both sides closer together than this make a corridor (m): the paper's 5 m
-    /// alley is one, the 20 m streets of the generated towns are not.
-    pub corridor_width_m: f64,
-    /// The narrow part must last this long along the reference to count (m).
-    pub min_corridor_length_m: f64,
+    /// What counts as a corridor.
+    pub corridor: CorridorSettings,
     /// Mouths closer than this (horizontally, and within this in height) are one mouth (m).
     pub same_mouth_m: f64,
     /// A vehicle within this of a mouth is approaching it (m).
@@ -49,8 +44,7 @@ pub struct MobSettings {
 impl Default for MobSettings {
     fn default() -> MobSettings {
         MobSettings {
-            corridor_width_m: 10.0,
-            min_corridor_length_m: 4.0,
+            corridor: CorridorSettings::default(),
             same_mouth_m: 5.0,
             approach_radius_m: 15.0,
             entry_radius_m: 1.5,
@@ -205,7 +199,7 @@ impl MobMeter {
         self.crossings
             .retain(|c| c.vehicle != id || c.entered_s.is_some());
         let radius_m = self.settings.approach_radius_m;
-        for entry in planned_entries(reference, from_s, map, &self.settings) {
+        for entry in planned_entries(reference, from_s, map, &self.settings.corridor) {
             let mouth = self.mouth_of(&entry);
             if self.crossings.iter().any(|c| c.vehicle == id && c.mouth == mouth) {
                 continue;

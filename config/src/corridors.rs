@@ -1,10 +1,29 @@
-//! Corridors on a planned reference: where it passes between walls closer than the corridor
-//! width, and the mouths where it enters them.
+//! Corridors on a planned reference: where it passes between walls closer together than a
+//! corridor's width, and the mouths where it enters them. The world's mob meter and every
+//! agent's corridor ordering find them the same way, so the rule lives here.
 
-use config::{Map, ReferencePath};
 use nalgebra::{Vector2, Vector3};
 
-use super::MobSettings;
+use crate::{Map, ReferencePath};
+
+/// What counts as a corridor.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CorridorSettings {
+    /// Walls on both sides closer together than this make a corridor (m): the paper's 5 m
+    /// alley is one, the 20 m streets of the generated towns are not.
+    pub width_m: f64,
+    /// The narrow part must last this long along the reference to count (m).
+    pub min_length_m: f64,
+}
+
+impl Default for CorridorSettings {
+    fn default() -> CorridorSettings {
+        CorridorSettings {
+            width_m: 10.0,
+            min_length_m: 4.0,
+        }
+    }
+}
 
 /// How far across the heading the walls are looked for, in steps of this (m).
 const RAY_STEP_M: f64 = 0.25;
@@ -36,7 +55,7 @@ pub fn planned_entries(
     reference: &ReferencePath,
     from_s: f64,
     map: &Map,
-    settings: &MobSettings,
+    settings: &CorridorSettings,
 ) -> Vec<PlannedEntry> {
     let mut entries = Vec::new();
     // The narrow stretch being followed: where it began, how long it is so far, and whether it
@@ -59,11 +78,11 @@ pub fn planned_entries(
             .then(|| {
                 let d = heading.normalize();
                 let left = Vector2::new(-d.y, d.x);
-                let w = settings.corridor_width_m;
+                let w = settings.width_m;
                 Some(wall_distance_m(map, p, left, w)? + wall_distance_m(map, p, -left, w)?)
             })
             .flatten()
-            .filter(|&w| w < settings.corridor_width_m);
+            .filter(|&w| w < settings.width_m);
         let considered = time_s >= from_s;
         match (narrow, &mut run) {
             (Some(width_m), None) => {
@@ -78,7 +97,7 @@ pub fn planned_entries(
             }
             (Some(_), Some((entry, length_m, inside))) => {
                 *length_m += step_m;
-                let long = *length_m >= settings.min_corridor_length_m;
+                let long = *length_m >= settings.min_length_m;
                 if long && !*inside && entries.last() != Some(&*entry) {
                     entries.push(*entry);
                 }
