@@ -1,12 +1,12 @@
-//! Corridor ordering among neighbours (issue 16; docs/COORDINATION.md): at the mouth of a
-//! corridor on its reference, a vehicle lets a neighbour go first when that neighbour's shared
-//! intent reaches the mouth earlier than its own plan does (ties to the lower id), holding its
-//! reference instead of pushing into the opening.
+//! Corridor ordering among neighbours (issue 16; docs/COORDINATION.md): every vehicle
+//! broadcasts, with its intent, the next corridor mouth on its plan and when the world's plan
+//! enters it. At a mouth, a vehicle lets a neighbour near the same mouth go first when that
+//! neighbour is planned to enter earlier (ties to the lower id), holding its reference instead
+//! of pushing into the opening: the global plan's order, kept by the vehicles themselves.
 //!
-//! No arbiter: each vehicle decides from the intents it hears. A neighbour without an intent, or
-//! with one older than the intent's span, is no contender, so a lost, late or killed
-//! neighbour is not waited for; and a vehicle never waits at one mouth longer than
-//! [`MAX_YIELD_S`].
+//! No arbiter: each vehicle decides from what it hears within the sensing range. A neighbour
+//! not heard for [`STALE_S`] is no contender, so a lost, late or killed neighbour is not waited
+//! for; and a vehicle never waits at one mouth longer than [`MAX_YIELD_S`].
 
 use config::corridors::{CorridorSettings, PlannedEntry, planned_entries};
 use config::{Map, ReferencePath};
@@ -27,8 +27,11 @@ pub const TIE_S: f64 = 0.1;
 /// disagree (loss, latency) can never hold it for good.
 pub const MAX_YIELD_S: f64 = 6.0;
 
-/// Step of the search for when a predicted path reaches a mouth (s).
-const SEARCH_STEP_S: f64 = 0.1;
+/// Two mouths closer than this are the same (m).
+pub const SAME_MOUTH_M: f64 = 5.0;
+
+/// A neighbour heard longer ago than this is no contender (s): a killed vehicle goes silent.
+pub const STALE_S: f64 = 3.0;
 
 /// One vehicle's corridor ordering: its mouths on the current plan and where it is among them.
 #[derive(Debug, Clone)]
@@ -66,19 +69,21 @@ impl CorridorOrder {
         &self.mouths
     }
 
+    /// The next mouth not yet passed, with the time its plan from the world enters it.
+    pub fn next_mouth(&self) -> Option<&PlannedEntry> {
+        self.mouths.get(self.next)
+    }
+
     /// Whether vehicle `own_id` at `own_m` should hold its reference for the tick of `tick_s`
-    /// from `time_s`: it is approaching its next mouth and a neighbour in `table` reaches the
-    /// mouth first by its intent. `own_at` is where the vehicle's own plan puts it at a time,
-    /// up to `own_span_s` ahead.
-    #[allow(clippy::too_many_arguments)]
+    /// from `time_s`: it is approaching its next mouth, and a neighbour heard in `table` within
+    /// the approach radius of the same mouth is planned to enter it earlier (ties to the lower
+    /// id). Also moves on to the next mouth once this one is passed: call it every tick.
     pub fn should_yield(
         &mut self,
         time_s: f64,
         tick_s: f64,
         own_id: u32,
         own_m: Vector3<f64>,
-        own_at: impl Fn(f64) -> Vector3<f64>,
-        own_span_s: f64,
         table: &NeighbourTable,
     ) -> bool {
         while let Some(m) = self.mouths.get(self.next) {
@@ -95,17 +100,16 @@ impl CorridorOrder {
         if (own_m - at).norm() > APPROACH_RADIUS_M || self.yielded_s >= MAX_YIELD_S {
             return false;
         }
-        let own_eta = reach_time_s(mouth, time_s, time_s + own_span_s, own_at);
-        let first = table.iter().filter(|n| n.has_intent()).any(|n| {
-            // An intent is good until its last point; a stale one is no contender.
-            let until_s = n.time_s + n.intent_span_s();
-            let Some(eta) = reach_time_s(mouth, time_s, until_s, |t| n.predicted_position_m(t)) else {
+        let own_s = mouth.time_s;
+        let first = table.iter().any(|n| {
+            let Some((their_mouth, their_s)) = n.next_mouth() else {
                 return false;
             };
-            match own_eta {
-                None => true,
-                Some(own) => eta < own - TIE_S || ((eta - own).abs() <= TIE_S && n.id < own_id),
-            }
+            let same = (their_mouth - at).norm() <= SAME_MOUTH_M;
+            let near = (n.predicted_position_m(time_s) - at).norm() <= APPROACH_RADIUS_M;
+            let fresh = n.age_s(time_s) <= STALE_S;
+            let earlier = their_s < own_s - TIE_S || ((their_s - own_s).abs() <= TIE_S && n.id < own_id);
+            same && near && fresh && earlier
         });
         if first {
             self.yielded_s += tick_s;
@@ -124,24 +128,6 @@ fn passed(mouth: &PlannedEntry, p: Vector3<f64>) -> bool {
 
 fn half_width_m(mouth: &PlannedEntry) -> f64 {
     ENTRY_RADIUS_M.max(mouth.width_m / 2.0)
-}
-
-/// The first time in `now_s`..`until_s` at which the path `at` comes within the mouth's half
-/// width of it (searched every [`SEARCH_STEP_S`]).
-fn reach_time_s(
-    mouth: &PlannedEntry,
-    now_s: f64,
-    until_s: f64,
-    at: impl Fn(f64) -> Vector3<f64>,
-) -> Option<f64> {
-    if until_s < now_s {
-        return None;
-    }
-    let target = Vector3::from(mouth.at_m);
-    let steps = ((until_s - now_s) / SEARCH_STEP_S).floor() as usize;
-    (0..=steps)
-        .map(|k| now_s + k as f64 * SEARCH_STEP_S)
-        .find(|&t| (at(t) - target).norm() <= half_width_m(mouth))
 }
 
 #[cfg(test)]
@@ -176,73 +162,65 @@ mod tests {
         }
     }
 
-    /// A table holding neighbour `id` at `x_m` on the alley's line at time `t_s`, flying east
-    /// at 2 m/s with that as its intent (points 0.5 s apart), or without an intent.
-    fn neighbour(id: u32, t_s: f64, x_m: f64, with_intent: bool) -> NeighbourTable {
-        let mut table = NeighbourTable::new(5.0, Prediction::Intent);
-        let intent = [1.0f32, 2.0, 3.0, 4.0].map(|k| [x_m as f32 + k, 50.0, 4.0]);
-        let step_ms = if with_intent { 500 } else { 0 };
+    /// A table holding neighbour `id`, heard at `t_s` at `x_m` on the alley's line, whose plan
+    /// enters the mouth at x = 30 at `plan_s` (negative: no mouth ahead).
+    fn neighbour(id: u32, t_s: f64, x_m: f64, plan_s: f32) -> NeighbourTable {
+        let mut table = NeighbourTable::new(5.0, Prediction::ConstantVelocity);
         let (p, v) = (Vector3::new(x_m, 50.0, 4.0), Vector3::new(2.0, 0.0, 0.0));
-        table.update_with_intent(id, t_s, p, v, &intent, step_ms);
+        table.update(id, t_s, p, v);
+        table.set_mouth(id, t_s, [30.25, 50.0, 4.0], plan_s);
         table
     }
 
     #[test]
-    fn the_vehicle_the_intents_put_second_at_the_mouth_waits_for_the_first() {
+    fn the_vehicle_planned_second_at_the_mouth_waits_for_the_first() {
         let map = alley();
         let mut order = CorridorOrder::default();
+        // Own plan: the mouth (x ≈ 30) at 15 s.
         order.new_plan(&eastwards(0.0), 0.0, &map);
         assert_eq!(order.mouths().len(), 1);
-        // Own vehicle 5 m before the mouth (x ≈ 30), its plan at 2 m/s: reaches it in about 1.25 s.
-        let own = |t: f64| Vector3::new(25.0 + 2.0 * (t - 10.0), 50.0, 4.0);
-        let ahead = neighbour(3, 10.0, 28.0, true);
+        let own = Vector3::new(25.0, 50.0, 4.0);
         assert!(
-            order.should_yield(10.0, 0.02, 7, own(10.0), own, 3.0, &ahead),
-            "a neighbour nearer the mouth goes first"
+            order.should_yield(10.0, 0.02, 7, own, &neighbour(3, 10.0, 20.0, 13.0)),
+            "planned earlier: goes first"
         );
-        let behind = neighbour(3, 10.0, 22.0, true);
         assert!(
-            !order.should_yield(10.0, 0.02, 7, own(10.0), own, 3.0, &behind),
-            "one farther back waits for us"
+            !order.should_yield(10.0, 0.02, 7, own, &neighbour(3, 10.0, 28.0, 17.0)),
+            "planned later: waits for us"
         );
-        // A tie goes to the lower id.
-        let level = neighbour(3, 10.0, 25.0, true);
-        assert!(order.should_yield(10.0, 0.02, 7, own(10.0), own, 3.0, &level));
-        assert!(!order.should_yield(10.0, 0.02, 2, own(10.0), own, 3.0, &level));
+        // A tie (within 0.1 s of our planned time) goes to the lower id.
+        let tie = order.mouths()[0].time_s as f32 + 0.05;
+        assert!(order.should_yield(10.0, 0.02, 7, own, &neighbour(3, 10.0, 22.0, tie)));
+        assert!(!order.should_yield(10.0, 0.02, 2, own, &neighbour(3, 10.0, 22.0, tie)));
+        // Once past the mouth, nothing to wait for.
+        let inside = Vector3::new(33.0, 50.0, 4.0);
+        assert!(!order.should_yield(16.0, 0.02, 7, inside, &neighbour(3, 16.0, 28.0, 13.0)));
+        assert!(order.next_mouth().is_none());
     }
 
     #[test]
-    fn no_intent_a_stale_one_or_a_long_wait_is_no_reason_to_hold() {
+    fn no_mouth_a_far_or_silent_neighbour_or_a_long_wait_is_no_reason_to_hold() {
         let map = alley();
         let mut order = CorridorOrder::default();
         order.new_plan(&eastwards(0.0), 0.0, &map);
-        let own = |t: f64| Vector3::new(25.0 + 2.0 * (t - 10.0), 50.0, 4.0);
-        assert!(!order.should_yield(
-            10.0,
-            0.02,
-            7,
-            own(10.0),
-            own,
-            3.0,
-            &neighbour(3, 10.0, 28.0, false)
-        ));
-        // Heard 2.5 s ago: its intent (2 s) has run out, as a killed vehicle's would.
-        assert!(!order.should_yield(10.0, 0.02, 7, own(10.0), own, 3.0, &neighbour(3, 7.5, 28.0, true)));
-        // Far from the mouth: no ordering yet.
-        let far = |t: f64| Vector3::new(5.0 + 2.0 * (t - 10.0), 50.0, 4.0);
-        assert!(!order.should_yield(
-            10.0,
-            0.02,
-            7,
-            far(10.0),
-            far,
-            3.0,
-            &neighbour(3, 10.0, 28.0, true)
-        ));
-        // A neighbour that keeps claiming the mouth is waited for at most MAX_YIELD_S.
-        let ahead = neighbour(3, 10.0, 28.0, true);
+        let own = Vector3::new(25.0, 50.0, 4.0);
+        assert!(
+            !order.should_yield(10.0, 0.02, 7, own, &neighbour(3, 10.0, 20.0, -1.0)),
+            "no mouth ahead"
+        );
+        assert!(
+            !order.should_yield(10.0, 0.02, 7, own, &neighbour(3, 10.0, 5.0, 13.0)),
+            "25 m out: not about to enter"
+        );
+        // Heard 3.5 s ago, as a killed vehicle would be: no contender.
+        assert!(!order.should_yield(10.0, 0.02, 7, own, &neighbour(3, 6.5, 13.0, 13.0)));
+        // Far from the mouth ourselves: no ordering yet.
+        let far = Vector3::new(5.0, 50.0, 4.0);
+        assert!(!order.should_yield(10.0, 0.02, 7, far, &neighbour(3, 10.0, 20.0, 13.0)));
+        // A neighbour that keeps its claim is waited for at most MAX_YIELD_S.
+        let first = neighbour(3, 10.0, 20.0, 13.0);
         let held = (0..1000)
-            .take_while(|_| order.should_yield(10.0, 0.02, 7, own(10.0), own, 3.0, &ahead))
+            .take_while(|_| order.should_yield(10.0, 0.02, 7, own, &first))
             .count();
         assert!((299..=301).contains(&held), "held {held} ticks of 20 ms");
     }

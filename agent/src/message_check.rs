@@ -136,7 +136,9 @@ impl MessageCheck {
         let finite = state.time_s.is_finite()
             && state.position_m.iter().all(|v| v.is_finite())
             && state.velocity_mps.iter().all(|v| v.is_finite())
-            && state.intent_m.iter().flatten().all(|v| v.is_finite());
+            && state.intent_m.iter().flatten().all(|v| v.is_finite())
+            && state.mouth_m.iter().all(|v| v.is_finite())
+            && state.mouth_plan_s.is_finite();
         if !finite {
             return Err(Rejection::NotFinite);
         }
@@ -144,7 +146,8 @@ impl MessageCheck {
             return Err(Rejection::BadId);
         }
         let outside = |p: [f64; 3]| (0..3).any(|k| p[k] < self.min_m[k] || p[k] > self.max_m[k]);
-        if outside(state.position_m) || intent_points(state).any(outside) {
+        let mouth = (state.mouth_plan_s >= 0.0).then(|| state.mouth_m.map(f64::from));
+        if outside(state.position_m) || intent_points(state).any(outside) || mouth.is_some_and(outside) {
             return Err(Rejection::OutsideMap);
         }
         let v = Vector3::from(state.velocity_mps);
@@ -204,6 +207,8 @@ mod tests {
             intent_m: config::wire::NO_INTENT,
             intent_step_ms: 0,
             reserved: 0,
+            mouth_m: config::wire::NO_MOUTH.0,
+            mouth_plan_s: config::wire::NO_MOUTH.1,
         }
     }
 
@@ -260,12 +265,39 @@ mod tests {
         for (bad, why) in cases {
             assert_eq!(c.check(&bad, (0, 0), 12), Err(why), "{bad:?}");
         }
+        // A corridor mouth ahead must be a number inside the map.
+        let mouthed = |m: [f32; 3], t: f32| {
+            with(&|s| {
+                s.mouth_m = m;
+                s.mouth_plan_s = t;
+            })
+        };
+        assert_eq!(
+            c.check(&mouthed([30.0, 10.0, 4.0], f32::NAN), (0, 0), 12),
+            Err(Rejection::NotFinite)
+        );
+        assert_eq!(
+            c.check(&mouthed([300.0, 10.0, 4.0], 15.0), (0, 0), 12),
+            Err(Rejection::OutsideMap)
+        );
+        let mut no_mouth = mouthed([300.0, 10.0, 4.0], -1.0);
+        no_mouth.tick += 1;
+        no_mouth.time_s = no_mouth.tick as f64 * 0.02;
+        no_mouth.sequence += 1;
+        assert_eq!(
+            c.check(&no_mouth, (0, 0), 13),
+            Ok(()),
+            "no mouth: the point is not checked"
+        );
         // Without a step the points say nothing and are not checked for flyability.
-        let none = with(&|s| {
+        let mut none = with(&|s| {
             s.intent_step_ms = 0;
             s.intent_m[0][0] = 90.0;
         });
-        assert_eq!(c.check(&none, (0, 0), 12), Ok(()));
+        none.tick += 2;
+        none.time_s = none.tick as f64 * 0.02;
+        none.sequence += 2;
+        assert_eq!(c.check(&none, (0, 0), 13), Ok(()));
     }
 
     #[test]

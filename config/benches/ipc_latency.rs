@@ -65,6 +65,8 @@ impl Message for VehicleState {
             intent_m: config::wire::NO_INTENT,
             intent_step_ms: 0,
             reserved: 0,
+            mouth_m: config::wire::NO_MOUTH.0,
+            mouth_plan_s: config::wire::NO_MOUTH.1,
         }
     }
     fn sequence(&self) -> u64 {

@@ -34,6 +34,9 @@ impl VehicleMode {
 /// Points of a vehicle's shared intent: its replanner's predicted positions ahead.
 pub const INTENT_POINTS: usize = 4;
 
+/// No corridor mouth ahead (`mouth_plan_s` < 0).
+pub const NO_MOUTH: ([f32; 3], f32) = ([0.0; 3], -1.0);
+
 /// An intent that says nothing (`intent_step_ms` = 0).
 pub const NO_INTENT: [[f32; 3]; INTENT_POINTS] = [[0.0; 3]; INTENT_POINTS];
 
@@ -65,6 +68,11 @@ pub struct VehicleState {
     pub intent_step_ms: u32,
     /// Explicit padding, always zero.
     pub reserved: u32,
+    /// The next corridor mouth on the sender's plan (m), if `mouth_plan_s` ≥ 0.
+    pub mouth_m: [f32; 3],
+    /// When the sender's plan from the world enters that mouth (s, simulated time; unchanged
+    /// by pacing); negative: no mouth ahead.
+    pub mouth_plan_s: f32,
 }
 
 /// Ground truth of one vehicle for the referee and the flight log; never impaired.

@@ -66,6 +66,8 @@ fn state(sequence: u64) -> VehicleState {
         intent_m: config::wire::NO_INTENT,
         intent_step_ms: 0,
         reserved: 0,
+        mouth_m: config::wire::NO_MOUTH.0,
+        mouth_plan_s: config::wire::NO_MOUTH.1,
     }
 }
 

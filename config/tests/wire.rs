@@ -20,7 +20,7 @@ const CHILD_ENV: &str = "URBAN_SWARM_WIRE_CHILD_RUN";
 
 #[test]
 fn wire_types_have_fixed_size_and_alignment() {
-    assert_eq!((size_of::<VehicleState>(), align_of::<VehicleState>()), (136, 8));
+    assert_eq!((size_of::<VehicleState>(), align_of::<VehicleState>()), (152, 8));
     assert_eq!(
         (size_of::<TelemetrySample>(), align_of::<TelemetrySample>()),
         (120, 8)
@@ -68,6 +68,8 @@ fn samples() -> (VehicleState, TelemetrySample, ClockTick, StepReport, Assignmen
             ],
             intent_step_ms: 750,
             reserved: 0,
+            mouth_m: [30.25, -2.0, 4.5],
+            mouth_plan_s: 15.5,
         },
         TelemetrySample {
             tick: 42,

@@ -239,6 +239,8 @@ fn garbage(
         intent_m: config::wire::NO_INTENT,
         intent_step_ms: 0,
         reserved: 0,
+        mouth_m: config::wire::NO_MOUTH.0,
+        mouth_plan_s: config::wire::NO_MOUTH.1,
     };
     match REJECTION_REASONS[kind] {
         "not_finite" => s.position_m[0] = f64::NAN,

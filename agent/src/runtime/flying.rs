@@ -43,7 +43,9 @@ pub struct FlyingAgent {
     /// Whether it is stuck behind its reference (asks the world for a plan once per plan).
     stuck: StuckWatch,
     /// Corridor ordering, when the scenario asks for it.
-    corridors: Option<CorridorOrder>,
+    corridors: CorridorOrder,
+    /// Whether it holds its reference for a neighbour planned earlier at a mouth.
+    corridor_order: bool,
     /// Whether it joined a clock already running (a replacement), so missed the preflight.
     pub(super) joined_late: bool,
 }
@@ -68,11 +70,9 @@ impl FlyingAgent {
             .map(|(t, _)| (s.teams[t].altitude_min_m, s.teams[t].altitude_max_m));
         let (lo, hi) = s.cells.extent_m();
         let radio = RadioLink::open(&transport, id, s, vehicle.position_m())?;
-        let corridors = s.replanner.corridor_order.then(|| {
-            let mut order = CorridorOrder::default();
-            order.new_plan(&brief.plan, 0.0, &brief.map);
-            order
-        });
+        let mut corridors = CorridorOrder::default();
+        corridors.new_plan(&brief.plan, 0.0, &brief.map);
+        let corridor_order = s.replanner.corridor_order;
         Ok(FlyingAgent {
             args: args.clone(),
             tick_s: s.clock.tick_ms as f64 / 1000.0,
@@ -92,6 +92,7 @@ impl FlyingAgent {
             pacer: ReferencePacer::default(),
             stuck: StuckWatch::default(),
             corridors,
+            corridor_order,
             joined_late: false,
         })
     }
@@ -132,9 +133,8 @@ impl FlyingAgent {
             // A new plan may be blocked again; it deserves its own request.
             self.vehicle.obstacles_mut().new_plan();
             self.stuck.new_plan();
-            if let Some(order) = &mut self.corridors {
-                order.new_plan(&self.brief.plan, self.brief.plan.start_time_s, &self.brief.map);
-            }
+            self.corridors
+                .new_plan(&self.brief.plan, self.brief.plan.start_time_s, &self.brief.map);
         }
         Ok(())
     }
@@ -216,6 +216,7 @@ impl FlyingAgent {
                     &state.intent_m,
                     state.intent_step_ms,
                 );
+                table.set_mouth(state.id, state.time_s, state.mouth_m, state.mouth_plan_s);
             }
         });
     }
@@ -228,21 +229,11 @@ impl FlyingAgent {
         self.take_obstacles(tick, p0, t0_s)?;
         self.hear_neighbours(tick, p0);
         self.pacer.pace(&mut self.brief.plan, t0_s, self.tick_s, p0);
-        if let Some(order) = &mut self.corridors {
-            let replanner = self.vehicle.replanner();
-            let own_span_s = replanner.plan().map_or(0.0, |p| p.dt_s * p.horizon as f64);
-            let own_at = |t: f64| replanner.setpoint_at(t).map_or(p0, |s| s.position_m);
-            if order.should_yield(
-                t0_s,
-                self.tick_s,
-                id,
-                p0,
-                own_at,
-                own_span_s,
-                self.vehicle.neighbours(),
-            ) {
-                self.pacer.hold(&mut self.brief.plan, self.tick_s);
-            }
+        let first = self
+            .corridors
+            .should_yield(t0_s, self.tick_s, id, p0, self.vehicle.neighbours());
+        if self.corridor_order && first {
+            self.pacer.hold(&mut self.brief.plan, self.tick_s);
         }
         let band = self.band_here(p0);
         let out = self
@@ -278,6 +269,9 @@ impl FlyingAgent {
         if tick.is_multiple_of(self.broadcast_every) {
             self.radio.follow(&self.transport, out.position_m, tick)?;
             let (intent_m, intent_step_ms) = self.vehicle.intent(out.time_s);
+            let (mouth_m, mouth_plan_s) = self.corridors.next_mouth().map_or(config::wire::NO_MOUTH, |m| {
+                (m.at_m.map(|v| v as f32), m.time_s as f32)
+            });
             self.radio.broadcast(VehicleState {
                 sequence: 0,
                 tick,
@@ -289,6 +283,8 @@ impl FlyingAgent {
                 intent_m,
                 intent_step_ms,
                 reserved: 0,
+                mouth_m,
+                mouth_plan_s,
             })?;
         }
         self.report(tick, out.solve)
