@@ -1,7 +1,7 @@
 //! One-way IPC latency publisher → subscriber across two processes, as ping-pong round trip / 2.
 //!
 //! Two measurements, taken the same way on the same machine:
-//! - `transport`: our `VehicleState` (80 bytes) through `config::transport::Transport` ports of
+//! - `transport`: our `VehicleState` (152 bytes: state, intent, next corridor mouth) through `config::transport::Transport` ports of
 //!   kind `Radio`, sent with `send_copy` and read with `receive()` exactly as the agents do;
 //! - `raw`: iceoryx2's floor, a raw publish-subscribe of a 48-byte `#[repr(C)]` payload with
 //!   iceoryx2's default service settings (only prefix and root changed, to isolate the run).
@@ -324,9 +324,13 @@ fn main() {
         "ipc_latency: one-way = round trip / 2, {rounds} round trips after {WARMUP_ROUNDS} warm-up, busy wait, two processes"
     );
     let mut p50s = Vec::new();
+    let ours = format!(
+        "Transport, VehicleState ({} bytes), Radio kind",
+        std::mem::size_of::<VehicleState>()
+    );
     for (mode, what) in [
         (Mode::Raw, "iceoryx2 raw, 48-byte payload, default settings"),
-        (Mode::Transport, "Transport, VehicleState (80 bytes), Radio kind"),
+        (Mode::Transport, ours.as_str()),
     ] {
         match measure(mode, rounds) {
             Ok(mut ns) => {
