@@ -100,7 +100,7 @@ impl EventLog {
 
     /// Records what the world did to vehicle `vehicle` (and `other`, for a pair) at `time_s`.
     pub fn note(&mut self, time_s: f64, kind: EventKind, vehicle: u32, other: Option<u32>, detail: &str) {
-        self.push(time_s, kind, vehicle, other, None, detail);
+        self.record(time_s, kind, vehicle, other, None, detail);
     }
 
     /// As [`EventLog::note`], with the distance that goes with it (a detection's range).
@@ -113,10 +113,11 @@ impl EventLog {
         value_m: f64,
         detail: &str,
     ) {
-        self.push(time_s, kind, vehicle, other, Some(value_m), detail);
+        self.record(time_s, kind, vehicle, other, Some(value_m), detail);
     }
 
-    fn push(
+    /// Records one event.
+    pub fn record(
         &mut self,
         time_s: f64,
         kind: EventKind,

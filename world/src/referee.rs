@@ -13,7 +13,7 @@ use config::wire::TelemetrySample;
 use config::{Map, Scenario};
 use nalgebra::Vector3;
 
-use crate::events::{Event, EventKind};
+use crate::events::{Event, EventKind, EventLog};
 
 /// Hysteresis of the referee's encounter counting.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -109,8 +109,8 @@ pub struct Referee {
     min_separation_m: f64,
     min_separation_pair: Option<(u32, u32)>,
     last_time_s: f64,
-    events: Vec<Event>,
-    reported: usize,
+    /// What it judged, in order.
+    judged: EventLog,
 }
 
 impl Referee {
@@ -163,8 +163,7 @@ impl Referee {
             min_separation_pair: None,
             last_time_s: 0.0,
             // Room for a busy run's events, so ticks do not grow it early.
-            events: Vec::with_capacity(256),
-            reported: 0,
+            judged: EventLog::new(),
         }
     }
 
@@ -211,7 +210,7 @@ impl Referee {
                 if !*contact && clearance < 0.0 {
                     *contact = true;
                     self.obstacle_collisions += 1;
-                    self.push(
+                    self.judged.record(
                         time_s,
                         EventKind::ObstacleCollision,
                         i as u32,
@@ -283,7 +282,7 @@ impl Referee {
                 self.building_contact[i] = true;
                 self.building_collisions += 1;
                 let name = self.map.buildings[c.building].name.clone();
-                self.push(
+                self.judged.record(
                     time_s,
                     EventKind::BuildingCollision,
                     i as u32,
@@ -303,7 +302,7 @@ impl Referee {
         if !self.ground_contact[i] && p.z < self.radius_m {
             self.ground_contact[i] = true;
             self.ground_collisions += 1;
-            self.push(
+            self.judged.record(
                 time_s,
                 EventKind::GroundCollision,
                 i as u32,
@@ -318,7 +317,8 @@ impl Referee {
             let d = (p - target).norm();
             if d <= self.arrival_radius_m {
                 self.arrival_s[i] = Some(time_s);
-                self.push(time_s, EventKind::Arrival, i as u32, None, Some(d), "");
+                self.judged
+                    .record(time_s, EventKind::Arrival, i as u32, None, Some(d), "");
             }
         }
     }
@@ -337,7 +337,7 @@ impl Referee {
         if !self.pair_collision[k] && d < self.collision_m {
             self.pair_collision[k] = true;
             self.vehicle_collisions += 1;
-            self.push(
+            self.judged.record(
                 time_s,
                 EventKind::VehicleCollision,
                 i as u32,
@@ -351,41 +351,21 @@ impl Referee {
         if !self.pair_conflict[k] && d < self.sigma_min_m {
             self.pair_conflict[k] = true;
             self.conflicts += 1;
-            self.push(time_s, EventKind::Conflict, i as u32, Some(j as u32), Some(d), "");
+            self.judged
+                .record(time_s, EventKind::Conflict, i as u32, Some(j as u32), Some(d), "");
         } else if self.pair_conflict[k] && d >= self.sigma_min_m + h {
             self.pair_conflict[k] = false;
         }
     }
 
-    fn push(
-        &mut self,
-        time_s: f64,
-        kind: EventKind,
-        vehicle: u32,
-        other: Option<u32>,
-        value_m: Option<f64>,
-        detail: &str,
-    ) {
-        self.events.push(Event {
-            time_s,
-            kind,
-            vehicle,
-            other,
-            value_m,
-            detail: detail.to_string(),
-        });
-    }
-
     /// Every event the referee judged so far, in the order they happened.
     pub fn events(&self) -> &[Event] {
-        &self.events
+        self.judged.events()
     }
 
     /// The events judged since the last call (the world appends them to its log).
     pub fn new_events(&mut self) -> &[Event] {
-        let from = self.reported;
-        self.reported = self.events.len();
-        &self.events[from..]
+        self.judged.unwritten()
     }
 
     /// Smallest distance ever seen between vehicles `a` and `b` (m); infinite if never both.
