@@ -8,9 +8,9 @@
 //! not heard for [`STALE_S`] is no contender, so a lost, late or killed neighbour is not waited
 //! for; and a vehicle never waits at one mouth longer than [`MAX_YIELD_S`].
 
-use config::corridors::{CorridorSettings, PlannedEntry, planned_entries};
+use config::corridors::{CorridorSettings, PlannedEntry, passed_mouth, planned_entries};
 use config::{Map, ReferencePath};
-use nalgebra::{Vector2, Vector3};
+use nalgebra::Vector3;
 
 use crate::neighbours::NeighbourTable;
 
@@ -69,6 +69,18 @@ impl CorridorOrder {
         &self.mouths
     }
 
+    /// Moves on past the mouths the vehicle at `own_m` has passed; call it every tick (so the
+    /// broadcast names the next mouth) when [`CorridorOrder::should_yield`] is not called.
+    pub fn advance(&mut self, own_m: Vector3<f64>) {
+        while let Some(m) = self.mouths.get(self.next) {
+            if !passed(m, own_m) {
+                break;
+            }
+            self.next += 1;
+            self.yielded_s = 0.0;
+        }
+    }
+
     /// The next mouth not yet passed, with the time its plan from the world enters it.
     pub fn next_mouth(&self) -> Option<&PlannedEntry> {
         self.mouths.get(self.next)
@@ -77,7 +89,7 @@ impl CorridorOrder {
     /// Whether vehicle `own_id` at `own_m` should hold its reference for the tick of `tick_s`
     /// from `time_s`: it is approaching its next mouth, and a neighbour heard in `table` within
     /// the approach radius of the same mouth is planned to enter it earlier (ties to the lower
-    /// id). Also moves on to the next mouth once this one is passed: call it every tick.
+    /// id). Moves on past passed mouths first ([`CorridorOrder::advance`]).
     pub fn should_yield(
         &mut self,
         time_s: f64,
@@ -86,13 +98,7 @@ impl CorridorOrder {
         own_m: Vector3<f64>,
         table: &NeighbourTable,
     ) -> bool {
-        while let Some(m) = self.mouths.get(self.next) {
-            if !passed(m, own_m) {
-                break;
-            }
-            self.next += 1;
-            self.yielded_s = 0.0;
-        }
+        self.advance(own_m);
         let Some(mouth) = self.mouths.get(self.next) else {
             return false;
         };
@@ -120,14 +126,12 @@ impl CorridorOrder {
 
 /// Whether `p` is past `mouth` along its heading into the corridor and within its width.
 fn passed(mouth: &PlannedEntry, p: Vector3<f64>) -> bool {
-    let offset = (p - Vector3::from(mouth.at_m)).xy();
-    let heading = Vector2::from(mouth.heading);
-    let along_m = offset.dot(&heading);
-    along_m >= 0.0 && (offset - heading * along_m).norm() <= half_width_m(mouth)
-}
-
-fn half_width_m(mouth: &PlannedEntry) -> f64 {
-    ENTRY_RADIUS_M.max(mouth.width_m / 2.0)
+    passed_mouth(
+        mouth.at_m,
+        mouth.heading,
+        ENTRY_RADIUS_M.max(mouth.width_m / 2.0),
+        p,
+    )
 }
 
 #[cfg(test)]
@@ -135,6 +139,7 @@ mod tests {
     use super::*;
     use crate::neighbours::Prediction;
     use config::scenario::{BuildingSpec, MapSpec};
+    use config::wire::VehicleState;
 
     /// Two 40 m × 15 m blocks along x from 30 to 70 m with a 5 m alley between them at y = 50.
     fn alley() -> Map {
@@ -166,9 +171,20 @@ mod tests {
     /// enters the mouth at x = 30 at `plan_s` (negative: no mouth ahead).
     fn neighbour(id: u32, t_s: f64, x_m: f64, plan_s: f32) -> NeighbourTable {
         let mut table = NeighbourTable::new(5.0, Prediction::ConstantVelocity);
-        let (p, v) = (Vector3::new(x_m, 50.0, 4.0), Vector3::new(2.0, 0.0, 0.0));
-        table.update(id, t_s, p, v);
-        table.set_mouth(id, t_s, [30.25, 50.0, 4.0], plan_s);
+        table.hear(&VehicleState {
+            sequence: 0,
+            tick: (t_s * 50.0).round() as u64,
+            time_s: t_s,
+            position_m: [x_m, 50.0, 4.0],
+            velocity_mps: [2.0, 0.0, 0.0],
+            id,
+            mode: 0,
+            intent_m: config::wire::NO_INTENT,
+            intent_step_ms: 0,
+            reserved: 0,
+            mouth_m: [30.25, 50.0, 4.0],
+            mouth_plan_s: plan_s,
+        });
         table
     }
 

@@ -41,6 +41,15 @@ pub struct PlannedEntry {
     pub heading: [f64; 2],
 }
 
+/// Whether horizontal position `p` has passed a mouth at `at_m`: past it along the heading into
+/// the corridor (`heading`, unit) and within `half_width_m` of it across that heading.
+pub fn passed_mouth(at_m: [f64; 3], heading: [f64; 2], half_width_m: f64, p: Vector3<f64>) -> bool {
+    let offset = (p - Vector3::from(at_m)).xy();
+    let heading = Vector2::from(heading);
+    let along_m = offset.dot(&heading);
+    along_m >= 0.0 && (offset - heading * along_m).norm() <= half_width_m
+}
+
 /// Distance from `p` to the first wall along horizontal direction `dir`, at `p`'s altitude,
 /// within `max_m`.
 fn wall_distance_m(map: &Map, p: Vector3<f64>, dir: Vector2<f64>, max_m: f64) -> Option<f64> {

@@ -6,7 +6,7 @@
 //! `expiry_s`; then it is dropped. With [`Prediction::Kalman`] each report updates a
 //! constant-velocity Kalman filter and the prediction uses the filtered position and velocity.
 
-use config::wire::INTENT_POINTS;
+use config::wire::{INTENT_POINTS, VehicleState};
 use nalgebra::{Matrix2, Vector2, Vector3};
 
 /// Capacity of the table.
@@ -123,11 +123,6 @@ impl Neighbour {
     pub fn next_mouth(&self) -> Option<(Vector3<f64>, f64)> {
         (self.mouth_plan_s >= 0.0).then_some((self.mouth_m, self.mouth_plan_s))
     }
-
-    /// How far past its report its intent reaches (s); 0 without one.
-    pub fn intent_span_s(&self) -> f64 {
-        self.intent_step_s * INTENT_POINTS as f64
-    }
 }
 
 /// Fixed-capacity table of neighbours, at most [`MAX_NEIGHBOURS`].
@@ -234,51 +229,38 @@ impl NeighbourTable {
         self.entries[slot] = Some(fresh);
     }
 
-    /// Records a report with the sender's intent (`intent_step_ms` = 0: none). The intent is
-    /// kept only under [`Prediction::Intent`]; a report without one clears the last.
-    pub fn update_with_intent(
-        &mut self,
-        id: u32,
-        time_s: f64,
-        position_m: Vector3<f64>,
-        velocity_mps: Vector3<f64>,
-        intent_m: &[[f32; 3]; INTENT_POINTS],
-        intent_step_ms: u32,
-    ) {
-        self.update(id, time_s, position_m, velocity_mps);
-        if self.prediction != Prediction::Intent || intent_step_ms == 0 {
+    /// Records a broadcast: its state, its intent (kept only under [`Prediction::Intent`];
+    /// `intent_step_ms` = 0: none) and its next corridor mouth (`mouth_plan_s` < 0: none). A
+    /// report without an intent or a mouth clears the last one.
+    pub fn hear(&mut self, state: &VehicleState) {
+        let f = |p: &[f32; 3]| Vector3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
+        self.update(
+            state.id,
+            state.time_s,
+            state.position_m.into(),
+            state.velocity_mps.into(),
+        );
+        let use_intent = self.prediction == Prediction::Intent && state.intent_step_ms > 0;
+        if !use_intent && state.mouth_plan_s < 0.0 {
             return;
         }
-        if let Some(e) = self
+        let Some(e) = self
             .entries
             .iter_mut()
             .flatten()
-            .find(|e| e.id == id && e.time_s == time_s)
-        {
-            for (slot, p) in e.intent_m.iter_mut().zip(intent_m) {
-                *slot = Vector3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
+            .find(|e| e.id == state.id && e.time_s == state.time_s)
+        else {
+            return;
+        };
+        if use_intent {
+            for (slot, p) in e.intent_m.iter_mut().zip(&state.intent_m) {
+                *slot = f(p);
             }
-            e.intent_step_s = f64::from(intent_step_ms) / 1000.0;
+            e.intent_step_s = f64::from(state.intent_step_ms) / 1000.0;
         }
-    }
-
-    /// Records the next corridor mouth of `id`'s report at `time_s` (after the report itself).
-    pub fn set_mouth(&mut self, id: u32, time_s: f64, mouth_m: [f32; 3], mouth_plan_s: f32) {
-        if mouth_plan_s < 0.0 {
-            return;
-        }
-        if let Some(e) = self
-            .entries
-            .iter_mut()
-            .flatten()
-            .find(|e| e.id == id && e.time_s == time_s)
-        {
-            e.mouth_m = Vector3::new(
-                f64::from(mouth_m[0]),
-                f64::from(mouth_m[1]),
-                f64::from(mouth_m[2]),
-            );
-            e.mouth_plan_s = f64::from(mouth_plan_s);
+        if state.mouth_plan_s >= 0.0 {
+            e.mouth_m = f(&state.mouth_m);
+            e.mouth_plan_s = f64::from(state.mouth_plan_s);
         }
     }
 

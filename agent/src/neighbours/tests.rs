@@ -26,8 +26,7 @@ fn an_intent_is_followed_shifted_by_its_age_and_extrapolated_beyond() {
         [10.0, 5.0, 4.0],
         [10.0, 10.0, 4.0],
     ];
-    let v = Vector3::new(10.0, 0.0, 0.0);
-    table.update_with_intent(3, 1.0, Vector3::new(0.0, 0.0, 4.0), v, &intent, 500);
+    table.hear(&broadcast(1.0, [0.0, 0.0, 4.0], intent, 500));
     let n = table.get(3).expect("known");
     assert!(n.has_intent());
     let at = |t: f64| n.predicted_position_m(t);
@@ -44,13 +43,13 @@ fn an_intent_is_followed_shifted_by_its_age_and_extrapolated_beyond() {
         at(3.5)
     );
     // A report without an intent falls back to Eq. 8.
-    table.update_with_intent(3, 1.5, Vector3::new(5.0, 0.0, 4.0), v, &intent, 0);
+    table.hear(&broadcast(1.5, [5.0, 0.0, 4.0], intent, 0));
     let n = table.get(3).expect("known");
     assert!(!n.has_intent());
     assert!((n.predicted_position_m(2.5) - Vector3::new(15.0, 0.0, 4.0)).norm() < 1e-9);
     // Under constant velocity the intent is not kept.
     let mut cv = NeighbourTable::new(5.0, Prediction::ConstantVelocity);
-    cv.update_with_intent(3, 1.0, Vector3::new(0.0, 0.0, 4.0), v, &intent, 500);
+    cv.hear(&broadcast(1.0, [0.0, 0.0, 4.0], intent, 500));
     assert!(!cv.get(3).expect("known").has_intent());
 }
 
@@ -133,4 +132,22 @@ fn kalman_filter_converges_to_a_constant_velocity_track() {
         n.position_m.x
     );
     assert!((n.velocity_mps.x - 10.0).abs() < 0.5);
+}
+
+/// Vehicle 3's broadcast at `time_s` from `p`, flying east at 10 m/s, with `intent`.
+fn broadcast(time_s: f64, p: [f64; 3], intent: [[f32; 3]; INTENT_POINTS], step_ms: u32) -> VehicleState {
+    VehicleState {
+        sequence: 0,
+        tick: (time_s * 50.0).round() as u64,
+        time_s,
+        position_m: p,
+        velocity_mps: [10.0, 0.0, 0.0],
+        id: 3,
+        mode: 0,
+        intent_m: intent,
+        intent_step_ms: step_ms,
+        reserved: 0,
+        mouth_m: config::wire::NO_MOUTH.0,
+        mouth_plan_s: config::wire::NO_MOUTH.1,
+    }
 }

@@ -208,15 +208,7 @@ impl FlyingAgent {
         self.radio.deliver(tick, p0, |state| {
             let newer = table.get(state.id).is_none_or(|n| state.time_s > n.time_s);
             if newer {
-                table.update_with_intent(
-                    state.id,
-                    state.time_s,
-                    state.position_m.into(),
-                    state.velocity_mps.into(),
-                    &state.intent_m,
-                    state.intent_step_ms,
-                );
-                table.set_mouth(state.id, state.time_s, state.mouth_m, state.mouth_plan_s);
+                table.hear(state);
             }
         });
     }
@@ -229,10 +221,12 @@ impl FlyingAgent {
         self.take_obstacles(tick, p0, t0_s)?;
         self.hear_neighbours(tick, p0);
         self.pacer.pace(&mut self.brief.plan, t0_s, self.tick_s, p0);
-        let first = self
+        if !self.corridor_order {
+            self.corridors.advance(p0);
+        } else if self
             .corridors
-            .should_yield(t0_s, self.tick_s, id, p0, self.vehicle.neighbours());
-        if self.corridor_order && first {
+            .should_yield(t0_s, self.tick_s, id, p0, self.vehicle.neighbours())
+        {
             self.pacer.hold(&mut self.brief.plan, self.tick_s);
         }
         let band = self.band_here(p0);

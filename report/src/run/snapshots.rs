@@ -194,7 +194,7 @@ mod tests {
             .collect();
         let tracks = BTreeMap::from([(0, ticks.iter().map(|t| (t.time_s, t.positions[0].1)).collect())]);
         let log = FlightLog { ticks, tracks };
-        let arrival = EventRow {
+        let arrival_row = || EventRow {
             time_s: 50.0,
             kind: EventKind::Arrival.as_str().into(),
             vehicle: 0,
@@ -202,11 +202,22 @@ mod tests {
             value_m: Some(1.0),
             detail: String::new(),
         };
-        let times = snapshot_times(&scenario, &plan, &log, &[arrival]);
+        let times = snapshot_times(&scenario, &plan, &log, &[arrival_row()]);
         assert!(times.windows(2).all(|w| w[0].0 <= w[1].0), "{times:?}");
         assert_eq!((times[0].0, times[5].0), (0.0, 50.0));
-        let svg = snapshots_svg(&scenario, &map, &plan, &log, &[]);
-        assert_eq!(svg.matches("(a) formation").count(), 1);
-        assert!(svg.matches("<circle").count() >= 6, "a dot per panel");
+        let svg = snapshots_svg(&scenario, &map, &plan, &log, &[arrival_row()]);
+        assert_eq!(svg.matches("(a) formation, t = 0.0 s").count(), 1);
+        assert_eq!(svg.matches("(f) arrival, t = 50.0 s").count(), 1);
+        // One vehicle: one dot and one trail (a single point at the start) per panel.
+        assert_eq!(
+            svg.matches("stroke=\"#222\" stroke-width=\"0.8\"").count(),
+            6,
+            "a dot per panel"
+        );
+        assert_eq!(
+            svg.matches("stroke-opacity=\"0.8\"").count(),
+            6,
+            "a trail per panel"
+        );
     }
 }

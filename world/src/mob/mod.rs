@@ -12,11 +12,12 @@
 
 use config::wire::{TelemetrySample, VehicleMode};
 
+use config::corridors::passed_mouth;
 pub use config::corridors::{CorridorSettings, PlannedEntry, planned_entries};
 
 use crate::events::{EventKind, EventLog};
 use config::{Map, ReferencePath};
-use nalgebra::{Vector2, Vector3};
+use nalgebra::Vector3;
 use serde::Serialize;
 
 /// How corridors are found and mob events counted.
@@ -297,12 +298,9 @@ impl MobMeter {
             c.approach_s.get_or_insert(s.time_s);
             // Entered: past the mouth along its heading into the corridor, and within the
             // corridor's width of the mouth across it.
-            let offset = (p - at).xy();
-            let heading = Vector2::from(c.heading);
-            let along_m = offset.dot(&heading);
-            let across_m = (offset - heading * along_m).norm();
             let half_width_m = self.settings.entry_radius_m.max(mouth.width_m / 2.0);
-            if along_m >= 0.0 && across_m <= half_width_m && (p.z - at.z).abs() <= self.settings.same_mouth_m
+            if passed_mouth(mouth.at_m, c.heading, half_width_m, p)
+                && (p.z - at.z).abs() <= self.settings.same_mouth_m
             {
                 c.entered_s = Some(s.time_s);
                 self.enter(k, event);
