@@ -1,14 +1,17 @@
 //! Corridor ordering among neighbours (issue 16; docs/COORDINATION.md): every vehicle
 //! broadcasts, with its intent, the next corridor mouth on its plan and when the world's plan
 //! enters it. At a mouth, a vehicle lets a neighbour near the same mouth go first when that
-//! neighbour is planned to enter earlier (ties to the lower id), holding its reference instead
-//! of pushing into the opening: the global plan's order, kept by the vehicles themselves.
+//! neighbour is planned to enter earlier (on a tie of the plan: when it is nearer the mouth),
+//! holding its reference instead of pushing into the opening: the global plan's order, kept by
+//! the vehicles themselves.
 //!
 //! No arbiter: each vehicle decides from what it hears within the sensing range. A neighbour
 //! not heard for [`STALE_S`] is no contender, so a lost, late or killed neighbour is not waited
 //! for; and a vehicle never waits at one mouth longer than [`MAX_YIELD_S`].
 
-use config::corridors::{CorridorSettings, PlannedEntry, passed_mouth, planned_entries};
+use config::corridors::{
+    CorridorSettings, PlannedEntry, Rank, passed_mouth, planned_before, planned_entries,
+};
 use config::{Map, ReferencePath};
 use nalgebra::Vector3;
 
@@ -19,9 +22,6 @@ pub const APPROACH_RADIUS_M: f64 = 15.0;
 
 /// Reaching a mouth: within half the corridor's width of it, or this if wider (m).
 pub const ENTRY_RADIUS_M: f64 = 1.5;
-
-/// Two arrivals closer in time than this are a tie, broken by the lower id (s).
-pub const TIE_S: f64 = 0.1;
 
 /// The longest a vehicle holds its reference at one mouth (s): views of the neighbours that
 /// disagree (loss, latency) can never hold it for good.
@@ -43,6 +43,8 @@ pub struct CorridorOrder {
     next: usize,
     /// How long it has held its reference at that mouth (s).
     yielded_s: f64,
+    /// When the current plan from the world reaches the goal (s).
+    goal_s: f64,
 }
 
 impl Default for CorridorOrder {
@@ -52,6 +54,7 @@ impl Default for CorridorOrder {
             mouths: Vec::new(),
             next: 0,
             yielded_s: 0.0,
+            goal_s: 0.0,
         }
     }
 }
@@ -59,9 +62,30 @@ impl Default for CorridorOrder {
 impl CorridorOrder {
     /// Finds the mouths of a new plan from `from_s` on.
     pub fn new_plan(&mut self, reference: &ReferencePath, from_s: f64, map: &Map) {
+        let waiting_at = self.next_mouth().map(|m| Vector3::from(m.at_m));
         self.mouths = planned_entries(reference, from_s, map, &self.settings);
+        self.goal_s = reference.end_time_s();
         self.next = 0;
-        self.yielded_s = 0.0;
+        // A new plan (a replan from where the vehicle was stuck) through the mouth it was
+        // waiting at keeps the time already waited: the bound is per mouth, not per plan.
+        let same =
+            |m: &PlannedEntry| waiting_at.is_some_and(|w| (Vector3::from(m.at_m) - w).norm() <= SAME_MOUTH_M);
+        if !self.mouths.first().is_some_and(same) {
+            self.yielded_s = 0.0;
+        }
+    }
+
+    /// When the current plan from the world reaches the goal (s; unchanged by pacing).
+    pub fn goal_plan_s(&self) -> f64 {
+        self.goal_s
+    }
+
+    /// Vehicle `id`'s rank under the current plan.
+    pub fn rank(&self, id: u32) -> Rank {
+        Rank {
+            goal_plan_s: self.goal_s,
+            id,
+        }
     }
 
     /// The mouths of the current plan.
@@ -88,8 +112,9 @@ impl CorridorOrder {
 
     /// Whether vehicle `own_id` at `own_m` should hold its reference for the tick of `tick_s`
     /// from `time_s`: it is approaching its next mouth, and a neighbour heard in `table` within
-    /// the approach radius of the same mouth is planned to enter it earlier (ties to the lower
-    /// id). Moves on past passed mouths first ([`CorridorOrder::advance`]).
+    /// the approach radius of the same mouth is planned to enter it earlier (on a tie of the
+    /// plan: is nearer the mouth, then has the lower id). Moves on past passed mouths first
+    /// ([`CorridorOrder::advance`]).
     pub fn should_yield(
         &mut self,
         time_s: f64,
@@ -107,15 +132,22 @@ impl CorridorOrder {
             return false;
         }
         let own_s = mouth.time_s;
+        let own = self.rank(own_id);
         let first = table.iter().any(|n| {
             let Some((their_mouth, their_s)) = n.next_mouth() else {
                 return false;
             };
             let same = (their_mouth - at).norm() <= SAME_MOUTH_M;
-            let near = (n.predicted_position_m(time_s) - at).norm() <= APPROACH_RADIUS_M;
+            let their_d = (n.predicted_position_m(time_s) - at).norm();
             let fresh = n.age_s(time_s) <= STALE_S;
-            let earlier = their_s < own_s - TIE_S || ((their_s - own_s).abs() <= TIE_S && n.id < own_id);
-            same && near && fresh && earlier
+            let theirs = Rank {
+                goal_plan_s: n.goal_plan_s().unwrap_or(-1.0),
+                id: n.id,
+            };
+            // On a tie of the plan at the mouth, the coordination's rank decides.
+            let tie = !planned_before(their_s, own_s) && !planned_before(own_s, their_s);
+            let first = planned_before(their_s, own_s) || (tie && theirs.before(&own));
+            same && their_d <= APPROACH_RADIUS_M && fresh && first
         });
         if first {
             self.yielded_s += tick_s;
@@ -170,6 +202,11 @@ mod tests {
     /// A table holding neighbour `id`, heard at `t_s` at `x_m` on the alley's line, whose plan
     /// enters the mouth at x = 30 at `plan_s` (negative: no mouth ahead).
     fn neighbour(id: u32, t_s: f64, x_m: f64, plan_s: f32) -> NeighbourTable {
+        ranked_neighbour(id, t_s, x_m, plan_s, -1.0)
+    }
+
+    /// [`neighbour`] whose plan reaches its goal at `goal_s`.
+    fn ranked_neighbour(id: u32, t_s: f64, x_m: f64, plan_s: f32, goal_s: f32) -> NeighbourTable {
         let mut table = NeighbourTable::new(5.0, Prediction::ConstantVelocity);
         table.hear(&VehicleState {
             sequence: 0,
@@ -181,7 +218,7 @@ mod tests {
             mode: 0,
             intent_m: config::wire::NO_INTENT,
             intent_step_ms: 0,
-            reserved: 0,
+            goal_plan_s: goal_s,
             mouth_m: [30.25, 50.0, 4.0],
             mouth_plan_s: plan_s,
         });
@@ -204,10 +241,14 @@ mod tests {
             !order.should_yield(10.0, 0.02, 7, own, &neighbour(3, 10.0, 28.0, 17.0)),
             "planned later: waits for us"
         );
-        // A tie (within 0.1 s of our planned time) goes to the lower id.
+        // A tie of the plan (within PLAN_TIE_S) goes by rank: the plan that reaches its goal
+        // later (ours: 59.9 s) first, then the lower id; a neighbour that names no goal last.
         let tie = order.mouths()[0].time_s as f32 + 0.05;
-        assert!(order.should_yield(10.0, 0.02, 7, own, &neighbour(3, 10.0, 22.0, tie)));
-        assert!(!order.should_yield(10.0, 0.02, 2, own, &neighbour(3, 10.0, 22.0, tie)));
+        assert!(order.should_yield(10.0, 0.02, 2, own, &ranked_neighbour(3, 10.0, 22.0, tie, 70.0)));
+        assert!(!order.should_yield(10.0, 0.02, 7, own, &ranked_neighbour(3, 10.0, 27.0, tie, 40.0)));
+        assert!(order.should_yield(10.0, 0.02, 7, own, &ranked_neighbour(3, 10.0, 22.0, tie, 59.9)));
+        assert!(!order.should_yield(10.0, 0.02, 2, own, &ranked_neighbour(3, 10.0, 22.0, tie, 59.9)));
+        assert!(!order.should_yield(10.0, 0.02, 7, own, &neighbour(3, 10.0, 27.0, tie)));
         // Once past the mouth, nothing to wait for.
         let inside = Vector3::new(33.0, 50.0, 4.0);
         assert!(!order.should_yield(16.0, 0.02, 7, inside, &neighbour(3, 16.0, 28.0, 13.0)));

@@ -27,6 +27,7 @@
 //! [`neighbours`] ([`NeighbourTable`]), and [`Vehicle`], which steps them together.
 
 pub mod controller;
+pub mod coordination;
 pub mod corridor_order;
 mod error;
 pub mod lateness;

@@ -138,7 +138,8 @@ impl MessageCheck {
             && state.velocity_mps.iter().all(|v| v.is_finite())
             && state.intent_m.iter().flatten().all(|v| v.is_finite())
             && state.mouth_m.iter().all(|v| v.is_finite())
-            && state.mouth_plan_s.is_finite();
+            && state.mouth_plan_s.is_finite()
+            && state.goal_plan_s.is_finite();
         if !finite {
             return Err(Rejection::NotFinite);
         }
@@ -206,7 +207,7 @@ mod tests {
             mode: 0,
             intent_m: config::wire::NO_INTENT,
             intent_step_ms: 0,
-            reserved: 0,
+            goal_plan_s: -1.0,
             mouth_m: config::wire::NO_MOUTH.0,
             mouth_plan_s: config::wire::NO_MOUTH.1,
         }
@@ -279,6 +280,11 @@ mod tests {
         assert_eq!(
             c.check(&mouthed([300.0, 10.0, 4.0], 15.0), (0, 0), 12),
             Err(Rejection::OutsideMap)
+        );
+        assert_eq!(
+            c.check(&with(&|s| s.goal_plan_s = f32::INFINITY), (0, 0), 12),
+            Err(Rejection::NotFinite),
+            "the plan's goal time must be a number"
         );
         let mut no_mouth = mouthed([300.0, 10.0, 4.0], -1.0);
         no_mouth.tick += 1;

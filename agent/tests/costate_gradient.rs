@@ -47,10 +47,13 @@ fn problem_strategy() -> impl Strategy<Value = (HorizonProblem, Vec<f64>)> {
                 pr.reference_velocity_mps[k] = Vector3::new(10.0, 0.0, 0.0);
             }
             for (j, (p, v)) in nbs.iter().enumerate() {
-                pr.neighbours[j] = NeighbourPrediction {
-                    position_m: p0 + p,
-                    velocity_mps: *v,
-                };
+                pr.set_neighbour(
+                    j,
+                    &NeighbourPrediction {
+                        position_m: p0 + p,
+                        velocity_mps: *v,
+                    },
+                );
             }
             pr.neighbour_count = nbs.len();
             for (k, ws) in walls.iter().enumerate() {

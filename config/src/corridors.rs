@@ -25,6 +25,42 @@ impl Default for CorridorSettings {
     }
 }
 
+/// Two planned entries into one mouth closer in time than this are a tie: the plan itself does
+/// not order them (s). References that share their way through a mouth (two vehicles of one
+/// team on the same route) enter it within one 0.1 s sample of each other; the rest is room
+/// for rounding.
+pub const PLAN_TIE_S: f64 = 0.15;
+
+/// Whether a reference entering a mouth at `a_s` is planned to enter before one entering at
+/// `b_s`: earlier by more than a tie ([`PLAN_TIE_S`]).
+pub fn planned_before(a_s: f64, b_s: f64) -> bool {
+    a_s < b_s - PLAN_TIE_S
+}
+
+/// A vehicle's place in the coordination's order of priority.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rank {
+    /// When its plan from the world reaches its goal (s); negative: unknown.
+    pub goal_plan_s: f64,
+    /// Its id.
+    pub id: u32,
+}
+
+impl Rank {
+    /// Whether this vehicle comes before `other`: its plan reaches its goal later (by more than
+    /// a tie, [`PLAN_TIE_S`]: the longer way still to go, so that the last arrival comes
+    /// soonest), or the same and its id is lower. A rank without a goal comes last.
+    pub fn before(&self, other: &Rank) -> bool {
+        if planned_before(other.goal_plan_s, self.goal_plan_s) {
+            return true;
+        }
+        if planned_before(self.goal_plan_s, other.goal_plan_s) {
+            return false;
+        }
+        self.id < other.id
+    }
+}
+
 /// How far across the heading the walls are looked for, in steps of this (m).
 const RAY_STEP_M: f64 = 0.25;
 

@@ -417,8 +417,8 @@ pub struct ReplannerSpec {
     /// quadratically (m); [`QUADRATIC_TRACKING_BEYOND_M`] or more is the paper's quadratic.
     #[serde(default = "default_tracking_linear_beyond_m")]
     pub tracking_linear_beyond_m: f64,
-    /// Corridor ordering (docs/COORDINATION.md): at a corridor mouth, let a neighbour whose
-    /// shared intent reaches it first go first. Needs `prediction = "intent"` to hear intents.
+    /// Coordination (docs/COORDINATION.md): hold at a corridor mouth for a neighbour planned
+    /// first; under `intent`, plan around the intents of neighbours ranked before this one only.
     /// Left out of a written scenario when off, so files written before it read the same.
     #[serde(default, skip_serializing_if = "is_false")]
     pub corridor_order: bool,

@@ -45,7 +45,7 @@ pub const NO_INTENT: [[f32; 3]; INTENT_POINTS] = [[0.0; 3]; INTENT_POINTS];
 /// [`INTENT_POINTS`] instants `intent_step_ms` apart after `time_s`.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("urban_swarm::VehicleState@2")]
+#[type_name("urban_swarm::VehicleState@3")]
 pub struct VehicleState {
     /// Broadcast sequence number of this sender, from 0.
     pub sequence: u64,
@@ -66,8 +66,9 @@ pub struct VehicleState {
     pub intent_m: [[f32; 3]; INTENT_POINTS],
     /// Time between the intent's points (ms); 0: no intent (no plan yet, or not shared).
     pub intent_step_ms: u32,
-    /// Explicit padding, always zero.
-    pub reserved: u32,
+    /// When the sender's plan from the world reaches its goal (s, simulated time; unchanged by
+    /// pacing); negative: none (arrived, or no plan). Corridor coordination ranks by it.
+    pub goal_plan_s: f32,
     /// The next corridor mouth on the sender's plan (m), if `mouth_plan_s` ≥ 0.
     pub mouth_m: [f32; 3],
     /// When the sender's plan from the world enters that mouth (s, simulated time; unchanged

@@ -65,7 +65,7 @@ fn state(sequence: u64) -> VehicleState {
         mode: 0,
         intent_m: config::wire::NO_INTENT,
         intent_step_ms: 0,
-        reserved: 0,
+        goal_plan_s: -1.0,
         mouth_m: config::wire::NO_MOUTH.0,
         mouth_plan_s: config::wire::NO_MOUTH.1,
     }

@@ -39,7 +39,7 @@ fn wire_types_have_fixed_size_and_alignment() {
 fn wire_type_names_are_stable() {
     // Safety: type_name only returns the literal given to the derive.
     unsafe {
-        assert_eq!(VehicleState::type_name(), "urban_swarm::VehicleState@2");
+        assert_eq!(VehicleState::type_name(), "urban_swarm::VehicleState@3");
         assert_eq!(TelemetrySample::type_name(), "urban_swarm::TelemetrySample@1");
         assert_eq!(ClockTick::type_name(), "urban_swarm::ClockTick@1");
         assert_eq!(StepReport::type_name(), "urban_swarm::StepReport@4");
@@ -67,7 +67,7 @@ fn samples() -> (VehicleState, TelemetrySample, ClockTick, StepReport, Assignmen
                 [24.0, -0.5, 4.75],
             ],
             intent_step_ms: 750,
-            reserved: 0,
+            goal_plan_s: 60.25,
             mouth_m: [30.25, -2.0, 4.5],
             mouth_plan_s: 15.5,
         },

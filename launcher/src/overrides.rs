@@ -66,9 +66,9 @@ pub struct Overrides {
     /// for ablations).
     #[arg(long, value_enum)]
     pub safety: Option<SharingFlag>,
-    /// Corridor ordering: at a corridor mouth a vehicle lets a neighbour whose intent reaches it
-    /// first go first (default: the scenario's `replanner.corridor_order`; needs
-    /// `--predict intent`).
+    /// Coordination among neighbours: at a corridor mouth a vehicle holds for a neighbour
+    /// planned to enter first, and plans around the intents of those ranked before it only
+    /// (default: the scenario's `replanner.corridor_order`; intents need `--predict intent`).
     #[arg(long, value_enum)]
     pub corridor_order: Option<SharingFlag>,
     /// Each vehicle starts up to this far from its formation slot, drawn from the seed (m;

@@ -137,6 +137,41 @@ fn the_order_kept_is_no_inversion_and_a_lost_leader_is_not_waited_for() {
 }
 
 #[test]
+fn a_leader_far_back_or_a_tie_of_the_plan_is_no_inversion() {
+    let map = two_blocks(5.0);
+    // The leader (reference at the mouth at 15 s) is still 25 m out, beyond the 15 m
+    // approach radius, when the follower enters: it was not about to enter, so nobody mobbed it.
+    let mut meter = MobMeter::new(2, MobSettings::default());
+    meter.set_reference(0, &eastwards(0.0), 0.0, &map);
+    meter.set_reference(1, &eastwards(-4.0), 0.0, &map);
+    let mut events = Vec::new();
+    for (t, x0, x1) in [(16.0, 2.0, 25.0), (18.0, 5.0, 31.0)] {
+        meter.observe_tick(&[sample(0, t, x0, 2.0), sample(1, t, x1, 2.0)], |e| {
+            events.push(e)
+        });
+    }
+    assert_eq!(meter.summary().entries, 1, "{events:?}");
+    assert_eq!(meter.summary().inversions, 0, "{events:?}");
+    // The same pass with the leader within the approach radius is one.
+    let mut meter = MobMeter::new(2, MobSettings::default());
+    meter.set_reference(0, &eastwards(0.0), 0.0, &map);
+    meter.set_reference(1, &eastwards(-4.0), 0.0, &map);
+    for (t, x0, x1) in [(16.0, 20.0, 25.0), (18.0, 21.0, 31.0)] {
+        meter.observe_tick(&[sample(0, t, x0, 2.0), sample(1, t, x1, 2.0)], |_| {});
+    }
+    assert_eq!(meter.summary().inversions, 1);
+    // Two references planned into the mouth 0.1 s apart (one sample: the same route) are a
+    // tie: whichever enters first inverts nothing.
+    let mut meter = MobMeter::new(2, MobSettings::default());
+    meter.set_reference(0, &eastwards(0.0), 0.0, &map);
+    meter.set_reference(1, &eastwards(-0.2), 0.0, &map);
+    for (t, x0, x1) in [(14.0, 26.0, 27.0), (16.0, 27.0, 31.0)] {
+        meter.observe_tick(&[sample(0, t, x0, 2.0), sample(1, t, x1, 2.0)], |_| {});
+    }
+    assert_eq!((meter.summary().entries, meter.summary().inversions), (1, 0));
+}
+
+#[test]
 fn stopping_before_arrival_is_stop_and_go_and_hovering_at_the_cell_is_not() {
     let mut meter = MobMeter::new(1, MobSettings::default());
     let mut count = 0;

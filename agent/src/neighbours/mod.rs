@@ -6,6 +6,7 @@
 //! `expiry_s`; then it is dropped. With [`Prediction::Kalman`] each report updates a
 //! constant-velocity Kalman filter and the prediction uses the filtered position and velocity.
 
+use config::corridors::Rank;
 use config::wire::{INTENT_POINTS, VehicleState};
 use nalgebra::{Matrix2, Vector2, Vector3};
 
@@ -80,6 +81,8 @@ pub struct Neighbour {
     /// The next corridor mouth on its plan (m) and when its plan enters it (s); negative: none.
     mouth_m: Vector3<f64>,
     mouth_plan_s: f64,
+    /// When its plan reaches its goal (s); negative: unknown or arrived.
+    goal_plan_s: f64,
 }
 
 impl Neighbour {
@@ -123,6 +126,11 @@ impl Neighbour {
     pub fn next_mouth(&self) -> Option<(Vector3<f64>, f64)> {
         (self.mouth_plan_s >= 0.0).then_some((self.mouth_m, self.mouth_plan_s))
     }
+
+    /// When its plan from the world reaches its goal (s), if it said.
+    pub fn goal_plan_s(&self) -> Option<f64> {
+        (self.goal_plan_s >= 0.0).then_some(self.goal_plan_s)
+    }
 }
 
 /// Fixed-capacity table of neighbours, at most [`MAX_NEIGHBOURS`].
@@ -133,6 +141,11 @@ pub struct NeighbourTable {
     pub expiry_s: f64,
     /// Prediction model.
     pub prediction: Prediction,
+    /// Prioritised intent (coordination on): the owner's rank. Under [`Prediction::Intent`]
+    /// only the intents of neighbours that rank before it are kept; the others are predicted
+    /// by Eq. 8. Prioritised planning: each vehicle plans around the plans of those before it,
+    /// so no two vehicles plan around each other's plans in a loop.
+    pub own_rank: Option<Rank>,
 }
 
 impl Default for NeighbourTable {
@@ -159,6 +172,7 @@ impl NeighbourTable {
             entries: [None; MAX_NEIGHBOURS],
             expiry_s,
             prediction,
+            own_rank: None,
         }
     }
 
@@ -192,6 +206,7 @@ impl NeighbourTable {
             e.time_s = time_s;
             e.intent_step_s = 0.0;
             e.mouth_plan_s = -1.0;
+            e.goal_plan_s = -1.0;
             return;
         }
         let initial_covariance = match prediction {
@@ -212,6 +227,7 @@ impl NeighbourTable {
             intent_step_s: 0.0,
             mouth_m: Vector3::zeros(),
             mouth_plan_s: -1.0,
+            goal_plan_s: -1.0,
         };
         let slot = match self.entries.iter().position(Option::is_none) {
             Some(free) => free,
@@ -240,8 +256,15 @@ impl NeighbourTable {
             state.position_m.into(),
             state.velocity_mps.into(),
         );
-        let use_intent = self.prediction == Prediction::Intent && state.intent_step_ms > 0;
-        if !use_intent && state.mouth_plan_s < 0.0 {
+        let before_us = self.own_rank.is_none_or(|own| {
+            let theirs = Rank {
+                goal_plan_s: f64::from(state.goal_plan_s),
+                id: state.id,
+            };
+            theirs.before(&own)
+        });
+        let use_intent = self.prediction == Prediction::Intent && state.intent_step_ms > 0 && before_us;
+        if !use_intent && state.mouth_plan_s < 0.0 && state.goal_plan_s < 0.0 {
             return;
         }
         let Some(e) = self
@@ -261,6 +284,9 @@ impl NeighbourTable {
         if state.mouth_plan_s >= 0.0 {
             e.mouth_m = f(&state.mouth_m);
             e.mouth_plan_s = f64::from(state.mouth_plan_s);
+        }
+        if state.goal_plan_s >= 0.0 {
+            e.goal_plan_s = f64::from(state.goal_plan_s);
         }
     }
 

@@ -1,6 +1,7 @@
 //! The neighbour table's tests: expiry, updates, the predictions and the launch manifest.
 
 use super::*;
+use config::corridors::Rank;
 
 #[test]
 fn expiry_is_half_a_second_on_a_fast_radio_and_three_periods_plus_delay_on_a_slow_one() {
@@ -146,8 +147,72 @@ fn broadcast(time_s: f64, p: [f64; 3], intent: [[f32; 3]; INTENT_POINTS], step_m
         mode: 0,
         intent_m: intent,
         intent_step_ms: step_ms,
-        reserved: 0,
+        goal_plan_s: -1.0,
         mouth_m: config::wire::NO_MOUTH.0,
         mouth_plan_s: config::wire::NO_MOUTH.1,
     }
+}
+
+#[test]
+fn with_a_rank_only_the_intents_of_neighbours_ranked_before_are_kept() {
+    let intent = [
+        [15.0, 0.0, 4.0],
+        [25.0, 5.0, 4.0],
+        [35.0, 10.0, 4.0],
+        [45.0, 15.0, 4.0],
+    ];
+    let heard = |own: Rank, their_goal_s: f32| {
+        let mut table = NeighbourTable::new(5.0, Prediction::Intent);
+        table.own_rank = Some(own);
+        let mut state = broadcast(1.0, [5.0, 0.0, 4.0], intent, 1000);
+        state.goal_plan_s = their_goal_s;
+        table.hear(&state);
+        table.get(3).expect("heard").has_intent()
+    };
+    // Vehicle 3 ranks before us when its plan reaches its goal later, or as late and its id
+    // is lower than ours.
+    assert!(heard(
+        Rank {
+            goal_plan_s: 50.0,
+            id: 7
+        },
+        60.0
+    ));
+    assert!(
+        !heard(
+            Rank {
+                goal_plan_s: 50.0,
+                id: 7
+            },
+            40.0
+        ),
+        "ranked after us: Eq. 8"
+    );
+    assert!(
+        heard(
+            Rank {
+                goal_plan_s: 50.0,
+                id: 7
+            },
+            50.05
+        ),
+        "a tie: the lower id"
+    );
+    assert!(!heard(
+        Rank {
+            goal_plan_s: 50.0,
+            id: 1
+        },
+        50.05
+    ));
+    assert!(
+        !heard(
+            Rank {
+                goal_plan_s: 50.0,
+                id: 7
+            },
+            -1.0
+        ),
+        "no goal said: ranked last"
+    );
 }

@@ -30,7 +30,7 @@ use nalgebra::Vector3;
 
 use crate::controller::{ControllerGains, TrackingSetpoint};
 use crate::error::AgentError;
-use crate::neighbours::NeighbourTable;
+use crate::neighbours::{Neighbour, NeighbourTable};
 use crate::plant::helicopter_gravity_mps2;
 
 /// Tolerance on the projected-gradient norm that ends a solve early.
@@ -366,8 +366,9 @@ fn pr_initial_state(position_m: Vector3<f64>, velocity_mps: Vector3<f64>) -> Tra
     }
 }
 
-/// The nearest live neighbours within range, predicted to `time_s` by Eq. 8 and displaced by
-/// the pass-right bias.
+/// The nearest live neighbours within range, each predicted over the horizon from `time_s`
+/// (along its shared intent where the table uses one, else Eq. 8) and displaced by the
+/// pass-right bias.
 fn select_neighbours(
     pr: &mut HorizonProblem,
     time_s: f64,
@@ -378,13 +379,13 @@ fn select_neighbours(
 ) {
     let own_m = own.position_m;
     let mut dists = [f64::INFINITY; MAX_PROBLEM_NEIGHBOURS];
+    let mut chosen: [Option<&Neighbour>; MAX_PROBLEM_NEIGHBOURS] = [None; MAX_PROBLEM_NEIGHBOURS];
     let mut count = 0;
     for nb in table.iter() {
         if nb.age_s(time_s) > table.expiry_s {
             continue;
         }
-        let p = nb.predicted_position_m(time_s);
-        let d = (p - own_m).norm();
+        let d = (nb.predicted_position_m(time_s) - own_m).norm();
         if d > range_m {
             continue;
         }
@@ -399,10 +400,15 @@ fn select_neighbours(
         }
         while i > 0 && dists[i - 1] > d {
             dists[i] = dists[i - 1];
-            pr.neighbours[i] = pr.neighbours[i - 1];
+            chosen[i] = chosen[i - 1];
             i -= 1;
         }
         dists[i] = d;
+        chosen[i] = Some(nb);
+    }
+    let dt = pr.dt_s;
+    for (j, nb) in chosen[..count].iter().flatten().enumerate() {
+        let p = nb.predicted_position_m(time_s);
         let rel = own.velocity_mps - nb.velocity_mps;
         let rel_h = rel.xy().norm();
         let left = if rel_h > 1e-6 {
@@ -410,10 +416,19 @@ fn select_neighbours(
         } else {
             Vector3::zeros()
         };
-        pr.neighbours[i] = NeighbourPrediction {
-            position_m: p + left * bias_m,
-            velocity_mps: nb.velocity_mps,
-        };
+        let bias = left * bias_m;
+        if nb.has_intent() {
+            // Where its plan says it will be at each step, not where its velocity would take it.
+            pr.set_neighbour_track(j, |k| nb.predicted_position_m(time_s + k as f64 * dt) + bias);
+        } else {
+            pr.set_neighbour(
+                j,
+                &NeighbourPrediction {
+                    position_m: p + bias,
+                    velocity_mps: nb.velocity_mps,
+                },
+            );
+        }
     }
     pr.neighbour_count = count;
 }

@@ -25,8 +25,9 @@ pub const MAX_PROBLEM_NEIGHBOURS: usize = 16;
 /// Largest number of building surface points per horizon step (the nearest ones are kept).
 pub const MAX_WALLS_PER_STEP: usize = 8;
 
-/// A neighbour's predicted motion over the horizon: η(k) = position + k Δt velocity (Eq. 8,
-/// written in time since the solve's start so a stale report is extrapolated to now).
+/// A neighbour's constant-velocity motion over the horizon: η(k) = position + k Δt velocity
+/// (Eq. 8, written in time since the solve's start so a stale report is extrapolated to now);
+/// [`HorizonProblem::set_neighbour`] turns it into the neighbour's track.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct NeighbourPrediction {
     /// Predicted position at the solve's start time (m).
@@ -63,9 +64,10 @@ pub struct HorizonProblem {
     pub reference_position_m: [Vector3<f64>; MAX_HORIZON + 1],
     /// Reference velocity at each step 0..N (m/s).
     pub reference_velocity_mps: [Vector3<f64>; MAX_HORIZON + 1],
-    /// Neighbours tracked in this solve.
-    pub neighbours: [NeighbourPrediction; MAX_PROBLEM_NEIGHBOURS],
-    /// How many entries of `neighbours` are used.
+    /// Predicted position of each neighbour tracked in this solve at steps 0..N (m): Eq. 8's
+    /// line, or the path of the neighbour's shared intent.
+    pub neighbour_tracks: [[Vector3<f64>; MAX_HORIZON + 1]; MAX_PROBLEM_NEIGHBOURS],
+    /// How many entries of `neighbour_tracks` are used.
     pub neighbour_count: usize,
     /// Building surface points per step, fixed during the solve (m).
     pub walls: [[Vector3<f64>; MAX_WALLS_PER_STEP]; MAX_HORIZON + 1],
@@ -88,7 +90,7 @@ impl HorizonProblem {
             initial: TranslationalState::default(),
             reference_position_m: [Vector3::zeros(); MAX_HORIZON + 1],
             reference_velocity_mps: [Vector3::zeros(); MAX_HORIZON + 1],
-            neighbours: [NeighbourPrediction::default(); MAX_PROBLEM_NEIGHBOURS],
+            neighbour_tracks: [[Vector3::zeros(); MAX_HORIZON + 1]; MAX_PROBLEM_NEIGHBOURS],
             neighbour_count: 0,
             walls: [[Vector3::zeros(); MAX_WALLS_PER_STEP]; MAX_HORIZON + 1],
             wall_normals: [[Vector3::zeros(); MAX_WALLS_PER_STEP]; MAX_HORIZON + 1],
@@ -106,8 +108,22 @@ impl HorizonProblem {
     /// Predicted position of neighbour `j` at step `k`.
     #[inline]
     pub fn neighbour_at(&self, j: usize, k: usize) -> Vector3<f64> {
-        let n = &self.neighbours[j];
-        n.position_m + n.velocity_mps * (k as f64 * self.dt_s)
+        self.neighbour_tracks[j][k]
+    }
+
+    /// Sets neighbour `j`'s track to Eq. 8's constant-velocity line.
+    pub fn set_neighbour(&mut self, j: usize, n: &NeighbourPrediction) {
+        let dt = self.dt_s;
+        for (k, at) in self.neighbour_tracks[j][..=self.horizon].iter_mut().enumerate() {
+            *at = n.position_m + n.velocity_mps * (k as f64 * dt);
+        }
+    }
+
+    /// Sets neighbour `j`'s track to `position_at(k)` at each step k.
+    pub fn set_neighbour_track(&mut self, j: usize, position_at: impl Fn(usize) -> Vector3<f64>) {
+        for (k, at) in self.neighbour_tracks[j][..=self.horizon].iter_mut().enumerate() {
+            *at = position_at(k);
+        }
     }
 
     /// S(x) + Σ P(x, η) at step k: the state-dependent terms shared by L and F.

@@ -4,16 +4,15 @@
 use config::scenario::ClockMode;
 use config::transport::{Transport, TransportError, receive_latest_blob};
 use config::wire::{
-    ObstacleReport, ReplanRequest, SOLVE_EXIT_KINDS, StepReport, TelemetrySample, VehicleMode, VehicleState,
+    ObstacleReport, ReplanRequest, SOLVE_EXIT_KINDS, StepReport, TelemetrySample, VehicleMode,
 };
 use nalgebra::Vector3;
 
 use super::link::{Brief, Ports, decode, send};
 use super::{AgentArgs, AgentRunError};
-use crate::corridor_order::CorridorOrder;
+use crate::coordination::{self, Coordination};
 use crate::lateness::LatenessHistogram;
 use crate::obstacle_intake::ObstacleIntake;
-use crate::pacer::ReferencePacer;
 use crate::radio_link::RadioLink;
 use crate::stuck::StuckWatch;
 use crate::vehicle::Vehicle;
@@ -38,14 +37,11 @@ pub struct FlyingAgent {
     pub(super) lateness: LatenessHistogram,
     /// Solves so far per [`config::wire::SOLVE_EXITS`].
     solve_exits: [u32; SOLVE_EXIT_KINDS],
-    pacer: ReferencePacer,
     obstacles: ObstacleIntake,
     /// Whether it is stuck behind its reference (asks the world for a plan once per plan).
     stuck: StuckWatch,
-    /// Corridor ordering, when the scenario asks for it.
-    corridors: CorridorOrder,
-    /// Whether it holds its reference for a neighbour planned earlier at a mouth.
-    corridor_order: bool,
+    /// Reference pacing, and coordination with neighbours when the scenario asks for it.
+    coordination: Coordination,
     /// Whether it joined a clock already running (a replacement), so missed the preflight.
     pub(super) joined_late: bool,
 }
@@ -70,9 +66,13 @@ impl FlyingAgent {
             .map(|(t, _)| (s.teams[t].altitude_min_m, s.teams[t].altitude_max_m));
         let (lo, hi) = s.cells.extent_m();
         let radio = RadioLink::open(&transport, id, s, vehicle.position_m())?;
-        let mut corridors = CorridorOrder::default();
-        corridors.new_plan(&brief.plan, 0.0, &brief.map);
-        let corridor_order = s.replanner.corridor_order;
+        let coordination = Coordination::new(
+            id,
+            s.replanner.corridor_order,
+            &brief.plan,
+            &brief.map,
+            vehicle.neighbours_mut(),
+        );
         Ok(FlyingAgent {
             args: args.clone(),
             tick_s: s.clock.tick_ms as f64 / 1000.0,
@@ -89,10 +89,8 @@ impl FlyingAgent {
             deadline_misses: 0,
             lateness: Default::default(),
             solve_exits: [0; SOLVE_EXIT_KINDS],
-            pacer: ReferencePacer::default(),
             stuck: StuckWatch::default(),
-            corridors,
-            corridor_order,
+            coordination,
             joined_late: false,
         })
     }
@@ -129,12 +127,15 @@ impl FlyingAgent {
         }
         if let Some(bytes) = receive_latest_blob(&self.ports.plan)? {
             self.brief.plan = decode(self.id(), "plan", &bytes)?;
-            self.pacer = ReferencePacer::default();
             // A new plan may be blocked again; it deserves its own request.
             self.vehicle.obstacles_mut().new_plan();
             self.stuck.new_plan();
-            self.corridors
-                .new_plan(&self.brief.plan, self.brief.plan.start_time_s, &self.brief.map);
+            self.coordination.new_plan(
+                &self.brief.plan,
+                self.brief.plan.start_time_s,
+                &self.brief.map,
+                self.vehicle.neighbours_mut(),
+            );
         }
         Ok(())
     }
@@ -220,15 +221,13 @@ impl FlyingAgent {
         let p0 = self.vehicle.position_m();
         self.take_obstacles(tick, p0, t0_s)?;
         self.hear_neighbours(tick, p0);
-        self.pacer.pace(&mut self.brief.plan, t0_s, self.tick_s, p0);
-        if !self.corridor_order {
-            self.corridors.advance(p0);
-        } else if self
-            .corridors
-            .should_yield(t0_s, self.tick_s, id, p0, self.vehicle.neighbours())
-        {
-            self.pacer.hold(&mut self.brief.plan, self.tick_s);
-        }
+        self.coordination.pace(
+            &mut self.brief.plan,
+            t0_s,
+            self.tick_s,
+            p0,
+            self.vehicle.neighbours(),
+        );
         let band = self.band_here(p0);
         let out = self
             .vehicle
@@ -262,24 +261,17 @@ impl FlyingAgent {
         send(&self.ports.telemetry, sample, "telemetry")?;
         if tick.is_multiple_of(self.broadcast_every) {
             self.radio.follow(&self.transport, out.position_m, tick)?;
-            let (intent_m, intent_step_ms) = self.vehicle.intent(out.time_s);
-            let (mouth_m, mouth_plan_s) = self.corridors.next_mouth().map_or(config::wire::NO_MOUTH, |m| {
-                (m.at_m.map(|v| v as f32), m.time_s as f32)
-            });
-            self.radio.broadcast(VehicleState {
-                sequence: 0,
-                tick,
-                time_s: out.time_s,
-                position_m: sample.position_m,
-                velocity_mps: sample.velocity_mps,
+            let state = coordination::broadcast(
                 id,
+                tick,
+                out.time_s,
+                sample.position_m,
+                sample.velocity_mps,
                 mode,
-                intent_m,
-                intent_step_ms,
-                reserved: 0,
-                mouth_m,
-                mouth_plan_s,
-            })?;
+                self.vehicle.intent(out.time_s),
+                self.coordination.claims(arrived),
+            );
+            self.radio.broadcast(state)?;
         }
         self.report(tick, out.solve)
     }

@@ -141,7 +141,7 @@ pub struct SweepFlags {
     /// Sensing ranges (m).
     #[arg(long, value_name = "M,...", value_delimiter = ',', allow_hyphen_values = true)]
     pub sensing_m: Option<Vec<String>>,
-    /// Neighbour predictors: cv, kalman, hold.
+    /// Neighbour predictors: cv, kalman, hold, intent.
     #[arg(long, value_name = "NAME,...", value_delimiter = ',')]
     pub predict: Option<Vec<String>>,
     /// Seeds 1..=N of every combination.
@@ -157,6 +157,10 @@ pub struct SweepFlags {
     /// The safety filter on or off in every run (default: the scenario's; off for ablations).
     #[arg(long, value_enum)]
     pub safety: Option<crate::overrides::SharingFlag>,
+    /// Corridor coordination on or off in every run (default: the scenario's; needs
+    /// `--predict intent` to share plans).
+    #[arg(long, value_enum)]
+    pub corridor_order: Option<crate::overrides::SharingFlag>,
     /// Runs at once (default: half the cores, at least 1).
     #[arg(long, value_name = "J")]
     pub jobs: Option<usize>,
@@ -191,7 +195,7 @@ pub struct SweepPlan {
     pub out: PathBuf,
     /// Runs at once.
     pub jobs: usize,
-    /// Flags every run gets unchanged (start perturbation, safety filter).
+    /// Flags every run gets unchanged (start perturbation, safety filter, corridor coordination).
     pub fixed: crate::overrides::Overrides,
 }
 
@@ -224,6 +228,7 @@ impl SweepPlan {
             start_jitter_m: flags.start_jitter_m,
             speed_jitter_mps: flags.speed_jitter_mps,
             safety: flags.safety,
+            corridor_order: flags.corridor_order,
             ..Default::default()
         };
         // The fixed flags must give a valid scenario too (a jitter too large for the spacing).

@@ -13,6 +13,7 @@
 use config::wire::{TelemetrySample, VehicleMode};
 
 use config::corridors::passed_mouth;
+use config::corridors::planned_before;
 pub use config::corridors::{CorridorSettings, PlannedEntry, planned_entries};
 
 use crate::events::{EventKind, EventLog};
@@ -151,7 +152,8 @@ pub struct MobSummary {
 ///   into the corridor and within half the corridor's width (at least the entry radius) of it
 ///   across that heading (after having approached it).
 /// - *Inversion*: when a vehicle enters, one for every vehicle whose reference enters the same
-///   mouth earlier and that has not entered yet (nor is lost).
+///   mouth earlier (by more than a tie, [`config::corridors::PLAN_TIE_S`]), that has approached
+///   it and not entered yet (nor is lost): a vehicle about to enter, overtaken.
 /// - *Time lost*: per entry, (entry − own approach) − (planned entry − reference's approach),
 ///   where an approach is the first instant within the approach radius; at least zero. A mouth
 ///   approached but never entered counts until the end of the run.
@@ -340,10 +342,14 @@ impl MobMeter {
         v.entries += 1;
         v.time_lost_s += time_lost_s(&c, c.entered_s.unwrap_or(c.planned_s));
         for other in &self.crossings {
+            // The paper's mob: a vehicle about to enter (it has approached) is overtaken by one
+            // planned after it. A leader still far back is not being mobbed, and a tie on the
+            // plan gives no order to invert.
             let waiting = other.mouth == c.mouth
                 && other.vehicle != c.vehicle
                 && other.entered_s.is_none()
-                && other.planned_s < c.planned_s
+                && other.approach_s.is_some()
+                && planned_before(other.planned_s, c.planned_s)
                 && !self.lost[other.vehicle as usize];
             if waiting {
                 self.inversions += 1;
