@@ -154,10 +154,28 @@ fn ctrl_c_ends_every_process_and_leaves_a_readable_log() {
     let columns = lines.next().expect("header").split(',').count();
     let rows: Vec<&str> = lines.collect();
     assert!(rows.len() >= 300);
-    for row in rows {
+    for row in &rows {
         let fields: Vec<&str> = row.split(',').collect();
         assert_eq!(fields.len(), columns, "a cut row: {row}");
         assert!(fields[0].parse::<f64>().is_ok(), "unreadable row: {row}");
+    }
+    // The recording reads up to the interruption: every message whole, as many poses as rows
+    // logged (all of them when the world finished the file, up to its last whole chunk if not).
+    let mcap = std::fs::read(out.0.join("flight.mcap")).expect("flight.mcap");
+    let options = mcap::read::Options::IgnoreEndMagic.into();
+    let mut poses = 0;
+    for m in mcap::MessageStream::new_with_options(&mcap, options).expect("an MCAP file") {
+        let Ok(m) = m else { break };
+        let _: serde_json::Value = serde_json::from_slice(&m.data).expect("a whole JSON message");
+        poses += usize::from(m.channel.topic.ends_with("/pose"));
+    }
+    assert!(
+        poses > 0 && poses <= rows.len(),
+        "{poses} poses against {} rows",
+        rows.len()
+    );
+    if out.0.join("summary.json").exists() {
+        assert_eq!(poses, rows.len(), "a finished recording holds every logged pose");
     }
     assert!(
         std::fs::read_dir(&out.0)

@@ -96,6 +96,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
             force: false,
             speed: None,
             quiet: false,
+            no_mcap: false,
             kill: Vec::new(),
             restart: Vec::new(),
             kill_random: None,

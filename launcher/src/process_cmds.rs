@@ -39,6 +39,9 @@ pub struct WorldFlags {
     /// Scheduled restarts, ID@T, comma-separated.
     #[arg(long, value_delimiter = ',', value_parser = crate::faults::parse_kill)]
     pub restart: Vec<crate::faults::Kill>,
+    /// Do not write `flight.mcap`.
+    #[arg(long)]
+    pub no_mcap: bool,
     /// Scenario overrides.
     #[command(flatten)]
     pub overrides: Overrides,
@@ -150,6 +153,7 @@ fn world_args(flags: &WorldFlags, scenario: config::Scenario) -> WorldArgs {
         silence_timeout: timeouts.silence,
         kills: orders(&flags.kill),
         restarts: orders(&flags.restart),
+        mcap: !flags.no_mcap,
     }
 }
 

@@ -39,6 +39,9 @@ pub struct RunFlags {
     /// No progress bar (also off when stderr is not a terminal).
     #[arg(long)]
     pub quiet: bool,
+    /// Do not write `flight.mcap` (the recording for Foxglove, docs/VIEWING.md).
+    #[arg(long)]
+    pub no_mcap: bool,
     /// Kill agents (SIGKILL) at simulated times: ID@T[,ID@T...].
     #[arg(long, value_delimiter = ',', value_parser = crate::faults::parse_kill)]
     pub kill: Vec<crate::faults::Kill>,
@@ -161,6 +164,9 @@ fn world_command(flags: &RunFlags, ids: &AgentSpawner, out: &Path, kills: &[Kill
         .args(flags.overrides.to_args());
     if let Some(x) = flags.speed {
         cmd.args(["--speed", &x.to_string()]);
+    }
+    if flags.no_mcap {
+        cmd.arg("--no-mcap");
     }
     let list = |ks: &[Kill]| ks.iter().map(ToString::to_string).collect::<Vec<_>>().join(",");
     if !kills.is_empty() {

@@ -43,9 +43,10 @@ pub(super) fn prepare_out_dir(out: &Path, force: bool) -> Result<(), CliError> {
 }
 
 /// Every file a run writes into its output directory.
-const RESULT_FILES: [&str; 8] = [
+const RESULT_FILES: [&str; 9] = [
     "summary.json",
     "flight.csv",
+    "flight.mcap",
     "events.csv",
     "agents.csv",
     "processes.csv",

@@ -17,6 +17,8 @@ use serde::Serialize;
 use thiserror::Error;
 
 mod agents;
+pub mod foxglove;
+pub mod recording;
 
 pub use agents::{AGENTS_HEADER, AgentRow, agent_table, write_agent_table};
 
@@ -47,6 +49,14 @@ pub enum RecorderError {
     /// The summary could not be serialised.
     #[error("summary.json: {0}")]
     Json(#[from] serde_json::Error),
+    /// The MCAP writer refused a record.
+    #[error("{path}: {reason}")]
+    Mcap {
+        /// The file.
+        path: PathBuf,
+        /// The writer's reason.
+        reason: String,
+    },
 }
 
 /// Percentiles of the replanner's solve time (ms).

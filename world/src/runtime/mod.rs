@@ -20,6 +20,7 @@ use crate::mission::{Mission, SurvivorState};
 use crate::mob::{MobEvent, MobMeter, MobSettings, log_mob_event};
 use crate::obstacles::{Detection, ObstacleTracker, ReplanCause, parked_solid};
 use crate::planner::{LegRequest, MissionPlan, PlanError, Planner, PlannerSettings, plan_leg, plan_scenario};
+use crate::recorder::recording::McapRecorder;
 use crate::recorder::{
     AgentRow, FlightRecorder, MessageCounts, RecorderError, RunSummary, SolveTimes, write_agent_table,
 };
@@ -46,6 +47,8 @@ pub struct WorldArgs {
     pub kills: Vec<AgentOrder>,
     /// Scheduled restarts: a replacement vehicle from the start area.
     pub restarts: Vec<AgentOrder>,
+    /// Whether to write `flight.mcap` beside the CSV logs.
+    pub mcap: bool,
 }
 
 pub use config::world_lines::Progress;
@@ -183,6 +186,8 @@ struct World<'a> {
     mission: Mission,
     planner: Planner<'a>,
     recorder: FlightRecorder,
+    /// `flight.mcap`, unless the run was started with `--no-mcap`.
+    mcap: Option<McapRecorder>,
     referee: Referee,
     /// Every event of the run, the referee's judgments and the world's actions, in order.
     events: EventLog,
@@ -323,6 +328,11 @@ impl<'a> World<'a> {
             mission: Mission::new(s),
             planner: Planner::new(s, map, PlannerSettings::default()),
             recorder: FlightRecorder::create(&args.out_dir)?,
+            mcap: if args.mcap {
+                Some(McapRecorder::create(&args.out_dir, s, map, &plans)?)
+            } else {
+                None
+            },
             referee: Referee::new(s, map, RefereeSettings::default()),
             events: EventLog::new(),
             mob,
@@ -401,15 +411,7 @@ impl World<'_> {
         for &e in &self.mob_events {
             log_mob_event(&mut self.events, self.mob.mouths(), time_s, e);
         }
-        for sample in tick_samples.iter() {
-            self.recorder.record_sample(sample)?;
-        }
-        for event in self.events.unwritten() {
-            self.recorder.record_event(event)?;
-            if event.kind == EventKind::Arrival {
-                self.mission.record_arrival(event.vehicle);
-            }
-        }
+        self.record_tick(time_s, tick_samples)?;
         Ok(self.referee.summary())
     }
 }

@@ -1,8 +1,33 @@
-//! The end of a run: summary statistics, `summary.json` and `agents.csv`.
+//! Recording each tick, and the end of a run: summary statistics, `summary.json`, `agents.csv`
+//! and the end of `flight.mcap`.
 
 use super::*;
 
 impl World<'_> {
+    /// Writes the tick's samples and the log's new events (CSV and MCAP) and records arrivals.
+    pub(super) fn record_tick(
+        &mut self,
+        time_s: f64,
+        tick_samples: &[TelemetrySample],
+    ) -> Result<(), WorldError> {
+        for sample in tick_samples {
+            self.recorder.record_sample(sample)?;
+        }
+        if let Some(m) = &mut self.mcap {
+            m.record_tick(time_s, tick_samples)?;
+        }
+        for event in self.events.unwritten() {
+            self.recorder.record_event(event)?;
+            if let Some(m) = &mut self.mcap {
+                m.record_event(event)?;
+            }
+            if event.kind == EventKind::Arrival {
+                self.mission.record_arrival(event.vehicle);
+            }
+        }
+        Ok(())
+    }
+
     pub(super) fn finish(
         mut self,
         wall_start: Instant,
@@ -42,10 +67,16 @@ impl World<'_> {
         self.events.extend(self.referee.new_events());
         for event in self.events.unwritten() {
             self.recorder.record_event(event)?;
+            if let Some(m) = &mut self.mcap {
+                m.record_event(event)?;
+            }
         }
         let rows = agent_rows(s, &self.agents, &self.referee, &self.mission, &self.mob);
         write_agent_table(&self.args.out_dir, &rows).map_err(WorldError::Recorder)?;
         self.recorder.finish(&summary)?;
+        if let Some(m) = self.mcap.take() {
+            m.finish(&summary)?;
+        }
         // A mission in which every vehicle was lost has not succeeded, even though every
         // survivor (none) arrived.
         let success = !interrupted
