@@ -97,6 +97,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
             speed: None,
             quiet: false,
             no_mcap: false,
+            live: None,
             kill: Vec::new(),
             restart: Vec::new(),
             kill_random: None,

@@ -42,6 +42,9 @@ pub struct WorldFlags {
     /// Do not write `flight.mcap`.
     #[arg(long)]
     pub no_mcap: bool,
+    /// Serve the recording live to Foxglove on this address.
+    #[arg(long, value_name = "ADDR")]
+    pub live: Option<String>,
     /// Scenario overrides.
     #[command(flatten)]
     pub overrides: Overrides,
@@ -108,11 +111,11 @@ pub fn world(flags: &WorldFlags) -> Result<(), CliError> {
         },
     )
     .map_err(|e| {
-        let code = if matches!(e, WorldError::Plan(_)) {
-            EXIT_BAD_INPUT
-        } else {
-            1
-        };
+        let bad_input = matches!(
+            e,
+            WorldError::Plan(_) | WorldError::Recorder(world::recorder::RecorderError::Live(_))
+        );
+        let code = if bad_input { EXIT_BAD_INPUT } else { 1 };
         CliError {
             message: format!("world: {e}"),
             code,
@@ -154,6 +157,7 @@ fn world_args(flags: &WorldFlags, scenario: config::Scenario) -> WorldArgs {
         kills: orders(&flags.kill),
         restarts: orders(&flags.restart),
         mcap: !flags.no_mcap,
+        live: flags.live.clone(),
     }
 }
 

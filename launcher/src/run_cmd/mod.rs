@@ -42,6 +42,16 @@ pub struct RunFlags {
     /// Do not write `flight.mcap` (the recording for Foxglove, docs/VIEWING.md).
     #[arg(long)]
     pub no_mcap: bool,
+    /// Stream the recording live to Foxglove (a Foxglove WebSocket server; default address
+    /// 127.0.0.1:8765). A slow or absent viewer loses messages, never ticks.
+    #[arg(
+        long,
+        value_name = "ADDR",
+        num_args = 0..=1,
+        default_missing_value = "127.0.0.1:8765",
+        conflicts_with = "no_mcap"
+    )]
+    pub live: Option<String>,
     /// Kill agents (SIGKILL) at simulated times: ID@T[,ID@T...].
     #[arg(long, value_delimiter = ',', value_parser = crate::faults::parse_kill)]
     pub kill: Vec<crate::faults::Kill>,
@@ -66,6 +76,9 @@ pub fn run(flags: &RunFlags) -> Result<u8, CliError> {
         .clone()
         .unwrap_or_else(|| PathBuf::from("runs").join(utc_timestamp()));
     prepare_out_dir(&out, flags.force)?;
+    if let Some(address) = &flags.live {
+        println!("live view on ws://{address}: in Foxglove, Open connection, Foxglove WebSocket");
+    }
     // The run's id names its iceoryx2 services and its root, so concurrent runs never meet.
     let run = format!(
         "r{}-{}",
@@ -167,6 +180,9 @@ fn world_command(flags: &RunFlags, ids: &AgentSpawner, out: &Path, kills: &[Kill
     }
     if flags.no_mcap {
         cmd.arg("--no-mcap");
+    }
+    if let Some(address) = &flags.live {
+        cmd.args(["--live", address]);
     }
     let list = |ks: &[Kill]| ks.iter().map(ToString::to_string).collect::<Vec<_>>().join(",");
     if !kills.is_empty() {

@@ -19,6 +19,7 @@ use thiserror::Error;
 mod agents;
 pub mod foxglove;
 pub mod recording;
+mod scene;
 
 pub use agents::{AGENTS_HEADER, AgentRow, agent_table, write_agent_table};
 
@@ -49,6 +50,9 @@ pub enum RecorderError {
     /// The summary could not be serialised.
     #[error("summary.json: {0}")]
     Json(#[from] serde_json::Error),
+    /// The live view could not start.
+    #[error(transparent)]
+    Live(#[from] crate::live::LiveError),
     /// The MCAP writer refused a record.
     #[error("{path}: {reason}")]
     Mcap {

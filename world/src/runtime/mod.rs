@@ -1,7 +1,6 @@
 //! The world as an OS process: plan, brief the agents over iceoryx2, run the clock, referee the
 //! ground truth, record the flight, end the mission and stop every agent.
 
-use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
@@ -26,30 +25,7 @@ use crate::recorder::{
 };
 use crate::referee::{Referee, RefereeSettings};
 
-/// How the launcher started the world.
-#[derive(Debug, Clone)]
-pub struct WorldArgs {
-    /// The run's effective scenario (file plus command-line overrides), already validated.
-    pub scenario: Scenario,
-    /// Run id.
-    pub run: String,
-    /// iceoryx2 root directory of the run.
-    pub root: String,
-    /// Where the flight log and summary go.
-    pub out_dir: PathBuf,
-    /// Lockstep pacing: at most this many simulated seconds per wall second.
-    pub speed: Option<f64>,
-    /// How long to wait for every agent to join.
-    pub join_timeout: Duration,
-    /// How long a live agent may stay silent before it is declared lost.
-    pub silence_timeout: Duration,
-    /// Scheduled kills.
-    pub kills: Vec<AgentOrder>,
-    /// Scheduled restarts: a replacement vehicle from the start area.
-    pub restarts: Vec<AgentOrder>,
-    /// Whether to write `flight.mcap` beside the CSV logs.
-    pub mcap: bool,
-}
+pub use args::WorldArgs;
 
 pub use config::world_lines::Progress;
 use config::world_lines::WorldLine;
@@ -329,7 +305,13 @@ impl<'a> World<'a> {
             planner: Planner::new(s, map, PlannerSettings::default()),
             recorder: FlightRecorder::create(&args.out_dir)?,
             mcap: if args.mcap {
-                Some(McapRecorder::create(&args.out_dir, s, map, &plans)?)
+                Some(McapRecorder::create(
+                    &args.out_dir,
+                    s,
+                    map,
+                    &plans,
+                    args.live.as_deref(),
+                )?)
             } else {
                 None
             },
@@ -488,6 +470,7 @@ impl World<'_> {
     }
 }
 
+mod args;
 mod faults;
 mod ports;
 mod record;

@@ -1,0 +1,35 @@
+//! What the launcher tells the world process.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use config::Scenario;
+
+use super::AgentOrder;
+
+/// How the launcher started the world.
+#[derive(Debug, Clone)]
+pub struct WorldArgs {
+    /// The run's effective scenario (file plus command-line overrides), already validated.
+    pub scenario: Scenario,
+    /// Run id.
+    pub run: String,
+    /// iceoryx2 root directory of the run.
+    pub root: String,
+    /// Where the flight log and summary go.
+    pub out_dir: PathBuf,
+    /// Lockstep pacing: at most this many simulated seconds per wall second.
+    pub speed: Option<f64>,
+    /// How long to wait for every agent to join.
+    pub join_timeout: Duration,
+    /// How long a live agent may stay silent before it is declared lost.
+    pub silence_timeout: Duration,
+    /// Scheduled kills.
+    pub kills: Vec<AgentOrder>,
+    /// Scheduled restarts: a replacement vehicle from the start area.
+    pub restarts: Vec<AgentOrder>,
+    /// Whether to write `flight.mcap` beside the CSV logs.
+    pub mcap: bool,
+    /// Serve the recording's channels live to Foxglove on this address (needs `mcap`).
+    pub live: Option<String>,
+}
