@@ -46,6 +46,17 @@ enum Command {
         #[command(subcommand)]
         action: ScenarioAction,
     },
+    /// Serve a recorded run (its flight.mcap) to Foxglove, as `swarm run --live` does live.
+    Replay {
+        /// The run's output directory (or a flight.mcap file).
+        run_dir: PathBuf,
+        /// The address to serve on.
+        #[arg(long, value_name = "ADDR", default_value = "127.0.0.1:8765")]
+        live: String,
+        /// Simulated seconds per wall second.
+        #[arg(long, value_name = "X", default_value_t = 1.0)]
+        speed: f64,
+    },
     /// Plan every vehicle's reference path; write paths.csv and plan.svg.
     Plan {
         /// The scenario file (TOML).
@@ -123,7 +134,35 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Some(Command::Agent(flags)) => crate::process_cmds::agent(&flags),
         Some(Command::Plan { file, out }) => crate::plan_cmd::run(&file, &load_scenario_file(&file)?, &out),
         Some(Command::Scenario { action }) => scenario_cmd::run(action),
+        Some(Command::Replay { run_dir, live, speed }) => replay(&run_dir, &live, speed),
     }
+}
+
+/// `swarm replay`: serves the recording until its end or Ctrl-C.
+fn replay(run_dir: &std::path::Path, address: &str, speed: f64) -> Result<(), CliError> {
+    if !(speed.is_finite() && speed > 0.0) {
+        return Err(CliError::bad_input(format!(
+            "--speed {speed}: must be a number greater than 0"
+        )));
+    }
+    let stop = crate::process_cmds::stop_flag()?;
+    let ready = |at: std::net::SocketAddr| {
+        println!(
+            "replaying {} on ws://{at}: in Foxglove, Open connection, Foxglove WebSocket",
+            run_dir.display()
+        );
+        println!("waiting for a viewer (Ctrl-C to stop)");
+    };
+    let stats = world::replay::replay(run_dir, address, speed, &stop, ready)
+        .map_err(|e| CliError::bad_input(e.to_string()))?;
+    println!(
+        "served {} messages up to {:.2} s of simulated time{}; {} dropped for slow viewers",
+        stats.messages,
+        stats.sim_s,
+        if stats.interrupted { " (interrupted)" } else { "" },
+        stats.dropped
+    );
+    Ok(())
 }
 
 fn fly(flags: &crate::run_cmd::RunFlags) -> Result<(), CliError> {

@@ -12,4 +12,5 @@ pub mod obstacles;
 pub mod planner;
 pub mod recorder;
 pub mod referee;
+pub mod replay;
 pub mod runtime;
