@@ -16,12 +16,13 @@ const DEFAULT: &str = concat!(
 );
 
 /// Schema names a viewer knows: Foxglove's well-known ones and our plotted sample.
-const KNOWN: [&str; 5] = [
+const KNOWN: [&str; 6] = [
     "foxglove.SceneUpdate",
     "foxglove.FrameTransforms",
     "foxglove.PoseInFrame",
     "foxglove.Log",
     "urban_swarm.VehicleSample",
+    "urban_swarm.Solve",
 ];
 
 /// (topic, log time in ns, JSON) of every message, in file order.
@@ -81,8 +82,31 @@ fn the_default_missions_recording_reads_back_with_the_flight_log_and_the_events(
         let topic = format!("/uav/{id}/pose");
         let poses: Vec<u64> = all.iter().filter(|m| m.0 == topic).map(|m| m.1).collect();
         assert_eq!(&poses, times, "{topic} against flight.csv");
+        // The state for plots every fifth tick (10 Hz).
+        let every_fifth = times
+            .iter()
+            .filter(|&&t| (t / 20_000_000).is_multiple_of(5))
+            .count();
         let states = all.iter().filter(|m| m.0 == format!("/uav/{id}/state")).count();
-        assert_eq!(states, times.len());
+        assert_eq!(states, every_fifth);
+        // Every solve: its predicted trajectory (a scene entity of the vehicle's) and figures.
+        let solves: Vec<&serde_json::Value> = all
+            .iter()
+            .filter(|m| m.0 == format!("/uav/{id}/solve"))
+            .map(|m| &m.2)
+            .collect();
+        let predictions = all
+            .iter()
+            .filter(|m| m.0 == "/scene/predictions")
+            .filter(|m| m.2["entities"][0]["id"] == format!("prediction/{id}"))
+            .count();
+        assert!(solves.len() > 100, "vehicle {id}: {} solves", solves.len());
+        assert_eq!(predictions, solves.len());
+        assert!(
+            solves
+                .iter()
+                .all(|s| s["solve_time_ms"].as_f64().is_some_and(|t| t > 0.0))
+        );
     }
     let tf: Vec<&(String, u64, serde_json::Value)> = all.iter().filter(|m| m.0 == "/tf").collect();
     assert_eq!(tf.len(), ticks.len(), "one transform message per logged tick");
@@ -166,4 +190,26 @@ fn no_mcap_writes_none() {
     assert_eq!(r.status.code(), Some(0), "{}", String::from_utf8_lossy(&r.stderr));
     assert!(out.0.join("flight.csv").exists());
     assert!(!out.0.join("flight.mcap").exists());
+}
+
+#[test]
+fn the_pop_up_threats_are_in_the_scene_while_they_exist() {
+    let popup = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/scenarios/fort_benning_popup.toml");
+    let out = OutDir::new("mcap-popup");
+    let r = swarm_run(popup, &out.0, &[]);
+    assert_eq!(r.status.code(), Some(0), "{}", String::from_utf8_lossy(&r.stderr));
+    let bytes = std::fs::read(out.0.join("flight.mcap")).expect("flight.mcap");
+    let scenario = config::load_scenario(Path::new(popup)).expect("scenario");
+    let mut seen = BTreeSet::new();
+    for (topic, _, v) in messages(&bytes) {
+        if topic == "/scene/obstacles" {
+            for e in v["entities"].as_array().expect("entities") {
+                seen.insert(e["id"].as_str().expect("id").to_string());
+            }
+        }
+    }
+    assert!(!scenario.obstacles.is_empty());
+    for (k, o) in scenario.obstacles.iter().enumerate() {
+        assert!(seen.contains(&format!("obstacle/{k}/{}", o.name)), "{} not in {seen:?}", o.name);
+    }
 }

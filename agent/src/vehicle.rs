@@ -156,6 +156,22 @@ impl Vehicle {
         (intent, step_ms)
     }
 
+    /// The current plan's predicted trajectory for the recording: up to
+    /// [`config::wire::PREDICTION_POINTS`] positions spread evenly over the horizon, how many, and
+    /// their spacing (s); `None` before the first solve.
+    pub fn prediction(&self) -> Option<([[f32; 3]; config::wire::PREDICTION_POINTS], u32, f64)> {
+        let plan = self.replanner.plan()?;
+        let mut points = [[0.0_f32; 3]; config::wire::PREDICTION_POINTS];
+        let count = (plan.horizon + 1).min(config::wire::PREDICTION_POINTS);
+        let last = (count - 1).max(1) as f64;
+        for (k, point) in points.iter_mut().take(count).enumerate() {
+            let step = ((k as f64 * plan.horizon as f64) / last).round() as usize;
+            let p = plan.rollout.states[step.min(plan.horizon)].position_m;
+            *point = [p.x as f32, p.y as f32, p.z as f32];
+        }
+        Some((points, count as u32, plan.dt_s * plan.horizon as f64 / last))
+    }
+
     /// Lets every solve run to its iteration cap: in lockstep a wall-time budget would make
     /// the results depend on the machine's load.
     pub fn lift_time_budget(&mut self) {

@@ -6,7 +6,8 @@ use std::marker::PhantomData;
 
 use crate::ipc::RunLimits;
 use crate::wire::{
-    Assignment, ClockTick, ObstacleReport, ReplanRequest, StepReport, TelemetrySample, VehicleState,
+    Assignment, ClockTick, ObstacleReport, PredictionSample, ReplanRequest, StepReport, TelemetrySample,
+    VehicleState,
 };
 
 /// How a service of one kind keeps and buffers samples.
@@ -143,6 +144,14 @@ impl ServiceNames {
     /// Ground-truth telemetry of all vehicles.
     pub fn telemetry(&self) -> Topic<TelemetrySample> {
         Topic::new(format!("urban-swarm/{}/telemetry", self.run), ServiceKind::Report)
+    }
+
+    /// Each vehicle's replanner solves, for the recording.
+    pub fn predictions(&self) -> Topic<PredictionSample> {
+        Topic::new(
+            format!("urban-swarm/{}/predictions", self.run),
+            ServiceKind::Report,
+        )
     }
 
     /// Lockstep clock ticks from the world.

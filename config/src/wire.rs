@@ -76,6 +76,40 @@ pub struct VehicleState {
     pub mouth_plan_s: f32,
 }
 
+/// Points of a [`PredictionSample`]: the replanner's predicted positions over its horizon.
+pub const PREDICTION_POINTS: usize = 16;
+
+/// One solve of a vehicle's replanner, for the recording (docs/VIEWING.md): its predicted
+/// trajectory and how the solve went. Sent at each solve (the replan period), never per tick;
+/// nothing in the flight depends on it.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("urban_swarm::PredictionSample@1")]
+pub struct PredictionSample {
+    /// Simulation tick of the solve.
+    pub tick: u64,
+    /// Simulated time of the plan's first state (s).
+    pub time_s: f64,
+    /// Wall time of the solve (ns).
+    pub solve_time_ns: u64,
+    /// Time between the points (s).
+    pub step_s: f64,
+    /// Predicted positions at `time_s` + k × `step_s`, k = 0..`count` (m, ENU).
+    pub points_m: [[f32; 3]; PREDICTION_POINTS],
+    /// Sender's vehicle id.
+    pub id: u32,
+    /// Points used.
+    pub count: u32,
+    /// Solver iterations.
+    pub iterations: u32,
+    /// Why the solve stopped: an index of [`SOLVE_EXITS`].
+    pub exit: u32,
+    /// Neighbours in the solve's problem.
+    pub neighbours: u32,
+    /// Explicit padding, always zero.
+    pub reserved: u32,
+}
+
 /// Ground truth of one vehicle for the referee and the flight log; never impaired.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]

@@ -33,6 +33,13 @@ fn wire_types_have_fixed_size_and_alignment() {
         (136, 8)
     );
     assert_eq!((size_of::<ReplanRequest>(), align_of::<ReplanRequest>()), (48, 8));
+    assert_eq!(
+        (
+            size_of::<config::wire::PredictionSample>(),
+            align_of::<config::wire::PredictionSample>()
+        ),
+        (248, 8)
+    );
 }
 
 #[test]

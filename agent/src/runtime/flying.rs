@@ -4,7 +4,8 @@
 use config::scenario::ClockMode;
 use config::transport::{Transport, TransportError, receive_latest_blob};
 use config::wire::{
-    ObstacleReport, ReplanRequest, SOLVE_EXIT_KINDS, StepReport, TelemetrySample, VehicleMode,
+    ObstacleReport, PredictionSample, ReplanRequest, SOLVE_EXIT_KINDS, StepReport, TelemetrySample,
+    VehicleMode,
 };
 use nalgebra::Vector3;
 
@@ -235,6 +236,7 @@ impl FlyingAgent {
             .map_err(|source| AgentRunError::Vehicle { id, source })?;
         if let Some(r) = out.solve {
             self.solve_exits[r.exit.index()] += 1;
+            self.send_prediction(tick, t0_s, &r)?;
         }
         let target = Vector3::from(self.brief.assignment.target_m);
         let arrived = (out.position_m - target).norm() <= self.brief.scenario.mission.arrival_radius_m;
@@ -274,6 +276,28 @@ impl FlyingAgent {
             self.radio.broadcast(state)?;
         }
         self.report(tick, out.solve)
+    }
+
+    /// Sends the solve's predicted trajectory for the recording.
+    fn send_prediction(&self, tick: u64, time_s: f64, r: &crate::SolveReport) -> Result<(), AgentRunError> {
+        let Some((points_m, count, step_s)) = self.vehicle.prediction() else {
+            return Ok(());
+        };
+        let sample = PredictionSample {
+            tick,
+            time_s,
+            solve_time_ns: (r.solve_time_s * 1e9) as u64,
+            step_s,
+            points_m,
+            id: self.id(),
+            count,
+            iterations: r.iterations,
+            exit: r.exit.index() as u32,
+            neighbours: self.vehicle.replanner().problem().neighbour_count as u32,
+            reserved: 0,
+        };
+        send(&self.ports.predictions, sample, "prediction")?;
+        Ok(())
     }
 
     /// Reports tick `tick` to the world (tick 0: ready) and wakes it.

@@ -5,7 +5,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use config::transport::{BlobSub, Listen, Notify, Pub, Sub, Transport, TransportError, receive_latest_blob};
-use config::wire::{Assignment, ClockTick, ObstacleReport, ReplanRequest, StepReport, TelemetrySample};
+use config::wire::{
+    Assignment, ClockTick, ObstacleReport, PredictionSample, ReplanRequest, StepReport, TelemetrySample,
+};
 use config::{Map, ReferencePath, Scenario};
 
 use super::{AgentArgs, AgentRunError};
@@ -26,6 +28,8 @@ pub(super) struct Ports {
     pub clock: Sub<ClockTick>,
     pub clock_event: Listen,
     pub telemetry: Pub<TelemetrySample>,
+    /// Each solve's predicted trajectory, for the recording.
+    pub predictions: Pub<PredictionSample>,
     pub reports: Pub<StepReport>,
     pub report_event: Notify,
     /// This vehicle's obstacle sensor (the world's sensor model).
@@ -48,6 +52,7 @@ impl Ports {
             clock: transport.subscriber(&names.clock())?,
             clock_event: transport.listener(&names.clock_event())?,
             telemetry: transport.publisher(&names.telemetry())?,
+            predictions: transport.publisher(&names.predictions())?,
             reports: transport.publisher(&names.step_reports())?,
             report_event: transport.notifier(&names.report_event())?,
             sensor: transport.subscriber(&names.sensor(id))?,

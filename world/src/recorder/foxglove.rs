@@ -258,6 +258,30 @@ pub fn vehicle_sample_schema() -> String {
     )
 }
 
+/// The JSON Schema of one replanner solve (`urban_swarm.Solve`), for plots.
+pub fn solve_schema() -> String {
+    format!(
+        r#"{{"title":"urban_swarm.Solve","type":"object","properties":{{"timestamp":{TIME},"id":{{"type":"integer"}},"solve_time_ms":{{"type":"number"}},"iterations":{{"type":"integer"}},"exit":{{"type":"string"}},"neighbours":{{"type":"integer"}}}}}}"#
+    )
+}
+
+/// One replanner solve for plots (`urban_swarm.Solve`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Solve<'a> {
+    /// When.
+    pub timestamp: Time,
+    /// Vehicle id.
+    pub id: u32,
+    /// Wall time of the solve (ms).
+    pub solve_time_ms: f64,
+    /// Solver iterations.
+    pub iterations: u32,
+    /// Why it stopped.
+    pub exit: &'a str,
+    /// Neighbours in the problem.
+    pub neighbours: u32,
+}
+
 /// One vehicle's sample for plots (`urban_swarm.VehicleSample`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct VehicleSample<'a> {
@@ -291,6 +315,7 @@ mod tests {
             ("foxglove.Log", log_schema()),
             ("foxglove.SceneUpdate", scene_update_schema()),
             ("urban_swarm.VehicleSample", vehicle_sample_schema()),
+            ("urban_swarm.Solve", solve_schema()),
         ] {
             let v: serde_json::Value = serde_json::from_str(&schema).expect(title);
             assert_eq!(v["title"], title);

@@ -10,11 +10,13 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
-use config::wire::TelemetrySample;
+use config::wire::{PredictionSample, TelemetrySample};
 use config::{Map, ReferencePath, Scenario};
 
-use super::foxglove::{self, Log, Pose, PoseInFrame, Quaternion, Time, VehicleSample, VehicleTransforms};
-use super::scene::{map_scene, vehicle_scene};
+use super::foxglove::{
+    self, Log, Pose, PoseInFrame, Quaternion, Solve, Time, VehicleSample, VehicleTransforms,
+};
+use super::scene::{map_scene, obstacle_entity, prediction_scene, vehicle_scene};
 use super::{RecorderError, RunSummary, mode_name};
 use crate::events::{Event, EventKind};
 use crate::live::{LiveChannel, LiveServer};
@@ -35,6 +37,10 @@ pub mod topics {
     pub const TF: &str = "/tf";
     /// The referee's and the world's events (`foxglove.Log`).
     pub const EVENTS: &str = "/events";
+    /// Each vehicle's predicted trajectory at its latest solve (`foxglove.SceneUpdate`).
+    pub const PREDICTIONS: &str = "/scene/predictions";
+    /// The unmapped obstacles where they are, at 10 Hz (`foxglove.SceneUpdate`).
+    pub const OBSTACLES: &str = "/scene/obstacles";
 }
 
 /// Vehicle `id`'s pose topic (`foxglove.PoseInFrame`, each tick).
@@ -47,10 +53,19 @@ pub fn sample_topic(id: u32) -> String {
     format!("/uav/{id}/state")
 }
 
+/// Vehicle `id`'s solve topic (`urban_swarm.Solve`, each solve).
+pub fn solve_topic(id: u32) -> String {
+    format!("/uav/{id}/solve")
+}
+
 /// Vehicle `id`'s frame.
 pub fn vehicle_frame(id: u32) -> String {
     format!("uav_{id}")
 }
+
+/// Writes each vehicle's `/uav/<id>/state` sample every this many ticks (10 Hz at 20 ms ticks):
+/// enough for plots, and the pose every tick carries the motion.
+pub const SAMPLE_EVERY_TICKS: u64 = 5;
 
 /// Closes a chunk at least this often (simulated seconds).
 const CHUNK_EVERY_S: f64 = 1.0;
@@ -63,6 +78,11 @@ pub struct McapRecorder {
     events: u16,
     poses: Vec<u16>,
     samples: Vec<u16>,
+    predictions: u16,
+    obstacles: u16,
+    solves: Vec<u16>,
+    /// Each vehicle's team, for its colour.
+    teams: Vec<usize>,
     frames: Vec<String>,
     buffer: Vec<u8>,
     sequence: u32,
@@ -79,6 +99,9 @@ struct Channels {
     events: u16,
     poses: Vec<u16>,
     samples: Vec<u16>,
+    predictions: u16,
+    obstacles: u16,
+    solves: Vec<u16>,
     /// Every channel, as the live view advertises it.
     advertised: Vec<LiveChannel>,
 }
@@ -112,8 +135,12 @@ fn open_channels(writer: &mut mcap::Writer<BufWriter<File>>, n: u32) -> Result<C
         foxglove::pose_in_frame_schema(),
         foxglove::vehicle_sample_schema(),
     );
+    let predictions = channel(topics::PREDICTIONS, "foxglove.SceneUpdate", &scene)?;
+    let obstacles = channel(topics::OBSTACLES, "foxglove.SceneUpdate", &scene)?;
+    let solve_schema = foxglove::solve_schema();
     let mut poses = Vec::with_capacity(n as usize);
     let mut samples = Vec::with_capacity(n as usize);
+    let mut solves = Vec::with_capacity(n as usize);
     for id in 0..n {
         poses.push(channel(&pose_topic(id), "foxglove.PoseInFrame", &pose_schema)?);
         samples.push(channel(
@@ -121,6 +148,7 @@ fn open_channels(writer: &mut mcap::Writer<BufWriter<File>>, n: u32) -> Result<C
             "urban_swarm.VehicleSample",
             &sample_schema,
         )?);
+        solves.push(channel(&solve_topic(id), "urban_swarm.Solve", &solve_schema)?);
     }
     Ok(Channels {
         map,
@@ -129,6 +157,9 @@ fn open_channels(writer: &mut mcap::Writer<BufWriter<File>>, n: u32) -> Result<C
         events,
         poses,
         samples,
+        predictions,
+        obstacles,
+        solves,
         advertised,
     })
 }
@@ -184,6 +215,9 @@ impl McapRecorder {
             events,
             poses,
             samples,
+            predictions,
+            obstacles,
+            solves,
             ..
         } = channels;
         let mut recorder = McapRecorder {
@@ -193,6 +227,12 @@ impl McapRecorder {
             events,
             poses,
             samples,
+            predictions,
+            obstacles,
+            solves,
+            teams: (0..scenario.vehicles.count)
+                .map(|id| scenario.team_of(id).map_or(0, |(t, _)| t))
+                .collect(),
             frames: (0..scenario.vehicles.count).map(vehicle_frame).collect(),
             buffer: Vec::with_capacity(4096),
             sequence: 0,
@@ -262,6 +302,9 @@ impl McapRecorder {
                     pose,
                 },
             )?;
+            if !s.tick.is_multiple_of(SAMPLE_EVERY_TICKS) {
+                continue;
+            }
             let error_m = (0..3)
                 .map(|k| (s.position_m[k] - s.reference_m[k]).powi(2))
                 .sum::<f64>()
@@ -300,6 +343,57 @@ impl McapRecorder {
             self.writer.flush().map_err(|e| mcap_error(path, e))?;
         }
         Ok(())
+    }
+
+    /// Records one solve: the predicted trajectory as a scene entity (replacing the vehicle's
+    /// previous one) and the solve's figures.
+    pub fn record_prediction(&mut self, p: &PredictionSample) -> Result<(), RecorderError> {
+        let (Some(&solve_channel), Some(&team)) =
+            (self.solves.get(p.id as usize), self.teams.get(p.id as usize))
+        else {
+            return Ok(());
+        };
+        let update = prediction_scene(p, team);
+        let channel = self.predictions;
+        self.write_json(channel, p.time_s, &update)?;
+        let exit = config::wire::SOLVE_EXITS
+            .get(p.exit as usize)
+            .copied()
+            .unwrap_or("unknown");
+        self.write_json(
+            solve_channel,
+            p.time_s,
+            &Solve {
+                timestamp: Time::from_s(p.time_s),
+                id: p.id,
+                solve_time_ms: p.solve_time_ns as f64 / 1e6,
+                iterations: p.iterations,
+                exit,
+                neighbours: p.neighbours,
+            },
+        )
+    }
+
+    /// Records where the unmapped obstacles are at tick `tick` (every
+    /// [`SAMPLE_EVERY_TICKS`]th tick, when there are any): each lives 0.25 s unless renewed, so
+    /// one that has gone vanishes from the view.
+    pub fn record_obstacles<'a>(
+        &mut self,
+        tick: u64,
+        time_s: f64,
+        solids: impl Iterator<Item = (u32, config::obstacles::Solid, &'a str)>,
+    ) -> Result<(), RecorderError> {
+        if !tick.is_multiple_of(SAMPLE_EVERY_TICKS) {
+            return Ok(());
+        }
+        let entities: Vec<_> = solids
+            .map(|(k, solid, name)| obstacle_entity(k, &solid, name, time_s))
+            .collect();
+        if entities.is_empty() {
+            return Ok(());
+        }
+        let channel = self.obstacles;
+        self.write_json(channel, time_s, &serde_json::json!({"entities": entities}))
     }
 
     /// Records one event as a log message.

@@ -150,6 +150,46 @@ pub(super) fn vehicle_scene(s: &Scenario) -> serde_json::Value {
     json!({"deletions": [], "entities": entities})
 }
 
+/// Vehicle `p.id`'s predicted trajectory at a solve as a line strip in its team's colour; the
+/// entity id is the vehicle's, so each solve replaces the last.
+pub(super) fn prediction_scene(p: &config::wire::PredictionSample, team: usize) -> serde_json::Value {
+    let points: Vec<_> = p.points_m[..(p.count as usize).min(p.points_m.len())]
+        .iter()
+        .map(|q| json!({"x": q[0], "y": q[1], "z": q[2]}))
+        .collect();
+    // Only the fields that differ from the defaults: this is the recording's most frequent
+    // scene message (every solve of every vehicle).
+    json!({"entities": [{"timestamp": super::foxglove::Time::from_s(p.time_s), "frame_id": WORLD_FRAME,
+        "id": format!("prediction/{}", p.id), "lines": [{"type": 0, "pose": identity_pose(), "thickness": 0.25, "points": points,
+        "color": colour(TEAM_RGB[team % TEAM_RGB.len()], 1.0)}]}]})
+}
+
+/// Unmapped obstacle `k` where it is at `time_s`: a red box or cylinder living 0.25 s.
+pub(super) fn obstacle_entity(
+    k: u32,
+    s: &config::obstacles::Solid,
+    name: &str,
+    time_s: f64,
+) -> serde_json::Value {
+    let height = s.top_m - s.base_m;
+    let pose = json!({"position": point(s.center_m.x, s.center_m.y, s.base_m + height / 2.0),
+        "orientation": Quaternion::IDENTITY});
+    let size = point(2.0 * s.half_m.x, 2.0 * s.half_m.y, height);
+    let red = colour([0.84, 0.15, 0.16], 0.8);
+    let mut e = entity(&format!("obstacle/{k}/{name}"), WORLD_FRAME, false);
+    e["timestamp"] = json!(super::foxglove::Time::from_s(time_s));
+    e["lifetime"] = json!({"sec": 0, "nsec": 250_000_000});
+    let solid = json!([{"pose": pose, "size": size, "color": red}]);
+    match s.shape {
+        config::scenario::ObstacleShape::Box => e["cubes"] = solid,
+        config::scenario::ObstacleShape::Cylinder => {
+            e["cylinders"] =
+                json!([{"pose": pose, "size": size, "bottom_scale": 1.0, "top_scale": 1.0, "color": red}])
+        }
+    }
+    e
+}
+
 /// Whether a polygon's turns all go the same way.
 fn convex(fp: &[[f64; 2]]) -> bool {
     let n = fp.len();

@@ -9,7 +9,8 @@ use config::transport::{
     BlobPub, Listen, Notify, Pub, Sub, Transport, TransportError, send_blob, wait_for_event,
 };
 use config::wire::{
-    Assignment, ClockCommand, ClockTick, ObstacleReport, ReplanRequest, StepReport, TelemetrySample,
+    Assignment, ClockCommand, ClockTick, ObstacleReport, PredictionSample, ReplanRequest, StepReport,
+    TelemetrySample,
 };
 use config::{Map, ReferencePath, Scenario};
 use iceoryx2::port::update_connections::UpdateConnections;
@@ -77,6 +78,8 @@ struct Ports {
     clock_event: Notify,
     reports: Sub<StepReport>,
     telemetry: Sub<TelemetrySample>,
+    /// The vehicles' solves, for the recording; drained every tick.
+    predictions: Sub<PredictionSample>,
     report_event: Listen,
     /// Each vehicle's simulated obstacle sensor.
     sensors: Vec<Pub<ObstacleReport>>,
@@ -305,13 +308,8 @@ impl<'a> World<'a> {
             planner: Planner::new(s, map, PlannerSettings::default()),
             recorder: FlightRecorder::create(&args.out_dir)?,
             mcap: if args.mcap {
-                Some(McapRecorder::create(
-                    &args.out_dir,
-                    s,
-                    map,
-                    &plans,
-                    args.live.as_deref(),
-                )?)
+                let live = args.live.as_deref();
+                Some(McapRecorder::create(&args.out_dir, s, map, &plans, live)?)
             } else {
                 None
             },

@@ -18,6 +18,7 @@ pub(super) fn open_ports(
     // report sent before the world's subscriber exists would be lost.
     let reports = transport.subscriber(&names.step_reports())?;
     let telemetry = transport.subscriber(&names.telemetry())?;
+    let predictions = transport.subscriber(&names.predictions())?;
     let report_event = transport.listener(&names.report_event())?;
     let clock = transport.publisher(&names.clock())?;
     let clock_event = transport.notifier(&names.clock_event())?;
@@ -62,6 +63,7 @@ pub(super) fn open_ports(
         clock_event,
         reports,
         telemetry,
+        predictions,
         report_event,
         sensors,
         obstacle_reports,

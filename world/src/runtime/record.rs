@@ -13,8 +13,20 @@ impl World<'_> {
         for sample in tick_samples {
             self.recorder.record_sample(sample)?;
         }
+        while let Some(p) = self
+            .ports
+            .predictions
+            .receive()
+            .map_err(|e| TransportError::receive("predictions", e))?
+        {
+            if let Some(m) = &mut self.mcap {
+                m.record_prediction(&p)?;
+            }
+        }
         if let Some(m) = &mut self.mcap {
             m.record_tick(time_s, tick_samples)?;
+            let tick = tick_samples.first().map_or(0, |s| s.tick);
+            m.record_obstacles(tick, time_s, self.obstacles.truth(time_s))?;
         }
         for event in self.events.unwritten() {
             self.recorder.record_event(event)?;
