@@ -194,7 +194,10 @@ fn no_mcap_writes_none() {
 
 #[test]
 fn the_pop_up_threats_are_in_the_scene_while_they_exist() {
-    let popup = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/scenarios/fort_benning_popup.toml");
+    let popup = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../config/scenarios/fort_benning_popup.toml"
+    );
     let out = OutDir::new("mcap-popup");
     let r = swarm_run(popup, &out.0, &[]);
     assert_eq!(r.status.code(), Some(0), "{}", String::from_utf8_lossy(&r.stderr));
@@ -210,6 +213,10 @@ fn the_pop_up_threats_are_in_the_scene_while_they_exist() {
     }
     assert!(!scenario.obstacles.is_empty());
     for (k, o) in scenario.obstacles.iter().enumerate() {
-        assert!(seen.contains(&format!("obstacle/{k}/{}", o.name)), "{} not in {seen:?}", o.name);
+        assert!(
+            seen.contains(&format!("obstacle/{k}/{}", o.name)),
+            "{} not in {seen:?}",
+            o.name
+        );
     }
 }
