@@ -16,13 +16,14 @@ const DEFAULT: &str = concat!(
 );
 
 /// Schema names a viewer knows: Foxglove's well-known ones and our plotted sample.
-const KNOWN: [&str; 6] = [
+const KNOWN: [&str; 7] = [
     "foxglove.SceneUpdate",
     "foxglove.FrameTransforms",
     "foxglove.PoseInFrame",
     "foxglove.Log",
     "urban_swarm.VehicleSample",
     "urban_swarm.Solve",
+    "urban_swarm.Separation",
 ];
 
 /// (topic, log time in ns, JSON) of every message, in file order.
@@ -54,6 +55,10 @@ fn attachments(bytes: &[u8]) -> BTreeMap<String, Vec<u8>> {
         }
     }
     found
+}
+
+fn summary_of(dir: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(dir.join("summary.json")).expect("summary.json")).expect("JSON")
 }
 
 fn nanoseconds(text: &str) -> u64 {
@@ -119,6 +124,21 @@ fn the_default_missions_recording_reads_back_with_the_flight_log_and_the_events(
         let before = last.insert(topic, *t).unwrap_or(0);
         assert!(before <= *t, "{topic}: {t} ns after {before} ns");
     }
+    // The smallest separation of each tick, never below the referee's smallest of the run.
+    let smallest = summary_of(&out.0)["min_separation_m"]
+        .as_f64()
+        .expect("min separation");
+    let separations: Vec<f64> = all
+        .iter()
+        .filter(|m| m.0 == "/referee/separation")
+        .map(|m| m.2["min_separation_m"].as_f64().expect("a number"))
+        .collect();
+    assert_eq!(separations.len(), ticks.len());
+    let least = separations.iter().copied().fold(f64::INFINITY, f64::min);
+    assert!(
+        (least - smallest).abs() < 1e-3,
+        "{least} against the summary's {smallest}"
+    );
     let first = &tf[0].2["transforms"];
     assert_eq!(first.as_array().map(Vec::len), Some(16));
 

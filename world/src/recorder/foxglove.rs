@@ -282,6 +282,24 @@ pub struct Solve<'a> {
     pub neighbours: u32,
 }
 
+/// The JSON Schema of one tick's smallest separation (`urban_swarm.Separation`), for plots.
+pub fn separation_schema() -> String {
+    format!(
+        r#"{{"title":"urban_swarm.Separation","type":"object","properties":{{"timestamp":{TIME},"min_separation_m":{{"type":"number"}},"pair":{{"type":"array","items":{{"type":"integer"}}}}}}}}"#
+    )
+}
+
+/// The smallest centre distance between two vehicles at one tick (`urban_swarm.Separation`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Separation {
+    /// When.
+    pub timestamp: Time,
+    /// The smallest distance (m).
+    pub min_separation_m: f32,
+    /// The two vehicles.
+    pub pair: [u32; 2],
+}
+
 /// One vehicle's sample for plots (`urban_swarm.VehicleSample`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct VehicleSample<'a> {
@@ -316,6 +334,7 @@ mod tests {
             ("foxglove.SceneUpdate", scene_update_schema()),
             ("urban_swarm.VehicleSample", vehicle_sample_schema()),
             ("urban_swarm.Solve", solve_schema()),
+            ("urban_swarm.Separation", separation_schema()),
         ] {
             let v: serde_json::Value = serde_json::from_str(&schema).expect(title);
             assert_eq!(v["title"], title);

@@ -14,7 +14,7 @@ use config::wire::{PredictionSample, TelemetrySample};
 use config::{Map, ReferencePath, Scenario};
 
 use super::foxglove::{
-    self, Log, Pose, PoseInFrame, Quaternion, Solve, Time, VehicleSample, VehicleTransforms,
+    self, Log, Pose, PoseInFrame, Quaternion, Separation, Solve, Time, VehicleSample, VehicleTransforms,
 };
 use super::scene::{map_scene, obstacle_entity, prediction_scene, vehicle_scene};
 use super::{RecorderError, RunSummary, mode_name};
@@ -41,6 +41,8 @@ pub mod topics {
     pub const PREDICTIONS: &str = "/scene/predictions";
     /// The unmapped obstacles where they are, at 10 Hz (`foxglove.SceneUpdate`).
     pub const OBSTACLES: &str = "/scene/obstacles";
+    /// The smallest separation between any two vehicles, each tick (`urban_swarm.Separation`).
+    pub const SEPARATION: &str = "/referee/separation";
 }
 
 /// Vehicle `id`'s pose topic (`foxglove.PoseInFrame`, each tick).
@@ -80,6 +82,7 @@ pub struct McapRecorder {
     samples: Vec<u16>,
     predictions: u16,
     obstacles: u16,
+    separation: u16,
     solves: Vec<u16>,
     /// Each vehicle's team, for its colour.
     teams: Vec<usize>,
@@ -101,6 +104,7 @@ struct Channels {
     samples: Vec<u16>,
     predictions: u16,
     obstacles: u16,
+    separation: u16,
     solves: Vec<u16>,
     /// Every channel, as the live view advertises it.
     advertised: Vec<LiveChannel>,
@@ -137,6 +141,11 @@ fn open_channels(writer: &mut mcap::Writer<BufWriter<File>>, n: u32) -> Result<C
     );
     let predictions = channel(topics::PREDICTIONS, "foxglove.SceneUpdate", &scene)?;
     let obstacles = channel(topics::OBSTACLES, "foxglove.SceneUpdate", &scene)?;
+    let separation = channel(
+        topics::SEPARATION,
+        "urban_swarm.Separation",
+        &foxglove::separation_schema(),
+    )?;
     let solve_schema = foxglove::solve_schema();
     let mut poses = Vec::with_capacity(n as usize);
     let mut samples = Vec::with_capacity(n as usize);
@@ -159,6 +168,7 @@ fn open_channels(writer: &mut mcap::Writer<BufWriter<File>>, n: u32) -> Result<C
         samples,
         predictions,
         obstacles,
+        separation,
         solves,
         advertised,
     })
@@ -217,6 +227,7 @@ impl McapRecorder {
             samples,
             predictions,
             obstacles,
+            separation,
             solves,
             ..
         } = channels;
@@ -229,6 +240,7 @@ impl McapRecorder {
             samples,
             predictions,
             obstacles,
+            separation,
             solves,
             teams: (0..scenario.vehicles.count)
                 .map(|id| scenario.team_of(id).map_or(0, |(t, _)| t))
@@ -321,6 +333,18 @@ impl McapRecorder {
                     reference_m: s.reference_m.into(),
                     tracking_error_m: error_m as f32,
                     mode: mode_name(s.mode),
+                },
+            )?;
+        }
+        if let Some((min_separation_m, pair)) = closest_pair(samples) {
+            let channel = self.separation;
+            self.write_json(
+                channel,
+                time_s,
+                &Separation {
+                    timestamp,
+                    min_separation_m: min_separation_m as f32,
+                    pair,
                 },
             )?;
         }
@@ -459,4 +483,21 @@ impl McapRecorder {
         }
         Ok(path)
     }
+}
+
+/// The smallest centre distance between two of `samples` and their ids.
+fn closest_pair(samples: &[TelemetrySample]) -> Option<(f64, [u32; 2])> {
+    let mut best: Option<(f64, [u32; 2])> = None;
+    for (i, a) in samples.iter().enumerate() {
+        for b in &samples[i + 1..] {
+            let d = (0..3)
+                .map(|k| (a.position_m[k] - b.position_m[k]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            if best.is_none_or(|(m, _)| d < m) {
+                best = Some((d, [a.id, b.id]));
+            }
+        }
+    }
+    best
 }
