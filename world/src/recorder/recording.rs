@@ -336,7 +336,7 @@ impl McapRecorder {
                 },
             )?;
         }
-        if let Some((min_separation_m, pair)) = closest_pair(samples) {
+        if let Some((min_separation_m, pair)) = foxglove::closest_pair(samples) {
             let channel = self.separation;
             self.write_json(
                 channel,
@@ -483,21 +483,4 @@ impl McapRecorder {
         }
         Ok(path)
     }
-}
-
-/// The smallest centre distance between two of `samples` and their ids.
-fn closest_pair(samples: &[TelemetrySample]) -> Option<(f64, [u32; 2])> {
-    let mut best: Option<(f64, [u32; 2])> = None;
-    for (i, a) in samples.iter().enumerate() {
-        for b in &samples[i + 1..] {
-            let d = (0..3)
-                .map(|k| (a.position_m[k] - b.position_m[k]).powi(2))
-                .sum::<f64>()
-                .sqrt();
-            if best.is_none_or(|(m, _)| d < m) {
-                best = Some((d, [a.id, b.id]));
-            }
-        }
-    }
-    best
 }
