@@ -197,3 +197,45 @@ fn with_every_broadcast_lost_no_agent_hears_anything() {
     assert!(s["messages"]["sent"].as_u64().expect("sent") > 1000);
     assert_eq!(s["messages"]["received"], 0);
 }
+
+#[test]
+fn a_short_scenario_without_radio_replanner_clock_and_mission_flies_on_the_defaults() {
+    // The four-vehicle scenario with only its map, cells, vehicles and teams.
+    let full = std::fs::read_to_string(FOUR).expect("four_uavs.toml");
+    let mut short = String::new();
+    let mut skipping = false;
+    for line in full.lines() {
+        if line.starts_with('[') {
+            let table = line.trim_start_matches('[').split(']').next().unwrap_or("");
+            skipping = ["radio", "replanner", "clock", "mission"].contains(&table);
+        }
+        if !skipping && !line.starts_with("seed") {
+            short.push_str(line);
+            short.push('\n');
+        }
+    }
+    let dir = OutDir::new("short-scenario");
+    std::fs::create_dir_all(&dir.0).expect("dir");
+    let file = dir.0.join("short.toml");
+    std::fs::write(&file, &short).expect("write");
+    let file = file.to_str().expect("utf-8");
+    let show = std::process::Command::new(env!("CARGO_BIN_EXE_swarm"))
+        .args(["scenario", "show", file])
+        .output()
+        .expect("swarm scenario show");
+    assert_eq!(show.status.code(), Some(0));
+    let table = String::from_utf8_lossy(&show.stdout);
+    assert!(
+        table
+            .lines()
+            .any(|l| l.contains("replanner.horizon") && l.ends_with("default")),
+        "{table}"
+    );
+    let out = dir.0.join("run");
+    let r = swarm_run(file, &out, &[]);
+    assert_eq!(r.status.code(), Some(0), "{}", String::from_utf8_lossy(&r.stderr));
+    let s = summary(&out);
+    assert_eq!(s["arrived"], s["agents"]);
+    assert_eq!(s["vehicle_collisions"], 0);
+    assert_eq!(s["building_collisions"], 0);
+}

@@ -11,6 +11,7 @@ pub mod map;
 pub mod obstacles;
 pub mod reference;
 pub mod scenario;
+pub mod scenario_defaults;
 pub mod services;
 pub mod summary;
 pub mod transport;

@@ -12,6 +12,7 @@ pub struct Scenario {
     /// Short name, used in run summaries.
     pub name: String,
     /// Seed of every random choice in a run (radio impairments, random kills).
+    #[serde(default = "crate::scenario_defaults::default_seed")]
     pub seed: u64,
     /// The known building map.
     pub map: MapSpec,
@@ -22,12 +23,16 @@ pub struct Scenario {
     /// The teams: members, altitude band, designated cells, split point.
     pub teams: Vec<TeamSpec>,
     /// The state broadcast between vehicles.
+    #[serde(default)]
     pub radio: RadioSpec,
     /// The model predictive replanner run on every vehicle.
+    #[serde(default)]
     pub replanner: ReplannerSpec,
     /// How simulated time advances.
+    #[serde(default)]
     pub clock: ClockSpec,
     /// When a mission ends.
+    #[serde(default)]
     pub mission: MissionSpec,
     /// The vehicles' onboard obstacle sensor and whether they share what it sees.
     #[serde(default)]
@@ -176,7 +181,8 @@ pub struct MapSpec {
     pub min_m: [f64; 3],
     /// North-east-top corner of the simulated volume (m).
     pub max_m: [f64; 3],
-    /// The buildings, each a prism over a footprint.
+    /// The buildings, each a prism over a footprint (none: open air).
+    #[serde(default)]
     pub buildings: Vec<BuildingSpec>,
 }
 
@@ -300,7 +306,7 @@ pub struct TeamSpec {
 
 /// The inter-vehicle state broadcast and its impairments (applied by the receiver).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct RadioSpec {
     /// Period of each vehicle's state broadcast (ms).
     pub broadcast_period_ms: u32,
@@ -359,7 +365,7 @@ pub enum PenaltyGate {
 
 /// The model predictive replanner (paper §II-A), its weights and its budget.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct ReplannerSpec {
     /// Prediction step (s).
     pub dt_s: f64,
@@ -387,15 +393,12 @@ pub struct ReplannerSpec {
     pub wall_epsilon: f64,
     /// Distance from a wall beyond which its P(x, η) is off (m), so walls can be strong where
     /// they matter without bending paths in open streets.
-    #[serde(default = "default_wall_influence_m")]
     pub wall_influence_m: f64,
     /// Weight of the contact penalty that keeps the vehicle's hull out of buildings and sensed
     /// obstacles, which Eq. 7 alone (bounded) cannot guarantee under a crowd's push (1/m²);
     /// 0 turns it off.
-    #[serde(default = "default_contact_weight")]
     pub contact_weight: f64,
     /// Clearance beyond the vehicle radius inside which the contact penalty acts (m).
-    #[serde(default = "default_contact_margin_m")]
     pub contact_margin_m: f64,
     /// Minimum safety distance σ_min between vehicles (m).
     pub sigma_min_m: f64,
@@ -411,11 +414,9 @@ pub struct ReplannerSpec {
     pub input_set: InputSetKind,
     /// Each neighbour's predicted track is displaced this far to the left of the relative
     /// velocity, so a head-on pair passes on the right (m; 0 disables it).
-    #[serde(default = "default_pass_right_bias_m")]
     pub pass_right_bias_m: f64,
     /// Position error beyond which the tracking pull grows linearly (pseudo-Huber) instead of
     /// quadratically (m); [`QUADRATIC_TRACKING_BEYOND_M`] or more is the paper's quadratic.
-    #[serde(default = "default_tracking_linear_beyond_m")]
     pub tracking_linear_beyond_m: f64,
     /// Coordination (docs/COORDINATION.md): hold at a corridor mouth for a neighbour planned
     /// first; under `intent`, plan around the intents of neighbours ranked before this one only.
@@ -426,11 +427,6 @@ pub struct ReplannerSpec {
     pub max_iterations: u32,
     /// Wall-time budget of one solve (ms).
     pub time_budget_ms: f64,
-}
-
-/// The reach every shipped and generated scenario uses (docs/REPLANNER.md §1): half the 5 m alley.
-fn default_wall_influence_m() -> f64 {
-    2.5
 }
 
 /// The contact weight every shipped scenario uses (docs/REPLANNER.md, "Contact penalty").
@@ -448,22 +444,6 @@ pub const QUADRATIC_TRACKING_BEYOND_M: f64 = 1e6;
 /// The tracking term's linear-beyond distance every shipped scenario uses (m).
 pub const DEFAULT_TRACKING_LINEAR_BEYOND_M: f64 = 3.0;
 
-fn default_pass_right_bias_m() -> f64 {
-    DEFAULT_PASS_RIGHT_BIAS_M
-}
-
-fn default_tracking_linear_beyond_m() -> f64 {
-    DEFAULT_TRACKING_LINEAR_BEYOND_M
-}
-
-fn default_contact_weight() -> f64 {
-    DEFAULT_CONTACT_WEIGHT
-}
-
-fn default_contact_margin_m() -> f64 {
-    DEFAULT_CONTACT_MARGIN_M
-}
-
 /// Lockstep (deterministic, as fast as possible) or wall-clock pacing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -476,7 +456,7 @@ pub enum ClockMode {
 
 /// How simulated time advances.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct ClockSpec {
     /// Lockstep or wall.
     pub mode: ClockMode,
@@ -486,7 +466,7 @@ pub struct ClockSpec {
 
 /// When a mission ends and what counts as arrived.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct MissionSpec {
     /// A vehicle has arrived when its centre is this close to its designated point (m).
     pub arrival_radius_m: f64,

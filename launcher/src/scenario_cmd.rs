@@ -72,6 +72,9 @@ pub fn run(action: ScenarioAction) -> Result<(), CliError> {
         ScenarioAction::Show { file } => {
             let s = load_scenario_file(&file)?;
             print!("{}", crate::scenario_table::scenario_tables(&s));
+            // The file was just read; a second read that fails only loses the sources.
+            let text = std::fs::read_to_string(&file).unwrap_or_default();
+            print!("{}", settings_table(&text, &s));
             Ok(())
         }
         ScenarioAction::Plot { file, out } => {
@@ -110,4 +113,24 @@ pub fn run(action: ScenarioAction) -> Result<(), CliError> {
             Ok(())
         }
     }
+}
+
+/// The effective settings (seed, radio, replanner, clock, mission) and where each came from.
+fn settings_table(text: &str, s: &config::Scenario) -> String {
+    use config::scenario_defaults::{Source, settings};
+    let rows = settings(text, s);
+    let width = rows.iter().map(|r| r.0.len()).max().unwrap_or(0);
+    let defaults = rows.iter().filter(|r| r.2 == Source::Default).count();
+    let mut out = format!(
+        "\nsettings ({} from the file, {defaults} from the defaults)\n",
+        rows.len() - defaults
+    );
+    for (key, value, source) in rows {
+        let from = match source {
+            Source::File => "file",
+            Source::Default => "default",
+        };
+        out.push_str(&format!("  {key:width$}  {value:<24}  {from}\n"));
+    }
+    out
 }

@@ -43,8 +43,8 @@ mod teams;
 mod town;
 
 use config::scenario::{
-    CellGrid, ClockMode, ClockSpec, FormationSpec, MapSpec, MissionSpec, NeighbourPrediction, PenaltyGate,
-    RadioSpec, ReplannerSpec, SolverKind, VehicleSpec,
+    CellGrid, ClockMode, ClockSpec, FormationSpec, MapSpec, MissionSpec, RadioSpec, ReplannerSpec,
+    VehicleSpec,
 };
 use config::{Map, Scenario};
 use teams::{TeamLayout, generate_teams};
@@ -344,35 +344,9 @@ fn time_limit_s(s: &Scenario) -> f64 {
     (2.0 * longest / CRUISE_MPS + 60.0).ceil()
 }
 
-/// The replanner of `config/scenarios/fort_benning.toml`.
+/// The replanner of `config/scenarios/fort_benning.toml`: the scenario defaults.
 fn fort_benning_replanner() -> ReplannerSpec {
-    ReplannerSpec {
-        dt_s: 0.1,
-        horizon: 30,
-        period_ms: 100,
-        q_position: [0.5, 0.5, 1.0],
-        q_velocity: [0.2, 0.2, 0.2],
-        r_accel: [0.5, 0.5, 0.5],
-        s_weight: 100.0,
-        terminal_weight: 5.0,
-        vehicle_g: [0.0005, 0.0005, 0.001],
-        vehicle_epsilon: 0.0001,
-        wall_g: [0.0005, 0.0005, 0.0005],
-        wall_epsilon: 0.0001,
-        wall_influence_m: 2.5,
-        contact_weight: config::scenario::DEFAULT_CONTACT_WEIGHT,
-        contact_margin_m: config::scenario::DEFAULT_CONTACT_MARGIN_M,
-        sigma_min_m: 4.0,
-        gate: PenaltyGate::SigmaMin,
-        prediction: NeighbourPrediction::ConstantVelocity,
-        solver: SolverKind::ProjectedGradient,
-        input_set: config::scenario::InputSetKind::Tilt,
-        pass_right_bias_m: config::scenario::DEFAULT_PASS_RIGHT_BIAS_M,
-        tracking_linear_beyond_m: config::scenario::DEFAULT_TRACKING_LINEAR_BEYOND_M,
-        corridor_order: false,
-        max_iterations: 50,
-        time_budget_ms: 5.0,
-    }
+    ReplannerSpec::default()
 }
 
 /// `scenario` as a scenario file (TOML).
