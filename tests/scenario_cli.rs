@@ -126,9 +126,10 @@ fn malformed_scenarios_exit_2_with_one_line_naming_the_field() {
             "vehicles.radius_m",
         ),
         (
+            // [radio] and its fields have defaults now (docs/SCENARIO.md); [vehicles] has none.
             "missing field",
-            mutate("sensing_range_m = 30.0", ""),
-            "missing field `sensing_range_m`",
+            mutate("cruise_speed_mps = 10.0", ""),
+            "missing field `cruise_speed_mps`",
         ),
         ("empty file", Vec::new(), "empty"),
         (

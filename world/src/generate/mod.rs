@@ -256,15 +256,8 @@ fn build_scenario(agents: u32, seed: u64, options: &TownOptions) -> Scenario {
             starts_m: None,
         },
         teams,
-        radio: RadioSpec {
-            broadcast_period_ms: 40,
-            sensing_range_m: 30.0,
-            latency_ms: 0,
-            jitter_ms: 0,
-            loss_probability: 0.0,
-            burst_length: 0.0,
-        },
-        replanner: fort_benning_replanner(),
+        radio: RadioSpec::default(),
+        replanner: ReplannerSpec::default(),
         clock: ClockSpec {
             mode: ClockMode::Lockstep,
             tick_ms: 20,
@@ -342,11 +335,6 @@ fn time_limit_s(s: &Scenario) -> f64 {
         })
         .fold(0.0, f64::max);
     (2.0 * longest / CRUISE_MPS + 60.0).ceil()
-}
-
-/// The replanner of `config/scenarios/fort_benning.toml`: the scenario defaults.
-fn fort_benning_replanner() -> ReplannerSpec {
-    ReplannerSpec::default()
 }
 
 /// `scenario` as a scenario file (TOML).
