@@ -47,10 +47,19 @@ struct Outgoing {
     payload: Arc<[u8]>,
 }
 
+/// Subscription id by channel id, of one viewer.
+type Subscriptions = Arc<Mutex<BTreeMap<u32, u32>>>;
+
+/// One connected viewer as the world sees it: its queue and what it subscribed to.
+struct Client {
+    tx: SyncSender<Outgoing>,
+    subscribed: Subscriptions,
+}
+
 /// State shared by the world and the client threads.
 #[derive(Default)]
 struct Shared {
-    clients: Mutex<Vec<SyncSender<Outgoing>>>,
+    clients: Mutex<Vec<Client>>,
     latched: Mutex<BTreeMap<u32, Outgoing>>,
     dropped: AtomicU64,
     viewers: AtomicU64,
@@ -117,11 +126,18 @@ impl LiveServer {
         self.shared.viewers.load(Ordering::Relaxed)
     }
 
-    /// Offers a message of `channel` at `time_ns` to every client; never blocks on one.
+    /// Offers a message of `channel` at `time_ns` to every client subscribed to it; never
+    /// blocks on one. A client that has gone is forgotten.
     pub fn publish(&self, channel: u32, time_ns: u64, payload: &[u8]) {
         let latched = self.channels.iter().any(|c| c.id == channel && c.latched);
-        let clients = self.shared.clients.lock().unwrap_or_else(|e| e.into_inner());
-        if clients.is_empty() && !latched {
+        let mut clients = self.shared.clients.lock().unwrap_or_else(|e| e.into_inner());
+        let wants = |c: &Client| {
+            c.subscribed
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .contains_key(&channel)
+        };
+        if !latched && !clients.iter().any(wants) {
             return;
         }
         let message = Outgoing {
@@ -129,11 +145,20 @@ impl LiveServer {
             time_ns,
             payload: payload.into(),
         };
-        for client in clients.iter() {
-            if let Err(TrySendError::Full(_)) = client.try_send(message.clone()) {
-                self.shared.dropped.fetch_add(1, Ordering::Relaxed);
+        clients.retain(|c| {
+            if !wants(c) {
+                // Its thread holds the other reference while it serves; alone, it has gone.
+                return Arc::strong_count(&c.subscribed) > 1;
             }
-        }
+            match c.tx.try_send(message.clone()) {
+                Ok(()) => true,
+                Err(TrySendError::Full(_)) => {
+                    self.shared.dropped.fetch_add(1, Ordering::Relaxed);
+                    true
+                }
+                Err(TrySendError::Disconnected(_)) => false,
+            }
+        });
         drop(clients);
         if latched {
             let mut last = self.shared.latched.lock().unwrap_or_else(|e| e.into_inner());
@@ -162,12 +187,20 @@ fn accept_loop(listener: TcpListener, shared: &Arc<Shared>, channels: &Arc<Vec<L
         match listener.accept() {
             Ok((stream, _)) => {
                 let (tx, rx) = sync_channel(CLIENT_QUEUE);
+                let subscribed = Subscriptions::default();
                 shared.viewers.fetch_add(1, Ordering::Relaxed);
-                shared.clients.lock().unwrap_or_else(|e| e.into_inner()).push(tx);
+                shared
+                    .clients
+                    .lock()
+                    .unwrap_or_else(|e| e.into_inner())
+                    .push(Client {
+                        tx,
+                        subscribed: subscribed.clone(),
+                    });
                 let (shared, channels) = (shared.clone(), channels.clone());
                 if let Ok(t) = std::thread::Builder::new()
                     .name("live-client".into())
-                    .spawn(move || serve_client(stream, rx, &shared, &channels))
+                    .spawn(move || serve_client(stream, rx, &subscribed, &shared, &channels))
                 {
                     threads.push(t);
                 }
@@ -198,7 +231,13 @@ fn handshake(stream: TcpStream) -> Option<WebSocket<TcpStream>> {
     tungstenite::accept_hdr(stream, offer).ok()
 }
 
-fn serve_client(stream: TcpStream, rx: Receiver<Outgoing>, shared: &Shared, channels: &[LiveChannel]) {
+fn serve_client(
+    stream: TcpStream,
+    rx: Receiver<Outgoing>,
+    subscribed: &Subscriptions,
+    shared: &Shared,
+    channels: &[LiveChannel],
+) {
     let Some(mut ws) = handshake(stream) else { return };
     let info = json!({"op": "serverInfo", "name": "urban-swarm", "capabilities": [],
         "supportedEncodings": ["json"], "metadata": {}});
@@ -217,12 +256,11 @@ fn serve_client(stream: TcpStream, rx: Receiver<Outgoing>, shared: &Shared, chan
     }
     // Short reads, so the thread also drains its queue; writes block only this client.
     let _ = ws.get_ref().set_read_timeout(Some(Duration::from_millis(2)));
-    // Subscription id by channel id.
-    let mut subscribed: BTreeMap<u32, u32> = BTreeMap::new();
     while !shared.stop.load(Ordering::Relaxed) {
         match ws.read() {
             Ok(Message::Text(text)) => {
-                for (channel, subscription) in on_request(&text, &mut subscribed) {
+                let added = on_request(&text, &mut subscribed.lock().unwrap_or_else(|e| e.into_inner()));
+                for (channel, subscription) in added {
                     let latched = shared
                         .latched
                         .lock()
@@ -245,7 +283,13 @@ fn serve_client(stream: TcpStream, rx: Receiver<Outgoing>, shared: &Shared, chan
         loop {
             match rx.recv_timeout(Duration::from_millis(5)) {
                 Ok(m) => {
-                    if let Some(&subscription) = subscribed.get(&m.channel)
+                    // Unsubscribed since it was queued: the map decides at sending time too.
+                    let subscription = subscribed
+                        .lock()
+                        .unwrap_or_else(|e| e.into_inner())
+                        .get(&m.channel)
+                        .copied();
+                    if let Some(subscription) = subscription
                         && ws.send(frame(subscription, &m)).is_err()
                     {
                         return;

@@ -108,6 +108,8 @@ pub struct Referee {
     conflicts: u32,
     min_separation_m: f64,
     min_separation_pair: Option<(u32, u32)>,
+    /// The smallest separation of the last tick judged, and its pair.
+    tick_min_separation: Option<(f64, [u32; 2])>,
     last_time_s: f64,
     /// What it judged, in order.
     judged: EventLog,
@@ -161,6 +163,7 @@ impl Referee {
             conflicts: 0,
             min_separation_m: f64::INFINITY,
             min_separation_pair: None,
+            tick_min_separation: None,
             last_time_s: 0.0,
             // Room for a busy run's events, so ticks do not grow it early.
             judged: EventLog::new(),
@@ -256,6 +259,7 @@ impl Referee {
             self.track_max_m[i] = self.track_max_m[i].max(err);
         }
         self.last_time_s = time_s;
+        self.tick_min_separation = None;
         for i in 0..n {
             if self.present[i] {
                 self.judge_vehicle(i, time_s);
@@ -333,6 +337,9 @@ impl Referee {
             self.min_separation_m = d;
             self.min_separation_pair = Some((i as u32, j as u32));
         }
+        if self.tick_min_separation.is_none_or(|(m, _)| d < m) {
+            self.tick_min_separation = Some((d, [i as u32, j as u32]));
+        }
         let h = self.settings.hysteresis_m;
         if !self.pair_collision[k] && d < self.collision_m {
             self.pair_collision[k] = true;
@@ -366,6 +373,12 @@ impl Referee {
     /// The events judged since the last call (the world appends them to its log).
     pub fn new_events(&mut self) -> &[Event] {
         self.judged.unwritten()
+    }
+
+    /// The smallest centre distance between two live vehicles at the last tick judged (m), and
+    /// the two; `None` with fewer than two.
+    pub fn tick_min_separation(&self) -> Option<(f64, [u32; 2])> {
+        self.tick_min_separation
     }
 
     /// Smallest distance ever seen between vehicles `a` and `b` (m); infinite if never both.

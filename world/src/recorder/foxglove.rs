@@ -300,23 +300,6 @@ pub struct Separation {
     pub pair: [u32; 2],
 }
 
-/// The smallest centre distance between two of `samples` and their ids.
-pub fn closest_pair(samples: &[TelemetrySample]) -> Option<(f64, [u32; 2])> {
-    let mut best: Option<(f64, [u32; 2])> = None;
-    for (i, a) in samples.iter().enumerate() {
-        for b in &samples[i + 1..] {
-            let d = (0..3)
-                .map(|k| (a.position_m[k] - b.position_m[k]).powi(2))
-                .sum::<f64>()
-                .sqrt();
-            if best.is_none_or(|(m, _)| d < m) {
-                best = Some((d, [a.id, b.id]));
-            }
-        }
-    }
-    best
-}
-
 /// One vehicle's sample for plots (`urban_swarm.VehicleSample`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct VehicleSample<'a> {

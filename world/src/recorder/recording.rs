@@ -76,14 +76,7 @@ const CHUNK_EVERY_S: f64 = 1.0;
 pub struct McapRecorder {
     path: PathBuf,
     writer: mcap::Writer<BufWriter<File>>,
-    tf: u16,
-    events: u16,
-    poses: Vec<u16>,
-    samples: Vec<u16>,
-    predictions: u16,
-    obstacles: u16,
-    separation: u16,
-    solves: Vec<u16>,
+    channels: Channels,
     /// Each vehicle's team, for its colour.
     teams: Vec<usize>,
     frames: Vec<String>,
@@ -106,12 +99,14 @@ struct Channels {
     obstacles: u16,
     separation: u16,
     solves: Vec<u16>,
-    /// Every channel, as the live view advertises it.
-    advertised: Vec<LiveChannel>,
 }
 
 /// Adds every schema and channel of a recording of `n` vehicles.
-fn open_channels(writer: &mut mcap::Writer<BufWriter<File>>, n: u32) -> Result<Channels, mcap::McapError> {
+/// Returns their ids and every channel as the live view advertises it.
+fn open_channels(
+    writer: &mut mcap::Writer<BufWriter<File>>,
+    n: u32,
+) -> Result<(Channels, Vec<LiveChannel>), mcap::McapError> {
     let no_metadata = BTreeMap::new();
     let mut advertised = Vec::new();
     let mut channel = |topic: &str, name: &str, schema: &str| {
@@ -159,7 +154,7 @@ fn open_channels(writer: &mut mcap::Writer<BufWriter<File>>, n: u32) -> Result<C
         )?);
         solves.push(channel(&solve_topic(id), "urban_swarm.Solve", &solve_schema)?);
     }
-    Ok(Channels {
+    let channels = Channels {
         map,
         vehicles,
         tf,
@@ -170,8 +165,8 @@ fn open_channels(writer: &mut mcap::Writer<BufWriter<File>>, n: u32) -> Result<C
         obstacles,
         separation,
         solves,
-        advertised,
-    })
+    };
+    Ok((channels, advertised))
 }
 
 fn mcap_error(path: &Path, e: mcap::McapError) -> RecorderError {
@@ -203,7 +198,7 @@ impl McapRecorder {
             .profile("")
             .create(BufWriter::new(file))
             .map_err(err)?;
-        let channels = open_channels(&mut writer, scenario.vehicles.count).map_err(err)?;
+        let (channels, advertised) = open_channels(&mut writer, scenario.vehicles.count).map_err(err)?;
         let scenario_toml = toml::to_string(scenario).unwrap_or_default();
         writer
             .attach(&mcap::Attachment {
@@ -215,33 +210,14 @@ impl McapRecorder {
             })
             .map_err(err)?;
         let live = match live {
-            Some(address) => Some(LiveServer::start(address, channels.advertised.clone())?),
+            Some(address) => Some(LiveServer::start(address, advertised)?),
             None => None,
         };
-        let Channels {
-            map: map_channel,
-            vehicles: vehicles_channel,
-            tf,
-            events,
-            poses,
-            samples,
-            predictions,
-            obstacles,
-            separation,
-            solves,
-            ..
-        } = channels;
+        let (map_channel, vehicles_channel) = (channels.map, channels.vehicles);
         let mut recorder = McapRecorder {
             path: path.clone(),
             writer,
-            tf,
-            events,
-            poses,
-            samples,
-            predictions,
-            obstacles,
-            separation,
-            solves,
+            channels,
             teams: (0..scenario.vehicles.count)
                 .map(|id| scenario.team_of(id).map_or(0, |(t, _)| t))
                 .collect(),
@@ -289,16 +265,23 @@ impl McapRecorder {
         self.live.as_ref().map(LiveServer::address)
     }
 
-    /// Records one tick: every vehicle's transform (one message), pose and sample.
-    pub fn record_tick(&mut self, time_s: f64, samples: &[TelemetrySample]) -> Result<(), RecorderError> {
+    /// Records one tick: every vehicle's transform (one message), pose and sample, and the
+    /// tick's smallest `separation` (m, and the pair) as the referee judged it.
+    pub fn record_tick(
+        &mut self,
+        time_s: f64,
+        samples: &[TelemetrySample],
+        separation: Option<(f64, [u32; 2])>,
+    ) -> Result<(), RecorderError> {
         if samples.is_empty() {
             return Ok(());
         }
         let timestamp = Time::from_s(time_s);
         for s in samples {
-            let (Some(&pose_channel), Some(&sample_channel)) =
-                (self.poses.get(s.id as usize), self.samples.get(s.id as usize))
-            else {
+            let (Some(&pose_channel), Some(&sample_channel)) = (
+                self.channels.poses.get(s.id as usize),
+                self.channels.samples.get(s.id as usize),
+            ) else {
                 continue;
             };
             let pose = Pose {
@@ -336,8 +319,8 @@ impl McapRecorder {
                 },
             )?;
         }
-        if let Some((min_separation_m, pair)) = foxglove::closest_pair(samples) {
-            let channel = self.separation;
+        if let Some((min_separation_m, pair)) = separation {
+            let channel = self.channels.separation;
             self.write_json(
                 channel,
                 time_s,
@@ -350,7 +333,7 @@ impl McapRecorder {
         }
         let frames = std::mem::take(&mut self.frames);
         let result = self.write_json(
-            self.tf,
+            self.channels.tf,
             time_s,
             &VehicleTransforms {
                 timestamp,
@@ -372,13 +355,14 @@ impl McapRecorder {
     /// Records one solve: the predicted trajectory as a scene entity (replacing the vehicle's
     /// previous one) and the solve's figures.
     pub fn record_prediction(&mut self, p: &PredictionSample) -> Result<(), RecorderError> {
-        let (Some(&solve_channel), Some(&team)) =
-            (self.solves.get(p.id as usize), self.teams.get(p.id as usize))
-        else {
+        let (Some(&solve_channel), Some(&team)) = (
+            self.channels.solves.get(p.id as usize),
+            self.teams.get(p.id as usize),
+        ) else {
             return Ok(());
         };
         let update = prediction_scene(p, team);
-        let channel = self.predictions;
+        let channel = self.channels.predictions;
         self.write_json(channel, p.time_s, &update)?;
         let exit = config::wire::SOLVE_EXITS
             .get(p.exit as usize)
@@ -416,7 +400,7 @@ impl McapRecorder {
         if entities.is_empty() {
             return Ok(());
         }
-        let channel = self.obstacles;
+        let channel = self.channels.obstacles;
         self.write_json(channel, time_s, &serde_json::json!({"entities": entities}))
     }
 
@@ -441,7 +425,7 @@ impl McapRecorder {
             message.push_str(": ");
             message.push_str(&e.detail);
         }
-        let channel = self.events;
+        let channel = self.channels.events;
         self.write_json(
             channel,
             e.time_s,
