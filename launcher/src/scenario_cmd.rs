@@ -59,6 +59,59 @@ pub enum ScenarioAction {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Write a scenario around the building footprints of a GeoJSON file (docs/SCENARIO.md).
+    Import(ImportFlags),
+}
+
+/// `swarm scenario import`'s flags.
+#[derive(Debug, clap::Args)]
+pub struct ImportFlags {
+    /// The GeoJSON file: Polygon and MultiPolygon features in longitude and latitude (WGS 84).
+    #[arg(long, value_name = "FILE")]
+    geojson: PathBuf,
+    /// Origin of the local east-north frame; the centre of the buildings by default.
+    #[arg(long, value_name = "LAT,LON", value_parser = parse_origin, allow_hyphen_values = true)]
+    origin: Option<[f64; 2]>,
+    /// Keep only the buildings within this many metres east and north of --origin (a square;
+    /// footprints crossing its edge are cut there).
+    #[arg(long, value_name = "M")]
+    radius_m: Option<f64>,
+    /// Number of vehicles.
+    #[arg(long, default_value_t = 16)]
+    agents: u32,
+    /// The scenario's seed (it draws the cells).
+    #[arg(long, default_value_t = config::scenario_defaults::DEFAULT_SEED)]
+    seed: u64,
+    /// Height of one storey, for buildings with building:levels and no height (m).
+    #[arg(long, value_name = "M", default_value_t = 3.0)]
+    storey_m: f64,
+    /// Height of buildings with neither height nor building:levels (m).
+    #[arg(long, value_name = "M", default_value_t = 10.0)]
+    default_height_m: f64,
+    /// Lower every roof above this height to it (m).
+    #[arg(long, value_name = "M")]
+    max_height_m: Option<f64>,
+    /// A line crediting the data (its licence), written at the top of the scenario.
+    #[arg(long, value_name = "TEXT")]
+    attribution: Option<String>,
+    /// The scenario's name (default: "imported_" and the file's stem).
+    #[arg(long)]
+    name: Option<String>,
+    /// Where to write the scenario file (TOML).
+    #[arg(long)]
+    out: PathBuf,
+}
+
+/// "LAT,LON" in degrees.
+fn parse_origin(text: &str) -> Result<[f64; 2], String> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    match parts.as_slice() {
+        [lat, lon] => match (lat.parse::<f64>(), lon.parse::<f64>()) {
+            (Ok(lat), Ok(lon)) => Ok([lat, lon]),
+            _ => Err(format!("'{text}' is not two numbers LAT,LON in degrees")),
+        },
+        _ => Err(format!("'{text}' is not LAT,LON (two numbers, one comma)")),
+    }
 }
 
 /// Runs one `swarm scenario` action.
@@ -112,7 +165,64 @@ pub fn run(action: ScenarioAction) -> Result<(), CliError> {
             println!("wrote {}: {}", out.display(), describe(&s));
             Ok(())
         }
+        ScenarioAction::Import(flags) => import(&flags),
     }
+}
+
+/// Most warnings printed one per line; the rest are counted.
+const SHOWN_WARNINGS: usize = 10;
+
+/// `swarm scenario import`: one line per refusal naming the file, the feature and the reason.
+fn import(f: &ImportFlags) -> Result<(), CliError> {
+    use world::import::{ImportOptions, import_geojson, imported_toml};
+    let options = ImportOptions {
+        origin_deg: f.origin,
+        radius_m: f.radius_m,
+        agents: f.agents,
+        seed: f.seed,
+        storey_m: f.storey_m,
+        default_height_m: f.default_height_m,
+        max_height_m: f.max_height_m,
+        attribution: f.attribution.clone(),
+        name: f.name.clone(),
+        ..ImportOptions::default()
+    };
+    let imported = import_geojson(&f.geojson, &options)
+        .map_err(|e| CliError::bad_input(format!("{}: {e}", f.geojson.display())))?;
+    let r = &imported.report;
+    for w in r.warnings.iter().take(SHOWN_WARNINGS) {
+        eprintln!("warning: {}: {w}", f.geojson.display());
+    }
+    if r.warnings.len() > SHOWN_WARNINGS {
+        eprintln!(
+            "warning: {}: {} more like these (the scenario's header counts them)",
+            f.geojson.display(),
+            r.warnings.len() - SHOWN_WARNINGS
+        );
+    }
+    let text = imported_toml(&imported, &f.geojson, &options)
+        .map_err(|e| CliError::bad_input(format!("{}: cannot serialise: {e}", f.out.display())))?;
+    write_file(&f.out, text.as_bytes())?;
+    let rp = &r.repairs;
+    println!(
+        "read {}: {} features, {} buildings kept as {} footprints ({} outside the area, {} not polygons); \
+         repaired {} self-intersecting, thickened {}, dropped {} without area, {} courtyards kept open, {} cut at the edge; \
+         projection error at most {:.3} m",
+        f.geojson.display(),
+        r.features,
+        r.buildings,
+        r.footprints,
+        r.outside,
+        r.not_polygons,
+        rp.self_intersecting,
+        rp.thickened,
+        rp.dropped,
+        rp.holes,
+        rp.clipped,
+        r.projection_error_m
+    );
+    println!("wrote {}: {}", f.out.display(), describe(&imported.scenario));
+    Ok(())
 }
 
 /// The effective settings (seed, radio, replanner, clock, mission) and where each came from.

@@ -5,6 +5,7 @@
 
 pub mod events;
 pub mod generate;
+pub mod import;
 pub mod live;
 pub mod mission;
 pub mod mob;

@@ -40,6 +40,7 @@
 //! [`teams`] the teams, their cells and split points.
 
 mod teams;
+pub(crate) use teams::team_name;
 mod town;
 
 use config::scenario::{
@@ -97,7 +98,7 @@ const TEAM_SIZE: u32 = 6;
 const CRUISE_MPS: f64 = 10.0;
 
 /// A small deterministic generator (SplitMix64): the same seed gives the same town.
-struct SplitMix64(u64);
+pub(crate) struct SplitMix64(pub(crate) u64);
 
 impl SplitMix64 {
     fn next_u64(&mut self) -> u64 {
@@ -109,12 +110,12 @@ impl SplitMix64 {
     }
 
     /// Uniform in [0, 1).
-    fn unit(&mut self) -> f64 {
+    pub(crate) fn unit(&mut self) -> f64 {
         (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
     }
 
     /// Uniform in 0..n (n ≥ 1).
-    fn below(&mut self, n: usize) -> usize {
+    pub(crate) fn below(&mut self, n: usize) -> usize {
         (self.next_u64() % n.max(1) as u64) as usize
     }
 }
@@ -231,7 +232,10 @@ fn build_scenario(agents: u32, seed: u64, options: &TownOptions) -> Scenario {
         columns: 2 * blocks,
         rows: 2 * blocks,
     };
-    let (formation, map) = formation_and_map(agents, blocks, tallest, town.buildings);
+    let town_m = blocks as f64 * BLOCK_M;
+    let ceiling_m = (tallest + ABOVE_ROOFS_BAND_M.1 + CEILING_HEADROOM_M).max(LOW_TOWN_CEILING_M);
+    let (formation, map) =
+        formation_and_map(agents, ([0.0, 0.0], [town_m, town_m]), ceiling_m, town.buildings);
     let layout = TeamLayout {
         cells: &cells,
         map: &Map::from_spec(&map),
@@ -240,13 +244,34 @@ fn build_scenario(agents: u32, seed: u64, options: &TownOptions) -> Scenario {
         corner_entry: options.corner_entry,
     };
     let teams = generate_teams(agents, &layout, &mut rng);
-    let mut scenario = Scenario {
-        name: format!("generated_{agents}_seed_{seed}{}", options.name_suffix()),
+    let mut scenario = scenario_of(
+        format!("generated_{agents}_seed_{seed}{}", options.name_suffix()),
+        seed,
+        map,
+        cells,
+        formation,
+        teams,
+    );
+    scenario.mission.time_limit_s = time_limit_s(&scenario);
+    scenario
+}
+
+/// A scenario of the project's vehicles and defaults over `map`, with its time limit still 0.
+pub(crate) fn scenario_of(
+    name: String,
+    seed: u64,
+    map: MapSpec,
+    cells: CellGrid,
+    formation: FormationSpec,
+    teams: Vec<config::scenario::TeamSpec>,
+) -> Scenario {
+    Scenario {
+        name,
         seed,
         map,
         cells,
         vehicles: VehicleSpec {
-            count: agents,
+            count: teams.iter().map(|t| t.members.len() as u32).sum(),
             radius_m: 1.0,
             cruise_speed_mps: CRUISE_MPS,
             max_speed_mps: 12.0,
@@ -269,20 +294,17 @@ fn build_scenario(agents: u32, seed: u64, options: &TownOptions) -> Scenario {
         sensing: Default::default(),
         safety: Default::default(),
         obstacles: Vec::new(),
-    };
-    scenario.mission.time_limit_s = time_limit_s(&scenario);
-    scenario
+    }
 }
 
-/// The formation west of a town of `blocks` blocks, flying east, and the map that holds both
-/// with room above the tallest roof's band.
-fn formation_and_map(
+/// The formation of `agents` west of the town `(south-west, north-east)` corners (m), flying
+/// east, and the map up to `ceiling_m` that holds both.
+pub(crate) fn formation_and_map(
     agents: u32,
-    blocks: u32,
-    tallest_m: f64,
+    (town_min_m, town_max_m): ([f64; 2], [f64; 2]),
+    ceiling_m: f64,
     buildings: Vec<config::scenario::BuildingSpec>,
 ) -> (FormationSpec, MapSpec) {
-    let town_m = blocks as f64 * BLOCK_M;
     let columns = (agents as f64).sqrt().ceil() as u32;
     let rows = agents.div_ceil(columns);
     let spacing_m = if agents <= 16 {
@@ -292,8 +314,9 @@ fn formation_and_map(
     };
     let depth_m = (rows - 1) as f64 * spacing_m;
     let width_m = (columns - 1) as f64 * spacing_m;
+    let centre_y_m = (town_min_m[1] + town_max_m[1]) / 2.0;
     let formation = FormationSpec {
-        center_m: [-FORMATION_GAP_M - depth_m / 2.0, town_m / 2.0, 12.0],
+        center_m: [town_min_m[0] - FORMATION_GAP_M - depth_m / 2.0, centre_y_m, 12.0],
         columns,
         rows,
         spacing_m,
@@ -305,13 +328,13 @@ fn formation_and_map(
     let map = MapSpec {
         min_m: [
             formation.center_m[0] - depth_m / 2.0 - 40.0,
-            (town_m / 2.0 - width_m / 2.0 - 20.0).min(-20.0),
+            (centre_y_m - width_m / 2.0 - 20.0).min(town_min_m[1] - 20.0),
             0.0,
         ],
         max_m: [
-            town_m + 20.0,
-            (town_m / 2.0 + width_m / 2.0 + 20.0).max(town_m + 20.0),
-            (tallest_m + ABOVE_ROOFS_BAND_M.1 + CEILING_HEADROOM_M).max(LOW_TOWN_CEILING_M),
+            town_max_m[0] + 20.0,
+            (centre_y_m + width_m / 2.0 + 20.0).max(town_max_m[1] + 20.0),
+            ceiling_m,
         ],
         buildings,
     };
@@ -319,7 +342,7 @@ fn formation_and_map(
 }
 
 /// Twice the longest start → split → cell distance at cruise speed, plus a minute.
-fn time_limit_s(s: &Scenario) -> f64 {
+pub(crate) fn time_limit_s(s: &Scenario) -> f64 {
     let distance = |a: [f64; 3], b: [f64; 3]| {
         ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
     };

@@ -153,7 +153,7 @@ fn draw_cells(
 }
 
 /// "A" … "Z", then "AA", "AB", …
-pub(super) fn team_name(index: u32) -> String {
+pub(crate) fn team_name(index: u32) -> String {
     let mut name = Vec::new();
     let mut n = index + 1;
     while n > 0 {

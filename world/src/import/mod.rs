@@ -1,0 +1,471 @@
+//! Bring your own city: a scenario from building footprints in a GeoJSON file.
+//!
+//! The footprints (Polygon and MultiPolygon features, in WGS 84 degrees as GeoJSON has them)
+//! are projected onto the local tangent plane at an origin, simplified, repaired and cut free
+//! of holes ([`footprint`]); heights come from `height`, else `building:levels` × a storey
+//! height, else a default ([`height`]); the scenario around them is [`layout`]'s. The file is
+//! streamed one feature at a time ([`read`]), so memory is bounded by what is kept.
+
+mod footprint;
+mod height;
+mod layout;
+mod read;
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use config::Scenario;
+use config::scenario::BuildingSpec;
+use geo::{BoundingRect, Coord, Rect};
+use serde::Serialize;
+
+pub use footprint::{Repairs, TangentPlane};
+pub use height::HeightFrom;
+use read::{RawBuilding, read_buildings};
+
+/// The most vertices one feature may have before simplification.
+pub const MAX_FEATURE_VERTICES: usize = 2_000_000;
+/// The most building features an import keeps.
+pub const MAX_BUILDINGS: usize = 20_000;
+
+/// How to import: where the local frame's origin is, what to keep, how many vehicles fly.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ImportOptions {
+    /// Origin of the local frame, latitude and longitude (degrees); the centre of the
+    /// buildings when `None`.
+    pub origin_deg: Option<[f64; 2]>,
+    /// Keep only what lies within this many metres of the origin (east and north): a square.
+    pub radius_m: Option<f64>,
+    /// Vehicles of the scenario.
+    pub agents: u32,
+    /// The scenario's seed (it draws the cells).
+    pub seed: u64,
+    /// Height of one storey (m), for `building:levels`.
+    pub storey_m: f64,
+    /// Height of a building without a height or levels (m).
+    pub default_height_m: f64,
+    /// Vehicle radius (m): parts of a footprint thinner than it are grown to it.
+    pub vehicle_radius_m: f64,
+    /// Roofs above this height (m) are lowered to it; `None` keeps every height.
+    pub max_height_m: Option<f64>,
+    /// A line of attribution for the data, written at the top of the scenario.
+    pub attribution: Option<String>,
+    /// The scenario's name; "imported_" and the file's stem when `None`.
+    pub name: Option<String>,
+}
+
+impl Default for ImportOptions {
+    fn default() -> Self {
+        ImportOptions {
+            origin_deg: None,
+            radius_m: None,
+            agents: 16,
+            seed: config::scenario_defaults::DEFAULT_SEED,
+            storey_m: 3.0,
+            default_height_m: 10.0,
+            vehicle_radius_m: 1.0,
+            max_height_m: None,
+            attribution: None,
+            name: None,
+        }
+    }
+}
+
+/// Why an import was refused; each says what and, for one feature, which.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ImportError {
+    /// An option is out of its range.
+    #[error("{0}")]
+    Options(String),
+    /// The file cannot be read.
+    #[error("cannot read: {0}")]
+    Read(String),
+    /// The file is not JSON.
+    #[error("not JSON: {0}")]
+    NotJson(String),
+    /// The file is JSON but not GeoJSON.
+    #[error("not GeoJSON: {0}")]
+    NotGeoJson(String),
+    /// One feature is malformed.
+    #[error("{label}: {reason}")]
+    Feature {
+        /// "feature 17 (way/12345)".
+        label: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// Nothing to fly among.
+    #[error("no buildings: {0}")]
+    NoBuildings(String),
+    /// More buildings than an import keeps.
+    #[error(
+        "more than {MAX_BUILDINGS} buildings (at {0}): keep a smaller area with --origin LAT,LON and --radius-m"
+    )]
+    TooManyBuildings(String),
+    /// The area is more than a scenario may hold.
+    #[error("{0}; keep a smaller area with --origin LAT,LON and --radius-m")]
+    Area(String),
+    /// No cells for the teams.
+    #[error("{0}")]
+    Layout(String),
+    /// The global planner cannot plan the mission.
+    #[error("the imported scenario cannot be planned: {0}")]
+    Plan(String),
+}
+
+/// What an import did, for its report and the scenario's header.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ImportReport {
+    /// Features in the file.
+    pub features: usize,
+    /// Features without polygons (points, lines, no geometry), skipped.
+    pub not_polygons: usize,
+    /// Building features outside the kept area, skipped.
+    pub outside: usize,
+    /// Building features kept.
+    pub buildings: usize,
+    /// Footprints written (a building with a courtyard becomes several).
+    pub footprints: usize,
+    /// Buildings by where their height came from: height, levels, default.
+    pub heights: [usize; 3],
+    /// Footprints whose roofs were lowered to `--max-height-m`.
+    pub capped: usize,
+    /// What the repairs did.
+    pub repairs: Repairs,
+    /// The origin used, latitude and longitude (degrees).
+    pub origin_deg: [f64; 2],
+    /// Largest difference between a plane distance from the origin and the geodesic one (m).
+    pub projection_error_m: f64,
+    /// Largest drop of the ground below the tangent plane over the buildings (m).
+    pub plane_drop_m: f64,
+    /// Lines for the user: unreadable heights, fallbacks.
+    pub warnings: Vec<String>,
+}
+
+/// An imported scenario and what the import did.
+#[derive(Debug, Clone)]
+pub struct Imported {
+    /// The scenario (valid, planned).
+    pub scenario: Scenario,
+    /// What was done to get it.
+    pub report: ImportReport,
+}
+
+/// A building kept from the file, its polygons already on the plane (m) when the origin was
+/// known while reading.
+struct Kept {
+    raw: RawBuilding,
+    projected: bool,
+}
+
+/// Imports the GeoJSON file at `path`.
+pub fn import_geojson(path: &Path, options: &ImportOptions) -> Result<Imported, ImportError> {
+    check_options(options)?;
+    let file = std::fs::File::open(path).map_err(|e| ImportError::Read(e.to_string()))?;
+    let reader = std::io::BufReader::with_capacity(1 << 16, file);
+    let plane = options.origin_deg.map(|[lat, lon]| TangentPlane::new(lat, lon));
+    let area = options
+        .radius_m
+        .map(|r| Rect::new(Coord { x: -r, y: -r }, Coord { x: r, y: r }));
+    let mut kept: Vec<Kept> = Vec::new();
+    let mut outside = 0;
+    let mut errors = (0.0_f64, 0.0_f64);
+    let counts = read_buildings(reader, options, &mut |mut raw| {
+        if let (Some(plane), Some(area)) = (&plane, &area) {
+            let (error, drop) = projection_error(plane, &raw.polygons);
+            raw.polygons = raw
+                .polygons
+                .iter()
+                .map(|p| footprint::project(plane, p))
+                .collect();
+            let touches = raw.polygons.iter().any(|p| {
+                p.bounding_rect().is_some_and(|b| {
+                    b.min().x <= area.max().x
+                        && b.max().x >= area.min().x
+                        && b.min().y <= area.max().y
+                        && b.max().y >= area.min().y
+                })
+            });
+            if !touches {
+                outside += 1;
+                return Ok(());
+            }
+            errors = (errors.0.max(error), errors.1.max(drop));
+            kept.push(Kept { raw, projected: true });
+        } else {
+            kept.push(Kept {
+                raw,
+                projected: false,
+            });
+        }
+        if kept.len() > MAX_BUILDINGS {
+            return Err(ImportError::TooManyBuildings(
+                kept[MAX_BUILDINGS].raw.label.clone(),
+            ));
+        }
+        Ok(())
+    })?;
+    if kept.is_empty() {
+        return Err(ImportError::NoBuildings(format!(
+            "{} features, none a Polygon or MultiPolygon{}",
+            counts.features,
+            if outside > 0 {
+                format!(" within the area ({outside} outside it)")
+            } else {
+                String::new()
+            }
+        )));
+    }
+    let origin_deg = options.origin_deg.unwrap_or_else(|| centre_deg(&kept));
+    let plane = plane.unwrap_or_else(|| TangentPlane::new(origin_deg[0], origin_deg[1]));
+    for k in kept.iter().filter(|k| !k.projected) {
+        let (error, drop) = projection_error(&plane, &k.raw.polygons);
+        errors = (errors.0.max(error), errors.1.max(drop));
+    }
+    let (projection_error_m, plane_drop_m) = errors;
+    let mut report = ImportReport {
+        features: counts.features,
+        not_polygons: counts.not_polygons,
+        outside,
+        buildings: 0,
+        footprints: 0,
+        heights: [0; 3],
+        capped: 0,
+        repairs: Repairs::default(),
+        origin_deg,
+        projection_error_m,
+        plane_drop_m,
+        warnings: counts.warnings,
+    };
+    let buildings = footprints_of(kept, &plane, area.as_ref(), options, &mut report);
+    if buildings.is_empty() {
+        return Err(ImportError::NoBuildings(format!(
+            "all {} building features were thinner than a vehicle or outside the area",
+            report.buildings
+        )));
+    }
+    let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("imported");
+    let name = options.name.clone().unwrap_or_else(|| {
+        format!(
+            "imported_{}",
+            stem.replace(|c: char| !c.is_ascii_alphanumeric(), "_")
+        )
+    });
+    let (scenario, warnings) = layout::scenario_around(name, buildings, options.agents, options.seed)?;
+    report.warnings.extend(warnings);
+    config::check_scenario(&scenario, Path::new("the imported scenario")).map_err(refused)?;
+    let map = config::Map::from_spec(&scenario.map);
+    crate::planner::plan_scenario(&scenario, &map).map_err(|e| ImportError::Plan(e.to_string()))?;
+    Ok(Imported { scenario, report })
+}
+
+/// The validator's word on an imported scenario: a map too large is the area's fault.
+pub(crate) fn refused(e: config::ScenarioError) -> ImportError {
+    let text = e.to_string().replace(" (with the command-line overrides)", "");
+    if text.contains("map.max_m") {
+        ImportError::Area(text)
+    } else {
+        ImportError::Layout(format!("refused by the validator: {text}"))
+    }
+}
+
+fn check_options(o: &ImportOptions) -> Result<(), ImportError> {
+    let bad = |s: String| Err(ImportError::Options(s));
+    if let Some([lat, lon]) = o.origin_deg
+        && !(lat.is_finite() && lon.is_finite() && lat.abs() <= 85.0 && lon.abs() <= 180.0)
+    {
+        return bad(format!(
+            "--origin {lat},{lon}: a latitude within ±85° and a longitude within ±180°"
+        ));
+    }
+    if let Some(r) = o.radius_m {
+        if !((10.0..=5_000.0).contains(&r)) {
+            return bad(format!("--radius-m {r}: must be 10 to 5000 m"));
+        }
+        if o.origin_deg.is_none() {
+            return bad("--radius-m needs --origin LAT,LON: the square is cut around it".into());
+        }
+    }
+    if o.agents == 0 || o.agents > config::MAX_VEHICLES {
+        return bad(format!(
+            "--agents {}: must be 1 to {}",
+            o.agents,
+            config::MAX_VEHICLES
+        ));
+    }
+    if let Some(h) = o.max_height_m
+        && !((3.0..=900.0).contains(&h))
+    {
+        return bad(format!("--max-height-m {h}: must be 3 to 900 m"));
+    }
+    for (flag, v) in [
+        ("--storey-m", o.storey_m),
+        ("--default-height-m", o.default_height_m),
+    ] {
+        if !(v.is_finite() && v > 0.0 && v <= 100.0) {
+            return bad(format!("{flag} {v}: must be more than 0 and at most 100 m"));
+        }
+    }
+    Ok(())
+}
+
+/// The centre of the kept buildings' longitudes and latitudes.
+fn centre_deg(kept: &[Kept]) -> [f64; 2] {
+    let mut lo = [f64::INFINITY; 2];
+    let mut hi = [f64::NEG_INFINITY; 2];
+    for b in kept
+        .iter()
+        .flat_map(|k| k.raw.polygons.iter().filter_map(|p| p.bounding_rect()))
+    {
+        lo = [lo[0].min(b.min().y), lo[1].min(b.min().x)];
+        hi = [hi[0].max(b.max().y), hi[1].max(b.max().x)];
+    }
+    [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0]
+}
+
+/// The projection's largest distance error and plane drop over `polygons` in degrees, at the
+/// corners of their extents (the points farthest from the origin).
+fn projection_error(plane: &TangentPlane, polygons: &[geo::Polygon<f64>]) -> (f64, f64) {
+    let mut error: f64 = 0.0;
+    let mut drop: f64 = 0.0;
+    for b in polygons.iter().filter_map(|p| p.bounding_rect()) {
+        let (lo, hi) = (b.min(), b.max());
+        for (x, y) in [(lo.x, lo.y), (hi.x, hi.y), (lo.x, hi.y), (hi.x, lo.y)] {
+            error = error.max(plane.distance_error_m(x, y));
+            drop = drop.max(-plane.enu(x, y)[2]);
+        }
+    }
+    (error, drop)
+}
+
+/// Every kept building's footprints, named uniquely, with the report's counts.
+fn footprints_of(
+    kept: Vec<Kept>,
+    plane: &TangentPlane,
+    area: Option<&Rect<f64>>,
+    options: &ImportOptions,
+    report: &mut ImportReport,
+) -> Vec<BuildingSpec> {
+    let mut names = std::collections::BTreeSet::new();
+    let mut out = Vec::new();
+    for k in kept {
+        report.buildings += 1;
+        report.heights[match k.raw.height_from {
+            HeightFrom::Height => 0,
+            HeightFrom::Levels => 1,
+            HeightFrom::Default => 2,
+        }] += 1;
+        let mut rings = Vec::new();
+        for p in &k.raw.polygons {
+            let projected = if k.projected {
+                p.clone()
+            } else {
+                footprint::project(plane, p)
+            };
+            let (r, repairs) = footprint::footprints(&projected, area, options.vehicle_radius_m);
+            report.repairs += repairs;
+            rings.extend(r);
+        }
+        let pieces = rings.len();
+        for (i, ring) in rings.into_iter().enumerate() {
+            let mut name = if pieces > 1 {
+                format!("{} #{}", k.raw.name, i + 1)
+            } else {
+                k.raw.name.clone()
+            };
+            while !names.insert(name.clone()) {
+                name.push('\'');
+            }
+            let mut height_m = (k.raw.height_m * 100.0).round() / 100.0;
+            if let Some(cap) = options.max_height_m.filter(|&cap| height_m > cap) {
+                height_m = cap;
+                report.capped += 1;
+            }
+            out.push(BuildingSpec {
+                name,
+                height_m,
+                footprint_m: Some(ring),
+                center_m: None,
+                size_m: None,
+            });
+        }
+    }
+    report.footprints = out.len();
+    out
+}
+
+/// The parts of a scenario an imported file writes; the rest take their defaults.
+#[derive(Serialize)]
+struct ShortFile<'a> {
+    name: &'a str,
+    seed: u64,
+    mission: &'a config::scenario::MissionSpec,
+    cells: &'a config::scenario::CellGrid,
+    vehicles: &'a config::scenario::VehicleSpec,
+    teams: &'a [config::scenario::TeamSpec],
+    map: &'a config::scenario::MapSpec,
+}
+
+/// The imported scenario as a commented scenario file.
+pub fn imported_toml(
+    imported: &Imported,
+    source: &Path,
+    options: &ImportOptions,
+) -> Result<String, toml::ser::Error> {
+    let s = &imported.scenario;
+    let r = &imported.report;
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "# {}: imported by `swarm scenario import` from {}.",
+        s.name,
+        source.display()
+    );
+    if let Some(a) = &options.attribution {
+        let _ = writeln!(out, "# Data: {a}");
+    }
+    let _ = writeln!(
+        out,
+        "# {} features: {} buildings kept as {} footprints, {} outside the area, {} not polygons.",
+        r.features, r.buildings, r.footprints, r.outside, r.not_polygons
+    );
+    let _ = writeln!(
+        out,
+        "# Heights: {} from height, {} from building:levels x {} m, {} the default {} m; {} lowered to --max-height-m.",
+        r.heights[0], r.heights[1], options.storey_m, r.heights[2], options.default_height_m, r.capped
+    );
+    let rp = &r.repairs;
+    let _ = writeln!(
+        out,
+        "# Repairs: {} self-intersecting made valid, {} with parts under {} m grown to it, {} without area dropped, {} courtyards kept open, {} cut at the area's edge.",
+        rp.self_intersecting, rp.thickened, options.vehicle_radius_m, rp.dropped, rp.holes, rp.clipped
+    );
+    let _ = writeln!(
+        out,
+        "# Frame: east-north-up on the WGS 84 tangent plane at {:.7}, {:.7} (lat, lon); over these buildings the plane's",
+        r.origin_deg[0], r.origin_deg[1]
+    );
+    let _ = writeln!(
+        out,
+        "# distances differ from geodesic ones by at most {:.3} m, and the ground falls at most {:.3} m below it.",
+        r.projection_error_m, r.plane_drop_m
+    );
+    out.push_str(
+        "# The vehicles start west of the buildings flying east; teams alternate below and above the roofs, their\n\
+         # cells drawn from each team's region among the cells its band can reach. [radio], [replanner], [clock] and\n\
+         # the rest take the project's defaults: `swarm scenario show` lists every value and its source.\n\n",
+    );
+    out.push_str(&toml::to_string(&ShortFile {
+        name: &s.name,
+        seed: s.seed,
+        mission: &s.mission,
+        cells: &s.cells,
+        vehicles: &s.vehicles,
+        teams: &s.teams,
+        map: &s.map,
+    })?);
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests;
