@@ -62,12 +62,13 @@ pub fn load_scenario_file(path: &Path) -> Result<config::Scenario, CliError> {
 
 /// One line saying what a scenario holds.
 pub fn describe(s: &config::Scenario) -> String {
+    use report::svg::count;
     format!(
-        "'{}', {} buildings, {} cells, {} vehicles in {} teams",
+        "'{}', {}, {}, {} in {}",
         s.name,
-        s.map.buildings.len(),
-        s.cells.count(),
-        s.vehicles.count,
-        s.teams.len()
+        count(s.map.buildings.len(), "building"),
+        count(s.cells.count() as usize, "cell"),
+        count(s.vehicles.count as usize, "vehicle"),
+        count(s.teams.len(), "team")
     )
 }

@@ -7,7 +7,7 @@ use config::map::Map;
 use config::scenario::AltitudeBand;
 use world::planner::MissionPlan;
 
-use crate::svg::{Svg, View};
+use crate::svg::{Svg, View, count, fit_scale, scale_bar_m};
 
 /// Team colours (Tableau 10), cycled when there are more teams.
 pub const TEAM_COLOURS: [&str; 6] = ["#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2"];
@@ -18,6 +18,18 @@ const MARGIN_BOTTOM_PX: f64 = 50.0;
 const LEGEND_PX: f64 = 250.0;
 /// Pixels per metre of the plot: a 200 m village is about 500 px.
 const SCALE_PX_PER_M: f64 = 2.6;
+/// The longer side of a map's plot is at least this long (px): a 50 m yard is enlarged.
+pub const MIN_PLOT_PX: f64 = 480.0;
+/// The longer side of a map's plot is at most this long (px): a city is shrunk to a screen.
+pub const MAX_PLOT_PX: f64 = 1600.0;
+/// Cells smaller than this on the picture (px) are not numbered.
+const MIN_NUMBERED_CELL_PX: f64 = 18.0;
+/// Buildings smaller than this on the picture (px, wide and high) carry no height label.
+const MIN_LABELLED_BUILDING_PX: (f64, f64) = (26.0, 14.0);
+/// Teams listed one by one in a legend; more are summed up in a line.
+const LEGEND_TEAMS: usize = 12;
+/// Roof heights listed one by one in a legend; more are shown as a ramp of this many.
+const LEGEND_HEIGHTS: usize = 8;
 
 /// Colour of a team by its index.
 pub fn team_colour(team: usize) -> &'static str {
@@ -48,14 +60,15 @@ pub struct MapCanvas {
 /// Draws the map (ground, cells, buildings, axes) and leaves room for overlays and a legend.
 pub fn map_canvas(scenario: &Scenario, map: &Map, title: &str) -> MapCanvas {
     let (w_m, h_m) = (map.max_m[0] - map.min_m[0], map.max_m[1] - map.min_m[1]);
-    let plot_w = w_m * SCALE_PX_PER_M;
-    let plot_h = h_m * SCALE_PX_PER_M;
+    let scale = fit_scale(SCALE_PX_PER_M, [w_m, h_m], MIN_PLOT_PX, MAX_PLOT_PX);
+    let plot_w = w_m * scale;
+    let plot_h = h_m * scale;
     let width = MARGIN_LEFT_PX + plot_w + LEGEND_PX;
     let height = (MARGIN_TOP_PX + plot_h + MARGIN_BOTTOM_PX).max(460.0);
     let view = View {
         x0_m: map.min_m[0],
         y1_m: map.max_m[1],
-        scale_px_per_m: SCALE_PX_PER_M,
+        scale_px_per_m: scale,
         left_px: MARGIN_LEFT_PX,
         top_px: MARGIN_TOP_PX,
     };
@@ -115,6 +128,10 @@ fn draw_cells(svg: &mut Svg, view: &View, s: &Scenario) {
         );
     }
     let font = (view.len(c.size_m) * 0.22).clamp(6.0, 11.0);
+    // Numbers in cells too small to hold them would only be a grey smudge.
+    if view.len(c.size_m) < MIN_NUMBERED_CELL_PX {
+        return;
+    }
     for cell in 1..=c.count() {
         let Some(centre) = c.center_m(cell) else { continue };
         let (x, y) = view.px(centre[0] - c.size_m / 2.0, centre[1] + c.size_m / 2.0);
@@ -138,6 +155,13 @@ fn draw_buildings(svg: &mut Svg, view: &View, map: &Map) {
         let cx = (b.bbox_min_m[0] + b.bbox_max_m[0]) / 2.0;
         let cy = (b.bbox_min_m[1] + b.bbox_max_m[1]) / 2.0;
         let (x, y) = view.px(cx, cy);
+        let (w_px, h_px) = (
+            view.len(b.bbox_max_m[0] - b.bbox_min_m[0]),
+            view.len(b.bbox_max_m[1] - b.bbox_min_m[1]),
+        );
+        if w_px < MIN_LABELLED_BUILDING_PX.0 || h_px < MIN_LABELLED_BUILDING_PX.1 {
+            continue;
+        }
         let ink = if b.height_m / tallest.max(1e-9) > 0.55 {
             "#fff"
         } else {
@@ -152,7 +176,7 @@ fn draw_buildings(svg: &mut Svg, view: &View, map: &Map) {
 }
 
 fn draw_axes(svg: &mut Svg, view: &View, lo: [f64; 2], hi: [f64; 2]) {
-    let step = 50.0;
+    let step = scale_bar_m(view.scale_px_per_m);
     let (x_lo, x_hi, y_lo, y_hi) = (lo[0], hi[0], lo[1], hi[1]);
     let mut x = (x_lo / step).ceil() * step;
     while x <= x_hi {
@@ -197,7 +221,7 @@ pub fn draw_legend(canvas: &mut MapCanvas, scenario: &Scenario, map: &Map, marke
     let mut y = MARGIN_TOP_PX + 8.0;
     svg.text((x, y), "Teams", "font-size=\"13\" font-weight=\"bold\"");
     y += 20.0;
-    for (t, team) in scenario.teams.iter().enumerate() {
+    for (t, team) in scenario.teams.iter().enumerate().take(LEGEND_TEAMS) {
         svg.rect(x, y - 11.0, 14.0, 14.0, &format!("fill=\"{}\"", team_colour(t)));
         let band = match team.band {
             AltitudeBand::BelowRoofLine => "below roofs",
@@ -215,13 +239,30 @@ pub fn draw_legend(canvas: &mut MapCanvas, scenario: &Scenario, map: &Map, marke
         );
         y += 36.0;
     }
+    if scenario.teams.len() > LEGEND_TEAMS {
+        let rest = &scenario.teams[LEGEND_TEAMS..];
+        let vehicles: usize = rest.iter().map(|t| t.members.len()).sum();
+        svg.text(
+            (x, y),
+            &format!("… {} more teams, {vehicles} vehicles", rest.len()),
+            "font-size=\"12\"",
+        );
+        y += 22.0;
+    }
     y += 6.0;
     svg.text((x, y), "Roof height", "font-size=\"13\" font-weight=\"bold\"");
     y += 8.0;
     let tallest = map.tallest_roof_m();
     let mut heights: Vec<f64> = map.buildings.iter().map(|b| b.height_m).collect();
     heights.sort_by(f64::total_cmp);
-    heights.dedup();
+    heights.dedup_by(|a, b| format!("{a:.0}") == format!("{b:.0}"));
+    if heights.len() > LEGEND_HEIGHTS {
+        // A ramp from the lowest to the tallest roof.
+        let (low, high) = (heights[0], tallest);
+        heights = (0..LEGEND_HEIGHTS)
+            .map(|k| low + (high - low) * k as f64 / (LEGEND_HEIGHTS - 1) as f64)
+            .collect();
+    }
     for h in heights {
         svg.rect(
             x,
@@ -247,11 +288,12 @@ pub fn draw_legend(canvas: &mut MapCanvas, scenario: &Scenario, map: &Map, marke
     }
     // Scale bar and north arrow under the legend.
     y += 12.0;
-    let bar = canvas.view.len(50.0);
+    let bar_m = scale_bar_m(canvas.view.scale_px_per_m);
+    let bar = canvas.view.len(bar_m);
     svg.line((x, y), (x + bar, y), "stroke=\"#222\" stroke-width=\"3\"");
     svg.text(
         (x + bar / 2.0, y + 15.0),
-        "50 m",
+        &format!("{bar_m:.0} m"),
         "font-size=\"11\" text-anchor=\"middle\"",
     );
     let (nx, ny) = (x + bar + 40.0, y + 8.0);
@@ -353,12 +395,12 @@ pub const CELL_MARKER: &str = "<rect x=\"-8\" y=\"-8\" width=\"16\" height=\"16\
 pub fn scenario_svg(scenario: &Scenario) -> String {
     let map = Map::from_spec(&scenario.map);
     let title = format!(
-        "{} — {} buildings, {} cells, {} vehicles in {} teams",
+        "{} — {}, {}, {} in {}",
         scenario.name,
-        map.buildings.len(),
-        scenario.cells.count(),
-        scenario.vehicles.count,
-        scenario.teams.len()
+        count(map.buildings.len(), "building"),
+        count(scenario.cells.count() as usize, "cell"),
+        count(scenario.vehicles.count as usize, "vehicle"),
+        count(scenario.teams.len(), "team")
     );
     let mut canvas = map_canvas(scenario, &map, &title);
     let view = canvas.view;

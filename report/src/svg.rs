@@ -10,6 +10,54 @@ pub struct Svg {
     body: String,
     width_px: f64,
     height_px: f64,
+    /// Union of every text's estimated extent: left, top, right, bottom (px).
+    text_extent_px: [f64; 4],
+}
+
+/// Average advance of a character of DejaVu Sans, as a share of the font size: wide enough for
+/// capitals and digits, so an estimate never falls short of the rendered text.
+pub const CHAR_WIDTH_EM: f64 = 0.62;
+/// Bold text is this much wider.
+pub const BOLD_WIDEN: f64 = 1.08;
+/// Room kept between the outermost text and the canvas's edge (px).
+const EDGE_PAD_PX: f64 = 6.0;
+
+/// The estimated box of a text drawn at `at` with `style`: left, top, right, bottom (px).
+pub fn text_extent(at: (f64, f64), text: &str, style: &str) -> [f64; 4] {
+    let attr = |name: &str| {
+        let key = format!("{name}=\"");
+        style.find(&key).and_then(|i| {
+            let rest = &style[i + key.len()..];
+            rest.find('"').map(|j| &rest[..j])
+        })
+    };
+    let size: f64 = attr("font-size").and_then(|v| v.parse().ok()).unwrap_or(16.0);
+    let bold = attr("font-weight") == Some("bold");
+    let width = text.chars().count() as f64 * size * CHAR_WIDTH_EM * if bold { BOLD_WIDEN } else { 1.0 };
+    let left = match attr("text-anchor") {
+        Some("middle") => at.0 - width / 2.0,
+        Some("end") => at.0 - width,
+        _ => at.0,
+    };
+    [left, at.1 - size, left + width, at.1 + 0.3 * size]
+}
+
+/// A scale (px per m) near `preferred` at which the longer side of `extent_m` spans between
+/// `min_px` and `max_px`: small maps are enlarged, large ones shrunk to fit a screen.
+pub fn fit_scale(preferred: f64, extent_m: [f64; 2], min_px: f64, max_px: f64) -> f64 {
+    let side = extent_m[0].max(extent_m[1]).max(1e-9);
+    (preferred * side).clamp(min_px, max_px) / side
+}
+
+/// A round length (m) whose bar at `scale_px_per_m` is about 60 to 150 px long.
+pub fn scale_bar_m(scale_px_per_m: f64) -> f64 {
+    let target_m = 100.0 / scale_px_per_m;
+    let decade = 10f64.powf(target_m.log10().floor());
+    [1.0, 2.0, 5.0, 10.0]
+        .iter()
+        .map(|k| k * decade)
+        .find(|m| m * scale_px_per_m >= 60.0)
+        .unwrap_or(10.0 * decade)
 }
 
 /// Maps world coordinates (m, y north) to pixels (y down) for a rectangular view.
@@ -42,6 +90,15 @@ impl View {
     }
 }
 
+/// "1 team", "3 teams": a count with its noun.
+pub fn count(n: usize, noun: &str) -> String {
+    if n == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{n} {noun}s")
+    }
+}
+
 /// Escapes text for an SVG text node or attribute.
 pub fn escape(text: &str) -> String {
     text.replace('&', "&amp;")
@@ -53,13 +110,12 @@ pub fn escape(text: &str) -> String {
 impl Svg {
     /// An empty white canvas.
     pub fn new(width_px: f64, height_px: f64) -> Svg {
-        let mut svg = Svg {
+        Svg {
             body: String::new(),
             width_px,
             height_px,
-        };
-        svg.rect(0.0, 0.0, width_px, height_px, "fill=\"white\"");
-        svg
+            text_extent_px: [0.0, 0.0, width_px, height_px],
+        }
     }
 
     /// Appends raw markup.
@@ -110,6 +166,9 @@ impl Svg {
 
     /// Text anchored at (x, y); `style` holds size, anchor and colour attributes.
     pub fn text(&mut self, at: (f64, f64), text: &str, style: &str) {
+        let [l, t, r, b] = text_extent(at, text, style);
+        let e = &mut self.text_extent_px;
+        *e = [e[0].min(l), e[1].min(t), e[2].max(r), e[3].max(b)];
         let _ = writeln!(
             self.body,
             "<text x=\"{:.1}\" y=\"{:.1}\" font-family=\"DejaVu Sans, Arial, sans-serif\" {style}>{}</text>",
@@ -119,13 +178,26 @@ impl Svg {
         );
     }
 
-    /// The finished document.
+    /// The finished document: the canvas grows to hold every text, whatever the map's size
+    /// and the names' lengths, so nothing is cut off at an edge.
     pub fn finish(self) -> String {
+        let [l, t, r, b] = self.text_extent_px;
+        let x0 = if l < 0.0 { (l - EDGE_PAD_PX).floor() } else { 0.0 };
+        let y0 = if t < 0.0 { (t - EDGE_PAD_PX).floor() } else { 0.0 };
+        let x1 = if r > self.width_px {
+            (r + EDGE_PAD_PX).ceil()
+        } else {
+            self.width_px
+        };
+        let y1 = if b > self.height_px {
+            (b + EDGE_PAD_PX).ceil()
+        } else {
+            self.height_px
+        };
+        let (w, h) = (x1 - x0, y1 - y0);
         format!(
-            "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w:.0}\" height=\"{h:.0}\" viewBox=\"0 0 {w:.0} {h:.0}\">\n{}</svg>\n",
-            self.body,
-            w = self.width_px,
-            h = self.height_px
+            "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w:.0}\" height=\"{h:.0}\" viewBox=\"{x0:.0} {y0:.0} {w:.0} {h:.0}\">\n<rect x=\"{x0:.1}\" y=\"{y0:.1}\" width=\"{w:.1}\" height=\"{h:.1}\" fill=\"white\"/>\n{}</svg>\n",
+            self.body
         )
     }
 }
@@ -162,5 +234,24 @@ mod tests {
         let out = svg.finish();
         assert!(out.contains("a&lt;b &amp; &quot;c&quot;"));
         assert!(out.trim_end().ends_with("</svg>"));
+    }
+
+    #[test]
+    fn the_canvas_grows_to_hold_every_text() {
+        let mut svg = Svg::new(100.0, 50.0);
+        svg.text((10.0, 20.0), &"x".repeat(40), "font-size=\"10\"");
+        svg.text((0.0, 40.0), "centred", "font-size=\"10\" text-anchor=\"middle\"");
+        let out = svg.finish();
+        // 40 characters of 6.2 px from x = 10, plus the pad; the centred text reaches left of 0.
+        assert!(out.contains("viewBox=\"-28 0 292 50\""), "{out}");
+    }
+
+    #[test]
+    fn scales_fit_and_bars_are_round() {
+        assert_eq!(fit_scale(2.6, [200.0, 150.0], 480.0, 1600.0), 2.6);
+        assert_eq!(fit_scale(2.6, [5000.0, 100.0], 480.0, 1600.0), 1600.0 / 5000.0);
+        assert_eq!(fit_scale(2.6, [50.0, 50.0], 480.0, 1600.0), 480.0 / 50.0);
+        assert_eq!(scale_bar_m(2.6), 50.0);
+        assert_eq!(scale_bar_m(0.32), 200.0);
     }
 }

@@ -103,7 +103,7 @@ fn assert_well_formed(svg: &str) {
 /// The part of the top view that is panel (a), the whole map.
 fn panel_a(svg: &str) -> &str {
     let start = svg.find("id=\"panel-full\"").expect("panel a");
-    let end = svg.find("id=\"panel-town\"").expect("panel b");
+    let end = svg.find("id=\"panel-cells\"").expect("panel b");
     &svg[start..end]
 }
 

@@ -1,6 +1,6 @@
 //! `top_view.svg`: the paper's Fig. 5 seen from above. Panel (a) is the whole map — the
-//! formation, the split into teams and the approach; panel (b) zooms on the town so the
-//! paths between the buildings can be read. Both show planned (dashed) and flown (solid)
+//! formation, the split into teams and the approach; panel (b) zooms on where the designated
+//! cells are, so the paths between the buildings can be read. Both show planned (dashed) and flown (solid)
 //! paths, start and end positions, designated cells, collisions and conflicts.
 
 use config::Scenario;
@@ -12,10 +12,11 @@ use super::log::{EventRow, FlightLog};
 use super::mob_marks::{MOB_LEGEND, MobMark, draw_mob_marks, mob_marks};
 use super::separation::{COLLISION_COLOUR, SIGMA_COLOUR, closest_approach};
 use crate::map_plot::{
-    CELL_MARKER, MapCanvas, SPLIT_MARKER, START_MARKER, draw_designated_cells, draw_legend, draw_map,
-    draw_split_points, draw_start_positions, draw_targets, reference_points, team_colour,
+    CELL_MARKER, MAX_PLOT_PX, MIN_PLOT_PX, MapCanvas, SPLIT_MARKER, START_MARKER, draw_designated_cells,
+    draw_legend, draw_map, draw_split_points, draw_start_positions, draw_targets, reference_points,
+    team_colour,
 };
-use crate::svg::{Svg, View};
+use crate::svg::{Svg, View, fit_scale};
 
 const LEFT_PX: f64 = 60.0;
 const TOP_PX: f64 = 56.0;
@@ -226,10 +227,10 @@ fn draw_end_markers(svg: &mut Svg, view: &View, run: &Run) {
 /// The panel's title above its top-left corner `x0, y0` and width `w` (px).
 fn panel_label(svg: &mut Svg, p: &Panel, (x0, y0, w): (f64, f64, f64)) {
     let label = if p.whole_map {
-        "(a) whole map: the 4×4 formation splits into three teams before the town".to_string()
+        "(a) whole map: start, split points, planned and flown paths".to_string()
     } else {
         format!(
-            "(b) the town, x {:.0} to {:.0} m, y {:.0} to {:.0} m",
+            "(b) where the designated cells are: x {:.0} to {:.0} m, y {:.0} to {:.0} m",
             p.lo[0], p.hi[0], p.lo[1], p.hi[1]
         )
     };
@@ -422,7 +423,7 @@ const LEGEND: [(&str, &str); 9] = [
     ),
 ];
 
-/// The picture's two panels, (a) the whole map above (b) the town, and the canvas size.
+/// The picture's two panels, (a) the whole map above (b) the designated cells, and the canvas size.
 struct Layout {
     full: Panel<'static>,
     town: Panel<'static>,
@@ -436,19 +437,31 @@ impl Layout {
     fn of(scenario: &Scenario, map: &Map) -> Layout {
         let full_lo = [map.min_m[0], map.min_m[1]];
         let full_hi = [map.max_m[0], map.max_m[1]];
-        let (cells_lo, cells_hi) = scenario.cells.extent_m();
+        let (cells_lo, cells_hi) = designated_extent(scenario);
         let town_lo = [cells_lo[0] - TOWN_MARGIN_M, cells_lo[1] - TOWN_MARGIN_M];
         let town_hi = [cells_hi[0] + TOWN_MARGIN_M, cells_hi[1] + TOWN_MARGIN_M];
-        let full_w = (full_hi[0] - full_lo[0]) * FULL_SCALE_PX_PER_M;
-        let full_h = (full_hi[1] - full_lo[1]) * FULL_SCALE_PX_PER_M;
-        let town_w = (town_hi[0] - town_lo[0]) * TOWN_SCALE_PX_PER_M;
-        let town_h = (town_hi[1] - town_lo[1]) * TOWN_SCALE_PX_PER_M;
+        let full_scale = fit_scale(
+            FULL_SCALE_PX_PER_M,
+            [full_hi[0] - full_lo[0], full_hi[1] - full_lo[1]],
+            MIN_PLOT_PX,
+            MAX_PLOT_PX,
+        );
+        let town_scale = fit_scale(
+            TOWN_SCALE_PX_PER_M,
+            [town_hi[0] - town_lo[0], town_hi[1] - town_lo[1]],
+            MIN_PLOT_PX,
+            MAX_PLOT_PX,
+        );
+        let full_w = (full_hi[0] - full_lo[0]) * full_scale;
+        let full_h = (full_hi[1] - full_lo[1]) * full_scale;
+        let town_w = (town_hi[0] - town_lo[0]) * town_scale;
+        let town_h = (town_hi[1] - town_lo[1]) * town_scale;
         let town_top = TOP_PX + full_h + PANEL_GAP_PX;
         let full = Panel {
             view: View {
                 x0_m: full_lo[0],
                 y1_m: full_hi[1],
-                scale_px_per_m: FULL_SCALE_PX_PER_M,
+                scale_px_per_m: full_scale,
                 left_px: LEFT_PX,
                 top_px: TOP_PX,
             },
@@ -461,13 +474,13 @@ impl Layout {
             view: View {
                 x0_m: town_lo[0],
                 y1_m: town_hi[1],
-                scale_px_per_m: TOWN_SCALE_PX_PER_M,
+                scale_px_per_m: town_scale,
                 left_px: LEFT_PX,
                 top_px: town_top,
             },
             lo: town_lo,
             hi: town_hi,
-            id: "town",
+            id: "cells",
             whole_map: false,
         };
         Layout {
@@ -478,6 +491,28 @@ impl Layout {
             width_px: (LEFT_PX + full_w + LEGEND_PX).max(LEFT_PX + town_w + 380.0),
             height_px: town_top + town_h + 60.0,
         }
+    }
+}
+
+/// South-west and north-east corners of the designated cells' squares (m); the whole grid
+/// when no cell is designated.
+fn designated_extent(scenario: &Scenario) -> ([f64; 2], [f64; 2]) {
+    let half = scenario.cells.size_m / 2.0;
+    let mut lo = [f64::INFINITY; 2];
+    let mut hi = [f64::NEG_INFINITY; 2];
+    for c in scenario
+        .teams
+        .iter()
+        .flat_map(|t| &t.cells)
+        .filter_map(|&c| scenario.cells.center_m(c))
+    {
+        lo = [lo[0].min(c[0] - half), lo[1].min(c[1] - half)];
+        hi = [hi[0].max(c[0] + half), hi[1].max(c[1] + half)];
+    }
+    if lo[0].is_finite() {
+        (lo, hi)
+    } else {
+        scenario.cells.extent_m()
     }
 }
 

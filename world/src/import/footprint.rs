@@ -20,6 +20,8 @@ const SIMPLIFY_M: f64 = 0.1;
 const MIN_AREA_M2: f64 = 0.01;
 /// Area of thin parts (m²) below which the difference is the offsets' rounding, not a part.
 const THIN_TOLERANCE_M2: f64 = 0.05;
+/// Area a footprint may lose to the clip's snapping without counting as cut (m²).
+const CLIP_TOLERANCE_M2: f64 = 0.01;
 /// Smallest interior angle a restored corner keeps sharp (rad); sharper ones are bevelled.
 const MITER_MIN_ANGLE_RAD: f64 = 0.2;
 
@@ -138,7 +140,8 @@ pub fn footprints(
     if let Some(rect) = area {
         let whole_m2 = shape.unsigned_area();
         shape = shape.intersection(&rect.to_polygon());
-        if shape.unsigned_area() < whole_m2 * (1.0 - 1e-9) {
+        // i_overlay snaps to a grid fitted to both shapes: a loss within it is no cut.
+        if shape.unsigned_area() < whole_m2 - CLIP_TOLERANCE_M2 {
             repairs.clipped += 1;
         }
     }
@@ -289,7 +292,7 @@ mod tests {
     }
 
     #[test]
-    fn a_bowtie_becomes_two_triangles_and_a_sliver_goes() {
+    fn a_bowtie_becomes_two_triangles_and_thin_parts_grow() {
         let bowtie = Polygon::new(
             LineString::from(vec![
                 (0.0, 0.0),
@@ -329,7 +332,8 @@ mod tests {
         let (rings, repairs) = footprints(&spiked, None, 1.0);
         assert_eq!((rings.len(), repairs.thickened), (1, 1));
         let area = config::map::signed_area(&rings[0]);
-        assert!((100.0 + 3.0..100.0 + 12.0).contains(&area), "{area}");
+        // The 0.3 m spike grows by half the radius on every side: 10.5 m by 1.3 m.
+        assert!((area - (100.0 + 10.5 * 1.3)).abs() < 0.5, "{area}");
         assert!(rings[0].contains(&[0.0, 0.0]) && rings[0].contains(&[10.0, 10.0]));
         // A collinear ring has no area: it goes.
         let flat = Polygon::new(

@@ -426,19 +426,19 @@ pub fn imported_toml(
     }
     let _ = writeln!(
         out,
-        "# {} features: {} buildings kept as {} footprints, {} outside the area, {} not polygons.",
-        r.features, r.buildings, r.footprints, r.outside, r.not_polygons
+        "# Features read {}: not polygons {}, outside the area {}; buildings kept: {}, as footprints: {}.",
+        r.features, r.not_polygons, r.outside, r.buildings, r.footprints
     );
     let _ = writeln!(
         out,
-        "# Heights: {} from height, {} from building:levels x {} m, {} the default {} m; {} lowered to --max-height-m.",
-        r.heights[0], r.heights[1], options.storey_m, r.heights[2], options.default_height_m, r.capped
+        "# Heights: from height {}, from building:levels x {} m {}, default {} m {}, lowered to --max-height-m {}.",
+        r.heights[0], options.storey_m, r.heights[1], options.default_height_m, r.heights[2], r.capped
     );
     let rp = &r.repairs;
     let _ = writeln!(
         out,
-        "# Repairs: {} self-intersecting made valid, {} with parts under {} m grown to it, {} without area dropped, {} courtyards kept open, {} cut at the area's edge.",
-        rp.self_intersecting, rp.thickened, options.vehicle_radius_m, rp.dropped, rp.holes, rp.clipped
+        "# Repairs: self-intersecting made valid {}, thin parts grown to {} m {}, without area dropped {}, courtyards kept open {}, cut at the area's edge {}.",
+        rp.self_intersecting, options.vehicle_radius_m, rp.thickened, rp.dropped, rp.holes, rp.clipped
     );
     let _ = writeln!(
         out,

@@ -184,7 +184,13 @@ fn polygon(
         }
         let mut coords = Vec::with_capacity(ring.len());
         for (k, position) in ring.iter().enumerate() {
-            let (lon, lat) = (position[0], position[1]);
+            let [lon, lat, ..] = position.as_slice() else {
+                return Err(fail(format!(
+                    "ring {r} position {k} has {} number(s): a position is [longitude, latitude]",
+                    position.len()
+                )));
+            };
+            let (lon, lat) = (*lon, *lat);
             if !(lon.is_finite()
                 && lat.is_finite()
                 && (-180.0..=180.0).contains(&lon)
