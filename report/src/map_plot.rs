@@ -217,8 +217,26 @@ fn draw_axes(svg: &mut Svg, view: &View, lo: [f64; 2], hi: [f64; 2]) {
 /// Draws the legend column: teams, roof heights and the given marker explanations.
 pub fn draw_legend(canvas: &mut MapCanvas, scenario: &Scenario, map: &Map, markers: &[(&str, &str)]) {
     let x = canvas.legend_left_px;
+    let y = draw_team_legend(&mut canvas.svg, x, MARGIN_TOP_PX + 8.0, scenario);
+    let y = draw_height_legend(&mut canvas.svg, x, y + 6.0, map);
     let svg = &mut canvas.svg;
-    let mut y = MARGIN_TOP_PX + 8.0;
+    let mut y = y + 14.0;
+    svg.text((x, y), "Symbols", "font-size=\"13\" font-weight=\"bold\"");
+    y += 6.0;
+    for (marker, label) in markers {
+        svg.raw(&format!(
+            "<g transform=\"translate({:.1},{:.1})\">{marker}</g>",
+            x + 10.0,
+            y + 10.0
+        ));
+        svg.text((x + 26.0, y + 14.0), label, "font-size=\"11\"");
+        y += 22.0;
+    }
+    draw_scale_and_north(svg, &canvas.view, x, y + 12.0);
+}
+
+/// The teams, each with its colour, size and band, from `y` down; returns the next free `y`.
+fn draw_team_legend(svg: &mut Svg, x: f64, mut y: f64, scenario: &Scenario) -> f64 {
     svg.text((x, y), "Teams", "font-size=\"13\" font-weight=\"bold\"");
     y += 20.0;
     for (t, team) in scenario.teams.iter().enumerate().take(LEGEND_TEAMS) {
@@ -249,7 +267,11 @@ pub fn draw_legend(canvas: &mut MapCanvas, scenario: &Scenario, map: &Map, marke
         );
         y += 22.0;
     }
-    y += 6.0;
+    y
+}
+
+/// The roof heights' greys, from `y` down; returns the next free `y`.
+fn draw_height_legend(svg: &mut Svg, x: f64, mut y: f64, map: &Map) -> f64 {
     svg.text((x, y), "Roof height", "font-size=\"13\" font-weight=\"bold\"");
     y += 8.0;
     let tallest = map.tallest_roof_m();
@@ -274,22 +296,13 @@ pub fn draw_legend(canvas: &mut MapCanvas, scenario: &Scenario, map: &Map, marke
         svg.text((x + 28.0, y + 10.5), &format!("{h:.0} m"), "font-size=\"11\"");
         y += 15.0;
     }
-    y += 14.0;
-    svg.text((x, y), "Symbols", "font-size=\"13\" font-weight=\"bold\"");
-    y += 6.0;
-    for (marker, label) in markers {
-        svg.raw(&format!(
-            "<g transform=\"translate({:.1},{:.1})\">{marker}</g>",
-            x + 10.0,
-            y + 10.0
-        ));
-        svg.text((x + 26.0, y + 14.0), label, "font-size=\"11\"");
-        y += 22.0;
-    }
-    // Scale bar and north arrow under the legend.
-    y += 12.0;
-    let bar_m = scale_bar_m(canvas.view.scale_px_per_m);
-    let bar = canvas.view.len(bar_m);
+    y
+}
+
+/// A scale bar of a round length and a north arrow at `y`.
+fn draw_scale_and_north(svg: &mut Svg, view: &View, x: f64, y: f64) {
+    let bar_m = scale_bar_m(view.scale_px_per_m);
+    let bar = view.len(bar_m);
     svg.line((x, y), (x + bar, y), "stroke=\"#222\" stroke-width=\"3\"");
     svg.text(
         (x + bar / 2.0, y + 15.0),

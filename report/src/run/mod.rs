@@ -13,6 +13,7 @@ pub mod separation;
 pub mod snapshots;
 pub mod summary;
 pub mod top_view;
+mod top_view_layout;
 
 use std::path::{Path, PathBuf};
 

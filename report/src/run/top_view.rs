@@ -11,24 +11,24 @@ use world::planner::MissionPlan;
 use super::log::{EventRow, FlightLog};
 use super::mob_marks::{MOB_LEGEND, MobMark, draw_mob_marks, mob_marks};
 use super::separation::{COLLISION_COLOUR, SIGMA_COLOUR, closest_approach};
+use super::top_view_layout::{Layout, Panel, draw_zoom_frame};
 use crate::map_plot::{
-    CELL_MARKER, MAX_PLOT_PX, MIN_PLOT_PX, MapCanvas, SPLIT_MARKER, START_MARKER, draw_designated_cells,
-    draw_legend, draw_map, draw_split_points, draw_start_positions, draw_targets, reference_points,
-    team_colour,
+    CELL_MARKER, MapCanvas, SPLIT_MARKER, START_MARKER, draw_designated_cells, draw_legend, draw_map,
+    draw_split_points, draw_start_positions, draw_targets, reference_points, team_colour,
 };
-use crate::svg::{Svg, View, fit_scale};
+use crate::svg::{Svg, View};
 
-const LEFT_PX: f64 = 60.0;
-const TOP_PX: f64 = 56.0;
-const LEGEND_PX: f64 = 250.0;
+pub(super) const LEFT_PX: f64 = 60.0;
+pub(super) const TOP_PX: f64 = 56.0;
+pub(super) const LEGEND_PX: f64 = 250.0;
 /// Scale of panel (a), as the scenario and plan pictures.
-const FULL_SCALE_PX_PER_M: f64 = 2.6;
+pub(super) const FULL_SCALE_PX_PER_M: f64 = 2.6;
 /// Scale of panel (b): the 5 m alley is 25 px wide.
-const TOWN_SCALE_PX_PER_M: f64 = 5.0;
+pub(super) const TOWN_SCALE_PX_PER_M: f64 = 5.0;
 /// Margin around the cell grid in panel (b) (m).
-const TOWN_MARGIN_M: f64 = 10.0;
+pub(super) const TOWN_MARGIN_M: f64 = 10.0;
 /// Gap between the panels (px), room for axis labels and the panel heading.
-const PANEL_GAP_PX: f64 = 90.0;
+pub(super) const PANEL_GAP_PX: f64 = 90.0;
 /// Hysteresis of the referee's encounters (m): an encounter ends this far past its threshold.
 const RELEASE_M: f64 = 0.5;
 /// Time between the dots along the flown paths (s).
@@ -102,14 +102,6 @@ fn track_points(view: &View, track: &[(f64, [f64; 3])]) -> Vec<(f64, f64)> {
         }
     }
     pts
-}
-
-struct Panel<'a> {
-    view: View,
-    lo: [f64; 2],
-    hi: [f64; 2],
-    id: &'a str,
-    whole_map: bool,
 }
 
 struct Run<'a> {
@@ -422,113 +414,3 @@ const LEGEND: [(&str, &str); 9] = [
         "collision (vehicle ids)",
     ),
 ];
-
-/// The picture's two panels, (a) the whole map above (b) the designated cells, and the canvas size.
-struct Layout {
-    full: Panel<'static>,
-    town: Panel<'static>,
-    full_w_px: f64,
-    town_w_px: f64,
-    width_px: f64,
-    height_px: f64,
-}
-
-impl Layout {
-    fn of(scenario: &Scenario, map: &Map) -> Layout {
-        let full_lo = [map.min_m[0], map.min_m[1]];
-        let full_hi = [map.max_m[0], map.max_m[1]];
-        let (cells_lo, cells_hi) = designated_extent(scenario);
-        let town_lo = [cells_lo[0] - TOWN_MARGIN_M, cells_lo[1] - TOWN_MARGIN_M];
-        let town_hi = [cells_hi[0] + TOWN_MARGIN_M, cells_hi[1] + TOWN_MARGIN_M];
-        let full_scale = fit_scale(
-            FULL_SCALE_PX_PER_M,
-            [full_hi[0] - full_lo[0], full_hi[1] - full_lo[1]],
-            MIN_PLOT_PX,
-            MAX_PLOT_PX,
-        );
-        let town_scale = fit_scale(
-            TOWN_SCALE_PX_PER_M,
-            [town_hi[0] - town_lo[0], town_hi[1] - town_lo[1]],
-            MIN_PLOT_PX,
-            MAX_PLOT_PX,
-        );
-        let full_w = (full_hi[0] - full_lo[0]) * full_scale;
-        let full_h = (full_hi[1] - full_lo[1]) * full_scale;
-        let town_w = (town_hi[0] - town_lo[0]) * town_scale;
-        let town_h = (town_hi[1] - town_lo[1]) * town_scale;
-        let town_top = TOP_PX + full_h + PANEL_GAP_PX;
-        let full = Panel {
-            view: View {
-                x0_m: full_lo[0],
-                y1_m: full_hi[1],
-                scale_px_per_m: full_scale,
-                left_px: LEFT_PX,
-                top_px: TOP_PX,
-            },
-            lo: full_lo,
-            hi: full_hi,
-            id: "full",
-            whole_map: true,
-        };
-        let town = Panel {
-            view: View {
-                x0_m: town_lo[0],
-                y1_m: town_hi[1],
-                scale_px_per_m: town_scale,
-                left_px: LEFT_PX,
-                top_px: town_top,
-            },
-            lo: town_lo,
-            hi: town_hi,
-            id: "cells",
-            whole_map: false,
-        };
-        Layout {
-            full,
-            town,
-            full_w_px: full_w,
-            town_w_px: town_w,
-            width_px: (LEFT_PX + full_w + LEGEND_PX).max(LEFT_PX + town_w + 380.0),
-            height_px: town_top + town_h + 60.0,
-        }
-    }
-}
-
-/// South-west and north-east corners of the designated cells' squares (m); the whole grid
-/// when no cell is designated.
-fn designated_extent(scenario: &Scenario) -> ([f64; 2], [f64; 2]) {
-    let half = scenario.cells.size_m / 2.0;
-    let mut lo = [f64::INFINITY; 2];
-    let mut hi = [f64::NEG_INFINITY; 2];
-    for c in scenario
-        .teams
-        .iter()
-        .flat_map(|t| &t.cells)
-        .filter_map(|&c| scenario.cells.center_m(c))
-    {
-        lo = [lo[0].min(c[0] - half), lo[1].min(c[1] - half)];
-        hi = [hi[0].max(c[0] + half), hi[1].max(c[1] + half)];
-    }
-    if lo[0].is_finite() {
-        (lo, hi)
-    } else {
-        scenario.cells.extent_m()
-    }
-}
-
-/// Where panel (b) lies on panel (a): a dashed frame marked "(b)".
-fn draw_zoom_frame(svg: &mut Svg, full: &Panel, town: &Panel) {
-    let (zx, zy) = full.view.px(town.lo[0], town.hi[1]);
-    svg.rect(
-        zx,
-        zy,
-        full.view.len(town.hi[0] - town.lo[0]),
-        full.view.len(town.hi[1] - town.lo[1]),
-        "fill=\"none\" stroke=\"#333\" stroke-width=\"1.2\" stroke-dasharray=\"8 4\"",
-    );
-    svg.text(
-        (zx + 4.0, zy - 5.0),
-        "(b)",
-        "font-size=\"13\" font-weight=\"bold\" fill=\"#333\"",
-    );
-}

@@ -175,15 +175,6 @@ fn teams(
 ) -> Result<Vec<TeamSpec>, ImportError> {
     let count = agents.div_ceil(TEAM_SIZE);
     let size = |t: u32| agents / count + u32::from(t < agents % count);
-    let band_of = |t: u32, below_ok: bool| {
-        if t % 2 == 1 || !below_ok {
-            (AltitudeBand::AboveRoofs, above_m.0, above_m.1)
-        } else if t.is_multiple_of(4) {
-            (AltitudeBand::BelowRoofLine, 3.0, 5.0)
-        } else {
-            (AltitudeBand::BelowRoofLine, 4.0, 6.0)
-        }
-    };
     let reach_above = reachable_cells(cells, map, (above_m.0 + above_m.1) / 2.0);
     let reach_low = reachable_cells(cells, map, 4.0);
     let reach_high = reachable_cells(cells, map, 5.0);
@@ -204,7 +195,7 @@ fn teams(
     for t in 0..count {
         let members: Vec<u32> = (next_id..next_id + size(t)).collect();
         next_id += size(t);
-        let (band, altitude_min_m, altitude_max_m) = band_of(t, below_ok);
+        let (band, altitude_min_m, altitude_max_m) = band_of(t, below_ok, above_m);
         let reach = match (band, t % 4) {
             (AltitudeBand::AboveRoofs, _) => &reach_above,
             (_, 0) => &reach_low,
@@ -217,33 +208,17 @@ fn teams(
             let (c, r) = ((cell - 1) % cells.columns, (cell - 1) / cells.columns);
             (c0..c1).contains(&c) && (r0..r1).contains(&r)
         };
-        let mut region: Vec<u32> = reach
-            .iter()
-            .copied()
-            .filter(|&c| in_region(c) && !taken[c as usize])
-            .collect();
-        if region.len() < members.len() {
-            region.extend(
-                reach
-                    .iter()
-                    .copied()
-                    .filter(|&c| !in_region(c) && !taken[c as usize]),
-            );
-        }
-        if region.len() < members.len() {
+        let Some(chosen) = draw_cells(reach, &in_region, members.len(), &mut taken, &mut rng) else {
+            let band_words = match band {
+                AltitudeBand::BelowRoofLine => "below the roofs",
+                AltitudeBand::AboveRoofs => "above the roofs",
+            };
             return Err(ImportError::Layout(format!(
-                "team {} needs {} cells {band:?} and only {} free ones can be reached: import fewer --agents or a larger area",
+                "team {} needs {} cells {band_words} and fewer free ones can be reached: import fewer --agents or a larger area",
                 crate::generate::team_name(t),
                 members.len(),
-                region.len()
             )));
-        }
-        let mut chosen = Vec::with_capacity(members.len());
-        while chosen.len() < members.len() {
-            let cell = region.swap_remove(rng.below(region.len()));
-            taken[cell as usize] = true;
-            chosen.push(cell);
-        }
+        };
         let (lo, hi) = cells.extent_m();
         let region_y = lo[1] + (r0 + r1) as f64 / 2.0 * cells.size_m;
         teams.push(TeamSpec {
@@ -261,4 +236,47 @@ fn teams(
         });
     }
     Ok(teams)
+}
+
+/// Team `t`'s band and altitudes: odd teams, or all when the streets are too narrow, above the
+/// roofs; the others below them, alternately 3–5 and 4–6 m.
+fn band_of(t: u32, below_ok: bool, above_m: (f64, f64)) -> (AltitudeBand, f64, f64) {
+    if t % 2 == 1 || !below_ok {
+        (AltitudeBand::AboveRoofs, above_m.0, above_m.1)
+    } else if t.is_multiple_of(4) {
+        (AltitudeBand::BelowRoofLine, 3.0, 5.0)
+    } else {
+        (AltitudeBand::BelowRoofLine, 4.0, 6.0)
+    }
+}
+
+/// `count` cells drawn from the reachable ones not yet taken, from the team's region first;
+/// `None` when too few are left.
+fn draw_cells(
+    reach: &[u32],
+    in_region: &dyn Fn(u32) -> bool,
+    count: usize,
+    taken: &mut [bool],
+    rng: &mut SplitMix64,
+) -> Option<Vec<u32>> {
+    let free = |c: &u32| !taken[*c as usize];
+    let mut region: Vec<u32> = reach
+        .iter()
+        .copied()
+        .filter(|&c| in_region(c))
+        .filter(free)
+        .collect();
+    if region.len() < count {
+        region.extend(reach.iter().copied().filter(|&c| !in_region(c)).filter(free));
+    }
+    if region.len() < count {
+        return None;
+    }
+    let mut chosen = Vec::with_capacity(count);
+    while chosen.len() < count {
+        let cell = region.swap_remove(rng.below(region.len()));
+        taken[cell as usize] = true;
+        chosen.push(cell);
+    }
+    Some(chosen)
 }

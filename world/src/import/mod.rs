@@ -163,57 +163,32 @@ pub fn import_geojson(path: &Path, options: &ImportOptions) -> Result<Imported, 
     check_options(options)?;
     let file = std::fs::File::open(path).map_err(|e| ImportError::Read(e.to_string()))?;
     let reader = std::io::BufReader::with_capacity(1 << 16, file);
-    let plane = options.origin_deg.map(|[lat, lon]| TangentPlane::new(lat, lon));
-    let area = options
-        .radius_m
-        .map(|r| Rect::new(Coord { x: -r, y: -r }, Coord { x: r, y: r }));
-    let mut kept: Vec<Kept> = Vec::new();
-    let mut outside = 0;
-    let mut errors = (0.0_f64, 0.0_f64);
-    let counts = read_buildings(reader, options, &mut |mut raw| {
-        if let (Some(plane), Some(area)) = (&plane, &area) {
-            let (error, drop) = projection_error(plane, &raw.polygons);
-            raw.polygons = raw
-                .polygons
-                .iter()
-                .map(|p| footprint::project(plane, p))
-                .collect();
-            let touches = raw.polygons.iter().any(|p| {
-                p.bounding_rect().is_some_and(|b| {
-                    b.min().x <= area.max().x
-                        && b.max().x >= area.min().x
-                        && b.min().y <= area.max().y
-                        && b.max().y >= area.min().y
-                })
-            });
-            if !touches {
-                outside += 1;
-                return Ok(());
-            }
-            errors = (errors.0.max(error), errors.1.max(drop));
-            kept.push(Kept { raw, projected: true });
-        } else {
-            kept.push(Kept {
-                raw,
-                projected: false,
-            });
-        }
-        if kept.len() > MAX_BUILDINGS {
-            return Err(ImportError::TooManyBuildings(
-                kept[MAX_BUILDINGS].raw.label.clone(),
-            ));
-        }
-        Ok(())
-    })?;
+    let mut keeper = Keeper {
+        plane: options.origin_deg.map(|[lat, lon]| TangentPlane::new(lat, lon)),
+        area: options
+            .radius_m
+            .map(|r| Rect::new(Coord { x: -r, y: -r }, Coord { x: r, y: r })),
+        kept: Vec::new(),
+        outside: 0,
+        errors: (0.0, 0.0),
+    };
+    let counts = read_buildings(reader, options, &mut |raw| keeper.keep(raw))?;
+    let Keeper {
+        plane,
+        area,
+        kept,
+        outside,
+        mut errors,
+    } = keeper;
     if kept.is_empty() {
+        let within = if outside > 0 {
+            format!(" within the area ({outside} outside it)")
+        } else {
+            String::new()
+        };
         return Err(ImportError::NoBuildings(format!(
-            "{} features, none a Polygon or MultiPolygon{}",
-            counts.features,
-            if outside > 0 {
-                format!(" within the area ({outside} outside it)")
-            } else {
-                String::new()
-            }
+            "{} features, none a Polygon or MultiPolygon{within}",
+            counts.features
         )));
     }
     let origin_deg = options.origin_deg.unwrap_or_else(|| centre_deg(&kept));
@@ -222,7 +197,6 @@ pub fn import_geojson(path: &Path, options: &ImportOptions) -> Result<Imported, 
         let (error, drop) = projection_error(&plane, &k.raw.polygons);
         errors = (errors.0.max(error), errors.1.max(drop));
     }
-    let (projection_error_m, plane_drop_m) = errors;
     let mut report = ImportReport {
         features: counts.features,
         not_polygons: counts.not_polygons,
@@ -233,14 +207,14 @@ pub fn import_geojson(path: &Path, options: &ImportOptions) -> Result<Imported, 
         capped: 0,
         repairs: Repairs::default(),
         origin_deg,
-        projection_error_m,
-        plane_drop_m,
+        projection_error_m: errors.0,
+        plane_drop_m: errors.1,
         warnings: counts.warnings,
     };
     let buildings = footprints_of(kept, &plane, area.as_ref(), options, &mut report);
     if buildings.is_empty() {
         return Err(ImportError::NoBuildings(format!(
-            "all {} building features were thinner than a vehicle or outside the area",
+            "none of the {} building features has any area left",
             report.buildings
         )));
     }
@@ -257,6 +231,53 @@ pub fn import_geojson(path: &Path, options: &ImportOptions) -> Result<Imported, 
     let map = config::Map::from_spec(&scenario.map);
     crate::planner::plan_scenario(&scenario, &map).map_err(|e| ImportError::Plan(e.to_string()))?;
     Ok(Imported { scenario, report })
+}
+
+/// What the reading keeps: every building, or with a square to cut, those touching it (already
+/// on the plane, so a large file costs only what lies in the square).
+struct Keeper {
+    plane: Option<TangentPlane>,
+    area: Option<Rect<f64>>,
+    kept: Vec<Kept>,
+    outside: usize,
+    /// Largest projection error and plane drop so far (m).
+    errors: (f64, f64),
+}
+
+impl Keeper {
+    fn keep(&mut self, mut raw: RawBuilding) -> Result<(), ImportError> {
+        let projected = if let (Some(plane), Some(area)) = (&self.plane, &self.area) {
+            let (error, drop) = projection_error(plane, &raw.polygons);
+            raw.polygons = raw
+                .polygons
+                .iter()
+                .map(|p| footprint::project(plane, p))
+                .collect();
+            let touches = raw.polygons.iter().any(|p| {
+                p.bounding_rect().is_some_and(|b| {
+                    b.min().x <= area.max().x
+                        && b.max().x >= area.min().x
+                        && b.min().y <= area.max().y
+                        && b.max().y >= area.min().y
+                })
+            });
+            if !touches {
+                self.outside += 1;
+                return Ok(());
+            }
+            self.errors = (self.errors.0.max(error), self.errors.1.max(drop));
+            true
+        } else {
+            false
+        };
+        self.kept.push(Kept { raw, projected });
+        if self.kept.len() > MAX_BUILDINGS {
+            return Err(ImportError::TooManyBuildings(
+                self.kept[MAX_BUILDINGS].raw.label.clone(),
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// The validator's word on an imported scenario: a map too large is the area's fault.
