@@ -239,3 +239,46 @@ fn a_short_scenario_without_radio_replanner_clock_and_mission_flies_on_the_defau
     assert_eq!(s["vehicle_collisions"], 0);
     assert_eq!(s["building_collisions"], 0);
 }
+
+#[test]
+fn a_radio_cell_over_its_density_limit_stops_the_run_with_one_line_and_leaves_nothing() {
+    // Four vehicles start in one radio cell; a limit of two makes the third to join too many.
+    let full = std::fs::read_to_string(FOUR).expect("four_uavs.toml");
+    let anchor = "loss_probability = 0.0";
+    assert_eq!(
+        full.matches(anchor).count(),
+        1,
+        "one [radio] loss line to anchor on"
+    );
+    let crowded = full.replacen(anchor, "loss_probability = 0.0\ncell_capacity = 2", 1);
+    let dir = OutDir::new("cell-full");
+    std::fs::create_dir_all(&dir.0).expect("dir");
+    let file = dir.0.join("crowded.toml");
+    std::fs::write(&file, &crowded).expect("write");
+    let out = dir.0.join("run");
+    let r = swarm_run(file.to_str().expect("utf-8"), &out, &[]);
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&r.stdout),
+        String::from_utf8_lossy(&r.stderr),
+    );
+    assert_eq!(r.status.code(), Some(1), "stderr: {stderr}");
+    let lines: Vec<&str> = stderr.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert_eq!(lines.len(), 1, "one line: {stderr}");
+    assert!(
+        lines[0].starts_with("error: ")
+            && lines[0].contains("radio cell (-2, 1)")
+            && lines[0].contains("limit of 2"),
+        "names the cell and the limit: {stderr}"
+    );
+    let (run, processes) = started_processes(&stdout);
+    assert_eq!(processes.len(), 5, "{stdout}");
+    assert!(
+        processes.iter().all(|p| !alive(p.1)),
+        "every process ended: {processes:?}"
+    );
+    assert!(
+        config::ipc::leftover_run_files(&run).is_empty(),
+        "shared memory of run {run} left behind"
+    );
+    assert!(!std::env::temp_dir().join("urban-swarm").join(&run).exists());
+}

@@ -315,6 +315,11 @@ fn malformed_scenarios_exit_2_with_one_line_naming_the_field() {
             "radio.loss_probability",
         ),
         (
+            "a radio cell that holds nobody",
+            mutate("loss_probability = 0.0", "loss_probability = 0.0\ncell_capacity = 0"),
+            "radio.cell_capacity: must be 1 to 1024 vehicles, got 0",
+        ),
+        (
             "unknown enum value",
             mutate("gate = \"sigma_min\"", "gate = \"sometimes\""),
             "replanner.gate",

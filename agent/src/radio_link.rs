@@ -53,6 +53,26 @@ fn window((ix, iy): (i32, i32)) -> [(i32, i32); 9] {
     cells
 }
 
+/// The publisher of vehicle `vehicle` in `cell`, refused when the cell then holds more than
+/// `capacity` vehicles: its service is sized for that many, and a silent drop would be worse.
+fn cell_publisher(
+    transport: &Transport,
+    vehicle: u32,
+    cell: (i32, i32),
+    capacity: usize,
+) -> Result<Pub<VehicleState>, RadioLinkError> {
+    let (publisher, vehicles) = transport.counted_publisher(&transport.names().radio_cell(cell.0, cell.1))?;
+    if vehicles > capacity {
+        return Err(RadioLinkError::CellFull {
+            vehicle,
+            cell,
+            vehicles,
+            capacity,
+        });
+    }
+    Ok(publisher)
+}
+
 fn open_cell(transport: &Transport, (ix, iy): (i32, i32)) -> Result<Sub<VehicleState>, TransportError> {
     transport.subscriber(&transport.names().radio_cell(ix, iy))
 }
@@ -66,6 +86,22 @@ pub enum RadioLinkError {
     /// The scenario's impairments are not a valid radio model.
     #[error("radio impairments: {0:?}")]
     Impairments(RadioError),
+    /// A radio cell holds more vehicles than its service is sized for.
+    #[error(
+        "vehicle {vehicle}: radio cell ({}, {}) holds {vehicles} vehicles, more than its limit of {capacity} (radio.cell_capacity; docs/PERFORMANCE.md)",
+        cell.0,
+        cell.1
+    )]
+    CellFull {
+        /// The vehicle that entered the full cell.
+        vehicle: u32,
+        /// The cell.
+        cell: (i32, i32),
+        /// Vehicles in it with this one (the service's publishers).
+        vehicles: usize,
+        /// The scenario's density limit.
+        capacity: usize,
+    },
 }
 
 impl From<RadioError> for RadioLinkError {
@@ -89,6 +125,8 @@ pub struct RadioLink {
     check: MessageCheck,
     side_m: f64,
     range_m: f64,
+    /// The scenario's radio-cell density limit (vehicles).
+    capacity: usize,
     cell: (i32, i32),
     publisher: Pub<VehicleState>,
     /// One subscriber per cell of the 3×3 window, with the tick it was opened at.
@@ -132,7 +170,8 @@ impl RadioLink {
         let side_m = range_m;
         let inbox = Box::new(ImpairedInbox::new(impairments(radio), seed, own_id, tick_ms)?);
         let cell = radio_cell(position_m, side_m);
-        let publisher = transport.publisher(&transport.names().radio_cell(cell.0, cell.1))?;
+        let capacity = scenario.radio_cell_capacity() as usize;
+        let publisher = cell_publisher(transport, own_id, cell, capacity)?;
         let mut subscribers = Vec::with_capacity(9);
         for c in window(cell) {
             subscribers.push(CellSubscriber {
@@ -146,6 +185,7 @@ impl RadioLink {
             check,
             side_m,
             range_m,
+            capacity,
             cell,
             publisher,
             subscribers,
@@ -169,7 +209,7 @@ impl RadioLink {
         transport: &Transport,
         position_m: Vector3<f64>,
         tick: u64,
-    ) -> Result<(), TransportError> {
+    ) -> Result<(), RadioLinkError> {
         let cell = radio_cell(position_m, self.side_m);
         if cell == self.cell {
             return Ok(());
@@ -190,7 +230,7 @@ impl RadioLink {
                 });
             }
         }
-        self.publisher = transport.publisher(&transport.names().radio_cell(cell.0, cell.1))?;
+        self.publisher = cell_publisher(transport, self.own_id, cell, self.capacity)?;
         self.cell = cell;
         Ok(())
     }

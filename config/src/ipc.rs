@@ -26,11 +26,24 @@ pub struct RunLimits {
     pub subscriber_max_buffer_size: usize,
     /// Notifiers and listeners per event service.
     pub max_event_ports: usize,
+    /// Vehicles one radio cell may hold (its density limit).
+    pub cell_capacity: usize,
+    /// Publishers per radio-cell service: the density limit and room for extra ports.
+    pub radio_publishers: usize,
+    /// Subscribers per radio-cell service: the vehicles of the 3 × 3 cells around it, and room.
+    pub radio_subscribers: usize,
 }
 
 impl RunLimits {
-    /// Limits for a swarm of `agents` vehicles.
+    /// Limits for a swarm of `agents` vehicles whose radio cells are unbounded: what a tool
+    /// that only opens existing services asks for.
     pub fn for_agents(agents: usize) -> RunLimits {
+        RunLimits::for_run(agents, agents)
+    }
+
+    /// Limits for a swarm of `agents` vehicles whose radio cells hold at most `cell_capacity`
+    /// each: a radio-cell service then costs what local density needs, whatever the swarm.
+    pub fn for_run(agents: usize, cell_capacity: usize) -> RunLimits {
         let participants = agents + EXTRA_PARTICIPANTS;
         RunLimits {
             max_publishers: participants,
@@ -39,6 +52,9 @@ impl RunLimits {
             // Enough for a full second of 40 ms broadcasts from one sender between two reads.
             subscriber_max_buffer_size: 32,
             max_event_ports: participants,
+            cell_capacity,
+            radio_publishers: cell_capacity.min(agents) + EXTRA_PARTICIPANTS,
+            radio_subscribers: (9 * cell_capacity).min(agents) + EXTRA_PARTICIPANTS,
         }
     }
 }

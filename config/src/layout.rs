@@ -12,6 +12,20 @@ pub const TOWN_MARGIN_M: f64 = 10.0;
 /// reference passes that close to a shared obstacle.
 pub const PATH_BLOCK_MARGIN_M: f64 = 1.0;
 
+/// The least density limit of a radio cell (vehicles): Fort Benning's whole 4 × 4 formation
+/// fits in one cell.
+pub const MIN_CELL_CAPACITY: u32 = 16;
+/// How many times the densest radio cell of the start a cell may hold later.
+pub const CELL_CAPACITY_FACTOR: u32 = 2;
+
+/// The radio cell, of side `side_m` (the sensing range), that holds `position_m`.
+pub fn radio_cell(position_m: [f64; 3], side_m: f64) -> (i32, i32) {
+    (
+        (position_m[0] / side_m).floor() as i32,
+        (position_m[1] / side_m).floor() as i32,
+    )
+}
+
 /// A vehicle's state at the start of a mission.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StartState {
@@ -77,6 +91,33 @@ impl Scenario {
             .find_map(|(t, team)| team.members.iter().position(|&m| m == id).map(|k| (t, k)))
     }
 
+    /// The most vehicles one radio cell may hold: `radio.cell_capacity`, else as many as fit
+    /// in one layer of the cell σ_min apart (a square lattice, (side / σ_min + 1)²), or twice
+    /// the densest cell of the start if more, and at least [`MIN_CELL_CAPACITY`]. A radio
+    /// cell's service is sized for it, so its cost follows local density, not the swarm.
+    pub fn radio_cell_capacity(&self) -> u32 {
+        if let Some(c) = self.radio.cell_capacity {
+            return c;
+        }
+        let lattice = (self.radio.sensing_range_m / self.replanner.sigma_min_m + 1.0).powi(2);
+        let packed = if lattice.is_finite() {
+            lattice.ceil().min(f64::from(crate::MAX_VEHICLES)) as u32
+        } else {
+            crate::MAX_VEHICLES
+        };
+        let side_m = self.radio.sensing_range_m;
+        let mut counts: std::collections::BTreeMap<(i32, i32), u32> = std::collections::BTreeMap::new();
+        for id in 0..self.vehicles.count {
+            *counts
+                .entry(radio_cell(self.start_state(id).position_m, side_m))
+                .or_default() += 1;
+        }
+        let densest = counts.values().copied().max().unwrap_or(0);
+        (CELL_CAPACITY_FACTOR * densest)
+            .max(packed)
+            .max(MIN_CELL_CAPACITY)
+    }
+
     /// Designated point of `cell` for a member of `team`: the cell centre at the band's middle.
     pub fn designated_point(&self, team: &TeamSpec, cell: u32) -> Option<[f64; 3]> {
         let c = self.cells.center_m(cell)?;
@@ -136,5 +177,44 @@ mod tests {
             .collect();
         assert!(offsets.iter().all(|&d| d <= 2.0));
         assert!(offsets.iter().any(|&d| d < 1.5));
+    }
+
+    #[test]
+    fn a_radio_cell_holds_what_fits_sigma_min_apart_unless_the_file_says() {
+        let mut s = fort_benning();
+        // 30 m cells, σ_min 4 m: (30 / 4 + 1)² = 72.25 → 73; the 4 × 4 start needs only 32.
+        assert_eq!(s.radio_cell_capacity(), 73);
+        s.replanner.sigma_min_m = 15.0;
+        // (30 / 15 + 1)² = 9, but the start puts all sixteen in a few cells: twice the densest.
+        let densest = (0..16)
+            .map(|id| super::radio_cell(s.start_state(id).position_m, 30.0))
+            .fold(std::collections::BTreeMap::new(), |mut m, c| {
+                *m.entry(c).or_insert(0u32) += 1;
+                m
+            })
+            .into_values()
+            .max()
+            .expect("vehicles");
+        assert_eq!(
+            s.radio_cell_capacity(),
+            (2 * densest).max(super::MIN_CELL_CAPACITY)
+        );
+        s.radio.cell_capacity = Some(5);
+        assert_eq!(s.radio_cell_capacity(), 5);
+    }
+
+    #[test]
+    fn services_are_sized_by_who_publishes_and_who_subscribes() {
+        use crate::ipc::RunLimits;
+        use crate::services::Fanout;
+        let l = RunLimits::for_run(1024, 73);
+        assert_eq!(Fanout::AllToAll.ports(&l), (1040, 1040));
+        assert_eq!(Fanout::ToWorld.ports(&l), (1040, 16));
+        assert_eq!(Fanout::FromWorld.ports(&l), (16, 1040));
+        assert_eq!(Fanout::OneToOne.ports(&l), (16, 16));
+        assert_eq!((l.radio_publishers, l.radio_subscribers), (89, 673));
+        // Sixteen vehicles: radio cells as large as before, so nothing Fort Benning does changes.
+        let fb = RunLimits::for_run(16, 73);
+        assert_eq!((fb.radio_publishers, fb.radio_subscribers), (32, 32));
     }
 }

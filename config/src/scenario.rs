@@ -325,6 +325,11 @@ pub struct RadioSpec {
     /// independent losses.
     #[serde(default)]
     pub burst_length: f64,
+    /// Most vehicles one radio cell may hold at once: its iceoryx2 service is sized for this,
+    /// not for the swarm, and a cell that holds more stops the run. Derived from the start
+    /// formation when left out ([`crate::layout::radio_cell_capacity`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cell_capacity: Option<u32>,
 }
 
 /// How an agent predicts its neighbours over the horizon.

@@ -27,6 +27,7 @@ impl Default for RadioSpec {
             jitter_ms: 0,
             loss_probability: 0.0,
             burst_length: 0.0,
+            cell_capacity: None,
         }
     }
 }

@@ -4,7 +4,7 @@
 
 use std::marker::PhantomData;
 
-use crate::ipc::RunLimits;
+use crate::ipc::{EXTRA_PARTICIPANTS, RunLimits};
 use crate::wire::{
     Assignment, ClockTick, ObstacleReport, PredictionSample, ReplanRequest, StepReport, TelemetrySample,
     VehicleState,
@@ -62,21 +62,59 @@ impl ServiceKind {
     }
 }
 
+/// Who publishes on a service and who subscribes. A side that is one process and a few tools
+/// gets ports for [`EXTRA_PARTICIPANTS`]; a side that is every vehicle gets ports for the
+/// swarm. The buffers iceoryx2 keeps per publisher grow with the subscribers a service allows,
+/// and every connection with them, so a service sized for the swarm on both sides costs every
+/// vehicle memory in proportion to the swarm.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Fanout {
+    /// Every vehicle publishes and subscribes (the shared obstacles).
+    AllToAll,
+    /// Every vehicle publishes, the world subscribes (reports, telemetry, requests).
+    ToWorld,
+    /// The world publishes, every vehicle subscribes (clock, assignments, brief).
+    FromWorld,
+    /// One publisher and one subscriber (a vehicle's sensor, its plan).
+    OneToOne,
+}
+
+impl Fanout {
+    /// Publishers and subscribers a service of this fan-out allows under `limits`.
+    pub fn ports(self, limits: &RunLimits) -> (usize, usize) {
+        let few = EXTRA_PARTICIPANTS.min(limits.max_publishers);
+        let (all_pub, all_sub) = (limits.max_publishers, limits.max_subscribers);
+        match self {
+            Fanout::AllToAll => (all_pub, all_sub),
+            Fanout::ToWorld => (all_pub, few),
+            Fanout::FromWorld => (few, all_sub),
+            Fanout::OneToOne => (few, few),
+        }
+    }
+}
+
 /// A publish-subscribe service of fixed-size `T` samples with its kind's settings.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Topic<T> {
     name: String,
     kind: ServiceKind,
+    fanout: Fanout,
     payload: PhantomData<fn() -> T>,
 }
 
 impl<T> Topic<T> {
-    fn new(name: String, kind: ServiceKind) -> Topic<T> {
+    fn new(name: String, kind: ServiceKind, fanout: Fanout) -> Topic<T> {
         Topic {
             name,
             kind,
+            fanout,
             payload: PhantomData,
         }
+    }
+
+    /// Who publishes and who subscribes.
+    pub fn fanout(&self) -> Fanout {
+        self.fanout
     }
 
     /// The iceoryx2 service name.
@@ -94,9 +132,15 @@ impl<T> Topic<T> {
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct BlobTopic {
     name: String,
+    fanout: Fanout,
 }
 
 impl BlobTopic {
+    /// Who publishes and who subscribes.
+    pub fn fanout(&self) -> Fanout {
+        self.fanout
+    }
+
     /// The iceoryx2 service name.
     pub fn name(&self) -> &str {
         &self.name
@@ -138,12 +182,17 @@ impl ServiceNames {
         Topic::new(
             format!("urban-swarm/{}/radio/cell/{ix}/{iy}", self.run),
             ServiceKind::Radio,
+            Fanout::AllToAll,
         )
     }
 
     /// Ground-truth telemetry of all vehicles.
     pub fn telemetry(&self) -> Topic<TelemetrySample> {
-        Topic::new(format!("urban-swarm/{}/telemetry", self.run), ServiceKind::Report)
+        Topic::new(
+            format!("urban-swarm/{}/telemetry", self.run),
+            ServiceKind::Report,
+            Fanout::ToWorld,
+        )
     }
 
     /// Each vehicle's replanner solves, for the recording.
@@ -151,12 +200,17 @@ impl ServiceNames {
         Topic::new(
             format!("urban-swarm/{}/predictions", self.run),
             ServiceKind::Report,
+            Fanout::ToWorld,
         )
     }
 
     /// Lockstep clock ticks from the world.
     pub fn clock(&self) -> Topic<ClockTick> {
-        Topic::new(format!("urban-swarm/{}/clock", self.run), ServiceKind::Clock)
+        Topic::new(
+            format!("urban-swarm/{}/clock", self.run),
+            ServiceKind::Clock,
+            Fanout::FromWorld,
+        )
     }
 
     /// Agents' step reports to the world.
@@ -164,6 +218,7 @@ impl ServiceNames {
         Topic::new(
             format!("urban-swarm/{}/step-reports", self.run),
             ServiceKind::Report,
+            Fanout::ToWorld,
         )
     }
 
@@ -172,6 +227,7 @@ impl ServiceNames {
         Topic::new(
             format!("urban-swarm/{}/assignments", self.run),
             ServiceKind::Assignments,
+            Fanout::FromWorld,
         )
     }
 
@@ -179,6 +235,7 @@ impl ServiceNames {
     pub fn brief(&self) -> BlobTopic {
         BlobTopic {
             name: format!("urban-swarm/{}/brief", self.run),
+            fanout: Fanout::FromWorld,
         }
     }
 
@@ -201,6 +258,7 @@ impl ServiceNames {
         Topic::new(
             format!("urban-swarm/{}/sensor/{vehicle}", self.run),
             ServiceKind::Report,
+            Fanout::OneToOne,
         )
     }
 
@@ -210,6 +268,7 @@ impl ServiceNames {
         Topic::new(
             format!("urban-swarm/{}/obstacle-reports", self.run),
             ServiceKind::Report,
+            Fanout::AllToAll,
         )
     }
 
@@ -218,6 +277,7 @@ impl ServiceNames {
         Topic::new(
             format!("urban-swarm/{}/replan-requests", self.run),
             ServiceKind::Report,
+            Fanout::ToWorld,
         )
     }
 
@@ -225,6 +285,7 @@ impl ServiceNames {
     pub fn plan(&self, vehicle: u32) -> BlobTopic {
         BlobTopic {
             name: format!("urban-swarm/{}/plan/{vehicle}", self.run),
+            fanout: Fanout::OneToOne,
         }
     }
 }

@@ -65,6 +65,10 @@ pub struct AgentFlags {
     /// Vehicles in the run.
     #[arg(long)]
     pub agents: usize,
+    /// Vehicles one radio cell may hold (the scenario's density limit; default: no limit
+    /// below the swarm).
+    #[arg(long, value_name = "K")]
+    pub cell_capacity: Option<usize>,
 }
 
 /// A flag set by SIGINT or SIGTERM (every `swarm` process installs it once).
@@ -188,6 +192,7 @@ pub fn agent(flags: &AgentFlags) -> Result<(), CliError> {
         root: flags.root.clone(),
         id: flags.id,
         agents: flags.agents,
+        cell_capacity: flags.cell_capacity.unwrap_or(flags.agents),
         join_timeout: timeouts.join,
         world_timeout: timeouts.world,
     };
@@ -197,9 +202,41 @@ pub fn agent(flags: &AgentFlags) -> Result<(), CliError> {
             message: format!("agent {}: the world went silent", flags.id),
             code: 1,
         }),
-        Err(e) => Err(CliError {
-            message: e.to_string(),
-            code: 1,
-        }),
+        Err(e) => {
+            // A full radio cell stops the whole run: the launcher acts on this exit code, and
+            // says why in one line from the first agent that found it (several may at once).
+            let full = matches!(
+                e,
+                agent::runtime::AgentRunError::Radio(agent::radio_link::RadioLinkError::CellFull { .. })
+            );
+            if !full {
+                return Err(CliError {
+                    message: e.to_string(),
+                    code: 1,
+                });
+            }
+            let said = std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(cell_full_file(&flags.root))
+                .and_then(|mut f| std::io::Write::write_all(&mut f, e.to_string().as_bytes()));
+            let message = match said {
+                Ok(()) => String::new(),
+                Err(io) if io.kind() == std::io::ErrorKind::AlreadyExists => String::new(),
+                Err(_) => e.to_string(),
+            };
+            Err(CliError {
+                message,
+                code: EXIT_CELL_FULL,
+            })
+        }
     }
+}
+
+/// An agent's exit when its radio cell holds more vehicles than the scenario's density limit.
+pub const EXIT_CELL_FULL: u8 = 4;
+
+/// Where the first agent to find its radio cell full writes why, for the launcher to say.
+pub fn cell_full_file(root: &str) -> std::path::PathBuf {
+    std::path::Path::new(root).join("cell_full.txt")
 }

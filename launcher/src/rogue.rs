@@ -49,8 +49,16 @@ pub fn run(flags: &RogueFlags) -> Result<(), CliError> {
     };
     let scenario = read_brief(&run, &root).map_err(|m| CliError { message: m, code: 1 })?;
     // Services the rogue is first to open get the run's limits, so they must be the swarm's.
-    let transport =
-        Transport::join(&run, &root, scenario.vehicles.count as usize, "rogue").map_err(failed)?;
+    let transport = Transport::join_with(
+        &run,
+        &root,
+        config::ipc::RunLimits::for_run(
+            scenario.vehicles.count as usize,
+            scenario.radio_cell_capacity() as usize,
+        ),
+        "rogue",
+    )
+    .map_err(failed)?;
     let clock: Sub<ClockTick> = transport.subscriber(&transport.names().clock()).map_err(failed)?;
     let mut targets = open_targets(&transport, &scenario).map_err(failed)?;
     println!(

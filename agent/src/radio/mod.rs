@@ -147,10 +147,7 @@ impl<T: Sequenced, const N: usize> ImpairedInbox<T, N> {
 
 /// The radio cell (ix, iy) of a horizontal position for cells of side `side_m`.
 pub fn radio_cell(position_m: Vector3<f64>, side_m: f64) -> (i32, i32) {
-    (
-        (position_m.x / side_m).floor() as i32,
-        (position_m.y / side_m).floor() as i32,
-    )
+    config::layout::radio_cell(position_m.into(), side_m)
 }
 
 #[cfg(test)]

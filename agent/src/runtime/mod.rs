@@ -31,6 +31,8 @@ pub struct AgentArgs {
     pub id: u32,
     /// Vehicles in the run (sizes every service's limits; must match the world's).
     pub agents: usize,
+    /// Vehicles one radio cell may hold (sizes the radio services; must match the world's).
+    pub cell_capacity: usize,
     /// How long to wait for the world's brief, plan and assignment.
     pub join_timeout: Duration,
     /// How long the world may stay silent before this agent holds and exits.
@@ -89,7 +91,8 @@ pub enum AgentRunError {
 
 /// Runs vehicle `args.id` until the world stops the run, the world is lost, or `stop` is set.
 pub fn run_agent(args: &AgentArgs, stop: &AtomicBool) -> Result<AgentExit, AgentRunError> {
-    let transport = Transport::join(&args.run, &args.root, args.agents, &format!("agent-{}", args.id))?;
+    let limits = config::ipc::RunLimits::for_run(args.agents, args.cell_capacity);
+    let transport = Transport::join_with(&args.run, &args.root, limits, &format!("agent-{}", args.id))?;
     let ports = Ports::open(&transport, args.id)?;
     let Some(brief) = wait_for_brief(args, &ports, stop)? else {
         return Ok(AgentExit::Interrupted);

@@ -20,7 +20,7 @@ use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
 use crate::ipc::{RunLimits, run_config};
 mod error;
 
-use crate::services::{BlobTopic, EventTopic, ServiceNames, Topic};
+use crate::services::{BlobTopic, EventTopic, Fanout, ServiceNames, Topic};
 pub use crate::services::{ServiceKind, ServiceSettings};
 use error::Described;
 pub use error::{PortKind, TransportError, TransportSource};
@@ -48,7 +48,17 @@ pub struct Transport {
 impl Transport {
     /// Joins run `run` (iceoryx2 root `root`) as node `node_name`, for a swarm of `agents`.
     pub fn join(run: &str, root: &str, agents: usize, node_name: &str) -> Result<Transport, TransportError> {
-        let limits = RunLimits::for_agents(agents);
+        Transport::join_with(run, root, RunLimits::for_agents(agents), node_name)
+    }
+
+    /// Joins run `run` with `limits`: every process that may create a service of the run
+    /// must ask for the same (radio cells sized by the scenario's density limit).
+    pub fn join_with(
+        run: &str,
+        root: &str,
+        limits: RunLimits,
+        node_name: &str,
+    ) -> Result<Transport, TransportError> {
         let config = run_config(run, root, limits)?;
         let node_error = |source: TransportSource| TransportError::Node {
             name: node_name.to_string(),
@@ -88,22 +98,44 @@ impl Transport {
         &self,
         service: &str,
         kind: ServiceKind,
+        fanout: Fanout,
     ) -> Result<
         iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>,
         TransportError,
     > {
         let s = kind.settings(&self.limits);
+        let l = &self.limits;
+        // A radio cell's ports are its vehicles and those of the cells around it, not the swarm.
+        let (publishers, subscribers) = match kind {
+            ServiceKind::Radio => (l.radio_publishers, l.radio_subscribers),
+            _ => fanout.ports(l),
+        };
         let name = ServiceName::new(service).map_err(|e| TransportError::service(service, e))?;
         self.node
             .service_builder(&name)
             .publish_subscribe::<T>()
             .history_size(s.history)
             .subscriber_max_buffer_size(s.buffer)
-            .max_publishers(self.limits.max_publishers)
-            .max_subscribers(self.limits.max_subscribers)
-            .max_nodes(self.limits.max_nodes)
+            .max_publishers(publishers)
+            .max_subscribers(subscribers)
+            .max_nodes(l.max_nodes)
             .open_or_create()
             .map_err(|e| TransportError::service(service, e))
+    }
+
+    /// A publisher on `topic` and how many publishers the service has with it (live ones and
+    /// those of processes that died and are not yet cleaned up).
+    pub fn counted_publisher<T: Debug + ZeroCopySend + 'static>(
+        &self,
+        topic: &Topic<T>,
+    ) -> Result<(Pub<T>, usize), TransportError> {
+        let service = topic.name();
+        let factory = self.pubsub::<T>(service, topic.kind(), topic.fanout())?;
+        let publisher = factory
+            .publisher_builder()
+            .create()
+            .map_err(|e| TransportError::port(service, PortKind::Publisher, e))?;
+        Ok((publisher, factory.dynamic_config().number_of_publishers()))
     }
 
     /// A publisher on `topic`.
@@ -112,7 +144,7 @@ impl Transport {
         topic: &Topic<T>,
     ) -> Result<Pub<T>, TransportError> {
         let service = topic.name();
-        self.pubsub::<T>(service, topic.kind())?
+        self.pubsub::<T>(service, topic.kind(), topic.fanout())?
             .publisher_builder()
             .create()
             .map_err(|e| TransportError::port(service, PortKind::Publisher, e))
@@ -124,7 +156,7 @@ impl Transport {
         topic: &Topic<T>,
     ) -> Result<Sub<T>, TransportError> {
         let service = topic.name();
-        self.pubsub::<T>(service, topic.kind())?
+        self.pubsub::<T>(service, topic.kind(), topic.fanout())?
             .subscriber_builder()
             .create()
             .map_err(|e| TransportError::port(service, PortKind::Subscriber, e))
@@ -133,9 +165,11 @@ impl Transport {
     fn blob_builder(
         &self,
         service: &str,
+        fanout: Fanout,
     ) -> Result<iceoryx2::service::builder::publish_subscribe::Builder<[u8], (), ipc::Service>, TransportError>
     {
         let s = ServiceKind::Blob.settings(&self.limits);
+        let (publishers, subscribers) = fanout.ports(&self.limits);
         let name = ServiceName::new(service).map_err(|e| TransportError::service(service, e))?;
         Ok(self
             .node
@@ -143,19 +177,20 @@ impl Transport {
             .publish_subscribe::<[u8]>()
             .history_size(s.history)
             .subscriber_max_buffer_size(s.buffer)
-            .max_publishers(self.limits.max_publishers)
-            .max_subscribers(self.limits.max_subscribers)
+            .max_publishers(publishers)
+            .max_subscribers(subscribers)
             .max_nodes(self.limits.max_nodes))
     }
 
     fn blob_service(
         &self,
         service: &str,
+        fanout: Fanout,
     ) -> Result<
         iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, [u8], ()>,
         TransportError,
     > {
-        self.blob_builder(service)?
+        self.blob_builder(service, fanout)?
             .open_or_create()
             .map_err(|e| TransportError::service(service, e))
     }
@@ -165,7 +200,7 @@ impl Transport {
     /// run's (a probe that does not know the swarm size yet) cannot fix them for everyone.
     pub fn existing_blob_subscriber(&self, topic: &BlobTopic) -> Result<Option<BlobSub>, TransportError> {
         let service = topic.name();
-        let factory = match self.blob_builder(service)?.open() {
+        let factory = match self.blob_builder(service, topic.fanout())?.open() {
             Ok(factory) => factory,
             Err(PublishSubscribeOpenError::DoesNotExist) => return Ok(None),
             Err(e) => return Err(TransportError::service(service, e)),
@@ -180,7 +215,7 @@ impl Transport {
     /// A publisher of byte blobs on `topic`, growing as larger blobs are sent.
     pub fn blob_publisher(&self, topic: &BlobTopic, initial_len: usize) -> Result<BlobPub, TransportError> {
         let service = topic.name();
-        self.blob_service(service)?
+        self.blob_service(service, topic.fanout())?
             .publisher_builder()
             .initial_max_slice_len(initial_len.max(1))
             .allocation_strategy(AllocationStrategy::PowerOfTwo)
@@ -191,7 +226,7 @@ impl Transport {
     /// A subscriber of byte blobs on `topic`.
     pub fn blob_subscriber(&self, topic: &BlobTopic) -> Result<BlobSub, TransportError> {
         let service = topic.name();
-        self.blob_service(service)?
+        self.blob_service(service, topic.fanout())?
             .subscriber_builder()
             .create()
             .map_err(|e| TransportError::port(service, PortKind::Subscriber, e))

@@ -194,6 +194,7 @@ fn check_timing(s: &Scenario) -> Check {
             ),
         );
     }
+    check_cell_capacity(s)?;
     let burst = s.radio.burst_length;
     if !burst.is_finite() || burst < 0.0 {
         return fail(
@@ -294,4 +295,15 @@ fn check_replanner(s: &Scenario) -> Check {
         return fail("replanner.max_iterations", "must be at least 1");
     }
     positive("replanner.time_budget_ms", r.time_budget_ms)
+}
+
+/// `radio.cell_capacity`, when given: 1 to the largest swarm.
+fn check_cell_capacity(s: &Scenario) -> Check {
+    match s.radio.cell_capacity {
+        Some(c) if !(1..=MAX_VEHICLES).contains(&c) => fail(
+            "radio.cell_capacity",
+            format!("must be 1 to {MAX_VEHICLES} vehicles, got {c}"),
+        ),
+        _ => Ok(()),
+    }
 }

@@ -95,6 +95,7 @@ pub fn run(flags: &RunFlags) -> Result<u8, CliError> {
         root: format!("{}/urban-swarm/{run}/", std::env::temp_dir().display()),
         run,
         agents: scenario.vehicles.count,
+        cell_capacity: scenario.radio_cell_capacity(),
     };
     let (stale_runs, stale_files) = crate::faults::clean_stale_runs();
     if stale_runs > 0 {
@@ -121,16 +122,26 @@ pub fn run(flags: &RunFlags) -> Result<u8, CliError> {
     write_process_table(&out, &processes);
 
     let progress = progress_reader(&mut processes[0], scenario.mission.time_limit_s, flags.quiet);
-    let world_status = supervise(&mut processes, &stop, &progress, &agents);
+    let ending = supervise(&mut processes, &stop, &progress, &agents);
     progress.bar.finish_and_clear();
     stop_all(&mut processes);
+    let cell_full_said = ending.cell_full.then(|| {
+        std::fs::read_to_string(crate::process_cmds::cell_full_file(&agents.root))
+            .unwrap_or_else(|_| "a radio cell holds more vehicles than the scenario's density limit".into())
+    });
     let _ = progress.reader.join();
     if let Err(e) = config::ipc::remove_run_files(&agents.run, &agents.root) {
         tracing::warn!("could not clean the run's shared memory: {e}");
     }
     write_process_table(&out, &processes);
     report_results(&out, &scenario);
-    exit_code(stop.load(Ordering::Relaxed), world_status)
+    if let Some(said) = cell_full_said {
+        return Err(CliError {
+            message: said,
+            code: 1,
+        });
+    }
+    exit_code(stop.load(Ordering::Relaxed), ending.world)
 }
 
 /// A bad-input error.

@@ -20,15 +20,31 @@ pub(super) struct AgentSpawner {
     pub run: String,
     pub root: String,
     pub agents: u32,
+    /// The scenario's radio-cell density limit, passed to every agent.
+    pub cell_capacity: u32,
 }
 
 impl AgentSpawner {
     /// Starts agent `id`.
     pub fn spawn(&self, id: u32) -> Result<Process, CliError> {
         let mut cmd = Command::new(&self.exe);
-        let (id_arg, n_arg) = (id.to_string(), self.agents.to_string());
+        let (id_arg, n_arg, k_arg) = (
+            id.to_string(),
+            self.agents.to_string(),
+            self.cell_capacity.to_string(),
+        );
         cmd.args([
-            "agent", "--run", &self.run, "--root", &self.root, "--id", &id_arg, "--agents", &n_arg,
+            "agent",
+            "--run",
+            &self.run,
+            "--root",
+            &self.root,
+            "--id",
+            &id_arg,
+            "--agents",
+            &n_arg,
+            "--cell-capacity",
+            &k_arg,
         ]);
         spawn(cmd, &format!("agent {id}"), Stdio::null())
     }
@@ -100,17 +116,37 @@ pub(super) fn progress_reader(world: &mut Process, time_limit_s: f64, quiet: boo
     }
 }
 
-/// Waits for the world to end, updating the progress bar; on Ctrl-C asks it to stop.
+/// How the run ended, as the launcher saw it.
+pub(super) struct Ending {
+    /// The world's exit, `None` when it had to be killed.
+    pub world: Option<ExitStatus>,
+    /// An agent found its radio cell over the scenario's density limit (it said so itself).
+    pub cell_full: bool,
+}
+
+/// Waits for the world to end, updating the progress bar; on Ctrl-C, or when an agent's radio
+/// cell is full, asks it to stop.
 pub(super) fn supervise(
     processes: &mut Vec<Process>,
     stop: &AtomicBool,
     progress: &ProgressReader,
     agents: &AgentSpawner,
-) -> Option<ExitStatus> {
+) -> Ending {
     let mut asked_to_stop: Option<Instant> = None;
+    let mut cell_full = false;
     loop {
         while let Ok(line) = progress.lines.try_recv() {
             act_on(processes, &progress.bar, &line, agents);
+        }
+        for p in processes.iter_mut().skip(1).filter(|p| p.status.is_none()) {
+            if let Ok(Some(status)) = p.child.try_wait() {
+                p.status = Some(status);
+                cell_full |= status.code() == Some(i32::from(crate::process_cmds::EXIT_CELL_FULL));
+            }
+        }
+        if cell_full && asked_to_stop.is_none() {
+            asked_to_stop = Some(Instant::now());
+            signal(&processes[0], libc::SIGINT);
         }
         let world = &mut processes[0];
         if let Ok(Some(status)) = world.child.try_wait() {
@@ -118,7 +154,10 @@ pub(super) fn supervise(
             while let Ok(line) = progress.lines.recv_timeout(Duration::from_millis(100)) {
                 act_on(processes, &progress.bar, &line, agents);
             }
-            return Some(status);
+            return Ending {
+                world: Some(status),
+                cell_full,
+            };
         }
         if stop.load(Ordering::Relaxed) && asked_to_stop.is_none() {
             asked_to_stop = Some(Instant::now());
@@ -126,7 +165,10 @@ pub(super) fn supervise(
             signal(&processes[0], libc::SIGINT);
         }
         if asked_to_stop.is_some_and(|t| t.elapsed() > Duration::from_secs(10)) {
-            return None;
+            return Ending {
+                world: None,
+                cell_full,
+            };
         }
         std::thread::sleep(Duration::from_millis(50));
     }

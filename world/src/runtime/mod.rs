@@ -290,7 +290,8 @@ impl<'a> World<'a> {
         let s = &args.scenario;
         let n = s.vehicles.count as usize;
         let plan = plan_scenario(s, map)?;
-        let transport = Transport::join(&args.run, &args.root, n, "world")?;
+        let limits = config::ipc::RunLimits::for_run(n, s.radio_cell_capacity() as usize);
+        let transport = Transport::join_with(&args.run, &args.root, limits, "world")?;
         let ports = open_ports(&transport, s, &plan)?;
         let mut plans = vec![None; n];
         let mut mob = MobMeter::new(n, MobSettings::default());
