@@ -28,7 +28,7 @@ pub enum ServiceKind {
     Clock,
     /// Step reports and telemetry: no history; buffered for a world that falls behind.
     Report,
-    /// Assignments: every vehicle's latest is kept for late joiners.
+    /// Assignments, one service per vehicle: its latest few are kept for a restarted agent.
     Assignments,
     /// The brief and plans: the latest version is kept for late joiners.
     Blob,
@@ -51,8 +51,8 @@ impl ServiceKind {
                 buffer: 256,
             },
             ServiceKind::Assignments => ServiceSettings {
-                history: limits.max_publishers * 4,
-                buffer: limits.max_publishers * 4,
+                history: ASSIGNMENT_DEPTH,
+                buffer: ASSIGNMENT_DEPTH,
             },
             ServiceKind::Blob => ServiceSettings {
                 history: 1,
@@ -92,6 +92,10 @@ impl Fanout {
         }
     }
 }
+
+/// Assignments of one vehicle kept and buffered: the world sends one per reallocation, at most
+/// one a tick, and the vehicle reads them every tick.
+const ASSIGNMENT_DEPTH: usize = 4;
 
 /// A publish-subscribe service of fixed-size `T` samples with its kind's settings.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -222,12 +226,14 @@ impl ServiceNames {
         )
     }
 
-    /// Mission assignments from the world.
-    pub fn assignments(&self) -> Topic<Assignment> {
+    /// Vehicle `vehicle`'s mission assignments from the world: one service per vehicle, so
+    /// that a vehicle keeps only its own (one shared service would hold every vehicle's, in
+    /// every subscriber's buffer).
+    pub fn assignment(&self, vehicle: u32) -> Topic<Assignment> {
         Topic::new(
-            format!("urban-swarm/{}/assignments", self.run),
+            format!("urban-swarm/{}/assignment/{vehicle}", self.run),
             ServiceKind::Assignments,
-            Fanout::FromWorld,
+            Fanout::OneToOne,
         )
     }
 
@@ -308,7 +314,7 @@ mod tests {
         let names = ServiceNames::new("r1");
         assert_eq!(names.radio_cell(0, 0).kind(), ServiceKind::Radio);
         assert_eq!(names.clock().kind(), ServiceKind::Clock);
-        assert_eq!(names.assignments().kind(), ServiceKind::Assignments);
+        assert_eq!(names.assignment(3).kind(), ServiceKind::Assignments);
         // Obstacles shared and sensed are one payload type on two services of one kind.
         assert_eq!(names.sensor(2).kind(), names.obstacle_reports().kind());
         assert_ne!(names.sensor(2).name(), names.obstacle_reports().name());

@@ -48,7 +48,7 @@ impl Ports {
         Ok(Ports {
             brief: transport.blob_subscriber(&names.brief())?,
             plan: transport.blob_subscriber(&names.plan(id))?,
-            assignments: transport.subscriber(&names.assignments())?,
+            assignments: transport.subscriber(&names.assignment(id))?,
             clock: transport.subscriber(&names.clock())?,
             clock_event: transport.listener(&names.clock_event())?,
             telemetry: transport.publisher(&names.telemetry())?,

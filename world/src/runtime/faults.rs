@@ -126,8 +126,10 @@ impl World<'_> {
 
     /// Sends vehicle `id`'s new assignment.
     fn send_assignment(&mut self, id: u32, a: &crate::mission::CellAssignment) -> Result<(), WorldError> {
-        self.ports
-            .assignments
+        let Some(publisher) = self.ports.assignments.get(id as usize) else {
+            return Ok(());
+        };
+        publisher
             .send_copy(Assignment {
                 version: a.version,
                 target_m: a.target_m,

@@ -73,7 +73,8 @@ pub enum WorldError {
 struct Ports {
     brief: BlobPub,
     plans: Vec<BlobPub>,
-    assignments: Pub<Assignment>,
+    /// One per vehicle, by id.
+    assignments: Vec<Pub<Assignment>>,
     clock: Pub<ClockTick>,
     clock_event: Notify,
     reports: Sub<StepReport>,
@@ -99,9 +100,11 @@ impl Ports {
             p.update_connections()
                 .map_err(|e| TransportError::connect("plan", e))?;
         }
-        self.assignments
-            .update_connections()
-            .map_err(|e| TransportError::connect("assignments", e))
+        for a in &self.assignments {
+            a.update_connections()
+                .map_err(|e| TransportError::connect("assignment", e))?;
+        }
+        Ok(())
     }
 
     fn tick(&self, tick: u64, time_s: f64, command: ClockCommand) -> Result<(), TransportError> {

@@ -35,7 +35,10 @@ pub(super) fn open_ports(
         send_blob(&publisher, &bytes)?;
         plans.push(publisher);
     }
-    let assignments = transport.publisher::<Assignment>(&names.assignments())?;
+    let mut assignments = Vec::with_capacity(plan.vehicles.len());
+    for id in 0..s.vehicles.count {
+        assignments.push(transport.publisher::<Assignment>(&names.assignment(id))?);
+    }
     let mut sensors = Vec::with_capacity(plan.vehicles.len());
     for id in 0..s.vehicles.count {
         sensors.push(transport.publisher(&names.sensor(id))?);
@@ -51,9 +54,11 @@ pub(super) fn open_ports(
             team: v.team as u32,
             reserved: 0,
         };
-        assignments
-            .send_copy(a)
-            .map_err(|e| TransportError::send("assignment", e))?;
+        if let Some(publisher) = assignments.get(v.id as usize) {
+            publisher
+                .send_copy(a)
+                .map_err(|e| TransportError::send("assignment", e))?;
+        }
     }
     Ok(Ports {
         brief,
