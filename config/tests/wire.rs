@@ -150,7 +150,7 @@ fn publish_all(run: &str, root: &str) {
     let s2 = service!(node, names.telemetry(), TelemetrySample);
     let s3 = service!(node, names.clock(), ClockTick);
     let s4 = service!(node, names.step_reports(), StepReport);
-    let s5 = service!(node, names.assignments(), Assignment);
+    let s5 = service!(node, names.assignment(0), Assignment);
     let p1 = s1.publisher_builder().create().expect("publisher");
     let p2 = s2.publisher_builder().create().expect("publisher");
     let p3 = s3.publisher_builder().create().expect("publisher");
@@ -198,7 +198,7 @@ fn every_wire_type_round_trips_between_two_processes() {
     let s2 = service!(node, names.telemetry(), TelemetrySample);
     let s3 = service!(node, names.clock(), ClockTick);
     let s4 = service!(node, names.step_reports(), StepReport);
-    let s5 = service!(node, names.assignments(), Assignment);
+    let s5 = service!(node, names.assignment(0), Assignment);
     let r1 = s1.subscriber_builder().create().expect("subscriber");
     let r2 = s2.subscriber_builder().create().expect("subscriber");
     let r3 = s3.subscriber_builder().create().expect("subscriber");
