@@ -5,7 +5,7 @@
 
 use std::fmt::Write as _;
 use std::io::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
 #[path = "common.rs"]
@@ -22,27 +22,16 @@ fn swarm(args: &[&str]) -> Output {
         .expect("run swarm")
 }
 
-/// A scratch directory of this test process, removed on drop.
-struct Scratch(PathBuf);
-
-impl Scratch {
-    fn new(tag: &str) -> Scratch {
-        let dir = std::env::temp_dir().join(format!("urban-swarm-{tag}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).expect("scratch dir");
-        Scratch(dir)
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
+/// A fresh directory of this test process, removed on drop.
+fn scratch(tag: &str) -> OutDir {
+    let dir = OutDir::new(tag);
+    std::fs::create_dir_all(&dir.0).expect("scratch dir");
+    dir
 }
 
 #[test]
 fn the_shipped_example_imports_to_the_shipped_scenario_and_flies() {
-    let scratch = Scratch::new("import-berlin");
+    let scratch = scratch("import-berlin");
     let written = scratch.0.join("berlin.toml");
     let out = swarm(&[
         "scenario",
@@ -459,7 +448,7 @@ fn children_peak_rss_bytes() -> u64 {
 
 #[test]
 fn malformed_and_awkward_geojson_gives_a_scenario_or_one_clear_line() {
-    let scratch = Scratch::new("import-corpus");
+    let scratch = scratch("import-corpus");
     let cases = corpus();
     assert!(cases.len() >= 20, "the corpus has {} cases", cases.len());
     for c in &cases {

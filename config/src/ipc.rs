@@ -26,8 +26,6 @@ pub struct RunLimits {
     pub subscriber_max_buffer_size: usize,
     /// Notifiers and listeners per event service.
     pub max_event_ports: usize,
-    /// Vehicles one radio cell may hold (its density limit).
-    pub cell_capacity: usize,
     /// Publishers per radio-cell service: the density limit and room for extra ports.
     pub radio_publishers: usize,
     /// Subscribers per radio-cell service: the vehicles of the 3 × 3 cells around it, and room.
@@ -52,7 +50,6 @@ impl RunLimits {
             // Enough for a full second of 40 ms broadcasts from one sender between two reads.
             subscriber_max_buffer_size: 32,
             max_event_ports: participants,
-            cell_capacity,
             radio_publishers: cell_capacity.min(agents) + EXTRA_PARTICIPANTS,
             radio_subscribers: (9 * cell_capacity).min(agents) + EXTRA_PARTICIPANTS,
         }

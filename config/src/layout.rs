@@ -202,19 +202,4 @@ mod tests {
         s.radio.cell_capacity = Some(5);
         assert_eq!(s.radio_cell_capacity(), 5);
     }
-
-    #[test]
-    fn services_are_sized_by_who_publishes_and_who_subscribes() {
-        use crate::ipc::RunLimits;
-        use crate::services::Fanout;
-        let l = RunLimits::for_run(1024, 73);
-        assert_eq!(Fanout::AllToAll.ports(&l), (1040, 1040));
-        assert_eq!(Fanout::ToWorld.ports(&l), (1040, 16));
-        assert_eq!(Fanout::FromWorld.ports(&l), (16, 1040));
-        assert_eq!(Fanout::OneToOne.ports(&l), (16, 16));
-        assert_eq!((l.radio_publishers, l.radio_subscribers), (89, 673));
-        // Sixteen vehicles: radio cells as large as before, so nothing Fort Benning does changes.
-        let fb = RunLimits::for_run(16, 73);
-        assert_eq!((fb.radio_publishers, fb.radio_subscribers), (32, 32));
-    }
 }

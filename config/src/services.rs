@@ -319,4 +319,39 @@ mod tests {
         assert_eq!(names.sensor(2).kind(), names.obstacle_reports().kind());
         assert_ne!(names.sensor(2).name(), names.obstacle_reports().name());
     }
+
+    #[test]
+    fn services_are_sized_by_who_publishes_and_who_subscribes() {
+        use crate::ipc::RunLimits;
+        let names = ServiceNames::new("r1");
+        for fan_in in [
+            names.telemetry().fanout(),
+            names.step_reports().fanout(),
+            names.replan_requests().fanout(),
+        ] {
+            assert_eq!(fan_in, Fanout::ToWorld);
+        }
+        assert_eq!(names.predictions().fanout(), Fanout::ToWorld);
+        assert_eq!(
+            (names.clock().fanout(), names.brief().fanout()),
+            (Fanout::FromWorld, Fanout::FromWorld)
+        );
+        for own in [
+            names.sensor(3).fanout(),
+            names.assignment(3).fanout(),
+            names.plan(3).fanout(),
+        ] {
+            assert_eq!(own, Fanout::OneToOne);
+        }
+        assert_eq!(names.obstacle_reports().fanout(), Fanout::AllToAll);
+        let l = RunLimits::for_run(1024, 73);
+        assert_eq!(Fanout::AllToAll.ports(&l), (1040, 1040));
+        assert_eq!(Fanout::ToWorld.ports(&l), (1040, 16));
+        assert_eq!(Fanout::FromWorld.ports(&l), (16, 1040));
+        assert_eq!(Fanout::OneToOne.ports(&l), (16, 16));
+        assert_eq!((l.radio_publishers, l.radio_subscribers), (89, 673));
+        // Sixteen vehicles: radio cells as large as before, so nothing Fort Benning does changes.
+        let fb = RunLimits::for_run(16, 73);
+        assert_eq!((fb.radio_publishers, fb.radio_subscribers), (32, 32));
+    }
 }

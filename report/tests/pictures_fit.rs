@@ -1,6 +1,7 @@
-//! Pictures for any map: for 1, 3, 8 and 43 teams, 4 to 256 vehicles, a 50 m yard, a 5 km
-//! strip and an imported city, every text of every picture lies inside its canvas (by its
-//! estimated extent), and no picture of another scenario tells Fort Benning's story.
+//! Pictures for any map: for 1, 3, 8 and 43 teams, 4 to 256 vehicles, a 50 m yard, 5 km strips
+//! east-west and north-south and an imported city, every text of every picture lies inside its
+//! canvas (by its estimated extent) and the canvas stays a screen's size or a few, and no
+//! picture of another scenario tells Fort Benning's story.
 
 use std::collections::BTreeMap;
 
@@ -126,8 +127,18 @@ fn texts(svg: &str) -> Vec<([f64; 4], String)> {
     out
 }
 
+/// The largest canvas side (px) a picture may have: fitting its texts by growing without end
+/// would be no fit.
+const MAX_CANVAS_PX: f64 = 4_500.0;
+
 fn assert_fits(name: &str, picture: &str, svg: &str, foreign: bool) {
     let [l, t, r, b] = view_box(svg);
+    assert!(
+        r - l <= MAX_CANVAS_PX && b - t <= MAX_CANVAS_PX,
+        "{name} {picture}: a canvas of {:.0} × {:.0} px",
+        r - l,
+        b - t
+    );
     let all = texts(svg);
     assert!(!all.is_empty(), "{name} {picture}: no text at all");
     for (e, content) in &all {
@@ -194,6 +205,11 @@ fn every_text_fits_its_canvas_on_any_map_and_swarm() {
     strip.name = "strip_5km".into();
     strip.map.max_m[0] = strip.map.min_m[0] + 5_000.0;
     check_pictures("strip_5km", &strip, true);
+    // And one 5 km long north-south.
+    let mut tall = world::generate::generate_scenario(8, 3);
+    tall.name = "strip_5km_north".into();
+    tall.map.max_m[1] = tall.map.min_m[1] + 5_000.0;
+    check_pictures("strip_5km_north", &tall, true);
     let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
     let berlin =
         config::load_scenario(&root.join("config/scenarios/berlin_potsdamer_platz.toml")).expect("Berlin");

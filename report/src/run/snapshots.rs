@@ -18,6 +18,8 @@ pub const SNAPSHOTS_FILE: &str = "snapshots.svg";
 
 /// Width of one snapshot's map (px).
 const PANEL_W_PX: f64 = 460.0;
+/// Height of one snapshot's map at most (px).
+const MAX_PANEL_H_PX: f64 = 700.0;
 /// Room around a panel: axis labels left and below, its heading above (px).
 const MARGIN_LEFT_PX: f64 = 56.0;
 const MARGIN_TOP_PX: f64 = 44.0;
@@ -87,7 +89,8 @@ pub fn snapshots_svg(
     events: &[EventRow],
 ) -> String {
     let (lo, hi) = ([map.min_m[0], map.min_m[1]], [map.max_m[0], map.max_m[1]]);
-    let scale = PANEL_W_PX / (hi[0] - lo[0]).max(1.0);
+    // As wide as a panel allows, unless a map taller than wide would make it too tall.
+    let scale = (PANEL_W_PX / (hi[0] - lo[0]).max(1.0)).min(MAX_PANEL_H_PX / (hi[1] - lo[1]).max(1.0));
     let panel_h = (hi[1] - lo[1]) * scale;
     let cell_w = MARGIN_LEFT_PX + PANEL_W_PX + 24.0;
     let cell_h = MARGIN_TOP_PX + panel_h + MARGIN_BOTTOM_PX;

@@ -40,7 +40,7 @@
 //! [`teams`] the teams, their cells and split points.
 
 mod teams;
-pub(crate) use teams::team_name;
+pub(crate) use teams::{team_band, team_name};
 mod town;
 
 use config::scenario::{
@@ -72,15 +72,15 @@ const TOWER_HEIGHT_M: (f64, f64) = (30.0, 60.0);
 /// Largest inward move of an irregular building's wall, as a share of its regular side.
 const IRREGULAR_INSET_SHARE: f64 = 0.2;
 /// Least distance from a below-roof team's designated point to every building (m).
-const CELL_CLEARANCE_M: f64 = 2.0;
+pub(crate) const CELL_CLEARANCE_M: f64 = 2.0;
 /// Bottom and top of the above-roofs band over the tallest roof (m).
-const ABOVE_ROOFS_BAND_M: (f64, f64) = (5.0, 9.0);
+pub(crate) const ABOVE_ROOFS_BAND_M: (f64, f64) = (5.0, 9.0);
 /// Least headroom between the above-roofs band's top and the map's ceiling (m).
-const CEILING_HEADROOM_M: f64 = 11.0;
+pub(crate) const CEILING_HEADROOM_M: f64 = 11.0;
 /// The map's ceiling when the roofs are low (m).
-const LOW_TOWN_CEILING_M: f64 = 40.0;
+pub(crate) const LOW_TOWN_CEILING_M: f64 = 40.0;
 /// Side of a numbered cell (m); two cells per block and axis.
-const CELL_M: f64 = 20.0;
+pub(crate) const CELL_M: f64 = 20.0;
 /// Distance between neighbouring vehicles of a start formation of at most sixteen (m), as in
 /// Fort Benning.
 const FORMATION_SPACING_M: f64 = 10.0;
@@ -91,9 +91,9 @@ const LARGE_FORMATION_SPACING_M: f64 = 15.0;
 /// Gap between the formation's front rank and the town's west edge (m).
 const FORMATION_GAP_M: f64 = 60.0;
 /// Where the teams split, west of the town (m).
-const SPLIT_X_M: f64 = -25.0;
+pub(crate) const SPLIT_X_M: f64 = -25.0;
 /// Vehicles per team, about.
-const TEAM_SIZE: u32 = 6;
+pub(crate) const TEAM_SIZE: u32 = 6;
 /// Cruise speed (m/s), as in Fort Benning.
 const CRUISE_MPS: f64 = 10.0;
 

@@ -39,14 +39,7 @@ impl TeamLayout<'_> {
 
     /// Team `t`'s band and its altitude limits (m).
     fn band(&self, t: u32) -> (AltitudeBand, f64, f64) {
-        if t % 2 == 1 {
-            let (lo, hi) = ABOVE_ROOFS_BAND_M;
-            (AltitudeBand::AboveRoofs, self.tallest_m + lo, self.tallest_m + hi)
-        } else if t.is_multiple_of(4) {
-            (AltitudeBand::BelowRoofLine, 3.0, 5.0)
-        } else {
-            (AltitudeBand::BelowRoofLine, 4.0, 6.0)
-        }
+        team_band(t, self.tallest_m)
     }
 
     /// The split point's north coordinate for a team of region row `r0..r1`, column `rx`: on
@@ -71,6 +64,19 @@ impl TeamLayout<'_> {
             }
             _ => street_y,
         }
+    }
+}
+
+/// Team `t`'s band and altitude limits over roofs up to `tallest_m`: odd teams 5–9 m above the
+/// tallest roof, the others below the roof line, alternately 3–5 and 4–6 m.
+pub(crate) fn team_band(t: u32, tallest_m: f64) -> (AltitudeBand, f64, f64) {
+    if t % 2 == 1 {
+        let (lo, hi) = ABOVE_ROOFS_BAND_M;
+        (AltitudeBand::AboveRoofs, tallest_m + lo, tallest_m + hi)
+    } else if t.is_multiple_of(4) {
+        (AltitudeBand::BelowRoofLine, 3.0, 5.0)
+    } else {
+        (AltitudeBand::BelowRoofLine, 4.0, 6.0)
     }
 }
 

@@ -8,27 +8,15 @@ use config::scenario::{AltitudeBand, BuildingSpec, CellGrid, Scenario, TeamSpec}
 use nalgebra::Vector3;
 
 use super::ImportError;
-use crate::generate::{SplitMix64, formation_and_map, scenario_of, time_limit_s};
+use crate::generate::{
+    ABOVE_ROOFS_BAND_M, CEILING_HEADROOM_M, CELL_CLEARANCE_M, CELL_M, LOW_TOWN_CEILING_M, SPLIT_X_M,
+    SplitMix64, TEAM_SIZE, formation_and_map, scenario_of, team_band, time_limit_s,
+};
 
-/// Side of a numbered cell (m), as in the generated towns.
-const CELL_M: f64 = 20.0;
-/// Vehicles per team, about.
-const TEAM_SIZE: u32 = 6;
-/// Bottom and top of the above-roofs band over the roof line (m), as in the generated towns.
-const ABOVE_ROOFS_BAND_M: (f64, f64) = (5.0, 9.0);
-/// Headroom between the highest band's top and the map's ceiling (m).
-const CEILING_HEADROOM_M: f64 = 11.0;
-/// The lowest ceiling (m).
-const LOW_CEILING_M: f64 = 40.0;
 /// The highest ceiling (m): the validator's tallest map.
 const MAX_CEILING_M: f64 = 1_000.0;
-/// Least distance from a designated point to every building (m).
-const CELL_CLEARANCE_M: f64 = 2.0;
-/// Clearance a reachable point keeps from buildings (m): the vehicle's radius and the global
-/// planner's margin.
-const PATH_CLEARANCE_M: f64 = 1.5;
-/// Where the teams split, west of the cells (m).
-const SPLIT_GAP_M: f64 = 25.0;
+/// Where the teams split, west of the cells (m), as in the generated towns.
+const SPLIT_GAP_M: f64 = -SPLIT_X_M;
 /// Most grid points along a side of the reachability grid: past it the grid coarsens.
 const MAX_GRID_SIDE: f64 = 700.0;
 
@@ -43,7 +31,7 @@ pub(super) fn scenario_around(
     let tallest = buildings.iter().max_by(|a, b| a.height_m.total_cmp(&b.height_m));
     let tallest_m = tallest.map_or(0.0, |b| b.height_m);
     let above = (tallest_m + ABOVE_ROOFS_BAND_M.0, tallest_m + ABOVE_ROOFS_BAND_M.1);
-    let ceiling_m = (above.1 + CEILING_HEADROOM_M).max(LOW_CEILING_M);
+    let ceiling_m = (above.1 + CEILING_HEADROOM_M).max(LOW_TOWN_CEILING_M);
     if let Some(b) = tallest.filter(|_| ceiling_m > MAX_CEILING_M) {
         return Err(ImportError::Layout(format!(
             "building '{}' is {} m tall: the bands over it would need a map {ceiling_m} m high, at most {MAX_CEILING_M} m; cap the roofs with --max-height-m",
@@ -70,7 +58,17 @@ pub(super) fn scenario_around(
     .map_err(super::refused)?;
     let map = Map::from_spec(&scenario.map);
     let mut warnings = Vec::new();
-    scenario.teams = teams(&scenario.cells, &map, agents, above, seed, &mut warnings)?;
+    // What the global planner keeps from walls: the vehicle's radius and its margin.
+    let clearance_m = scenario.vehicles.radius_m + crate::planner::PlannerSettings::default().margin_m;
+    scenario.teams = teams(
+        &scenario.cells,
+        &map,
+        agents,
+        tallest_m,
+        clearance_m,
+        seed,
+        &mut warnings,
+    )?;
     scenario.mission.time_limit_s = time_limit_s(&scenario);
     Ok((scenario, warnings))
 }
@@ -109,7 +107,7 @@ fn extent(buildings: &[BuildingSpec]) -> ([f64; 2], [f64; 2]) {
 
 /// The cells a team cruising at `altitude_m` can be sent to: clear of every building and
 /// reachable from outside the town within its band.
-fn reachable_cells(cells: &CellGrid, map: &Map, altitude_m: f64) -> Vec<u32> {
+fn reachable_cells(cells: &CellGrid, map: &Map, altitude_m: f64, clearance_m: f64) -> Vec<u32> {
     let (lo, hi) = cells.extent_m();
     let margin = config::layout::TOWN_MARGIN_M + 5.0;
     let origin = [lo[0] - margin, lo[1] - margin];
@@ -130,7 +128,7 @@ fn reachable_cells(cells: &CellGrid, map: &Map, altitude_m: f64) -> Vec<u32> {
     for i in 0..nx {
         for j in 0..ny {
             let border = i == 0 || j == 0 || i == nx - 1 || j == ny - 1;
-            if border && clear(at(i, j), PATH_CLEARANCE_M) {
+            if border && clear(at(i, j), clearance_m) {
                 seen[j * nx + i] = true;
                 queue.push_back((i, j));
             }
@@ -144,7 +142,7 @@ fn reachable_cells(cells: &CellGrid, map: &Map, altitude_m: f64) -> Vec<u32> {
             (i, j + 1),
         ];
         for (a, b) in next {
-            if a < nx && b < ny && !seen[b * nx + a] && clear(at(a, b), PATH_CLEARANCE_M) {
+            if a < nx && b < ny && !seen[b * nx + a] && clear(at(a, b), clearance_m) {
                 seen[b * nx + a] = true;
                 queue.push_back((a, b));
             }
@@ -169,15 +167,21 @@ fn teams(
     cells: &CellGrid,
     map: &Map,
     agents: u32,
-    above_m: (f64, f64),
+    tallest_m: f64,
+    clearance_m: f64,
     seed: u64,
     warnings: &mut Vec<String>,
 ) -> Result<Vec<TeamSpec>, ImportError> {
     let count = agents.div_ceil(TEAM_SIZE);
     let size = |t: u32| agents / count + u32::from(t < agents % count);
-    let reach_above = reachable_cells(cells, map, (above_m.0 + above_m.1) / 2.0);
-    let reach_low = reachable_cells(cells, map, 4.0);
-    let reach_high = reachable_cells(cells, map, 5.0);
+    let cruise = |t: u32| {
+        let (_, lo, hi) = team_band(t, tallest_m);
+        (lo + hi) / 2.0
+    };
+    // Teams 0, 4, … and 2, 6, … fly the two bands below the roofs.
+    let reach_low = reachable_cells(cells, map, cruise(0), clearance_m);
+    let reach_high = reachable_cells(cells, map, cruise(2), clearance_m);
+    let reach_above = reachable_cells(cells, map, cruise(1), clearance_m);
     let below_need: u32 = (0..count).step_by(2).map(size).sum();
     let below_ok = reach_low.len().min(reach_high.len()) as u32 >= below_need;
     if !below_ok {
@@ -195,7 +199,7 @@ fn teams(
     for t in 0..count {
         let members: Vec<u32> = (next_id..next_id + size(t)).collect();
         next_id += size(t);
-        let (band, altitude_min_m, altitude_max_m) = band_of(t, below_ok, above_m);
+        let (band, altitude_min_m, altitude_max_m) = band_of(t, below_ok, tallest_m);
         let reach = match (band, t % 4) {
             (AltitudeBand::AboveRoofs, _) => &reach_above,
             (_, 0) => &reach_low,
@@ -238,16 +242,10 @@ fn teams(
     Ok(teams)
 }
 
-/// Team `t`'s band and altitudes: odd teams, or all when the streets are too narrow, above the
-/// roofs; the others below them, alternately 3–5 and 4–6 m.
-fn band_of(t: u32, below_ok: bool, above_m: (f64, f64)) -> (AltitudeBand, f64, f64) {
-    if t % 2 == 1 || !below_ok {
-        (AltitudeBand::AboveRoofs, above_m.0, above_m.1)
-    } else if t.is_multiple_of(4) {
-        (AltitudeBand::BelowRoofLine, 3.0, 5.0)
-    } else {
-        (AltitudeBand::BelowRoofLine, 4.0, 6.0)
-    }
+/// Team `t`'s band and altitudes as in a generated town, or above the roofs for every team
+/// when no street below them is wide enough.
+fn band_of(t: u32, below_ok: bool, tallest_m: f64) -> (AltitudeBand, f64, f64) {
+    team_band(if below_ok { t } else { 1 }, tallest_m)
 }
 
 /// `count` cells drawn from the reachable ones not yet taken, from the team's region first;

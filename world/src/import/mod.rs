@@ -151,13 +151,6 @@ pub struct Imported {
     pub report: ImportReport,
 }
 
-/// A building kept from the file, its polygons already on the plane (m) when the origin was
-/// known while reading.
-struct Kept {
-    raw: RawBuilding,
-    projected: bool,
-}
-
 /// Imports the GeoJSON file at `path`.
 pub fn import_geojson(path: &Path, options: &ImportOptions) -> Result<Imported, ImportError> {
     check_options(options)?;
@@ -176,7 +169,7 @@ pub fn import_geojson(path: &Path, options: &ImportOptions) -> Result<Imported, 
     let Keeper {
         plane,
         area,
-        kept,
+        mut kept,
         outside,
         mut errors,
     } = keeper;
@@ -193,9 +186,9 @@ pub fn import_geojson(path: &Path, options: &ImportOptions) -> Result<Imported, 
     }
     let origin_deg = options.origin_deg.unwrap_or_else(|| centre_deg(&kept));
     let plane = plane.unwrap_or_else(|| TangentPlane::new(origin_deg[0], origin_deg[1]));
-    for k in kept.iter().filter(|k| !k.projected) {
-        let (error, drop) = projection_error(&plane, &k.raw.polygons);
-        errors = (errors.0.max(error), errors.1.max(drop));
+    // Without a square to cut, the buildings were kept in degrees: onto the plane now.
+    if area.is_none() {
+        errors = project_all(&plane, &mut kept, errors);
     }
     let mut report = ImportReport {
         features: counts.features,
@@ -211,7 +204,7 @@ pub fn import_geojson(path: &Path, options: &ImportOptions) -> Result<Imported, 
         plane_drop_m: errors.1,
         warnings: counts.warnings,
     };
-    let buildings = footprints_of(kept, &plane, area.as_ref(), options, &mut report);
+    let buildings = footprints_of(kept, area.as_ref(), options, &mut report);
     if buildings.is_empty() {
         return Err(ImportError::NoBuildings(format!(
             "none of the {} building features has any area left",
@@ -233,12 +226,13 @@ pub fn import_geojson(path: &Path, options: &ImportOptions) -> Result<Imported, 
     Ok(Imported { scenario, report })
 }
 
-/// What the reading keeps: every building, or with a square to cut, those touching it (already
-/// on the plane, so a large file costs only what lies in the square).
+/// What the reading keeps: every building (in degrees, the origin not yet known), or with a
+/// square to cut, those touching it (already on the plane, so a large file costs only what
+/// lies in the square).
 struct Keeper {
     plane: Option<TangentPlane>,
     area: Option<Rect<f64>>,
-    kept: Vec<Kept>,
+    kept: Vec<RawBuilding>,
     outside: usize,
     /// Largest projection error and plane drop so far (m).
     errors: (f64, f64),
@@ -246,7 +240,7 @@ struct Keeper {
 
 impl Keeper {
     fn keep(&mut self, mut raw: RawBuilding) -> Result<(), ImportError> {
-        let projected = if let (Some(plane), Some(area)) = (&self.plane, &self.area) {
+        if let (Some(plane), Some(area)) = (&self.plane, &self.area) {
             let (error, drop) = projection_error(plane, &raw.polygons);
             raw.polygons = raw
                 .polygons
@@ -266,14 +260,11 @@ impl Keeper {
                 return Ok(());
             }
             self.errors = (self.errors.0.max(error), self.errors.1.max(drop));
-            true
-        } else {
-            false
-        };
-        self.kept.push(Kept { raw, projected });
+        }
+        self.kept.push(raw);
         if self.kept.len() > MAX_BUILDINGS {
             return Err(ImportError::TooManyBuildings(
-                self.kept[MAX_BUILDINGS].raw.label.clone(),
+                self.kept[MAX_BUILDINGS].label.clone(),
             ));
         }
         Ok(())
@@ -330,13 +321,28 @@ fn check_options(o: &ImportOptions) -> Result<(), ImportError> {
     Ok(())
 }
 
+/// Projects every building onto `plane`; returns the largest projection error and plane drop,
+/// `errors` included.
+fn project_all(plane: &TangentPlane, kept: &mut [RawBuilding], mut errors: (f64, f64)) -> (f64, f64) {
+    for raw in kept {
+        let (error, drop) = projection_error(plane, &raw.polygons);
+        errors = (errors.0.max(error), errors.1.max(drop));
+        raw.polygons = raw
+            .polygons
+            .iter()
+            .map(|p| footprint::project(plane, p))
+            .collect();
+    }
+    errors
+}
+
 /// The centre of the kept buildings' longitudes and latitudes.
-fn centre_deg(kept: &[Kept]) -> [f64; 2] {
+fn centre_deg(kept: &[RawBuilding]) -> [f64; 2] {
     let mut lo = [f64::INFINITY; 2];
     let mut hi = [f64::NEG_INFINITY; 2];
     for b in kept
         .iter()
-        .flat_map(|k| k.raw.polygons.iter().filter_map(|p| p.bounding_rect()))
+        .flat_map(|k| k.polygons.iter().filter_map(|p| p.bounding_rect()))
     {
         lo = [lo[0].min(b.min().y), lo[1].min(b.min().x)];
         hi = [hi[0].max(b.max().y), hi[1].max(b.max().x)];
@@ -359,10 +365,10 @@ fn projection_error(plane: &TangentPlane, polygons: &[geo::Polygon<f64>]) -> (f6
     (error, drop)
 }
 
-/// Every kept building's footprints, named uniquely, with the report's counts.
+/// Every kept building's footprints (its polygons on the plane), named uniquely, with the
+/// report's counts.
 fn footprints_of(
-    kept: Vec<Kept>,
-    plane: &TangentPlane,
+    kept: Vec<RawBuilding>,
     area: Option<&Rect<f64>>,
     options: &ImportOptions,
     report: &mut ImportReport,
@@ -371,33 +377,28 @@ fn footprints_of(
     let mut out = Vec::new();
     for k in kept {
         report.buildings += 1;
-        report.heights[match k.raw.height_from {
+        report.heights[match k.height_from {
             HeightFrom::Height => 0,
             HeightFrom::Levels => 1,
             HeightFrom::Default => 2,
         }] += 1;
         let mut rings = Vec::new();
-        for p in &k.raw.polygons {
-            let projected = if k.projected {
-                p.clone()
-            } else {
-                footprint::project(plane, p)
-            };
-            let (r, repairs) = footprint::footprints(&projected, area, options.vehicle_radius_m);
+        for p in &k.polygons {
+            let (r, repairs) = footprint::footprints(p, area, options.vehicle_radius_m);
             report.repairs += repairs;
             rings.extend(r);
         }
         let pieces = rings.len();
         for (i, ring) in rings.into_iter().enumerate() {
             let mut name = if pieces > 1 {
-                format!("{} #{}", k.raw.name, i + 1)
+                format!("{} #{}", k.name, i + 1)
             } else {
-                k.raw.name.clone()
+                k.name.clone()
             };
             while !names.insert(name.clone()) {
                 name.push('\'');
             }
-            let mut height_m = (k.raw.height_m * 100.0).round() / 100.0;
+            let mut height_m = (k.height_m * 100.0).round() / 100.0;
             if let Some(cap) = options.max_height_m.filter(|&cap| height_m > cap) {
                 height_m = cap;
                 report.capped += 1;

@@ -18,7 +18,8 @@ pub(super) struct RawBuilding {
     pub label: String,
     /// A name for the scenario: the feature's id, else its index.
     pub name: String,
-    /// The feature's polygons, x = longitude, y = latitude.
+    /// The feature's polygons: x = longitude, y = latitude (degrees) as read, east and north
+    /// (m) once projected.
     pub polygons: Vec<Polygon<f64>>,
     /// Roof height (m) and where it came from.
     pub height_m: f64,
