@@ -38,7 +38,7 @@ fn four_uav_mission_flies_as_separate_processes_and_leaves_nothing_behind() {
         "shared memory of run {run} left behind"
     );
     assert!(
-        !std::env::temp_dir().join("urban-swarm").join(&run).exists(),
+        !std::path::Path::new(&config::ipc::run_root(&run)).exists(),
         "iceoryx2 root of the run left behind"
     );
 
@@ -75,6 +75,82 @@ fn two_lockstep_runs_with_the_same_seed_write_identical_flight_logs() {
     let fb = std::fs::read(b.0.join("flight.csv")).expect("flight b");
     assert!(fa.len() > 10_000, "a real log");
     assert!(fa == fb, "flight.csv differs between two runs of the same seed");
+}
+
+/// `events.csv` with the wall-clock delays some events quote ("joined after 35 ms (wall)")
+/// masked: they differ between any two runs.
+fn events_without_wall_times(out: &Path) -> String {
+    let text = std::fs::read_to_string(out.join("events.csv")).expect("events.csv");
+    text.split(" ms (wall)")
+        .map(|part| part.trim_end_matches(|c: char| c.is_ascii_digit() || c == '.'))
+        .collect::<Vec<_>>()
+        .join("N ms (wall)")
+}
+
+/// Flies `scenario` with `extra` under lockstep windows and under the per-tick barrier, and
+/// checks the flights are the same bytes; returns the windows issued by each.
+fn windows_and_barrier_fly_alike(tag: &str, scenario: &str, extra: &[&str]) -> (u64, u64) {
+    let (w, p) = (OutDir::new(&format!("{tag}-w")), OutDir::new(&format!("{tag}-p")));
+    for (out, barrier) in [(&w, "window"), (&p, "per-tick")] {
+        let mut args = vec!["--no-mcap", "--barrier", barrier];
+        args.extend_from_slice(extra);
+        let r = swarm_run(scenario, &out.0, &args);
+        assert_eq!(
+            r.status.code(),
+            Some(0),
+            "{barrier}: {}",
+            String::from_utf8_lossy(&r.stderr)
+        );
+    }
+    let flight = |o: &OutDir| std::fs::read(o.0.join("flight.csv")).expect("flight.csv");
+    assert!(
+        flight(&w) == flight(&p),
+        "{tag}: flight.csv differs between window and per-tick"
+    );
+    assert_eq!(
+        events_without_wall_times(&w.0),
+        events_without_wall_times(&p.0),
+        "{tag}: events"
+    );
+    let (sw, sp) = (summary(&w.0), summary(&p.0));
+    for key in [
+        "messages",
+        "mpc_solves",
+        "replans",
+        "mission_time_s",
+        "safety_interventions",
+    ] {
+        assert_eq!(sw[key], sp[key], "{tag}: summary {key}");
+    }
+    let windows = |s: &serde_json::Value| s["clock_windows"].as_u64().expect("clock_windows");
+    // Both scenarios tick at 20 ms.
+    let ticks = (sp["sim_s"].as_f64().expect("sim_s") / 0.02).round() as u64;
+    assert_eq!(
+        windows(&sp),
+        ticks,
+        "{tag}: the per-tick barrier issues one window a tick"
+    );
+    (windows(&sw), windows(&sp))
+}
+
+#[test]
+fn lockstep_windows_fly_the_same_bytes_as_a_barrier_at_every_tick() {
+    // Pop-up threats sensed and shared, a kill and a restart: windows end early for each.
+    let popup = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../config/scenarios/fort_benning_popup.toml"
+    );
+    let (w, p) = windows_and_barrier_fly_alike("win-popup", popup, &["--kill", "3@10", "--restart", "3@15"]);
+    // A vehicle that knows a threat keeps the windows to one tick, so fewer ran ahead here.
+    assert!(w < p, "windows ran ahead: {w} windows for {p} ticks");
+    // Thirty-two vehicles swapping sides ask for plans from where they are stuck, inside
+    // windows: each waits for its answer while the others run on.
+    let antipodal = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../tests/scenarios/antipodal_32.toml"
+    );
+    let (w, p) = windows_and_barrier_fly_alike("win-antipodal", antipodal, &[]);
+    assert!(w * 10 < p * 7, "windows ran ahead: {w} windows for {p} ticks");
 }
 
 /// Pairs of (receiver, sender) at one broadcast: within the sensing range, beyond it, and so
@@ -280,5 +356,5 @@ fn a_radio_cell_over_its_density_limit_stops_the_run_with_one_line_and_leaves_no
         config::ipc::leftover_run_files(&run).is_empty(),
         "shared memory of run {run} left behind"
     );
-    assert!(!std::env::temp_dir().join("urban-swarm").join(&run).exists());
+    assert!(!std::path::Path::new(&config::ipc::run_root(&run)).exists());
 }

@@ -74,6 +74,11 @@ impl ObstacleIntake {
         self.share.then_some(r)
     }
 
+    /// Whether neighbours' reports are held for a later tick.
+    pub fn holds_any(&self) -> bool {
+        !self.held.is_empty()
+    }
+
     /// Applies the reports held from ticks before `tick`.
     pub fn release_held(&mut self, set: &mut ObstacleSet, tick: u64, own_m: Vector3<f64>) {
         let mut k = 0;

@@ -129,6 +129,10 @@ pub struct RadioLink {
     capacity: usize,
     cell: (i32, i32),
     publisher: Pub<VehicleState>,
+    /// The publisher of the cell left at the last broadcast tick, kept until the next one: a
+    /// neighbour a window behind may not have read its last broadcast yet, and iceoryx2 drops
+    /// what a subscriber has not read when its publisher goes.
+    previous: Option<Pub<VehicleState>>,
     /// One subscriber per cell of the 3×3 window, with the tick it was opened at.
     subscribers: Vec<CellSubscriber>,
     inbox: Box<ImpairedInbox<VehicleState, INBOX_CAPACITY>>,
@@ -153,7 +157,8 @@ impl RadioLink {
         let range_m = radio.sensing_range_m;
         let v = &scenario.vehicles;
         let future_ticks = match scenario.clock.mode {
-            config::scenario::ClockMode::Lockstep => 0,
+            // A neighbour may be up to a window ahead: its broadcast waits for its tick.
+            config::scenario::ClockMode::Lockstep => config::wire::LOCKSTEP_WINDOW_MAX_TICKS - 1,
             config::scenario::ClockMode::Wall => WALL_FUTURE_TICKS,
         };
         let check = MessageCheck::new(
@@ -188,6 +193,7 @@ impl RadioLink {
             capacity,
             cell,
             publisher,
+            previous: None,
             subscribers,
             inbox,
             early: Vec::with_capacity(INBOX_CAPACITY),
@@ -210,6 +216,8 @@ impl RadioLink {
         position_m: Vector3<f64>,
         tick: u64,
     ) -> Result<(), RadioLinkError> {
+        // Every neighbour has read what was sent before the last broadcast tick by now.
+        self.previous = None;
         let cell = radio_cell(position_m, self.side_m);
         if cell == self.cell {
             return Ok(());
@@ -230,7 +238,8 @@ impl RadioLink {
                 });
             }
         }
-        self.publisher = cell_publisher(transport, self.own_id, cell, self.capacity)?;
+        let publisher = cell_publisher(transport, self.own_id, cell, self.capacity)?;
+        self.previous = Some(std::mem::replace(&mut self.publisher, publisher));
         self.cell = cell;
         Ok(())
     }

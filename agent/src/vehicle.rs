@@ -178,6 +178,11 @@ impl Vehicle {
         self.replanner.limits.time_budget = std::time::Duration::MAX;
     }
 
+    /// The obstacles the vehicle knows (the replanner avoids them).
+    pub fn obstacles(&self) -> &crate::obstacles::ObstacleSet {
+        &self.replanner.obstacles
+    }
+
     /// The obstacles the vehicle knows (the replanner avoids them), to take detections and
     /// shared reports into.
     pub fn obstacles_mut(&mut self) -> &mut crate::obstacles::ObstacleSet {

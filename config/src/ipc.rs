@@ -139,6 +139,30 @@ pub fn run_config(run: &str, root: &str, limits: RunLimits) -> Result<Config, Ru
     Ok(config)
 }
 
+/// Where this user's iceoryx2 roots of runs go: `/dev/shm/urban-swarm-<uid>` where `/dev/shm`
+/// is a directory (memory), else `<temp dir>/urban-swarm`. Per user, as iceoryx2 makes the
+/// directory owner-and-group only and another user could not add runs to it.
+///
+/// iceoryx2 keeps its service, node and port-tag files under the root, and creates and syncs
+/// port tags whenever a port opens (a vehicle changing radio cell opens four). On a disk file
+/// system each sync waits for the journal: 2 600 of them in the default mission stalled the
+/// stepping agent, and with it the lockstep (docs/PERFORMANCE.md). In memory they cost nothing.
+pub fn roots_dir() -> std::path::PathBuf {
+    let shm = std::path::Path::new("/dev/shm");
+    if shm.is_dir() {
+        // Safety: getuid has no preconditions and cannot fail.
+        let uid = unsafe { libc::getuid() };
+        shm.join(format!("urban-swarm-{uid}"))
+    } else {
+        std::env::temp_dir().join("urban-swarm")
+    }
+}
+
+/// The iceoryx2 root of run `run` (absolute, ending with '/').
+pub fn run_root(run: &str) -> String {
+    format!("{}/{run}/", roots_dir().display())
+}
+
 /// Removes every file run `run` left in shared memory and its iceoryx2 root directory;
 /// returns how many shared-memory files were removed.
 ///
@@ -184,6 +208,18 @@ pub fn leftover_run_files(run: &str) -> Vec<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_run_root_is_an_absolute_directory_of_its_own_under_the_roots() {
+        let (a, b) = (run_root("r1-2"), run_root("r1-3"));
+        assert!(
+            a.starts_with('/') && a.ends_with('/'),
+            "iceoryx2 wants {a} absolute, a directory"
+        );
+        assert!(a.starts_with(&format!("{}/", roots_dir().display())));
+        assert_ne!(a, b);
+        assert!(run_config("r1-2", &a, RunLimits::for_agents(4)).is_ok());
+    }
 
     #[test]
     fn run_config_sets_prefix_root_and_limits_from_swarm_size() {

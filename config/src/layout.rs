@@ -91,6 +91,12 @@ impl Scenario {
             .find_map(|(t, team)| team.members.iter().position(|&m| m == id).map(|k| (t, k)))
     }
 
+    /// Ticks between two radio broadcasts of a vehicle: it broadcasts at every tick that is a
+    /// multiple of this, and what it sends is heard from the next tick on.
+    pub fn broadcast_every_ticks(&self) -> u64 {
+        u64::from((self.radio.broadcast_period_ms / self.clock.tick_ms).max(1))
+    }
+
     /// The most vehicles one radio cell may hold: `radio.cell_capacity`, else as many as fit
     /// in one layer of the cell σ_min apart (a square lattice, (side / σ_min + 1)²), or twice
     /// the densest cell of the start if more, and at least [`MIN_CELL_CAPACITY`]. A radio

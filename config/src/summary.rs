@@ -3,7 +3,7 @@
 //! list lives here once.
 
 /// Every key of `summary.json`, flattened with `_`, in report order.
-pub const SUMMARY_KEYS: [&str; 54] = [
+pub const SUMMARY_KEYS: [&str; 55] = [
     "scenario",
     "seed",
     "clock",
@@ -56,6 +56,7 @@ pub const SUMMARY_KEYS: [&str; 54] = [
     "loop_late_ms_p99",
     "loop_late_ms_max",
     "sim_s",
+    "clock_windows",
     "wall_s",
     "interrupted",
 ];

@@ -143,14 +143,18 @@ pub enum ClockCommand {
     Stop = 1,
 }
 
-/// One lockstep clock tick from the world.
+/// One lockstep clock tick from the world: step ticks `tick` to `until`.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("urban_swarm::ClockTick@1")]
+#[type_name("urban_swarm::ClockTick@2")]
 pub struct ClockTick {
-    /// Tick number, from 0.
+    /// Tick number, from 0: the first tick of the window.
     pub tick: u64,
-    /// Simulated time at the end of this tick (s).
+    /// The last tick of the window: an agent steps `tick` to `until` without waiting, stopping
+    /// early only after asking the world for something ([`STEP_ASKED`]). Equal to `tick` under
+    /// the per-tick barrier and in wall mode.
+    pub until: u64,
+    /// Simulated time at the end of tick `tick` (s).
     pub time_s: f64,
     /// A [`ClockCommand`] value.
     pub command: u32,
@@ -183,7 +187,7 @@ pub const SOLVE_EXIT_KINDS: usize = 4;
 /// An agent's report after one step: the lockstep barrier and the run's statistics.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("urban_swarm::StepReport@4")]
+#[type_name("urban_swarm::StepReport@5")]
 pub struct StepReport {
     /// The tick this step completed.
     pub tick: u64,
@@ -213,9 +217,22 @@ pub struct StepReport {
     pub solve_exits: [u32; SOLVE_EXIT_KINDS],
     /// Control steps so far at which the safety filter changed the commanded acceleration.
     pub safety_interventions: u32,
-    /// Explicit padding, always zero.
-    pub reserved: u32,
+    /// What the world must know of this step before it lets the clock run ahead: a bit set of
+    /// [`STEP_HOLDS_OBSTACLES`] and [`STEP_ASKED`].
+    pub flags: u32,
 }
+
+/// [`StepReport::flags`]: the vehicle ends the step knowing an obstacle (sensed, heard or
+/// held to hear), so it may share one or ask for a plan around one at any later tick.
+pub const STEP_HOLDS_OBSTACLES: u32 = 1;
+
+/// [`StepReport::flags`]: the vehicle asked the world for something this step (a plan, or an
+/// obstacle share); it steps on only when the world's clock says so.
+pub const STEP_ASKED: u32 = 2;
+
+/// The longest lockstep window, in ticks: how far ahead of the slowest vehicle any vehicle may
+/// step, and so how far ahead of its own tick a vehicle accepts a neighbour's broadcast.
+pub const LOCKSTEP_WINDOW_MAX_TICKS: u64 = 8;
 
 /// The world's assignment of a vehicle to a designated cell.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]

@@ -25,7 +25,7 @@ fn wire_types_have_fixed_size_and_alignment() {
         (size_of::<TelemetrySample>(), align_of::<TelemetrySample>()),
         (120, 8)
     );
-    assert_eq!((size_of::<ClockTick>(), align_of::<ClockTick>()), (24, 8));
+    assert_eq!((size_of::<ClockTick>(), align_of::<ClockTick>()), (32, 8));
     assert_eq!((size_of::<StepReport>(), align_of::<StepReport>()), (104, 8));
     assert_eq!((size_of::<Assignment>(), align_of::<Assignment>()), (48, 8));
     assert_eq!(
@@ -48,8 +48,8 @@ fn wire_type_names_are_stable() {
     unsafe {
         assert_eq!(VehicleState::type_name(), "urban_swarm::VehicleState@3");
         assert_eq!(TelemetrySample::type_name(), "urban_swarm::TelemetrySample@1");
-        assert_eq!(ClockTick::type_name(), "urban_swarm::ClockTick@1");
-        assert_eq!(StepReport::type_name(), "urban_swarm::StepReport@4");
+        assert_eq!(ClockTick::type_name(), "urban_swarm::ClockTick@2");
+        assert_eq!(StepReport::type_name(), "urban_swarm::StepReport@5");
         assert_eq!(Assignment::type_name(), "urban_swarm::Assignment@1");
         assert_eq!(ObstacleReport::type_name(), "urban_swarm::ObstacleReport@1");
         assert_eq!(ReplanRequest::type_name(), "urban_swarm::ReplanRequest@1");
@@ -90,6 +90,7 @@ fn samples() -> (VehicleState, TelemetrySample, ClockTick, StepReport, Assignmen
         },
         ClockTick {
             tick: u64::MAX - 1,
+            until: u64::MAX,
             time_s: 123.456,
             command: 1,
             reserved: 0,
@@ -109,7 +110,7 @@ fn samples() -> (VehicleState, TelemetrySample, ClockTick, StepReport, Assignmen
             loop_late_max_us: 4_100,
             solve_exits: [40, 9, 0, 1],
             safety_interventions: 17,
-            reserved: 0,
+            flags: 3,
         },
         Assignment {
             version: 2,

@@ -109,6 +109,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
             quiet: false,
             no_mcap: false,
             live: None,
+            barrier: crate::process_cmds::BarrierFlag::Window,
             kill: Vec::new(),
             restart: Vec::new(),
             kill_random: None,

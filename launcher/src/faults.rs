@@ -119,9 +119,9 @@ pub fn random_kills(count: u32, vehicles: u32, time_limit_s: f64, seed: u64) -> 
     Ok(kills)
 }
 
-/// The iceoryx2 roots of runs on this machine: `<tmp>/urban-swarm/<run>/`.
+/// The iceoryx2 roots of runs on this machine: [`config::ipc::run_root`].
 pub fn run_roots() -> Vec<(String, PathBuf)> {
-    let base = std::env::temp_dir().join("urban-swarm");
+    let base = config::ipc::roots_dir();
     let mut runs: Vec<(String, PathBuf)> = std::fs::read_dir(&base)
         .map(|d| {
             d.flatten()
@@ -166,7 +166,7 @@ pub fn clean_stale_runs() -> (usize, usize) {
         if process_alive(pid) {
             continue;
         }
-        let root = format!("{}/urban-swarm/{run}/", std::env::temp_dir().display());
+        let root = config::ipc::run_root(&run);
         match config::ipc::remove_run_files(&run, &root) {
             Ok(n) => {
                 cleaned_runs += 1;

@@ -45,9 +45,21 @@ pub struct WorldFlags {
     /// Serve the recording live to Foxglove on this address.
     #[arg(long, value_name = "ADDR")]
     pub live: Option<String>,
+    /// Lockstep synchronisation (the flight is the same either way).
+    #[arg(long, value_enum, default_value_t = BarrierFlag::Window)]
+    pub barrier: BarrierFlag,
     /// Scenario overrides.
     #[command(flatten)]
     pub overrides: Overrides,
+}
+
+/// How the lockstep world synchronises the agents (docs/ARCHITECTURE.md, "One lockstep tick").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum BarrierFlag {
+    /// Windows of ticks up to the next tick at which anything sent could be heard.
+    Window,
+    /// A barrier at every tick: every agent waits for every other at every tick.
+    PerTick,
 }
 
 /// Flags of `swarm agent`.
@@ -162,6 +174,7 @@ fn world_args(flags: &WorldFlags, scenario: config::Scenario) -> WorldArgs {
         restarts: orders(&flags.restart),
         mcap: !flags.no_mcap,
         live: flags.live.clone(),
+        lookahead: flags.barrier == BarrierFlag::Window,
     }
 }
 

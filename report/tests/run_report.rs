@@ -253,6 +253,7 @@ fn sample_summary() -> serde_json::Value {
         deadline_misses: 9,
         loop_late_ms: world::recorder::LoopLateness { p99: 1.25, max: 7.5 },
         sim_s: 150.0,
+        clock_windows: 7500,
         wall_s: 37.5,
         interrupted: false,
     };
@@ -300,6 +301,7 @@ fn summary_table_prints_every_key_of_a_run_summary() {
         "deadline misses             9",
         "loop lateness p99 / max     1.25 / 7.50 ms",
         "sim time                    150.00 s",
+        "clock windows               7500",
         "wall time                   37.50 s",
         "interrupted                 no",
         "sim / wall speed-up         4.00× real time",
@@ -309,8 +311,8 @@ fn summary_table_prints_every_key_of_a_run_summary() {
             "missing '{row}' in\n{table}"
         );
     }
-    // Every key was known, so no row beyond the 38 figures and the speed-up.
-    assert_eq!(table.lines().count(), 1 + 39, "{table}");
+    // Every key was known, so no row beyond the 39 figures and the speed-up.
+    assert_eq!(table.lines().count(), 1 + 40, "{table}");
 }
 
 /// A flight that follows the plan: each vehicle keeps its formation slot around its team's

@@ -149,6 +149,17 @@ impl ObstacleTracker {
         }
     }
 
+    /// Whether a sensor anywhere within `slack_m` of `position_m` could see an obstacle at
+    /// `time_s`: the nearest point of every solid there, against the range plus the slack
+    /// (the distance to a solid moves no faster than the sensor does).
+    pub fn may_sense(&self, time_s: f64, position_m: [f64; 3], slack_m: f64) -> bool {
+        let p = Vector3::from(position_m);
+        self.specs.iter().any(|spec| {
+            spec.at(time_s)
+                .is_some_and(|(solid, _)| solid.nearest_point(p).1 <= self.sensing.range_m + slack_m)
+        })
+    }
+
     /// Takes a vehicle's report: with sharing on, a new obstacle enters the world's map and
     /// every vehicle whose current reference (in `plans`, from `time_s`) passes within
     /// `clearance_m` of it is to be replanned; a vehicle asking for a replan always gets one.

@@ -1,5 +1,6 @@
-//! The agent's two clock loops: lockstep steps on each tick the world issues; wall mode takes
-//! the world's first tick as the start signal and paces itself on the monotonic clock.
+//! The agent's two clock loops: lockstep steps through each window of ticks the world issues;
+//! wall mode takes the world's first tick as the start signal and paces itself on the
+//! monotonic clock.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -16,7 +17,7 @@ const READY_REPEAT: Duration = Duration::from_secs(1);
 const CLOCK_WAIT: Duration = Duration::from_millis(50);
 
 impl FlyingAgent {
-    /// Steps once per tick the world issues, until it says stop or goes silent.
+    /// Steps through each window of ticks the world issues, until it says stop or goes silent.
     pub(super) fn run_lockstep(&mut self, stop: &AtomicBool) -> Result<AgentExit, AgentRunError> {
         let mut last_heard = Instant::now();
         let mut last_tick = 0u64;
@@ -42,12 +43,21 @@ impl FlyingAgent {
                 if tick.command == ClockCommand::Stop as u32 {
                     return Ok(AgentExit::Stopped);
                 }
-                if tick.tick <= last_tick {
-                    continue;
+                // The window from the first tick not stepped yet (a replacement starts at the
+                // window's first) to its last; a step that asked the world for something ends
+                // it early, and the world's next tick says when to go on.
+                let from = (last_tick + 1).max(tick.tick);
+                for t in from..=tick.until {
+                    self.refresh_mission()?;
+                    self.step(t)?;
+                    last_tick = t;
+                    if self.asked {
+                        break;
+                    }
                 }
-                last_tick = tick.tick;
-                self.refresh_mission()?;
-                self.step(tick.tick)?;
+                if from <= tick.until {
+                    self.wake_world()?;
+                }
             }
             // Before the first tick the world is waiting for the rest of the swarm to join.
             let patience = if last_tick == 0 {
@@ -131,6 +141,7 @@ impl FlyingAgent {
                 .record(Instant::now().saturating_duration_since(scheduled));
             self.refresh_mission()?;
             self.step(tick)?;
+            self.wake_world()?;
             let deadline = start + tick_period * tick as u32;
             let now = Instant::now();
             if now > deadline {

@@ -45,6 +45,9 @@ pub struct FlyingAgent {
     coordination: Coordination,
     /// Whether it joined a clock already running (a replacement), so missed the preflight.
     pub(super) joined_late: bool,
+    /// Whether this step asked the world for something (a plan, or shared an obstacle):
+    /// in a lockstep window the vehicle then waits for the world's answer before stepping on.
+    pub(super) asked: bool,
 }
 
 impl FlyingAgent {
@@ -77,7 +80,7 @@ impl FlyingAgent {
         Ok(FlyingAgent {
             args: args.clone(),
             tick_s: s.clock.tick_ms as f64 / 1000.0,
-            broadcast_every: (s.radio.broadcast_period_ms / s.clock.tick_ms).max(1) as u64,
+            broadcast_every: s.broadcast_every_ticks(),
             band,
             town_min_m: [lo[0] - TOWN_MARGIN_M, lo[1] - TOWN_MARGIN_M],
             town_max_m: [hi[0] + TOWN_MARGIN_M, hi[1] + TOWN_MARGIN_M],
@@ -93,6 +96,7 @@ impl FlyingAgent {
             stuck: StuckWatch::default(),
             coordination,
             joined_late: false,
+            asked: false,
         })
     }
 
@@ -159,6 +163,7 @@ impl FlyingAgent {
                 reserved: 0,
             };
             send(&self.ports.replans_out, ask, "replan request")?;
+            self.asked = true;
         }
         Ok(())
     }
@@ -177,6 +182,7 @@ impl FlyingAgent {
         {
             if let Some(share) = self.obstacles.sensed(set, *r, p0) {
                 send(&self.ports.obstacles_out, share, "obstacle share")?;
+                self.asked = true;
             }
         }
         if self.obstacles.shares() {
@@ -195,6 +201,7 @@ impl FlyingAgent {
             .blocked_request(set, &self.brief.plan, t0_s, tick, p0)
         {
             send::<ObstacleReport>(&self.ports.obstacles_out, ask, "replan request")?;
+            self.asked = true;
         }
         Ok(())
     }
@@ -218,6 +225,7 @@ impl FlyingAgent {
     /// One tick: hear sensor and radio, step the vehicle to the end of tick `tick`, publish.
     pub fn step(&mut self, tick: u64) -> Result<(), AgentRunError> {
         let id = self.id();
+        self.asked = false;
         let t0_s = (tick - 1) as f64 * self.tick_s;
         let p0 = self.vehicle.position_m();
         self.take_obstacles(tick, p0, t0_s)?;
@@ -275,7 +283,7 @@ impl FlyingAgent {
             );
             self.radio.broadcast(state)?;
         }
-        self.report(tick, out.solve)
+        self.send_report(tick, out.solve)
     }
 
     /// Sends the solve's predicted trajectory for the recording.
@@ -300,12 +308,44 @@ impl FlyingAgent {
         Ok(())
     }
 
+    /// [`StepReport::flags`] of tick `tick` (none for tick 0, "ready").
+    fn step_flags(&self, tick: u64) -> u32 {
+        if tick == 0 {
+            return 0;
+        }
+        let holds = !self.vehicle.obstacles().is_empty() || self.obstacles.holds_any();
+        let mut flags = 0;
+        if holds {
+            flags |= config::wire::STEP_HOLDS_OBSTACLES;
+        }
+        if self.asked {
+            flags |= config::wire::STEP_ASKED;
+        }
+        flags
+    }
+
     /// Reports tick `tick` to the world (tick 0: ready) and wakes it.
     pub(super) fn report(
         &mut self,
         tick: u64,
         solve: Option<crate::SolveReport>,
     ) -> Result<(), AgentRunError> {
+        self.send_report(tick, solve)?;
+        self.wake_world()
+    }
+
+    /// Wakes the world to read the reports sent: once a window in lockstep, as the world
+    /// waits for a window's last tick (or a vehicle that asked) anyway.
+    pub(super) fn wake_world(&self) -> Result<(), AgentRunError> {
+        self.ports
+            .report_event
+            .notify()
+            .map_err(|e| TransportError::notify("report event", e))?;
+        Ok(())
+    }
+
+    /// Sends the report of tick `tick` without waking the world.
+    fn send_report(&mut self, tick: u64, solve: Option<crate::SolveReport>) -> Result<(), AgentRunError> {
         let c = self.radio.counters;
         let (solve_time_ns, iterations) = match solve {
             Some(r) => (((r.solve_time_s * 1e9) as u64).max(1), r.iterations),
@@ -326,13 +366,9 @@ impl FlyingAgent {
             loop_late_max_us: self.lateness.max_us().min(u64::from(u32::MAX)) as u32,
             solve_exits: self.solve_exits,
             safety_interventions: self.vehicle.safety().interventions,
-            reserved: 0,
+            flags: self.step_flags(tick),
         };
         send(&self.ports.reports, report, "step report")?;
-        self.ports
-            .report_event
-            .notify()
-            .map_err(|e| TransportError::notify("report event", e))?;
         Ok(())
     }
 }

@@ -52,6 +52,10 @@ pub struct RunFlags {
         conflicts_with = "no_mcap"
     )]
     pub live: Option<String>,
+    /// Lockstep synchronisation: windows of ticks where no input can arrive between them, or
+    /// a barrier at every tick; the flight is the same bytes either way.
+    #[arg(long, value_enum, default_value_t = crate::process_cmds::BarrierFlag::Window)]
+    pub barrier: crate::process_cmds::BarrierFlag,
     /// Kill agents (SIGKILL) at simulated times: ID@T[,ID@T...].
     #[arg(long, value_delimiter = ',', value_parser = crate::faults::parse_kill)]
     pub kill: Vec<crate::faults::Kill>,
@@ -92,7 +96,7 @@ pub fn run(flags: &RunFlags) -> Result<u8, CliError> {
             message: format!("cannot find the swarm binary: {e}"),
             code: 1,
         })?,
-        root: format!("{}/urban-swarm/{run}/", std::env::temp_dir().display()),
+        root: config::ipc::run_root(&run),
         run,
         agents: scenario.vehicles.count,
         cell_capacity: scenario.radio_cell_capacity(),
@@ -191,6 +195,9 @@ fn world_command(flags: &RunFlags, ids: &AgentSpawner, out: &Path, kills: &[Kill
     }
     if flags.no_mcap {
         cmd.arg("--no-mcap");
+    }
+    if flags.barrier == crate::process_cmds::BarrierFlag::PerTick {
+        cmd.args(["--barrier", "per-tick"]);
     }
     if let Some(address) = &flags.live {
         cmd.args(["--live", address]);

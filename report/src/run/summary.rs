@@ -15,7 +15,7 @@ enum Format {
 }
 
 /// Rows of the table: label, JSON pointers of the values (joined by " / "), format.
-const ROWS: [(&str, &[&str], Format); 38] = [
+const ROWS: [(&str, &[&str], Format); 39] = [
     ("scenario", &["/scenario"], Format::Plain),
     ("seed", &["/seed"], Format::Count),
     ("clock", &["/clock"], Format::Plain),
@@ -100,6 +100,7 @@ const ROWS: [(&str, &[&str], Format); 38] = [
         Format::Number(2, "ms"),
     ),
     ("sim time", &["/sim_s"], Format::Number(2, "s")),
+    ("clock windows", &["/clock_windows"], Format::Count),
     ("wall time", &["/wall_s"], Format::Number(2, "s")),
     ("interrupted", &["/interrupted"], Format::Plain),
 ];

@@ -58,7 +58,7 @@ pub fn agent_table(rows: &[AgentRow]) -> String {
             loop_late_max_us: 0,
             solve_exits: [0; config::wire::SOLVE_EXIT_KINDS],
             safety_interventions: 0,
-            reserved: 0,
+            flags: 0,
         });
         // Writing to a String cannot fail.
         let _ = writeln!(

@@ -224,6 +224,9 @@ pub struct RunSummary {
     pub loop_late_ms: LoopLateness,
     /// Simulated time (s).
     pub sim_s: f64,
+    /// Lockstep: the windows of ticks the world issued (one per tick under the per-tick
+    /// barrier; docs/ARCHITECTURE.md). Wall mode: the world's ticks.
+    pub clock_windows: u64,
     /// Wall time (s).
     pub wall_s: f64,
     /// Whether the run was stopped before the mission ended.
@@ -269,6 +272,7 @@ impl RunSummary {
             deadline_misses: 0,
             loop_late_ms: LoopLateness::default(),
             sim_s: 0.0,
+            clock_windows: 0,
             wall_s: 0.0,
             interrupted: false,
         }

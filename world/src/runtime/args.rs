@@ -32,4 +32,7 @@ pub struct WorldArgs {
     pub mcap: bool,
     /// Serve the recording's channels live to Foxglove on this address (needs `mcap`).
     pub live: Option<String>,
+    /// Lockstep: issue windows of ticks where no input can arrive between them (the default),
+    /// instead of a barrier at every tick; the flight is the same either way.
+    pub lookahead: bool,
 }

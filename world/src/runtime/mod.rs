@@ -107,10 +107,12 @@ impl Ports {
         Ok(())
     }
 
-    fn tick(&self, tick: u64, time_s: f64, command: ClockCommand) -> Result<(), TransportError> {
+    /// Issues ticks `tick` to `until` (one tick when equal) and wakes the agents.
+    fn tick(&self, tick: u64, until: u64, time_s: f64, command: ClockCommand) -> Result<(), TransportError> {
         self.clock
             .send_copy(ClockTick {
                 tick,
+                until,
                 time_s,
                 command: command as u32,
                 reserved: 0,
@@ -128,7 +130,10 @@ impl Ports {
 struct AgentStatus {
     joined: bool,
     lost: bool,
+    /// The report of the latest tick the world has reached (later ones wait in `Ahead`).
     last_report: Option<StepReport>,
+    /// The latest tick reported, reached or not.
+    reported_tick: u64,
     last_heard: Option<Instant>,
 }
 
@@ -191,6 +196,33 @@ struct World<'a> {
     detections: Vec<Detection>,
     /// This tick's obstacle reports and replan requests (a buffer reused every tick).
     reports_in: Vec<Intake>,
+    /// What vehicles ahead within a lockstep window sent for ticks the world has not reached.
+    ahead: AheadOfWorld,
+    /// Windows of ticks issued so far.
+    windows: u64,
+}
+
+/// The messages held for ticks the world has not reached, per kind.
+struct AheadOfWorld {
+    reports: Ahead<StepReport>,
+    telemetry: Ahead<TelemetrySample>,
+    predictions: Ahead<PredictionSample>,
+    obstacle_reports: Ahead<ObstacleReport>,
+    replan_requests: Ahead<ReplanRequest>,
+}
+
+impl AheadOfWorld {
+    /// Room for a window of each per vehicle of `n` before anything allocates.
+    fn new(n: usize) -> AheadOfWorld {
+        let window = config::wire::LOCKSTEP_WINDOW_MAX_TICKS as usize;
+        AheadOfWorld {
+            reports: Ahead::with_capacity(n * window),
+            telemetry: Ahead::with_capacity(n * window),
+            predictions: Ahead::with_capacity(n * window),
+            obstacle_reports: Ahead::with_capacity(n),
+            replan_requests: Ahead::with_capacity(n),
+        }
+    }
 }
 
 /// Runs the mission to its end; `progress` is called about twice a second of wall time, and
@@ -214,39 +246,54 @@ pub fn run_world(
     let mut sim_s = 0.0;
     let run_start = Instant::now();
 
-    for tick in 1..=max_ticks {
+    let mut tick = 1;
+    // The window already issued, when the world could issue it before judging the last one.
+    let mut issued: Option<u64> = None;
+    'run: while tick <= max_ticks {
         if stop.load(Ordering::Relaxed) {
             interrupted = true;
             break;
         }
-        let time_s = tick as f64 * tick_s;
-        let start_s = time_s - tick_s;
-        world.apply_faults(&mut faults, start_s, &mut request, stop)?;
-        world.pace(&run_start, start_s);
-        world.sense(tick, start_s)?;
-        world.ports.tick(tick, time_s, ClockCommand::Step)?;
-        match s.clock.mode {
-            ClockMode::Lockstep => world.collect_lockstep(tick, start_s, stop)?,
-            ClockMode::Wall => world.collect_wall(tick, start_s, time_s, &run_start, stop)?,
+        let until = match issued.take() {
+            Some(until) => until,
+            None => {
+                let start_s = (tick - 1) as f64 * tick_s;
+                world.apply_faults(&mut faults, start_s, &mut request, stop)?;
+                world.issue_window(tick, max_ticks, &faults, &run_start)?
+            }
+        };
+        for k in tick..=until {
+            let time_s = k as f64 * tick_s;
+            match s.clock.mode {
+                ClockMode::Lockstep => world.collect_lockstep(k, time_s - tick_s, stop)?,
+                ClockMode::Wall => world.collect_wall(k, time_s - tick_s, time_s, &run_start, stop)?,
+            }
+            world.take_obstacle_reports(k, time_s)?;
+            world.promote_samples(&mut tick_samples);
+            if k == until && world.may_issue_early(until + 1, max_ticks, &faults) {
+                // The agents step the next window while the world judges and records this one.
+                issued = Some(world.issue_window(until + 1, max_ticks, &faults, &run_start)?);
+            }
+            let summary = world.judge_and_record(k, time_s, &tick_samples)?;
+            sim_s = time_s;
+            if last_progress.elapsed() > Duration::from_millis(500) {
+                last_progress = Instant::now();
+                progress(&Progress {
+                    time_s,
+                    time_limit_s: s.mission.time_limit_s,
+                    arrived: summary.arrived,
+                    lost: summary.lost,
+                    min_separation_m: summary.min_separation_m,
+                });
+            }
+            if summary.all_arrived || world.agents.iter().all(|a| a.lost) {
+                break 'run;
+            }
+            world.resume_askers(k, until, tick_s)?;
         }
-        world.take_obstacle_reports(time_s)?;
-        let summary = world.judge_and_record(time_s, &mut tick_samples)?;
-        sim_s = time_s;
-        if last_progress.elapsed() > Duration::from_millis(500) {
-            last_progress = Instant::now();
-            progress(&Progress {
-                time_s,
-                time_limit_s: s.mission.time_limit_s,
-                arrived: summary.arrived,
-                lost: summary.lost,
-                min_separation_m: summary.min_separation_m,
-            });
-        }
-        if summary.all_arrived || world.agents.iter().all(|a| a.lost) {
-            break;
-        }
+        tick = until + 1;
     }
-    world.ports.tick(u64::MAX, sim_s, ClockCommand::Stop)?;
+    world.ports.tick(u64::MAX, u64::MAX, sim_s, ClockCommand::Stop)?;
     world.finish(wall_start, sim_s, interrupted, &mut progress)
 }
 
@@ -329,6 +376,8 @@ impl<'a> World<'a> {
             obstacles: ObstacleTracker::new(s),
             detections: Vec::with_capacity(n * s.obstacles.len()),
             reports_in: Vec::with_capacity(n),
+            ahead: AheadOfWorld::new(n),
+            windows: 0,
             plans,
         };
         wait_for_agents(args, &world.ports, &mut world.agents, stop)?;
@@ -372,13 +421,8 @@ impl World<'_> {
         }
     }
 
-    /// Judges the tick's telemetry (it becomes each vehicle's last sample), records it and the
-    /// new events, and records arrivals in the mission; the referee's summary so far.
-    fn judge_and_record(
-        &mut self,
-        time_s: f64,
-        tick_samples: &mut Vec<TelemetrySample>,
-    ) -> Result<crate::referee::RefereeSummary, WorldError> {
+    /// The tick's telemetry becomes each vehicle's last sample, and `tick_samples`.
+    fn promote_samples(&mut self, tick_samples: &mut Vec<TelemetrySample>) {
         tick_samples.clear();
         for (slot, last) in self.samples.iter_mut().zip(self.last_sample.iter_mut()) {
             if let Some(sample) = slot.take() {
@@ -386,6 +430,16 @@ impl World<'_> {
                 tick_samples.push(sample);
             }
         }
+    }
+
+    /// Judges the tick's telemetry, records it and the new events, and records arrivals in
+    /// the mission; the referee's summary so far.
+    fn judge_and_record(
+        &mut self,
+        tick: u64,
+        time_s: f64,
+        tick_samples: &[TelemetrySample],
+    ) -> Result<crate::referee::RefereeSummary, WorldError> {
         self.referee.observe_tick(tick_samples);
         self.referee.observe_obstacles(self.obstacles.truth(time_s));
         self.events.extend(self.referee.new_events());
@@ -395,87 +449,18 @@ impl World<'_> {
         for &e in &self.mob_events {
             log_mob_event(&mut self.events, self.mob.mouths(), time_s, e);
         }
-        self.record_tick(time_s, tick_samples)?;
+        self.record_tick(tick, time_s, tick_samples)?;
         Ok(self.referee.summary())
-    }
-}
-impl World<'_> {
-    /// Takes every step report that has arrived.
-    pub(super) fn drain_reports(&mut self) -> Result<(), WorldError> {
-        while let Some(r) = self
-            .ports
-            .reports
-            .receive()
-            .map_err(|e| TransportError::receive("step reports", e))?
-        {
-            take_report(&r, &mut self.agents, &mut self.solve_ms);
-        }
-        Ok(())
-    }
-
-    /// Waits until every live agent reported `tick`; dead or silent agents are lost.
-    pub(super) fn collect_lockstep(
-        &mut self,
-        tick: u64,
-        start_s: f64,
-        stop: &AtomicBool,
-    ) -> Result<(), WorldError> {
-        let waiting_since = Instant::now();
-        let mut last_check = Instant::now();
-        loop {
-            self.drain_reports()?;
-            let done = self
-                .agents
-                .iter()
-                .all(|a| a.lost || a.last_report.is_some_and(|r| r.tick >= tick));
-            if done || stop.load(Ordering::Relaxed) {
-                break;
-            }
-            // A healthy tick takes well under a millisecond; only a slow one pays for a look at
-            // the node list.
-            if waiting_since.elapsed() > Duration::from_millis(20)
-                && last_check.elapsed() > Duration::from_millis(20)
-            {
-                last_check = Instant::now();
-                self.check_liveness(start_s, Some(waiting_since))?;
-            }
-            wait_for_event(&self.ports.report_event, Duration::from_millis(10))?;
-        }
-        // Each agent publishes its telemetry before its report, so all of this tick's is here.
-        take_telemetry(&self.ports, tick, &mut self.samples)?;
-        Ok(())
-    }
-
-    /// Wall mode: the world keeps its own pace and takes whatever telemetry has arrived.
-    pub(super) fn collect_wall(
-        &mut self,
-        tick: u64,
-        start_s: f64,
-        time_s: f64,
-        run_start: &Instant,
-        stop: &AtomicBool,
-    ) -> Result<(), WorldError> {
-        let due = *run_start + Duration::from_secs_f64(time_s);
-        while Instant::now() < due && !stop.load(Ordering::Relaxed) {
-            wait_for_event(
-                &self.ports.report_event,
-                due.saturating_duration_since(Instant::now())
-                    .min(Duration::from_millis(5)),
-            )?;
-            self.drain_reports()?;
-        }
-        take_telemetry(&self.ports, tick, &mut self.samples)?;
-        if tick.is_multiple_of(5) {
-            self.check_liveness(start_s, None)?;
-        }
-        Ok(())
     }
 }
 
 mod args;
+mod collect;
 mod faults;
 mod ports;
 mod record;
 mod replans;
+mod window;
 
 use ports::{erased, open_ports, take_report, take_telemetry, wait_for_agents};
+use window::{Ahead, receive_until};

@@ -140,22 +140,26 @@ pub(super) fn take_report(r: &StepReport, agents: &mut [AgentStatus], solve_ms: 
     }
 }
 
+/// Takes into `samples` each vehicle's newest telemetry of tick `tick` or earlier; later ones
+/// wait in `ahead` for their tick.
 pub(super) fn take_telemetry(
     ports: &Ports,
+    ahead: &mut Ahead<TelemetrySample>,
     tick: u64,
     samples: &mut [Option<TelemetrySample>],
 ) -> Result<(), TransportError> {
-    while let Some(t) = ports
-        .telemetry
-        .receive()
-        .map_err(|e| TransportError::receive("telemetry", e))?
-    {
-        if let Some(slot) = samples.get_mut(t.id as usize)
-            && t.tick <= tick
-            && slot.is_none_or(|old| t.tick >= old.tick)
-        {
-            *slot = Some(*t);
-        }
-    }
-    Ok(())
+    receive_until(
+        &ports.telemetry,
+        ahead,
+        tick,
+        |t| t.tick,
+        "telemetry",
+        |t| {
+            if let Some(slot) = samples.get_mut(t.id as usize)
+                && slot.is_none_or(|old| t.tick >= old.tick)
+            {
+                *slot = Some(t);
+            }
+        },
+    )
 }

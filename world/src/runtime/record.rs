@@ -7,22 +7,30 @@ impl World<'_> {
     /// Writes the tick's samples and the log's new events (CSV and MCAP) and records arrivals.
     pub(super) fn record_tick(
         &mut self,
+        tick: u64,
         time_s: f64,
         tick_samples: &[TelemetrySample],
     ) -> Result<(), WorldError> {
         for sample in tick_samples {
             self.recorder.record_sample(sample)?;
         }
-        while let Some(p) = self
-            .ports
-            .predictions
-            .receive()
-            .map_err(|e| TransportError::receive("predictions", e))?
-        {
-            if let Some(m) = &mut self.mcap {
-                m.record_prediction(&p)?;
-            }
-        }
+        let mut recorded = Ok(());
+        let mcap = &mut self.mcap;
+        receive_until(
+            &self.ports.predictions,
+            &mut self.ahead.predictions,
+            tick,
+            |p| p.tick,
+            "predictions",
+            |p| {
+                if recorded.is_ok()
+                    && let Some(m) = mcap.as_mut()
+                {
+                    recorded = m.record_prediction(&p);
+                }
+            },
+        )?;
+        recorded?;
         if let Some(m) = &mut self.mcap {
             m.record_tick(time_s, tick_samples, self.referee.tick_min_separation())?;
             let tick = tick_samples.first().map_or(0, |s| s.tick);
@@ -60,6 +68,7 @@ impl World<'_> {
             .map(|r| r.deadline_misses as u64)
             .sum();
         summary.sim_s = sim_s;
+        summary.clock_windows = self.windows;
         summary.wall_s = wall_start.elapsed().as_secs_f64();
         summary.interrupted = interrupted;
         summary.replans = self.obstacles.replans;

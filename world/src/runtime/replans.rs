@@ -47,26 +47,28 @@ impl World<'_> {
     /// Takes what the vehicles reported this tick: shared obstacles enter the map, every
     /// vehicle blocked by one gets a new global plan around it, and a stuck vehicle one from
     /// where it is.
-    pub(super) fn take_obstacle_reports(&mut self, time_s: f64) -> Result<(), WorldError> {
+    pub(super) fn take_obstacle_reports(&mut self, tick: u64, time_s: f64) -> Result<(), WorldError> {
         let s = &self.args.scenario;
         let clearance_m = s.vehicles.radius_m + config::layout::PATH_BLOCK_MARGIN_M;
         let mut reports = std::mem::take(&mut self.reports_in);
-        while let Some(r) = self
-            .ports
-            .obstacle_reports
-            .receive()
-            .map_err(|e| TransportError::receive("obstacle reports", e))?
-        {
-            reports.push(Intake::Obstacle(*r));
-        }
-        while let Some(q) = self
-            .ports
-            .replan_requests
-            .receive()
-            .map_err(|e| TransportError::receive("replan requests", e))?
-        {
-            reports.push(Intake::Stuck(*q));
-        }
+        let ahead = &mut self.ahead;
+        let (obstacles, requests) = (&self.ports.obstacle_reports, &self.ports.replan_requests);
+        receive_until(
+            obstacles,
+            &mut ahead.obstacle_reports,
+            tick,
+            |r| r.tick,
+            "obstacle reports",
+            |r| reports.push(Intake::Obstacle(r)),
+        )?;
+        receive_until(
+            requests,
+            &mut ahead.replan_requests,
+            tick,
+            |q| q.tick,
+            "replan requests",
+            |q| reports.push(Intake::Stuck(q)),
+        )?;
         // Agents step in any order; sorting makes the world's reaction deterministic.
         reports.sort_by_key(Intake::order);
         for intake in reports.drain(..) {

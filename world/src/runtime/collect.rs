@@ -1,0 +1,87 @@
+//! Collecting what the agents sent for a tick: their step reports (the lockstep barrier) and
+//! telemetry, in lockstep and in wall mode.
+
+use super::*;
+
+impl World<'_> {
+    /// Takes every step report that has arrived of tick `tick` or earlier, holding later ones.
+    pub(super) fn drain_reports(&mut self, tick: u64) -> Result<(), WorldError> {
+        let (agents, solve_ms) = (&mut self.agents, &mut self.solve_ms);
+        self.ahead
+            .reports
+            .release(tick, |r| r.tick, |r| take_report(&r, agents, solve_ms));
+        while let Some(r) = self
+            .ports
+            .reports
+            .receive()
+            .map_err(|e| TransportError::receive("step reports", e))?
+        {
+            if let Some(a) = agents.get_mut(r.id as usize) {
+                a.reported_tick = a.reported_tick.max(r.tick);
+                a.last_heard = Some(Instant::now());
+            }
+            if r.tick <= tick {
+                take_report(&r, agents, solve_ms);
+            } else {
+                self.ahead.reports.hold(*r);
+            }
+        }
+        Ok(())
+    }
+
+    /// Waits until every live agent reported `tick`; dead or silent agents are lost.
+    pub(super) fn collect_lockstep(
+        &mut self,
+        tick: u64,
+        start_s: f64,
+        stop: &AtomicBool,
+    ) -> Result<(), WorldError> {
+        let waiting_since = Instant::now();
+        let mut last_check = Instant::now();
+        loop {
+            self.drain_reports(tick)?;
+            let done = self.agents.iter().all(|a| a.lost || a.reported_tick >= tick);
+            if done || stop.load(Ordering::Relaxed) {
+                break;
+            }
+            // A healthy tick takes well under a millisecond; only a slow one pays for a look at
+            // the node list.
+            if waiting_since.elapsed() > Duration::from_millis(20)
+                && last_check.elapsed() > Duration::from_millis(20)
+            {
+                last_check = Instant::now();
+                self.check_liveness(start_s, Some(waiting_since))?;
+            }
+            wait_for_event(&self.ports.report_event, Duration::from_millis(10))?;
+        }
+        // Each agent publishes its telemetry before its report, so all of this tick's is here.
+        take_telemetry(&self.ports, &mut self.ahead.telemetry, tick, &mut self.samples)?;
+        Ok(())
+    }
+
+    /// Wall mode: the world keeps its own pace and takes whatever telemetry has arrived.
+    pub(super) fn collect_wall(
+        &mut self,
+        tick: u64,
+        start_s: f64,
+        time_s: f64,
+        run_start: &Instant,
+        stop: &AtomicBool,
+    ) -> Result<(), WorldError> {
+        let due = *run_start + Duration::from_secs_f64(time_s);
+        while Instant::now() < due && !stop.load(Ordering::Relaxed) {
+            wait_for_event(
+                &self.ports.report_event,
+                due.saturating_duration_since(Instant::now())
+                    .min(Duration::from_millis(5)),
+            )?;
+            // A vehicle on its own clock may be a tick ahead: its report waits for that tick.
+            self.drain_reports(tick)?;
+        }
+        take_telemetry(&self.ports, &mut self.ahead.telemetry, tick, &mut self.samples)?;
+        if tick.is_multiple_of(5) {
+            self.check_liveness(start_s, None)?;
+        }
+        Ok(())
+    }
+}
