@@ -6,10 +6,10 @@ use super::*;
 impl World<'_> {
     /// Runs every live vehicle's sensor on the ground truth at `time_s` (the start of tick
     /// `tick`) and sends each its detections; a vehicle's first detection of an obstacle is an
-    /// event.
-    pub(super) fn sense(&mut self, tick: u64, time_s: f64) -> Result<(), WorldError> {
+    /// event. Returns how many detections it sent.
+    pub(super) fn sense(&mut self, tick: u64, time_s: f64) -> Result<usize, WorldError> {
         if self.obstacles.is_empty() {
-            return Ok(());
+            return Ok(0);
         }
         let agents = &self.agents;
         // A buffer kept across ticks: detections are sent every tick, allocations are not.
@@ -21,6 +21,7 @@ impl World<'_> {
             |v| !agents[v].lost,
             |d| found.push(d),
         );
+        let sent = found.len();
         for (v, report, first) in found.drain(..) {
             if let Some(sensor) = self.ports.sensors.get(v as usize) {
                 sensor
@@ -41,7 +42,7 @@ impl World<'_> {
             }
         }
         self.detections = found;
-        Ok(())
+        Ok(sent)
     }
 
     /// Takes what the vehicles reported this tick: shared obstacles enter the map, every

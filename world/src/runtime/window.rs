@@ -102,8 +102,13 @@ impl World<'_> {
         let tick_s = self.args.scenario.clock.tick_ms as f64 / 1000.0;
         let start_s = (tick - 1) as f64 * tick_s;
         self.pace(run_start, start_s);
-        self.sense(tick, start_s)?;
-        let until = self.window_end(tick, max_ticks, faults);
+        // A vehicle that senses something at the window's first tick may share it, which its
+        // neighbours hear at the next.
+        let until = if self.sense(tick, start_s)? > 0 {
+            tick
+        } else {
+            self.window_end(tick, max_ticks, faults)
+        };
         self.windows += 1;
         self.ports
             .tick(tick, until, tick as f64 * tick_s, ClockCommand::Step)?;
