@@ -13,7 +13,7 @@ use crate::obstacles::{Learned, ObstacleSet};
 /// How far ahead on its reference a vehicle looks for a sensed obstacle that blocks it (s).
 pub const BLOCK_LOOKAHEAD_S: f64 = 6.0;
 
-/// Shared obstacle reports held until the tick after they were sent (lockstep determinism).
+/// Neighbours' reports held until they are applied, after the tick's own detections.
 pub const HELD_CAPACITY: usize = 64;
 
 /// One vehicle's obstacle intake: its sensor's and radio's ranges and the neighbours' reports
@@ -27,7 +27,7 @@ pub struct ObstacleIntake {
     radio_range_m: f64,
     /// How close the reference may pass to a fixed obstacle before the plan counts as blocked.
     clearance_m: f64,
-    /// Neighbours' reports sent at the current tick, applied at the next one.
+    /// Neighbours' reports relayed this tick, applied after its own detections.
     held: Vec<ObstacleReport>,
 }
 
@@ -92,16 +92,12 @@ impl ObstacleIntake {
         }
     }
 
-    /// Takes one neighbour's shared report at tick `tick`: applied now if it was sent at an
-    /// earlier tick, else held for the next one, so what a vehicle knows never depends on the
-    /// order the agents stepped in. This vehicle's own reports are ignored.
-    pub fn heard(&mut self, set: &mut ObstacleSet, r: ObstacleReport, tick: u64, own_m: Vector3<f64>) {
-        if r.observer == self.id {
-            return;
-        }
-        if r.tick < tick {
-            set.hear(&r, self.id, own_m, self.radio_range_m);
-        } else if self.held.len() < self.held.capacity() {
+    /// Takes one neighbour's report, relayed by the world on the sensor topic: held until
+    /// [`ObstacleIntake::release_held`], so that it is applied after the tick's own detections
+    /// (a detection of an obstacle a neighbour reported is still this vehicle's own, and new)
+    /// and only from the tick after it was sent. This vehicle's own reports are ignored.
+    pub fn heard(&mut self, r: ObstacleReport) {
+        if r.observer != self.id && self.held.len() < self.held.capacity() {
             self.held.push(r);
         }
     }
@@ -169,25 +165,25 @@ mod tests {
     }
 
     #[test]
-    fn a_neighbours_report_of_this_tick_is_applied_at_the_next() {
+    fn a_neighbours_report_is_applied_on_release_from_the_tick_after_it_was_sent() {
         let (mut intake, mut set) = (intake(), ObstacleSet::default());
         let here = Vector3::new(0.0, 0.0, 5.0);
-        intake.heard(&mut set, report(1, 3, 10, [10.0, 0.0]), 10, here);
-        assert!(set.is_empty(), "sent this tick: held");
-        intake.heard(&mut set, report(2, 3, 9, [-10.0, 0.0]), 10, here);
-        assert_eq!(set.len(), 1, "sent last tick: applied at once");
+        intake.heard(report(1, 3, 10, [10.0, 0.0]));
+        intake.heard(report(2, 3, 9, [-10.0, 0.0]));
+        assert!(set.is_empty() && intake.holds_any(), "held until released");
         intake.release_held(&mut set, 10, here);
-        assert_eq!(set.len(), 1, "still the same tick: still held");
+        assert_eq!(set.len(), 1, "sent last tick: applied");
+        assert!(set.get(2).is_some());
         intake.release_held(&mut set, 11, here);
         assert_eq!(set.len(), 2);
-        assert!(set.get(1).is_some());
+        assert!(!intake.holds_any());
     }
 
     #[test]
     fn own_reports_are_neither_heard_nor_sensed_from_others() {
         let (mut intake, mut set) = (intake(), ObstacleSet::default());
         let here = Vector3::new(0.0, 0.0, 5.0);
-        intake.heard(&mut set, report(1, 0, 9, [10.0, 0.0]), 10, here);
+        intake.heard(report(1, 0, 9, [10.0, 0.0]));
         intake.release_held(&mut set, 11, here);
         assert!(set.is_empty(), "a vehicle does not hear its own share");
         assert_eq!(intake.sensed(&mut set, report(1, 3, 9, [10.0, 0.0]), here), None);

@@ -259,7 +259,8 @@ impl ServiceNames {
         }
     }
 
-    /// What one vehicle's onboard obstacle sensor detects, from the world's sensor model.
+    /// What one vehicle's onboard obstacle sensor detects, from the world's sensor model, and
+    /// the obstacle reports of vehicles within radio range, relayed by the world.
     pub fn sensor(&self, vehicle: u32) -> Topic<ObstacleReport> {
         Topic::new(
             format!("urban-swarm/{}/sensor/{vehicle}", self.run),
@@ -269,12 +270,14 @@ impl ServiceNames {
     }
 
     /// Obstacles the vehicles share (cooperative map) and replans around them they ask the
-    /// world for.
+    /// world for. The world relays them to the vehicles in radio range on their sensor
+    /// topics: a service every vehicle both published and read cost each vehicle a connection
+    /// per vehicle of the swarm (docs/PERFORMANCE.md, "Memory per agent").
     pub fn obstacle_reports(&self) -> Topic<ObstacleReport> {
         Topic::new(
             format!("urban-swarm/{}/obstacle-reports", self.run),
             ServiceKind::Report,
-            Fanout::AllToAll,
+            Fanout::ToWorld,
         )
     }
 
@@ -343,7 +346,7 @@ mod tests {
         ] {
             assert_eq!(own, Fanout::OneToOne);
         }
-        assert_eq!(names.obstacle_reports().fanout(), Fanout::AllToAll);
+        assert_eq!(names.obstacle_reports().fanout(), Fanout::ToWorld);
         let l = RunLimits::for_run(1024, 73);
         assert_eq!(Fanout::AllToAll.ports(&l), (1040, 1040));
         assert_eq!(Fanout::ToWorld.ports(&l), (1040, 16));

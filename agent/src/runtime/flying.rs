@@ -180,22 +180,17 @@ impl FlyingAgent {
             .receive()
             .map_err(|e| TransportError::receive("sensor", e))?
         {
-            if let Some(share) = self.obstacles.sensed(set, *r, p0) {
+            if r.observer != self.args.id {
+                // A neighbour's report, relayed by the world.
+                if self.obstacles.shares() {
+                    self.obstacles.heard(*r);
+                }
+            } else if let Some(share) = self.obstacles.sensed(set, *r, p0) {
                 send(&self.ports.obstacles_out, share, "obstacle share")?;
                 self.asked = true;
             }
         }
-        if self.obstacles.shares() {
-            self.obstacles.release_held(set, tick, p0);
-            while let Some(r) = self
-                .ports
-                .obstacles_in
-                .receive()
-                .map_err(|e| TransportError::receive("obstacles", e))?
-            {
-                self.obstacles.heard(set, *r, tick, p0);
-            }
-        }
+        self.obstacles.release_held(set, tick, p0);
         if let Some(ask) = self
             .obstacles
             .blocked_request(set, &self.brief.plan, t0_s, tick, p0)

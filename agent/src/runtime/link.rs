@@ -32,11 +32,11 @@ pub(super) struct Ports {
     pub predictions: Pub<PredictionSample>,
     pub reports: Pub<StepReport>,
     pub report_event: Notify,
-    /// This vehicle's obstacle sensor (the world's sensor model).
+    /// This vehicle's obstacle sensor (the world's sensor model), and what vehicles in radio
+    /// range reported, relayed by the world.
     pub sensor: Sub<ObstacleReport>,
-    /// Obstacles shared by the swarm, and plans asked around a blocking one.
+    /// Obstacles this vehicle shares, and plans it asks around a blocking one.
     pub obstacles_out: Pub<ObstacleReport>,
-    pub obstacles_in: Sub<ObstacleReport>,
     /// Replans asked of the world from where the vehicle is stuck.
     pub replans_out: Pub<ReplanRequest>,
 }
@@ -57,7 +57,6 @@ impl Ports {
             report_event: transport.notifier(&names.report_event())?,
             sensor: transport.subscriber(&names.sensor(id))?,
             obstacles_out: transport.publisher(&names.obstacle_reports())?,
-            obstacles_in: transport.subscriber(&names.obstacle_reports())?,
             replans_out: transport.publisher(&names.replan_requests())?,
         })
     }

@@ -88,6 +88,9 @@ impl World<'_> {
                 }
                 Intake::Obstacle(r) => r,
             };
+            if s.sensing.share {
+                self.relay(&r)?;
+            }
             let agents = &self.agents;
             let referee = &self.referee;
             let outcome = self.obstacles.take_report(
@@ -112,6 +115,25 @@ impl World<'_> {
             }
         }
         self.reports_in = reports;
+        Ok(())
+    }
+
+    /// Relays vehicle `r.observer`'s report to every other live vehicle near enough to hear it
+    /// (its position at this tick's end within the radio range of the observer, plus a metre:
+    /// the vehicle applies the range itself), on its sensor topic, which it reads next tick.
+    fn relay(&self, r: &ObstacleReport) -> Result<(), WorldError> {
+        let reach_m = self.args.scenario.radio.sensing_range_m + RELAY_MARGIN_M;
+        let observer = nalgebra::Vector3::from(r.observer_m);
+        for (v, a) in self.agents.iter().enumerate() {
+            let here = self.samples[v].or(self.last_sample[v]);
+            let near =
+                here.is_some_and(|x| (nalgebra::Vector3::from(x.position_m) - observer).norm() <= reach_m);
+            if v as u32 != r.observer && !a.lost && near {
+                self.ports.sensors[v]
+                    .send_copy(*r)
+                    .map_err(|e| TransportError::send("relayed obstacle report", e))?;
+            }
+        }
         Ok(())
     }
 
@@ -208,6 +230,10 @@ impl World<'_> {
         Ok(())
     }
 }
+
+/// How much farther than the radio range the world relays a report: the receiving vehicle
+/// applies the range itself, so the relay only has to reach a superset.
+const RELAY_MARGIN_M: f64 = 1.0;
 
 fn kind_name(kind: config::scenario::ObstacleKind) -> &'static str {
     match kind {
