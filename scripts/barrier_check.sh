@@ -31,7 +31,7 @@ for c in "${cases[@]}"; do
     || same="no (events.csv differs)"
   if ! python3 - "$out/$name-window/summary.json" "$out/$name-per-tick/summary.json" <<'PY'
 import json, sys
-wall = {"wall_s", "mpc_solve_ms", "loop_late_ms", "clock_windows"}
+wall = {"wall_s", "join_s", "mpc_solve_ms", "loop_late_ms", "clock_windows"}
 a, b = (json.load(open(p)) for p in sys.argv[1:3])
 strip = lambda d: {k: v for k, v in d.items() if k not in wall}
 sys.exit(0 if strip(a) == strip(b) else 1)

@@ -3,7 +3,7 @@
 //! list lives here once.
 
 /// Every key of `summary.json`, flattened with `_`, in report order.
-pub const SUMMARY_KEYS: [&str; 55] = [
+pub const SUMMARY_KEYS: [&str; 56] = [
     "scenario",
     "seed",
     "clock",
@@ -57,15 +57,17 @@ pub const SUMMARY_KEYS: [&str; 55] = [
     "loop_late_ms_max",
     "sim_s",
     "clock_windows",
+    "join_s",
     "wall_s",
     "interrupted",
 ];
 
 /// The keys measured on the wall clock: the only ones that differ between two lockstep runs
 /// of the same scenario and seed.
-pub const WALL_TIME_KEYS: [&str; 4] = [
+pub const WALL_TIME_KEYS: [&str; 5] = [
     "mpc_solve_ms_p50",
     "mpc_solve_ms_p99",
     "mpc_solve_ms_max",
+    "join_s",
     "wall_s",
 ];

@@ -254,6 +254,7 @@ fn sample_summary() -> serde_json::Value {
         loop_late_ms: world::recorder::LoopLateness { p99: 1.25, max: 7.5 },
         sim_s: 150.0,
         clock_windows: 7500,
+        join_s: 1.25,
         wall_s: 37.5,
         interrupted: false,
     };
@@ -302,6 +303,7 @@ fn summary_table_prints_every_key_of_a_run_summary() {
         "loop lateness p99 / max     1.25 / 7.50 ms",
         "sim time                    150.00 s",
         "clock windows               7500",
+        "join time                   1.25 s",
         "wall time                   37.50 s",
         "interrupted                 no",
         "sim / wall speed-up         4.00× real time",
@@ -311,8 +313,8 @@ fn summary_table_prints_every_key_of_a_run_summary() {
             "missing '{row}' in\n{table}"
         );
     }
-    // Every key was known, so no row beyond the 39 figures and the speed-up.
-    assert_eq!(table.lines().count(), 1 + 40, "{table}");
+    // Every key was known, so no row beyond the 40 figures and the speed-up.
+    assert_eq!(table.lines().count(), 1 + 41, "{table}");
 }
 
 /// A flight that follows the plan: each vehicle keeps its formation slot around its team's

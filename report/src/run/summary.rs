@@ -15,7 +15,7 @@ enum Format {
 }
 
 /// Rows of the table: label, JSON pointers of the values (joined by " / "), format.
-const ROWS: [(&str, &[&str], Format); 39] = [
+const ROWS: [(&str, &[&str], Format); 40] = [
     ("scenario", &["/scenario"], Format::Plain),
     ("seed", &["/seed"], Format::Count),
     ("clock", &["/clock"], Format::Plain),
@@ -101,6 +101,7 @@ const ROWS: [(&str, &[&str], Format); 39] = [
     ),
     ("sim time", &["/sim_s"], Format::Number(2, "s")),
     ("clock windows", &["/clock_windows"], Format::Count),
+    ("join time", &["/join_s"], Format::Number(2, "s")),
     ("wall time", &["/wall_s"], Format::Number(2, "s")),
     ("interrupted", &["/interrupted"], Format::Plain),
 ];

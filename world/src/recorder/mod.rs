@@ -227,6 +227,9 @@ pub struct RunSummary {
     /// Lockstep: the windows of ticks the world issued (one per tick under the per-tick
     /// barrier; docs/ARCHITECTURE.md). Wall mode: the world's ticks.
     pub clock_windows: u64,
+    /// Wall time from the world's start to every agent joined, planning included (s): the
+    /// cost of starting the swarm, part of `wall_s`.
+    pub join_s: f64,
     /// Wall time (s).
     pub wall_s: f64,
     /// Whether the run was stopped before the mission ended.
@@ -273,6 +276,7 @@ impl RunSummary {
             loop_late_ms: LoopLateness::default(),
             sim_s: 0.0,
             clock_windows: 0,
+            join_s: 0.0,
             wall_s: 0.0,
             interrupted: false,
         }

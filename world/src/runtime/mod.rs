@@ -200,6 +200,8 @@ struct World<'a> {
     ahead: AheadOfWorld,
     /// Windows of ticks issued so far.
     windows: u64,
+    /// Wall time from the world's start to every agent joined (s).
+    join_s: f64,
 }
 
 /// The messages held for ticks the world has not reached, per kind.
@@ -337,6 +339,7 @@ impl<'a> World<'a> {
     /// Plans the mission on `map`, opens the ports, waits until every agent has joined and
     /// starts the silence clocks.
     fn start(args: &'a WorldArgs, map: &'a Map, stop: &AtomicBool) -> Result<World<'a>, WorldError> {
+        let started = Instant::now();
         let s = &args.scenario;
         let n = s.vehicles.count as usize;
         let plan = plan_scenario(s, map)?;
@@ -378,9 +381,11 @@ impl<'a> World<'a> {
             reports_in: Vec::with_capacity(n),
             ahead: AheadOfWorld::new(n),
             windows: 0,
+            join_s: 0.0,
             plans,
         };
         wait_for_agents(args, &world.ports, &mut world.agents, stop)?;
+        world.join_s = started.elapsed().as_secs_f64();
         // Silence counts from the start of the clock, not from each agent's join: starting
         // hundreds of processes on two cores takes longer than the silence timeout.
         let clock_start = Instant::now();

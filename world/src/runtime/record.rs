@@ -69,6 +69,7 @@ impl World<'_> {
             .sum();
         summary.sim_s = sim_s;
         summary.clock_windows = self.windows;
+        summary.join_s = self.join_s;
         summary.wall_s = wall_start.elapsed().as_secs_f64();
         summary.interrupted = interrupted;
         summary.replans = self.obstacles.replans;
