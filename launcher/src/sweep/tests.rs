@@ -142,7 +142,10 @@ fn sweep_csv_has_a_column_for_every_summary_key_and_one_row_per_run_in_grid_orde
     }
     assert!(rows[0].contains(&"messages_sent".to_string()));
     assert!(rows[0].contains(&"mpc_solve_ms_p50".to_string()));
-    assert_eq!(&rows[0][rows[0].len() - 4..], WALL_TIME_COLUMNS);
+    assert_eq!(
+        &rows[0][rows[0].len() - WALL_TIME_COLUMNS.len()..],
+        WALL_TIME_COLUMNS
+    );
     let run: Vec<&str> = rows[1..].iter().map(|r| r[0].as_str()).collect();
     assert_eq!(run, ["b40-s1", "b40-s2", "b160-s1", "b160-s2"]);
     let col = |name: &str| rows[0].iter().position(|c| c == name).expect("column");
