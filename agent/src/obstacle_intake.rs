@@ -13,8 +13,9 @@ use crate::obstacles::{Learned, ObstacleSet};
 /// How far ahead on its reference a vehicle looks for a sensed obstacle that blocks it (s).
 pub const BLOCK_LOOKAHEAD_S: f64 = 6.0;
 
-/// Neighbours' reports held until they are applied, after the tick's own detections.
-pub const HELD_CAPACITY: usize = 64;
+/// Neighbours' reports held until they are applied, after the tick's own detections: as many
+/// as the sensor topic can deliver in one tick, so none that arrives is dropped here.
+pub const HELD_CAPACITY: usize = config::services::REPORT_BUFFER;
 
 /// One vehicle's obstacle intake: its sensor's and radio's ranges and the neighbours' reports
 /// held for the next tick. Allocates only when created.

@@ -48,7 +48,7 @@ impl ServiceKind {
             },
             ServiceKind::Report => ServiceSettings {
                 history: 0,
-                buffer: 256,
+                buffer: REPORT_BUFFER,
             },
             ServiceKind::Assignments => ServiceSettings {
                 history: ASSIGNMENT_DEPTH,
@@ -92,6 +92,11 @@ impl Fanout {
         }
     }
 }
+
+/// Samples a subscriber of a report service (reports, telemetry, a vehicle's sensor) holds
+/// unread from each publisher: far more than a window of one vehicle's reports for the world,
+/// and than a tick of relayed obstacle reports for a vehicle.
+pub const REPORT_BUFFER: usize = 256;
 
 /// Assignments of one vehicle kept and buffered: the world sends one per reallocation, at most
 /// one a tick, and the vehicle reads them every tick.
