@@ -113,14 +113,18 @@ fn windows_and_barrier_fly_alike(tag: &str, scenario: &str, extra: &[&str]) -> (
         "{tag}: events"
     );
     let (sw, sp) = (summary(&w.0), summary(&p.0));
-    for key in [
-        "messages",
-        "mpc_solves",
-        "replans",
-        "mission_time_s",
-        "safety_interventions",
-    ] {
-        assert_eq!(sw[key], sp[key], "{tag}: summary {key}");
+    // Every figure but those of the wall clock and the windows themselves.
+    let deterministic = |s: &serde_json::Value| {
+        launcher::sweep::table::flatten(s)
+            .into_iter()
+            .filter(|(k, _)| !config::summary::WALL_TIME_KEYS.contains(&k.as_str()) && k != "clock_windows")
+            .collect::<Vec<_>>()
+    };
+    let (fw, fp) = (deterministic(&sw), deterministic(&sp));
+    assert!(fw.len() > 40, "{tag}: a whole summary: {fw:?}");
+    assert_eq!(fw.len(), fp.len(), "{tag}: the same keys");
+    for ((k, a), (_, b)) in fw.iter().zip(&fp) {
+        assert_eq!(a, b, "{tag}: summary {k}");
     }
     let windows = |s: &serde_json::Value| s["clock_windows"].as_u64().expect("clock_windows");
     // Both scenarios tick at 20 ms.

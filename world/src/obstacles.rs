@@ -310,6 +310,29 @@ mod tests {
     }
 
     #[test]
+    fn may_sense_holds_wherever_a_detection_could_happen_within_the_slack() {
+        let mut s = scenario();
+        let t = ObstacleTracker::new(&s);
+        // The crane's surface is 25 m from the first point and 38 m from the second; the
+        // sensor reaches 30 m (only_vehicles_within_range_get_a_detection).
+        assert!(t.may_sense(0.1, [-27.0, 60.0, 5.0], 0.0));
+        assert!(!t.may_sense(0.1, [-40.0, 60.0, 5.0], 0.0));
+        assert!(!t.may_sense(0.1, [-40.0, 60.0, 5.0], 7.9));
+        assert!(
+            t.may_sense(0.1, [-40.0, 60.0, 5.0], 8.1),
+            "8 m of flight brings it in range"
+        );
+        s.obstacles[0].kind = ObstacleKind::Popup;
+        s.obstacles[0].appear_s = 10.0;
+        let popup = ObstacleTracker::new(&s);
+        assert!(
+            !popup.may_sense(9.9, [-27.0, 60.0, 5.0], 0.0),
+            "nothing before it pops up"
+        );
+        assert!(popup.may_sense(10.0, [-27.0, 60.0, 5.0], 0.0));
+    }
+
+    #[test]
     fn only_vehicles_within_range_get_a_detection() {
         let s = scenario();
         let mut t = ObstacleTracker::new(&s);

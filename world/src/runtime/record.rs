@@ -33,7 +33,6 @@ impl World<'_> {
         recorded?;
         if let Some(m) = &mut self.mcap {
             m.record_tick(time_s, tick_samples, self.referee.tick_min_separation())?;
-            let tick = tick_samples.first().map_or(0, |s| s.tick);
             m.record_obstacles(tick, time_s, self.obstacles.truth(time_s))?;
         }
         for event in self.events.unwritten() {
