@@ -5,7 +5,8 @@
 
 Each sweep's `sweep.csv` holds runs of one variant (or several, told apart by its `predict`
 column); NAME labels the sweep's runs, and a sweep with several predictors labels each run
-NAME followed by its predictor (NAME may be empty: `=DIR`). Prints one row per variant and impairment (broadcast period, latency, loss):
+NAME followed by its predictor (NAME may be empty: `=DIR`), or NAME with `{}` replaced by it.
+Within an impairment, variants come in the order of the arguments. Prints one row per variant and impairment (broadcast period, latency, loss):
 runs, runs complete (every vehicle arrived, exit 0), collisions, conflicts, the mob, mission
 time, smallest separation, and messages and bytes on the radio per run (152 bytes a state).
 """
@@ -22,19 +23,26 @@ def rows(path):
 
 def main():
     groups = {}
+    rank = {}
     for arg in sys.argv[1:]:
         name, path = arg.split("=", 1)
         rs = rows(path)
         predictors = sorted({r["predict"] for r in rs})
         for r in rs:
-            label = name if len(predictors) == 1 else f"{name}{r['predict']}"
+            if len(predictors) == 1:
+                label = name
+            elif "{}" in name:
+                label = name.replace("{}", r["predict"])
+            else:
+                label = f"{name}{r['predict']}"
+            rank.setdefault(label, len(rank))
             key = (label, int(r["broadcast_ms"]), int(float(r.get("latency_ms") or 0)), float(r.get("loss") or 0))
             groups.setdefault(key, []).append(r)
     print("| variant | broadcast | latency | loss | runs (complete) | collisions | conflicts (total) "
           "| mob per run, median (range) | mission time, median (range) | smallest separation, median "
           "| messages sent per run, median | radio per run, median |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
-    order = sorted(groups, key=lambda k: (k[1], k[2], k[3], k[0]))
+    order = sorted(groups, key=lambda k: (k[1], k[2], k[3], rank[k[0]]))
     for key in order:
         rs = groups[key]
         f = lambda r, k: float(r[k]) if r[k] not in ("", None) else float("nan")

@@ -4,6 +4,7 @@
 //! the in-process tests run this same code each tick.
 
 use config::corridors::Rank;
+use config::scenario::ReplannerSpec;
 use config::wire::{INTENT_POINTS, NO_MOUTH, VehicleState};
 use config::{Map, ReferencePath};
 use nalgebra::Vector3;
@@ -11,11 +12,13 @@ use nalgebra::Vector3;
 use crate::corridor_order::CorridorOrder;
 use crate::neighbours::NeighbourTable;
 use crate::pacer::ReferencePacer;
+use crate::replanner::cost::SIGMA_MIN_PLANNING_FACTOR;
 
 /// The fields of a broadcast the coordination fills in.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Claims {
-    /// The next corridor mouth (m) and when the plan enters it (s; negative: none).
+    /// The next corridor mouth (m) and when its reference gets there: the plan's time, delayed
+    /// by the pacing so far (s; negative: none).
     pub mouth: ([f32; 3], f32),
     /// When the plan reaches the goal (s; negative: arrived).
     pub goal_plan_s: f32,
@@ -33,18 +36,24 @@ pub struct Coordination {
 }
 
 impl Coordination {
-    /// Vehicle `id`'s coordination for its first plan; sets the table's rank when enabled.
+    /// Vehicle `id`'s coordination for its first plan under `replanner` (on when its
+    /// `corridor_order` is); sets the table's rank when enabled. At a mouth the vehicle ahead
+    /// is let through until it is the replanner's planning separation past it; as it claims
+    /// the time its reference gets there, and it may trail its reference by the pacer's lead
+    /// before the reference waits for it, the slot allows for that lead too.
     pub fn new(
         id: u32,
-        enabled: bool,
+        replanner: &ReplannerSpec,
         plan: &ReferencePath,
         map: &Map,
         table: &mut NeighbourTable,
     ) -> Coordination {
+        let pacer = ReferencePacer::default();
+        let spacing_m = replanner.sigma_min_m * SIGMA_MIN_PLANNING_FACTOR;
         let mut c = Coordination {
-            pacer: ReferencePacer::default(),
-            corridors: CorridorOrder::default(),
-            enabled,
+            corridors: CorridorOrder::new(spacing_m, pacer.max_lead_s),
+            pacer,
+            enabled: replanner.corridor_order,
             id,
         };
         c.new_plan(plan, 0.0, map, table);
@@ -71,8 +80,9 @@ impl Coordination {
     }
 
     /// Paces `plan` for the tick of `tick_s` from `t0_s` with the vehicle at `p0`: behind a
-    /// vehicle lagging its reference, and held while a neighbour before it goes first through
-    /// the mouth ahead (coordination on).
+    /// vehicle lagging its reference, and, with coordination on, for its slot at the mouth
+    /// ahead, after the neighbours that enter it before it. The reference never runs back: the
+    /// two together delay it by at most the tick.
     pub fn pace(
         &mut self,
         plan: &mut ReferencePath,
@@ -81,11 +91,15 @@ impl Coordination {
         p0: Vector3<f64>,
         table: &NeighbourTable,
     ) {
-        self.pacer.pace(plan, t0_s, tick_s, p0);
+        let paced_s = self.pacer.pace(plan, t0_s, tick_s, p0);
         if !self.enabled {
             self.corridors.advance(p0);
-        } else if self.corridors.should_yield(t0_s, tick_s, self.id, p0, table) {
-            self.pacer.hold(plan, tick_s);
+            return;
+        }
+        let delay_s = self.pacer.delay_s;
+        let fraction = (self.corridors).hold_fraction(t0_s, tick_s, self.id, p0, delay_s, table);
+        if fraction > 0.0 {
+            self.pacer.hold(plan, (fraction * tick_s).min(tick_s - paced_s));
         }
     }
 
@@ -98,10 +112,10 @@ impl Coordination {
                 goal_plan_s: -1.0,
             };
         }
-        let mouth = self
-            .corridors
-            .next_mouth()
-            .map_or(NO_MOUTH, |m| (m.at_m.map(|v| v as f32), m.time_s as f32));
+        let delay_s = self.pacer.delay_s;
+        let mouth = (self.corridors.next_mouth()).map_or(NO_MOUTH, |m| {
+            (m.at_m.map(|v| v as f32), (m.time_s + delay_s) as f32)
+        });
         Claims {
             mouth,
             goal_plan_s: self.corridors.goal_plan_s() as f32,

@@ -56,11 +56,13 @@ impl ReferencePacer {
         best.1.min(reference.end_time_s())
     }
 
-    /// Holds `reference` for one tick of `tick_s`: its whole timing moves later by the tick, so
-    /// the vehicle waits where it is on the path (corridor ordering).
-    pub fn hold(&mut self, reference: &mut ReferencePath, tick_s: f64) {
-        reference.start_time_s += tick_s;
-        self.delay_s += tick_s;
+    /// Holds `reference` back by `hold_s` (at most a tick): its whole timing moves later, so
+    /// the vehicle slows on the path, or waits where it is when held a whole tick (corridor
+    /// ordering).
+    pub fn hold(&mut self, reference: &mut ReferencePath, hold_s: f64) {
+        let hold_s = hold_s.max(0.0);
+        reference.start_time_s += hold_s;
+        self.delay_s += hold_s;
     }
 
     /// Delays `reference` so that at `time_s` it leads the vehicle at `position_m` by at most

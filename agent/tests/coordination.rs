@@ -1,8 +1,8 @@
 //! Corridor coordination in process: two vehicles on one route turn into a 5 m alley, the one
 //! planned to enter first slowing for the turn, the other catching up behind it at 6 m/s. Under
 //! the paper's constant-velocity prediction the follower pushes in first (an inversion of the
-//! plan's order, the paper's Fig. 5); with coordination (shared intent, ordering at the mouth)
-//! the plan's order is kept. The tick below is the one
+//! plan's order, the paper's Fig. 5); with coordination (slots at the mouth, under
+//! constant-velocity prediction or shared intent) the plan's order is kept. The tick below is the one
 //! `agent::runtime` runs: pacing and ordering, the vehicle's step, the broadcast.
 
 mod common;
@@ -90,13 +90,8 @@ fn fly(
             // As in lockstep: no wall-time budget, so the flight does not depend on load.
             vehicle.lift_time_budget();
             *vehicle.neighbours_mut() = NeighbourTable::for_scenario(s);
-            let coordination = Coordination::new(
-                id as u32,
-                s.replanner.corridor_order,
-                &plan,
-                &map,
-                vehicle.neighbours_mut(),
-            );
+            let coordination =
+                Coordination::new(id as u32, &s.replanner, &plan, &map, vehicle.neighbours_mut());
             Flyer {
                 vehicle,
                 plan,
@@ -173,6 +168,11 @@ fn coordination_keeps_the_plans_order_at_the_alley_where_constant_velocity_inver
             6.0,
         );
         let coordinated = fly(&scenario(NeighbourPrediction::Intent, true), later_s, 6.0);
+        let slots_only = fly(
+            &scenario(NeighbourPrediction::ConstantVelocity, true),
+            later_s,
+            6.0,
+        );
         let (_, _, mouth, planned) = cv;
         println!(
             "{later_s} s later: mouth at {:?}, planned entries {:.2} s (0) and {:.2} s (1); \
@@ -191,11 +191,17 @@ fn coordination_keeps_the_plans_order_at_the_alley_where_constant_velocity_inver
         );
         let [co0, co1] = entered(coordinated.0);
         assert!(co1 < co0, "coordinated: vehicle 1 enters first, as planned");
+        let [so0, so1] = entered(slots_only.0);
         assert!(
-            cv.1 > collision_m && coordinated.1 > collision_m,
-            "separations {} {}",
+            so1 < so0,
+            "coordinated under cv: vehicle 1 enters first, as planned"
+        );
+        assert!(
+            cv.1 > collision_m && coordinated.1 > collision_m && slots_only.1 > collision_m,
+            "separations {} {} {}",
             cv.1,
-            coordinated.1
+            coordinated.1,
+            slots_only.1
         );
     }
 }

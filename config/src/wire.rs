@@ -71,8 +71,8 @@ pub struct VehicleState {
     pub goal_plan_s: f32,
     /// The next corridor mouth on the sender's plan (m), if `mouth_plan_s` ≥ 0.
     pub mouth_m: [f32; 3],
-    /// When the sender's plan from the world enters that mouth (s, simulated time; unchanged
-    /// by pacing); negative: no mouth ahead.
+    /// When the sender's reference enters that mouth: the plan from the world's time, delayed
+    /// by the sender's pacing so far (s, simulated time); negative: no mouth ahead.
     pub mouth_plan_s: f32,
 }
 

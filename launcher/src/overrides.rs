@@ -66,9 +66,10 @@ pub struct Overrides {
     /// for ablations).
     #[arg(long, value_enum)]
     pub safety: Option<SharingFlag>,
-    /// Coordination among neighbours: at a corridor mouth a vehicle holds for a neighbour
-    /// planned to enter first, and plans around the intents of those ranked before it only
-    /// (default: the scenario's `replanner.corridor_order`; intents need `--predict intent`).
+    /// Coordination among neighbours: a vehicle paces its way to a corridor mouth so that it
+    /// enters a headway after the neighbours due there before it, and plans around the intents
+    /// of those ranked before it only (default: the scenario's `replanner.corridor_order`;
+    /// intents need `--predict intent`).
     #[arg(long, value_enum)]
     pub corridor_order: Option<SharingFlag>,
     /// Each vehicle starts up to this far from its formation slot, drawn from the seed (m;

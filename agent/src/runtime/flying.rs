@@ -72,7 +72,7 @@ impl FlyingAgent {
         let radio = RadioLink::open(&transport, id, s, vehicle.position_m())?;
         let coordination = Coordination::new(
             id,
-            s.replanner.corridor_order,
+            &s.replanner,
             &brief.plan,
             &brief.map,
             vehicle.neighbours_mut(),
