@@ -86,6 +86,12 @@ pub(super) fn send<T: Copy + std::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
         .map_err(|e| TransportError::send(what, e))
 }
 
+/// The first wait between two looks for the brief (it doubles up to [`BRIEF_POLL_MAX`]).
+const BRIEF_POLL_FIRST: Duration = Duration::from_millis(10);
+
+/// The longest wait between two looks for the brief: what it adds to the join at most.
+const BRIEF_POLL_MAX: Duration = Duration::from_millis(250);
+
 /// Waits for the brief, this vehicle's plan and its newest assignment; `None` when `stop` is set.
 pub(super) fn wait_for_brief(
     args: &AgentArgs,
@@ -95,6 +101,7 @@ pub(super) fn wait_for_brief(
     let id = args.id;
     let start = Instant::now();
     let (mut scenario, mut plan, mut assignment) = (None, None, None);
+    let mut poll = BRIEF_POLL_FIRST;
     loop {
         if stop.load(Ordering::Relaxed) {
             return Ok(None);
@@ -141,7 +148,9 @@ pub(super) fn wait_for_brief(
                 seconds: args.join_timeout.as_secs_f64(),
             });
         }
-        // Hundreds of agents may be waiting on two cores: poll gently.
-        std::thread::sleep(Duration::from_millis(20));
+        // A thousand agents may be waiting on two cores while the world plans: each one that
+        // polls often takes the CPU the world needs to brief them, so the wait backs off.
+        std::thread::sleep(poll);
+        poll = (poll * 2).min(BRIEF_POLL_MAX);
     }
 }

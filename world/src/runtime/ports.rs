@@ -90,6 +90,10 @@ pub(super) mod erased {
     }
 }
 
+/// How often the world connects agents that joined to the brief's, plans' and assignments'
+/// history while it waits for them.
+const WELCOME_EVERY: Duration = Duration::from_millis(20);
+
 pub(super) fn wait_for_agents(
     args: &WorldArgs,
     ports: &Ports,
@@ -97,8 +101,14 @@ pub(super) fn wait_for_agents(
     stop: &AtomicBool,
 ) -> Result<(), WorldError> {
     let start = Instant::now();
+    let mut welcomed: Option<Instant> = None;
     loop {
-        ports.welcome_late_joiners()?;
+        // Every ready report wakes the world; connecting the 2N + 1 history publishers at each
+        // wake-up would cost O(N) per joining agent, so it is done at most every WELCOME_EVERY.
+        if welcomed.is_none_or(|t| t.elapsed() >= WELCOME_EVERY) {
+            ports.welcome_late_joiners()?;
+            welcomed = Some(Instant::now());
+        }
         while let Some(r) = ports
             .reports
             .receive()
