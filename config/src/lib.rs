@@ -9,6 +9,7 @@ pub mod layout;
 pub mod load;
 pub mod map;
 pub mod obstacles;
+pub mod open_files;
 pub mod reference;
 pub mod scenario;
 pub mod scenario_defaults;

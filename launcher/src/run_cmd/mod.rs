@@ -111,6 +111,9 @@ pub fn run(flags: &RunFlags) -> Result<u8, CliError> {
         let list: Vec<String> = kills.iter().map(ToString::to_string).collect();
         println!("kill schedule: {}", list.join(", "));
     }
+    // The world holds about 30 files open a vehicle; every process inherits what is set here.
+    let needed = config::open_files::files_needed(agents.agents as usize);
+    config::open_files::ensure_open_files(needed).map_err(|message| CliError { message, code: 1 })?;
     let stop = crate::process_cmds::stop_flag()?;
     let mut processes = launch(world_command(flags, &agents, &out, &kills), &agents)?;
     let pids: Vec<String> = processes

@@ -1,0 +1,76 @@
+//! The open-file limit a run needs. iceoryx2 keeps a file open for every shared segment it maps
+//! and for every service's config, dynamic and port-tag files, so the world, which holds ports
+//! on every vehicle's services, needs about 30 open files a vehicle: 3 884 at 128 agents
+//! (docs/PERFORMANCE.md), past the usual soft limit of 1 024 at 32 agents and past a hard limit
+//! of 20 000 at about 640.
+
+/// Open files the world keeps per vehicle, with some room (30 measured at 128 agents).
+pub const WORLD_FILES_PER_AGENT: u64 = 32;
+
+/// Open files the world keeps whatever the swarm's size: libraries, logs, its own services.
+pub const WORLD_FILES_BASE: u64 = 512;
+
+/// The open files a run of `agents` vehicles needs in its largest process, the world.
+pub fn files_needed(agents: usize) -> u64 {
+    WORLD_FILES_BASE + WORLD_FILES_PER_AGENT * agents as u64
+}
+
+/// This process's open-file limits: (soft, hard).
+pub fn open_file_limits() -> (u64, u64) {
+    let mut limit = libc::rlimit {
+        rlim_cur: 0,
+        rlim_max: 0,
+    };
+    // Safety: `limit` is a valid, writable rlimit; getrlimit only writes it.
+    if unsafe { libc::getrlimit(libc::RLIMIT_NOFILE, &mut limit) } != 0 {
+        return (0, 0);
+    }
+    (limit.rlim_cur, limit.rlim_max)
+}
+
+/// Raises this process's open-file limit to at least `needed`, so that the processes it starts
+/// inherit it: the soft limit up to the hard one, and the hard one too where the process may
+/// (as root). Returns the soft limit now in force, or one line naming both limits and what to
+/// do when it cannot reach `needed`.
+pub fn ensure_open_files(needed: u64) -> Result<u64, String> {
+    let (soft, hard) = open_file_limits();
+    if soft >= needed {
+        return Ok(soft);
+    }
+    let wanted = libc::rlimit {
+        rlim_cur: needed,
+        rlim_max: hard.max(needed),
+    };
+    // Safety: `wanted` is a valid rlimit; setrlimit only reads it, and leaves the limits as they
+    // were when it fails.
+    if unsafe { libc::setrlimit(libc::RLIMIT_NOFILE, &wanted) } == 0 {
+        return Ok(needed);
+    }
+    Err(format!(
+        "this run needs about {needed} open files (iceoryx2 keeps one per shared segment, about \
+         {WORLD_FILES_PER_AGENT} a vehicle in the world), but the limit is {soft} (hard {hard}) and \
+         cannot be raised from here: raise it with `ulimit -Hn {needed}` as root, or in \
+         /etc/security/limits.conf"
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_need_within_the_limits_is_met_and_one_past_any_limit_is_refused_by_name() {
+        let (soft, hard) = open_file_limits();
+        assert!(soft > 0 && hard >= soft, "limits {soft} / {hard}");
+        assert_eq!(ensure_open_files(soft), Ok(soft));
+        assert_eq!(ensure_open_files(16), Ok(soft), "never lowered");
+        // 2^40 files is past the kernel's nr_open even for root: refused, limits unchanged.
+        let e = ensure_open_files(1 << 40).unwrap_err();
+        assert!(
+            e.contains("1099511627776 open files") && e.contains(&format!("hard {hard}")),
+            "{e}"
+        );
+        assert_eq!(open_file_limits(), (soft, hard));
+        assert_eq!(files_needed(1024), 512 + 32 * 1024);
+    }
+}
