@@ -5,8 +5,9 @@
 //! heard going to the same mouth that is to enter before it (earlier by more than a tie; on a
 //! tie, the one that ranks first). The headway is what its own plan takes to fly the planning
 //! separation past the mouth, plus an allowance for the one ahead trailing its reference, so
-//! the one behind enters as the one ahead has cleared the opening. A vehicle late for its slot paces its reference, spread over the time until it
-//! comes within the approach radius: it queues on the way instead of pushing at the opening.
+//! the one behind enters as the one ahead has cleared the opening. A vehicle late for its slot
+//! paces its reference, spread over the time until it comes within the approach radius: it
+//! queues on the way instead of pushing at the opening.
 //!
 //! No arbiter: each vehicle decides from what it hears within the sensing range. A neighbour
 //! not heard for [`STALE_S`] is no contender, so a lost, late or killed neighbour is not waited
@@ -57,20 +58,12 @@ pub struct CorridorOrder {
     allowance_s: f64,
     /// The mouths of the current plan, in order.
     mouths: Vec<Slot>,
-    /// The plan's entries into them (for [`CorridorOrder::mouths`]).
-    entries: Vec<PlannedEntry>,
     /// The first mouth not yet passed.
     next: usize,
     /// How long it has held its reference at that mouth (s).
     yielded_s: f64,
     /// When the current plan from the world reaches the goal (s).
     goal_s: f64,
-}
-
-impl Default for CorridorOrder {
-    fn default() -> CorridorOrder {
-        CorridorOrder::new(8.0, 1.0)
-    }
 }
 
 impl CorridorOrder {
@@ -82,7 +75,6 @@ impl CorridorOrder {
             spacing_m,
             allowance_s,
             mouths: Vec::new(),
-            entries: Vec::new(),
             next: 0,
             yielded_s: 0.0,
             goal_s: 0.0,
@@ -92,10 +84,10 @@ impl CorridorOrder {
     /// Finds the mouths of a new plan from `from_s` on.
     pub fn new_plan(&mut self, reference: &ReferencePath, from_s: f64, map: &Map) {
         let waiting_at = self.next_mouth().map(|m| Vector3::from(m.at_m));
-        self.entries = planned_entries(reference, from_s, map, &self.settings);
-        let spacing_m = self.spacing_m;
-        self.mouths = (self.entries.iter())
-            .map(|&entry| slot(reference, entry, spacing_m, self.allowance_s))
+        let (spacing_m, allowance_s) = (self.spacing_m, self.allowance_s);
+        self.mouths = planned_entries(reference, from_s, map, &self.settings)
+            .into_iter()
+            .map(|entry| slot(reference, entry, spacing_m, allowance_s))
             .collect();
         self.goal_s = reference.end_time_s();
         self.next = 0;
@@ -103,7 +95,7 @@ impl CorridorOrder {
         // waiting at keeps the time already waited: the bound is per mouth, not per plan.
         let same =
             |m: &PlannedEntry| waiting_at.is_some_and(|w| (Vector3::from(m.at_m) - w).norm() <= SAME_MOUTH_M);
-        if !self.entries.first().is_some_and(same) {
+        if !self.mouths.first().is_some_and(|m| same(&m.entry)) {
             self.yielded_s = 0.0;
         }
     }
@@ -122,8 +114,8 @@ impl CorridorOrder {
     }
 
     /// The mouths of the current plan.
-    pub fn mouths(&self) -> &[PlannedEntry] {
-        &self.entries
+    pub fn mouths(&self) -> impl ExactSizeIterator<Item = &PlannedEntry> {
+        self.mouths.iter().map(|m| &m.entry)
     }
 
     /// Moves on past the mouths the vehicle at `own_m` has passed; call it every tick (so the
@@ -140,7 +132,7 @@ impl CorridorOrder {
 
     /// The next mouth not yet passed, with the time its plan from the world enters it.
     pub fn next_mouth(&self) -> Option<&PlannedEntry> {
-        self.entries.get(self.next)
+        self.mouths.get(self.next).map(|m| &m.entry)
     }
 
     /// The next mouth's headway: what the plan takes from the mouth to the spacing past it,
@@ -305,7 +297,7 @@ mod tests {
         // 8 m past it 4 s after entering.
         order.new_plan(&eastwards(0.0), 0.0, &map);
         assert_eq!(order.mouths().len(), 1);
-        let own_s = order.mouths()[0].time_s;
+        let own_s = order.next_mouth().unwrap().time_s;
         let headway = order.next_headway_s().unwrap();
         assert!((headway - 4.0).abs() <= 0.15, "headway {headway}");
         let own = Vector3::new(25.0, 50.0, 4.0);
@@ -359,7 +351,7 @@ mod tests {
         let mut order = CorridorOrder::new(8.0, 1.0);
         order.new_plan(&eastwards(0.0), 0.0, &map);
         let own = Vector3::new(25.0, 50.0, 4.0);
-        let own_s = order.mouths()[0].time_s as f32;
+        let own_s = order.next_mouth().unwrap().time_s as f32;
         let hold =
             |order: &mut CorridorOrder, n: &NeighbourTable| order.hold_fraction(10.0, 0.02, 7, own, 0.0, n);
         assert_eq!(

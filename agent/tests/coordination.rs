@@ -2,8 +2,8 @@
 //! planned to enter first slowing for the turn, the other catching up behind it at 6 m/s. Under
 //! the paper's constant-velocity prediction the follower pushes in first (an inversion of the
 //! plan's order, the paper's Fig. 5); with coordination (slots at the mouth, under
-//! constant-velocity prediction or shared intent) the plan's order is kept. The tick below is the one
-//! `agent::runtime` runs: pacing and ordering, the vehicle's step, the broadcast.
+//! constant-velocity prediction or shared intent) the plan's order is kept. The tick below is
+//! the one `agent::runtime` runs: pacing and ordering, the vehicle's step, the broadcast.
 
 mod common;
 

@@ -5,12 +5,11 @@
 
 use std::time::{Duration, Instant};
 
-use config::transport::TransportError;
 use zenoh::Wait;
 use zenoh::config::EndPoint;
 use zenoh::handlers::FifoChannel;
 
-use crate::domain::{Cell, Domain};
+use crate::domain::{Cell, Domain, send_state};
 use crate::error::BridgeError;
 use crate::state_bytes::{STATE_BYTES, from_bytes};
 use crate::stats::Span;
@@ -78,12 +77,7 @@ pub fn run(
             }
             continue;
         };
-        publisher
-            .loan_uninit()
-            .map_err(|e| TransportError::send("radio loan", e))?
-            .write_payload(state)
-            .send()
-            .map_err(|e| TransportError::send("radio state", e))?;
+        send_state(&publisher, state)?;
         summary.republished += 1;
     }
     summary.span_s = span.seconds();

@@ -6,7 +6,7 @@
 
 use config::ipc::{RunLimits, is_valid_run_id, remove_run_files, run_root};
 use config::services::Topic;
-use config::transport::Transport;
+use config::transport::{Pub, Transport, TransportError};
 use config::wire::VehicleState;
 
 use crate::error::BridgeError;
@@ -79,6 +79,17 @@ impl Domain {
 pub fn clean(name: &str) -> Result<usize, BridgeError> {
     let root = run_root(name);
     remove_run_files(name, &root).map_err(|source| BridgeError::Io { path: root, source })
+}
+
+/// Sends `state` on a radio cell, written straight into a loaned shared-memory sample.
+pub fn send_state(publisher: &Pub<VehicleState>, state: VehicleState) -> Result<(), TransportError> {
+    publisher
+        .loan_uninit()
+        .map_err(|e| TransportError::send("radio loan", e))?
+        .write_payload(state)
+        .send()
+        .map_err(|e| TransportError::send("radio state", e))?;
+    Ok(())
 }
 
 #[cfg(test)]

@@ -6,11 +6,10 @@
 
 use std::time::{Duration, Instant};
 
-use config::transport::TransportError;
 use config::wire::{NO_INTENT, NO_MOUTH, VehicleMode, VehicleState};
 
 use crate::clock::monotonic_ns;
-use crate::domain::{Cell, Domain};
+use crate::domain::{Cell, Domain, send_state};
 use crate::error::BridgeError;
 
 /// Vehicle id the prototype's sender claims.
@@ -110,12 +109,7 @@ pub fn run(domain: &str, cell: Cell, rate_hz: f64, seconds: f64) -> Result<Publi
         state.sequence = sent;
         state.time_s = time_s;
         state.tick = monotonic_ns();
-        publisher
-            .loan_uninit()
-            .map_err(|e| TransportError::send("radio loan", e))?
-            .write_payload(state)
-            .send()
-            .map_err(|e| TransportError::send("radio state", e))?;
+        send_state(&publisher, state)?;
         sent += 1;
     }
     Ok(PublishSummary {
