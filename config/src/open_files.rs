@@ -1,14 +1,15 @@
 //! The open-file limit a run needs. iceoryx2 keeps a file open for every shared segment it maps
 //! and for every service's config, dynamic and port-tag files, so the world, which holds ports
-//! on every vehicle's services, needs about 30 open files a vehicle: 3 884 at 128 agents
-//! (docs/PERFORMANCE.md), past the usual soft limit of 1 024 at 32 agents and past a hard limit
-//! of 20 000 at about 640.
+//! on every vehicle's services, needs about 17 open files a vehicle: 2 207 at 128 agents
+//! (docs/PERFORMANCE.md), past the usual soft limit of 1 024 at about 60 agents and past a hard
+//! limit of 20 000 at about 1 150.
 
-/// Open files the world keeps per vehicle, with some room (30 measured at 128 agents).
-pub const WORLD_FILES_PER_AGENT: u64 = 32;
+/// Open files the world keeps per vehicle, with some room (17.2 measured at 128 agents).
+pub const WORLD_FILES_PER_AGENT: u64 = 18;
 
-/// Open files the world keeps whatever the swarm's size: libraries, logs, its own services.
-pub const WORLD_FILES_BASE: u64 = 512;
+/// Open files the world keeps whatever the swarm's size, with room: libraries, logs, its own
+/// services (31 measured).
+pub const WORLD_FILES_BASE: u64 = 256;
 
 /// The open files a run of `agents` vehicles needs in its largest process, the world.
 pub fn files_needed(agents: usize) -> u64 {
@@ -71,6 +72,6 @@ mod tests {
             "{e}"
         );
         assert_eq!(open_file_limits(), (soft, hard));
-        assert_eq!(files_needed(1024), 512 + 32 * 1024);
+        assert_eq!(files_needed(1024), 256 + 18 * 1024);
     }
 }

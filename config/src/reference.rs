@@ -55,6 +55,20 @@ impl ReferencePath {
     }
 }
 
+/// A vehicle's orders from the world, sent as JSON on its orders service whenever either part
+/// changes: where to go (the assignment) and the path there (the reference). One service for
+/// both, for the same reason as [`crate::wire::Uplink`]: each service a vehicle has of its own
+/// costs the world five open files.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Orders {
+    /// The vehicle's assignment; its `version` increases with every new one.
+    pub assignment: crate::wire::Assignment,
+    /// Increases with every new reference path of this vehicle, from 1.
+    pub plan_version: u64,
+    /// The reference path.
+    pub reference: ReferencePath,
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -71,5 +85,29 @@ mod tests {
         assert_eq!(path.at(0.0).0, [0.0, 0.0, 5.0]);
         assert_eq!(path.at(1.25).0, [2.5, 0.0, 5.0]);
         assert_eq!(path.at(3.0), ([10.0, 0.0, 5.0], [0.0; 3]));
+    }
+
+    #[test]
+    fn orders_cross_as_json_unchanged() {
+        let orders = Orders {
+            assignment: crate::wire::Assignment {
+                version: 3,
+                target_m: [90.0, 150.0, 4.5],
+                id: 4,
+                cell: 75,
+                team: 1,
+                reserved: 0,
+            },
+            plan_version: 2,
+            reference: ReferencePath {
+                start_time_s: 12.5,
+                step_s: 0.5,
+                positions_m: vec![[0.0, 0.0, 5.0], [1.25, -0.5, 5.0]],
+                velocities_mps: vec![[2.5, -1.0, 0.0], [2.5, -1.0, 0.0]],
+            },
+        };
+        let bytes = serde_json::to_vec(&orders).expect("encode");
+        let back: Orders = serde_json::from_slice(&bytes).expect("decode");
+        assert_eq!(back, orders);
     }
 }

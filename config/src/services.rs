@@ -5,10 +5,7 @@
 use std::marker::PhantomData;
 
 use crate::ipc::{EXTRA_PARTICIPANTS, RunLimits};
-use crate::wire::{
-    Assignment, ClockTick, ObstacleReport, PredictionSample, ReplanRequest, StepReport, TelemetrySample,
-    VehicleState,
-};
+use crate::wire::{ClockTick, ObstacleReport, Uplink, VehicleState};
 
 /// How a service of one kind keeps and buffers samples.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -26,11 +23,9 @@ pub enum ServiceKind {
     Radio,
     /// Lockstep clock ticks: no history.
     Clock,
-    /// Step reports and telemetry: no history; buffered for a world that falls behind.
+    /// The uplink and the sensors: no history; buffered for a reader that falls behind.
     Report,
-    /// Assignments, one service per vehicle: its latest few are kept for a restarted agent.
-    Assignments,
-    /// The brief and plans: the latest version is kept for late joiners.
+    /// The brief and orders: the latest version is kept for late joiners.
     Blob,
 }
 
@@ -50,10 +45,6 @@ impl ServiceKind {
                 history: 0,
                 buffer: REPORT_BUFFER,
             },
-            ServiceKind::Assignments => ServiceSettings {
-                history: ASSIGNMENT_DEPTH,
-                buffer: ASSIGNMENT_DEPTH,
-            },
             ServiceKind::Blob => ServiceSettings {
                 history: 1,
                 buffer: 2,
@@ -71,11 +62,11 @@ impl ServiceKind {
 pub enum Fanout {
     /// Every vehicle publishes and subscribes (the shared obstacles).
     AllToAll,
-    /// Every vehicle publishes, the world subscribes (reports, telemetry, requests).
+    /// Every vehicle publishes, the world subscribes (the uplink).
     ToWorld,
-    /// The world publishes, every vehicle subscribes (clock, assignments, brief).
+    /// The world publishes, every vehicle subscribes (clock, brief).
     FromWorld,
-    /// One publisher and one subscriber (a vehicle's sensor, its plan).
+    /// One publisher and one subscriber (a vehicle's sensor, its orders).
     OneToOne,
 }
 
@@ -93,14 +84,10 @@ impl Fanout {
     }
 }
 
-/// Samples a subscriber of a report service (reports, telemetry, a vehicle's sensor) holds
-/// unread from each publisher: far more than a window of one vehicle's reports for the world,
-/// and than a tick of relayed obstacle reports for a vehicle.
+/// Samples a subscriber of a report service (the uplink, a vehicle's sensor) holds unread from
+/// each publisher: far more than a window of one vehicle's steps, solves and shares for the
+/// world, and than a tick of relayed obstacle reports for a vehicle.
 pub const REPORT_BUFFER: usize = 256;
-
-/// Assignments of one vehicle kept and buffered: the world sends one per reallocation, at most
-/// one a tick, and the vehicle reads them every tick.
-const ASSIGNMENT_DEPTH: usize = 4;
 
 /// A publish-subscribe service of fixed-size `T` samples with its kind's settings.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -195,24 +182,6 @@ impl ServiceNames {
         )
     }
 
-    /// Ground-truth telemetry of all vehicles.
-    pub fn telemetry(&self) -> Topic<TelemetrySample> {
-        Topic::new(
-            format!("urban-swarm/{}/telemetry", self.run),
-            ServiceKind::Report,
-            Fanout::ToWorld,
-        )
-    }
-
-    /// Each vehicle's replanner solves, for the recording.
-    pub fn predictions(&self) -> Topic<PredictionSample> {
-        Topic::new(
-            format!("urban-swarm/{}/predictions", self.run),
-            ServiceKind::Report,
-            Fanout::ToWorld,
-        )
-    }
-
     /// Lockstep clock ticks from the world.
     pub fn clock(&self) -> Topic<ClockTick> {
         Topic::new(
@@ -222,23 +191,13 @@ impl ServiceNames {
         )
     }
 
-    /// Agents' step reports to the world.
-    pub fn step_reports(&self) -> Topic<StepReport> {
+    /// Everything the vehicles send the world: step reports with their ground truth, solves'
+    /// predictions, obstacles shared and plans asked (one service, see [`Uplink`]).
+    pub fn uplink(&self) -> Topic<Uplink> {
         Topic::new(
-            format!("urban-swarm/{}/step-reports", self.run),
+            format!("urban-swarm/{}/uplink", self.run),
             ServiceKind::Report,
             Fanout::ToWorld,
-        )
-    }
-
-    /// Vehicle `vehicle`'s mission assignments from the world: one service per vehicle, so
-    /// that a vehicle keeps only its own (one shared service would hold every vehicle's, in
-    /// every subscriber's buffer).
-    pub fn assignment(&self, vehicle: u32) -> Topic<Assignment> {
-        Topic::new(
-            format!("urban-swarm/{}/assignment/{vehicle}", self.run),
-            ServiceKind::Assignments,
-            Fanout::OneToOne,
         )
     }
 
@@ -257,7 +216,7 @@ impl ServiceNames {
         }
     }
 
-    /// Event: an agent sent a step report or telemetry; the world wakes on it.
+    /// Event: an agent sent something on the uplink; the world wakes on it.
     pub fn report_event(&self) -> EventTopic {
         EventTopic {
             name: format!("urban-swarm/{}/report-event", self.run),
@@ -265,7 +224,10 @@ impl ServiceNames {
     }
 
     /// What one vehicle's onboard obstacle sensor detects, from the world's sensor model, and
-    /// the obstacle reports of vehicles within radio range, relayed by the world.
+    /// the obstacle reports of vehicles within radio range, relayed by the world. The world
+    /// reads the shares on the uplink: a service every vehicle both published and read cost
+    /// each vehicle a connection per vehicle of the swarm (docs/PERFORMANCE.md, "Memory per
+    /// agent").
     pub fn sensor(&self, vehicle: u32) -> Topic<ObstacleReport> {
         Topic::new(
             format!("urban-swarm/{}/sensor/{vehicle}", self.run),
@@ -274,31 +236,11 @@ impl ServiceNames {
         )
     }
 
-    /// Obstacles the vehicles share (cooperative map) and replans around them they ask the
-    /// world for. The world relays them to the vehicles in radio range on their sensor
-    /// topics: a service every vehicle both published and read cost each vehicle a connection
-    /// per vehicle of the swarm (docs/PERFORMANCE.md, "Memory per agent").
-    pub fn obstacle_reports(&self) -> Topic<ObstacleReport> {
-        Topic::new(
-            format!("urban-swarm/{}/obstacle-reports", self.run),
-            ServiceKind::Report,
-            Fanout::ToWorld,
-        )
-    }
-
-    /// Replans the vehicles ask the world for from where they are stuck.
-    pub fn replan_requests(&self) -> Topic<ReplanRequest> {
-        Topic::new(
-            format!("urban-swarm/{}/replan-requests", self.run),
-            ServiceKind::Report,
-            Fanout::ToWorld,
-        )
-    }
-
-    /// The reference path of one vehicle, as JSON bytes.
-    pub fn plan(&self, vehicle: u32) -> BlobTopic {
+    /// Vehicle `vehicle`'s orders ([`crate::Orders`]: its assignment and reference path) as
+    /// JSON bytes, the latest kept for a restarted agent.
+    pub fn orders(&self, vehicle: u32) -> BlobTopic {
         BlobTopic {
-            name: format!("urban-swarm/{}/plan/{vehicle}", self.run),
+            name: format!("urban-swarm/{}/orders/{vehicle}", self.run),
             fanout: Fanout::OneToOne,
         }
     }
@@ -314,7 +256,8 @@ mod tests {
         assert_ne!(a.clock(), b.clock());
         assert_ne!(a.radio_cell(-1, 2), b.radio_cell(-1, 2));
         assert_ne!(a.radio_cell(-1, 2), a.radio_cell(2, -1));
-        assert!(a.plan(3).name().starts_with("urban-swarm/r1/"));
+        assert!(a.orders(3).name().starts_with("urban-swarm/r1/"));
+        assert_ne!(a.orders(3), a.orders(4));
     }
 
     #[test]
@@ -322,36 +265,23 @@ mod tests {
         let names = ServiceNames::new("r1");
         assert_eq!(names.radio_cell(0, 0).kind(), ServiceKind::Radio);
         assert_eq!(names.clock().kind(), ServiceKind::Clock);
-        assert_eq!(names.assignment(3).kind(), ServiceKind::Assignments);
-        // Obstacles shared and sensed are one payload type on two services of one kind.
-        assert_eq!(names.sensor(2).kind(), names.obstacle_reports().kind());
-        assert_ne!(names.sensor(2).name(), names.obstacle_reports().name());
+        assert_eq!(names.sensor(2).kind(), names.uplink().kind());
+        assert_ne!(names.sensor(2).name(), names.sensor(3).name());
     }
 
     #[test]
     fn services_are_sized_by_who_publishes_and_who_subscribes() {
         use crate::ipc::RunLimits;
         let names = ServiceNames::new("r1");
-        for fan_in in [
-            names.telemetry().fanout(),
-            names.step_reports().fanout(),
-            names.replan_requests().fanout(),
-        ] {
-            assert_eq!(fan_in, Fanout::ToWorld);
-        }
-        assert_eq!(names.predictions().fanout(), Fanout::ToWorld);
+        assert_eq!(names.uplink().fanout(), Fanout::ToWorld);
         assert_eq!(
             (names.clock().fanout(), names.brief().fanout()),
             (Fanout::FromWorld, Fanout::FromWorld)
         );
-        for own in [
-            names.sensor(3).fanout(),
-            names.assignment(3).fanout(),
-            names.plan(3).fanout(),
-        ] {
-            assert_eq!(own, Fanout::OneToOne);
-        }
-        assert_eq!(names.obstacle_reports().fanout(), Fanout::ToWorld);
+        assert_eq!(
+            (names.sensor(3).fanout(), names.orders(3).fanout()),
+            (Fanout::OneToOne, Fanout::OneToOne)
+        );
         let l = RunLimits::for_run(1024, 73);
         assert_eq!(Fanout::AllToAll.ports(&l), (1040, 1040));
         assert_eq!(Fanout::ToWorld.ports(&l), (1040, 16));

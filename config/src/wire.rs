@@ -82,7 +82,7 @@ pub const PREDICTION_POINTS: usize = 16;
 /// One solve of a vehicle's replanner, for the recording (docs/VIEWING.md): its predicted
 /// trajectory and how the solve went. Sent at each solve (the replan period), never per tick;
 /// nothing in the flight depends on it.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
 #[repr(C)]
 #[type_name("urban_swarm::PredictionSample@1")]
 pub struct PredictionSample {
@@ -111,7 +111,7 @@ pub struct PredictionSample {
 }
 
 /// Ground truth of one vehicle for the referee and the flight log; never impaired.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
 #[repr(C)]
 #[type_name("urban_swarm::TelemetrySample@1")]
 pub struct TelemetrySample {
@@ -185,7 +185,7 @@ pub const SOLVE_EXITS: [&str; SOLVE_EXIT_KINDS] = ["converged", "iteration_cap",
 pub const SOLVE_EXIT_KINDS: usize = 4;
 
 /// An agent's report after one step: the lockstep barrier and the run's statistics.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
 #[repr(C)]
 #[type_name("urban_swarm::StepReport@5")]
 pub struct StepReport {
@@ -235,7 +235,7 @@ pub const STEP_ASKED: u32 = 2;
 pub const LOCKSTEP_WINDOW_MAX_TICKS: u64 = 8;
 
 /// The world's assignment of a vehicle to a designated cell.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, serde::Serialize, serde::Deserialize)]
 #[repr(C)]
 #[type_name("urban_swarm::Assignment@1")]
 pub struct Assignment {
@@ -255,7 +255,7 @@ pub struct Assignment {
 
 /// One obstacle as a sensor saw it: the world's detection for one vehicle's sensor, or what a
 /// vehicle shares with its neighbours and the world (cooperative map, paper §II-C).
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
 #[repr(C)]
 #[type_name("urban_swarm::ObstacleReport@1")]
 pub struct ObstacleReport {
@@ -294,7 +294,7 @@ pub struct ObstacleReport {
 /// A vehicle's request for a new global plan from where it is, naming no obstacle: it has stayed
 /// behind its reference without moving on (the MPC caught in a local minimum, a cul-de-sac of
 /// §II-C). A plan around a blocking obstacle is asked with that obstacle's [`ObstacleReport`].
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
 #[repr(C)]
 #[type_name("urban_swarm::ReplanRequest@1")]
 pub struct ReplanRequest {
@@ -308,4 +308,109 @@ pub struct ReplanRequest {
     pub vehicle: u32,
     /// Explicit padding, always zero.
     pub reserved: u32,
+}
+
+/// What an [`Uplink`] message carries, as its `kind`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u32)]
+pub enum UplinkKind {
+    /// A step: its report and the vehicle's ground truth at its end.
+    Step = 0,
+    /// The report of tick 0 ("ready"): no ground truth yet.
+    Ready = 1,
+    /// A solve's predicted trajectory, for the recording.
+    Prediction = 2,
+    /// An obstacle the vehicle shares, or a plan around it that it asks for.
+    Obstacle = 3,
+    /// A plan asked from where the vehicle is stuck.
+    Replan = 4,
+}
+
+impl UplinkKind {
+    /// Decodes a wire value; `None` for a value no peer should send.
+    pub fn from_wire(value: u32) -> Option<UplinkKind> {
+        match value {
+            0 => Some(UplinkKind::Step),
+            1 => Some(UplinkKind::Ready),
+            2 => Some(UplinkKind::Prediction),
+            3 => Some(UplinkKind::Obstacle),
+            4 => Some(UplinkKind::Replan),
+            _ => None,
+        }
+    }
+}
+
+/// Anything a vehicle sends the world, on the run's one uplink service: `kind` says which
+/// payload is filled, and the others are zero.
+///
+/// One service rather than one per payload, because the world holds two open files for every
+/// vehicle on every service it reads from: with five services that alone came to ten files a
+/// vehicle, and a thousand vehicles then needed more than this machine allows
+/// (docs/PERFORMANCE.md, "Open files").
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[repr(C)]
+#[type_name("urban_swarm::Uplink@1")]
+pub struct Uplink {
+    /// A [`UplinkKind`] value.
+    pub kind: u32,
+    /// Explicit padding, always zero.
+    pub reserved: u32,
+    /// [`UplinkKind::Step`] and [`UplinkKind::Ready`]: the step's report.
+    pub report: StepReport,
+    /// [`UplinkKind::Step`]: the ground truth at the end of the step.
+    pub telemetry: TelemetrySample,
+    /// [`UplinkKind::Prediction`].
+    pub prediction: PredictionSample,
+    /// [`UplinkKind::Obstacle`].
+    pub obstacle: ObstacleReport,
+    /// [`UplinkKind::Replan`].
+    pub replan: ReplanRequest,
+}
+
+impl Uplink {
+    /// A step's report and its ground truth.
+    pub fn step(report: StepReport, telemetry: TelemetrySample) -> Uplink {
+        Uplink {
+            kind: UplinkKind::Step as u32,
+            report,
+            telemetry,
+            ..Uplink::default()
+        }
+    }
+
+    /// The report of tick 0: the vehicle has joined.
+    pub fn ready(report: StepReport) -> Uplink {
+        Uplink {
+            kind: UplinkKind::Ready as u32,
+            report,
+            ..Uplink::default()
+        }
+    }
+
+    /// A solve's prediction.
+    pub fn prediction(prediction: PredictionSample) -> Uplink {
+        Uplink {
+            kind: UplinkKind::Prediction as u32,
+            prediction,
+            ..Uplink::default()
+        }
+    }
+
+    /// An obstacle shared or a plan asked around it.
+    pub fn obstacle(obstacle: ObstacleReport) -> Uplink {
+        Uplink {
+            kind: UplinkKind::Obstacle as u32,
+            obstacle,
+            ..Uplink::default()
+        }
+    }
+
+    /// A plan asked from where the vehicle is stuck.
+    pub fn replan(replan: ReplanRequest) -> Uplink {
+        Uplink {
+            kind: UplinkKind::Replan as u32,
+            replan,
+            ..Uplink::default()
+        }
+    }
 }

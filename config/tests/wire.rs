@@ -12,7 +12,8 @@ use std::time::{Duration, Instant};
 use config::ServiceNames;
 use config::ipc::{RunLimits, run_config};
 use config::wire::{
-    Assignment, ClockTick, ObstacleReport, ReplanRequest, StepReport, TelemetrySample, VehicleState,
+    Assignment, ClockTick, ObstacleReport, ReplanRequest, StepReport, TelemetrySample, Uplink, UplinkKind,
+    VehicleState,
 };
 use iceoryx2::prelude::*;
 
@@ -40,6 +41,7 @@ fn wire_types_have_fixed_size_and_alignment() {
         ),
         (248, 8)
     );
+    assert_eq!((size_of::<Uplink>(), align_of::<Uplink>()), (664, 8));
 }
 
 #[test]
@@ -53,10 +55,17 @@ fn wire_type_names_are_stable() {
         assert_eq!(Assignment::type_name(), "urban_swarm::Assignment@1");
         assert_eq!(ObstacleReport::type_name(), "urban_swarm::ObstacleReport@1");
         assert_eq!(ReplanRequest::type_name(), "urban_swarm::ReplanRequest@1");
+        assert_eq!(Uplink::type_name(), "urban_swarm::Uplink@1");
     }
 }
 
-fn samples() -> (VehicleState, TelemetrySample, ClockTick, StepReport, Assignment) {
+fn samples() -> (
+    VehicleState,
+    TelemetrySample,
+    ClockTick,
+    StepReport,
+    ObstacleReport,
+) {
     (
         VehicleState {
             sequence: 7,
@@ -112,15 +121,29 @@ fn samples() -> (VehicleState, TelemetrySample, ClockTick, StepReport, Assignmen
             safety_interventions: 17,
             flags: 3,
         },
-        Assignment {
-            version: 2,
-            target_m: [90.0, 150.0, 4.0],
-            id: 4,
-            cell: 75,
-            team: 0,
-            reserved: 0,
-        },
+        obstacle_sample(),
     )
+}
+
+/// An obstacle report whose every value differs, so a field out of place shows.
+fn obstacle_sample() -> ObstacleReport {
+    ObstacleReport {
+        tick: 11,
+        time_s: 0.22,
+        center_m: [60.5, -12.25],
+        velocity_mps: [0.5, -1.0],
+        half_size_m: [2.0, 3.5],
+        base_m: 0.0,
+        top_m: 18.0,
+        range_m: 14.75,
+        observer_m: [50.0, -20.0, 6.0],
+        track: 5,
+        shape: 1,
+        kind: 2,
+        observer: 9,
+        blocks_path: 1,
+        reserved: 0,
+    }
 }
 
 fn node_for(run: &str, root: &str) -> Node<ipc::Service> {
@@ -146,22 +169,20 @@ macro_rules! service {
 fn publish_all(run: &str, root: &str) {
     let node = node_for(run, root);
     let names = ServiceNames::new(run);
-    let (state, telemetry, tick, report, assignment) = samples();
+    let (state, telemetry, tick, report, obstacle) = samples();
     let s1 = service!(node, names.radio_cell(-1, 2), VehicleState);
-    let s2 = service!(node, names.telemetry(), TelemetrySample);
+    let s2 = service!(node, names.uplink(), Uplink);
     let s3 = service!(node, names.clock(), ClockTick);
-    let s4 = service!(node, names.step_reports(), StepReport);
-    let s5 = service!(node, names.assignment(0), Assignment);
+    let s4 = service!(node, names.sensor(0), ObstacleReport);
     let p1 = s1.publisher_builder().create().expect("publisher");
     let p2 = s2.publisher_builder().create().expect("publisher");
     let p3 = s3.publisher_builder().create().expect("publisher");
     let p4 = s4.publisher_builder().create().expect("publisher");
-    let p5 = s5.publisher_builder().create().expect("publisher");
     p1.send_copy(state).expect("send");
-    p2.send_copy(telemetry).expect("send");
+    p2.send_copy(Uplink::step(report, telemetry)).expect("send");
+    p2.send_copy(Uplink::obstacle(obstacle)).expect("send");
     p3.send_copy(tick).expect("send");
-    p4.send_copy(report).expect("send");
-    p5.send_copy(assignment).expect("send");
+    p4.send_copy(obstacle).expect("send");
     // The harness may print its own text on this line first, so the marker is searched for.
     println!("URBAN_SWARM_WIRE_SENT");
     // Keep the publishers (and their data segments) alive until the parent has read.
@@ -196,15 +217,13 @@ fn every_wire_type_round_trips_between_two_processes() {
     let node = node_for(&run, &root);
     let names = ServiceNames::new(&run);
     let s1 = service!(node, names.radio_cell(-1, 2), VehicleState);
-    let s2 = service!(node, names.telemetry(), TelemetrySample);
+    let s2 = service!(node, names.uplink(), Uplink);
     let s3 = service!(node, names.clock(), ClockTick);
-    let s4 = service!(node, names.step_reports(), StepReport);
-    let s5 = service!(node, names.assignment(0), Assignment);
+    let s4 = service!(node, names.sensor(0), ObstacleReport);
     let r1 = s1.subscriber_builder().create().expect("subscriber");
     let r2 = s2.subscriber_builder().create().expect("subscriber");
     let r3 = s3.subscriber_builder().create().expect("subscriber");
     let r4 = s4.subscriber_builder().create().expect("subscriber");
-    let r5 = s5.subscriber_builder().create().expect("subscriber");
 
     let mut child = Command::new(std::env::current_exe().expect("test binary"))
         .args([
@@ -229,19 +248,23 @@ fn every_wire_type_round_trips_between_two_processes() {
     assert!(sent, "publisher process ended without sending");
     assert_ne!(child.id(), std::process::id());
 
-    let (state, telemetry, tick, report, assignment) = samples();
+    let (state, telemetry, tick, report, obstacle) = samples();
     assert_eq!(receive_one(&r1), state);
-    assert_eq!(receive_one(&r2), telemetry);
+    let step = receive_one(&r2);
+    assert_eq!(UplinkKind::from_wire(step.kind), Some(UplinkKind::Step));
+    assert_eq!((step.report, step.telemetry), (report, telemetry));
+    let share = receive_one(&r2);
+    assert_eq!(UplinkKind::from_wire(share.kind), Some(UplinkKind::Obstacle));
+    assert_eq!(share.obstacle, obstacle);
     assert_eq!(receive_one(&r3), tick);
-    assert_eq!(receive_one(&r4), report);
-    assert_eq!(receive_one(&r5), assignment);
+    assert_eq!(receive_one(&r4), obstacle);
 
     drop(child.stdin.take());
     // Drain the child's remaining output so its harness can finish writing.
     let _ = std::io::copy(&mut child_out, &mut std::io::sink());
     let status = child.wait().expect("wait publisher");
     assert!(status.success(), "publisher process failed: {status}");
-    drop((r1, r2, r3, r4, r5, s1, s2, s3, s4, s5, node));
+    drop((r1, r2, r3, r4, s1, s2, s3, s4, node));
     // Every port is gone: only the run's own management segment may remain, and cleaning the
     // run removes it.
     let left = config::ipc::leftover_run_files(&run);

@@ -1,11 +1,12 @@
 //! The vehicle in flight: one [`FlyingAgent::step`] per tick takes what the sensor and the radio
-//! delivered, steps plant and replanner, and publishes telemetry, the broadcast and the report.
+//! delivered, steps plant and replanner, and publishes the broadcast and the report with the
+//! ground truth.
 
+use config::Orders;
 use config::scenario::ClockMode;
 use config::transport::{Transport, TransportError, receive_latest_blob};
 use config::wire::{
-    ObstacleReport, PredictionSample, ReplanRequest, SOLVE_EXIT_KINDS, StepReport, TelemetrySample,
-    VehicleMode,
+    PredictionSample, ReplanRequest, SOLVE_EXIT_KINDS, StepReport, TelemetrySample, Uplink, VehicleMode,
 };
 use nalgebra::Vector3;
 
@@ -118,20 +119,20 @@ impl FlyingAgent {
         if inside { self.band } else { None }
     }
 
-    /// Takes a newer plan or assignment from the world, if one was sent (reallocation).
+    /// Takes a newer plan or assignment from the world, if one was sent (a reallocation, a
+    /// replan).
     pub(super) fn refresh_mission(&mut self) -> Result<(), AgentRunError> {
-        while let Some(a) = self
-            .ports
-            .assignments
-            .receive()
-            .map_err(|e| TransportError::receive("assignments", e))?
-        {
-            if a.id == self.id() && a.version > self.brief.assignment.version {
-                self.brief.assignment = *a;
-            }
+        let Some(bytes) = receive_latest_blob(&self.ports.orders)? else {
+            return Ok(());
+        };
+        let orders: Orders = decode(self.id(), "orders", &bytes)?;
+        let a = orders.assignment;
+        if a.id == self.id() && a.version > self.brief.assignment.version {
+            self.brief.assignment = a;
         }
-        if let Some(bytes) = receive_latest_blob(&self.ports.plan)? {
-            self.brief.plan = decode(self.id(), "plan", &bytes)?;
+        if orders.plan_version > self.brief.plan_version {
+            self.brief.plan = orders.reference;
+            self.brief.plan_version = orders.plan_version;
             // A new plan may be blocked again; it deserves its own request.
             self.vehicle.obstacles_mut().new_plan();
             self.stuck.new_plan();
@@ -162,7 +163,7 @@ impl FlyingAgent {
                 vehicle: self.id(),
                 reserved: 0,
             };
-            send(&self.ports.replans_out, ask, "replan request")?;
+            send(&self.ports.uplink, Uplink::replan(ask), "replan request")?;
             self.asked = true;
         }
         Ok(())
@@ -186,7 +187,7 @@ impl FlyingAgent {
                     self.obstacles.heard(*r);
                 }
             } else if let Some(share) = self.obstacles.sensed(set, *r, p0) {
-                send(&self.ports.obstacles_out, share, "obstacle share")?;
+                send(&self.ports.uplink, Uplink::obstacle(share), "obstacle share")?;
                 self.asked = true;
             }
         }
@@ -195,7 +196,7 @@ impl FlyingAgent {
             .obstacles
             .blocked_request(set, &self.brief.plan, t0_s, tick, p0)
         {
-            send::<ObstacleReport>(&self.ports.obstacles_out, ask, "replan request")?;
+            send(&self.ports.uplink, Uplink::obstacle(ask), "replan request")?;
             self.asked = true;
         }
         Ok(())
@@ -263,7 +264,6 @@ impl FlyingAgent {
             id,
             mode,
         };
-        send(&self.ports.telemetry, sample, "telemetry")?;
         if tick.is_multiple_of(self.broadcast_every) {
             self.radio.follow(&self.transport, out.position_m, tick)?;
             let state = coordination::broadcast(
@@ -278,7 +278,7 @@ impl FlyingAgent {
             );
             self.radio.broadcast(state)?;
         }
-        self.send_report(tick, out.solve)
+        self.send_report(tick, out.solve, Some(sample))
     }
 
     /// Sends the solve's predicted trajectory for the recording.
@@ -299,7 +299,7 @@ impl FlyingAgent {
             neighbours: self.vehicle.replanner().problem().neighbour_count as u32,
             reserved: 0,
         };
-        send(&self.ports.predictions, sample, "prediction")?;
+        send(&self.ports.uplink, Uplink::prediction(sample), "prediction")?;
         Ok(())
     }
 
@@ -325,7 +325,7 @@ impl FlyingAgent {
         tick: u64,
         solve: Option<crate::SolveReport>,
     ) -> Result<(), AgentRunError> {
-        self.send_report(tick, solve)?;
+        self.send_report(tick, solve, None)?;
         self.wake_world()
     }
 
@@ -339,8 +339,14 @@ impl FlyingAgent {
         Ok(())
     }
 
-    /// Sends the report of tick `tick` without waking the world.
-    fn send_report(&mut self, tick: u64, solve: Option<crate::SolveReport>) -> Result<(), AgentRunError> {
+    /// Sends the report of tick `tick`, with the ground truth at its end (none before the first
+    /// step), without waking the world.
+    fn send_report(
+        &mut self,
+        tick: u64,
+        solve: Option<crate::SolveReport>,
+        truth: Option<TelemetrySample>,
+    ) -> Result<(), AgentRunError> {
         let c = self.radio.counters;
         let (solve_time_ns, iterations) = match solve {
             Some(r) => (((r.solve_time_s * 1e9) as u64).max(1), r.iterations),
@@ -363,7 +369,11 @@ impl FlyingAgent {
             safety_interventions: self.vehicle.safety().interventions,
             flags: self.step_flags(tick),
         };
-        send(&self.ports.reports, report, "step report")?;
+        let message = match truth {
+            Some(t) => Uplink::step(report, t),
+            None => Uplink::ready(report),
+        };
+        send(&self.ports.uplink, message, "step report")?;
         Ok(())
     }
 }

@@ -1,14 +1,12 @@
 //! The agent's iceoryx2 ports apart from the radio, and the join: waiting for the world's
-//! brief, plan and assignment.
+//! brief and orders.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use config::transport::{BlobSub, Listen, Notify, Pub, Sub, Transport, TransportError, receive_latest_blob};
-use config::wire::{
-    Assignment, ClockTick, ObstacleReport, PredictionSample, ReplanRequest, StepReport, TelemetrySample,
-};
-use config::{Map, ReferencePath, Scenario};
+use config::wire::{Assignment, ClockTick, ObstacleReport, Uplink};
+use config::{Map, Orders, ReferencePath, Scenario};
 
 use super::{AgentArgs, AgentRunError};
 
@@ -17,28 +15,25 @@ pub(super) struct Brief {
     pub scenario: Scenario,
     pub map: Map,
     pub plan: ReferencePath,
+    /// [`Orders::plan_version`] of `plan`.
+    pub plan_version: u64,
     pub assignment: Assignment,
 }
 
 /// The agent's ports apart from the radio.
 pub(super) struct Ports {
     pub brief: BlobSub,
-    pub plan: BlobSub,
-    pub assignments: Sub<Assignment>,
+    /// This vehicle's assignment and reference path.
+    pub orders: BlobSub,
     pub clock: Sub<ClockTick>,
     pub clock_event: Listen,
-    pub telemetry: Pub<TelemetrySample>,
-    /// Each solve's predicted trajectory, for the recording.
-    pub predictions: Pub<PredictionSample>,
-    pub reports: Pub<StepReport>,
+    /// Steps with their ground truth, solves' predictions (for the recording), obstacles
+    /// shared, and plans asked around a blocking one or from where the vehicle is stuck.
+    pub uplink: Pub<Uplink>,
     pub report_event: Notify,
     /// This vehicle's obstacle sensor (the world's sensor model), and what vehicles in radio
     /// range reported, relayed by the world.
     pub sensor: Sub<ObstacleReport>,
-    /// Obstacles this vehicle shares, and plans it asks around a blocking one.
-    pub obstacles_out: Pub<ObstacleReport>,
-    /// Replans asked of the world from where the vehicle is stuck.
-    pub replans_out: Pub<ReplanRequest>,
 }
 
 impl Ports {
@@ -47,17 +42,12 @@ impl Ports {
         let names = transport.names();
         Ok(Ports {
             brief: transport.blob_subscriber(&names.brief())?,
-            plan: transport.blob_subscriber(&names.plan(id))?,
-            assignments: transport.subscriber(&names.assignment(id))?,
+            orders: transport.blob_subscriber(&names.orders(id))?,
             clock: transport.subscriber(&names.clock())?,
             clock_event: transport.listener(&names.clock_event())?,
-            telemetry: transport.publisher(&names.telemetry())?,
-            predictions: transport.publisher(&names.predictions())?,
-            reports: transport.publisher(&names.step_reports())?,
+            uplink: transport.publisher(&names.uplink())?,
             report_event: transport.notifier(&names.report_event())?,
             sensor: transport.subscriber(&names.sensor(id))?,
-            obstacles_out: transport.publisher(&names.obstacle_reports())?,
-            replans_out: transport.publisher(&names.replan_requests())?,
         })
     }
 }
@@ -75,13 +65,10 @@ pub(super) fn decode<T: serde::de::DeserializeOwned>(
     })
 }
 
-/// Sends one sample by copy, naming the port in the error.
-pub(super) fn send<T: Copy + std::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
-    p: &Pub<T>,
-    value: T,
-    what: &str,
-) -> Result<(), TransportError> {
-    p.send_copy(value)
+/// Sends one message to the world by copy, naming what it is in the error.
+pub(super) fn send(uplink: &Pub<Uplink>, message: Uplink, what: &str) -> Result<(), TransportError> {
+    uplink
+        .send_copy(message)
         .map(|_| ())
         .map_err(|e| TransportError::send(what, e))
 }
@@ -92,7 +79,7 @@ const BRIEF_POLL_FIRST: Duration = Duration::from_millis(10);
 /// The longest wait between two looks for the brief: what it adds to the join at most.
 const BRIEF_POLL_MAX: Duration = Duration::from_millis(250);
 
-/// Waits for the brief, this vehicle's plan and its newest assignment; `None` when `stop` is set.
+/// Waits for the brief and this vehicle's newest orders; `None` when `stop` is set.
 pub(super) fn wait_for_brief(
     args: &AgentArgs,
     ports: &Ports,
@@ -100,7 +87,7 @@ pub(super) fn wait_for_brief(
 ) -> Result<Option<Brief>, AgentRunError> {
     let id = args.id;
     let start = Instant::now();
-    let (mut scenario, mut plan, mut assignment) = (None, None, None);
+    let (mut scenario, mut orders) = (None, None);
     let mut poll = BRIEF_POLL_FIRST;
     loop {
         if stop.load(Ordering::Relaxed) {
@@ -111,37 +98,22 @@ pub(super) fn wait_for_brief(
         {
             scenario = Some(decode::<Scenario>(id, "brief", &bytes)?);
         }
-        if plan.is_none()
-            && let Some(bytes) = receive_latest_blob(&ports.plan)?
+        if orders.is_none()
+            && let Some(bytes) = receive_latest_blob(&ports.orders)?
         {
-            plan = Some(decode::<ReferencePath>(id, "plan", &bytes)?);
+            orders = Some(decode::<Orders>(id, "orders", &bytes)?);
         }
-        while let Some(a) = ports
-            .assignments
-            .receive()
-            .map_err(|e| TransportError::receive("assignments", e))?
-        {
-            if a.id == id && assignment.is_none_or(|old: Assignment| a.version >= old.version) {
-                assignment = Some(*a);
-            }
-        }
-        if let (Some(s), Some(p), Some(a)) = (&scenario, &plan, &assignment) {
-            let map = Map::from_spec(&s.map);
+        if let (Some(s), Some(o)) = (&scenario, &orders) {
             return Ok(Some(Brief {
                 scenario: s.clone(),
-                map,
-                plan: p.clone(),
-                assignment: *a,
+                map: Map::from_spec(&s.map),
+                plan: o.reference.clone(),
+                plan_version: o.plan_version,
+                assignment: o.assignment,
             }));
         }
         if start.elapsed() > args.join_timeout {
-            let what = if scenario.is_none() {
-                "brief"
-            } else if plan.is_none() {
-                "plan"
-            } else {
-                "assignment"
-            };
+            let what = if scenario.is_none() { "brief" } else { "orders" };
             return Err(AgentRunError::JoinTimeout {
                 id,
                 what,

@@ -6,26 +6,11 @@ use super::*;
 impl World<'_> {
     /// Takes every step report that has arrived of tick `tick` or earlier, holding later ones.
     pub(super) fn drain_reports(&mut self, tick: u64) -> Result<(), WorldError> {
+        self.inbox.pump(&mut self.agents)?;
         let (agents, solve_ms) = (&mut self.agents, &mut self.solve_ms);
-        self.ahead
+        self.inbox
             .reports
             .release(tick, |r| r.tick, |r| take_report(&r, agents, solve_ms));
-        while let Some(r) = self
-            .ports
-            .reports
-            .receive()
-            .map_err(|e| TransportError::receive("step reports", e))?
-        {
-            if let Some(a) = agents.get_mut(r.id as usize) {
-                a.reported_tick = a.reported_tick.max(r.tick);
-                a.last_heard = Some(Instant::now());
-            }
-            if r.tick <= tick {
-                take_report(&r, agents, solve_ms);
-            } else {
-                self.ahead.reports.hold(*r);
-            }
-        }
         Ok(())
     }
 
@@ -54,8 +39,8 @@ impl World<'_> {
             }
             wait_for_event(&self.ports.report_event, Duration::from_millis(10))?;
         }
-        // Each agent publishes its telemetry before its report, so all of this tick's is here.
-        take_telemetry(&self.ports, &mut self.ahead.telemetry, tick, &mut self.samples)?;
+        // Each report carries its tick's telemetry, so all of this tick's is here.
+        take_telemetry(&mut self.inbox, &mut self.agents, tick, &mut self.samples)?;
         Ok(())
     }
 
@@ -78,7 +63,7 @@ impl World<'_> {
             // A vehicle on its own clock may be a tick ahead: its report waits for that tick.
             self.drain_reports(tick)?;
         }
-        take_telemetry(&self.ports, &mut self.ahead.telemetry, tick, &mut self.samples)?;
+        take_telemetry(&mut self.inbox, &mut self.agents, tick, &mut self.samples)?;
         if tick.is_multiple_of(5) {
             self.check_liveness(start_s, None)?;
         }

@@ -124,22 +124,18 @@ impl World<'_> {
         Ok(())
     }
 
-    /// Sends vehicle `id`'s new assignment.
+    /// Sends vehicle `id` its new assignment, with the reference path it has.
     fn send_assignment(&mut self, id: u32, a: &crate::mission::CellAssignment) -> Result<(), WorldError> {
-        let Some(publisher) = self.ports.assignments.get(id as usize) else {
-            return Ok(());
+        let assignment = Assignment {
+            version: a.version,
+            target_m: a.target_m,
+            id,
+            cell: a.cell,
+            team: a.team as u32,
+            reserved: 0,
         };
-        publisher
-            .send_copy(Assignment {
-                version: a.version,
-                target_m: a.target_m,
-                id,
-                cell: a.cell,
-                team: a.team as u32,
-                reserved: 0,
-            })
-            .map_err(|e| TransportError::send("assignment", e))?;
-        Ok(())
+        self.ports
+            .send_orders(id, |orders| orders.assignment = assignment)
     }
 
     /// Waits until the replacement for `id` has reported "ready", welcoming it and taking the
@@ -152,17 +148,18 @@ impl World<'_> {
                 return Ok(false);
             }
             self.ports.welcome_late_joiners()?;
-            while let Some(r) = self
-                .ports
-                .reports
-                .receive()
-                .map_err(|e| TransportError::receive("step reports", e))?
-            {
-                if r.id == id && r.tick == 0 {
-                    self.agents[id as usize].joined = true;
-                }
-                take_report(&r, &mut self.agents, &mut self.solve_ms);
-            }
+            self.inbox.pump(&mut self.agents)?;
+            let (agents, solve_ms) = (&mut self.agents, &mut self.solve_ms);
+            self.inbox.reports.release(
+                u64::MAX,
+                |r| r.tick,
+                |r| {
+                    if r.id == id && r.tick == 0 {
+                        agents[id as usize].joined = true;
+                    }
+                    take_report(&r, agents, solve_ms);
+                },
+            );
             wait_for_event(&self.ports.report_event, Duration::from_millis(10))?;
         }
         Ok(true)

@@ -9,10 +9,9 @@ use config::transport::{
     BlobPub, Listen, Notify, Pub, Sub, Transport, TransportError, send_blob, wait_for_event,
 };
 use config::wire::{
-    Assignment, ClockCommand, ClockTick, ObstacleReport, PredictionSample, ReplanRequest, StepReport,
-    TelemetrySample,
+    Assignment, ClockCommand, ClockTick, ObstacleReport, ReplanRequest, StepReport, TelemetrySample,
 };
-use config::{Map, ReferencePath, Scenario};
+use config::{Map, Orders, ReferencePath, Scenario};
 use iceoryx2::port::update_connections::UpdateConnections;
 
 use crate::events::{EventKind, EventLog};
@@ -72,38 +71,44 @@ pub enum WorldError {
 
 struct Ports {
     brief: BlobPub,
-    plans: Vec<BlobPub>,
-    /// One per vehicle, by id.
-    assignments: Vec<Pub<Assignment>>,
+    /// Each vehicle's orders, by id.
+    orders: Vec<BlobPub>,
+    /// The orders last sent to each vehicle, by id.
+    orders_sent: Vec<Orders>,
     clock: Pub<ClockTick>,
     clock_event: Notify,
-    reports: Sub<StepReport>,
-    telemetry: Sub<TelemetrySample>,
-    /// The vehicles' solves, for the recording; drained every tick.
-    predictions: Sub<PredictionSample>,
     report_event: Listen,
     /// Each vehicle's simulated obstacle sensor.
     sensors: Vec<Pub<ObstacleReport>>,
-    /// What the vehicles share and the replans around obstacles they ask for.
-    obstacle_reports: Sub<ObstacleReport>,
-    /// Replans the vehicles ask for from where they are stuck.
-    replan_requests: Sub<ReplanRequest>,
 }
 
 impl Ports {
-    /// Delivers history (brief, plans, assignments) to agents that joined since the last call.
+    /// Delivers history (the brief, the orders) to agents that joined since the last call.
     fn welcome_late_joiners(&self) -> Result<(), TransportError> {
         self.brief
             .update_connections()
             .map_err(|e| TransportError::connect("brief", e))?;
-        for p in &self.plans {
+        for p in &self.orders {
             p.update_connections()
-                .map_err(|e| TransportError::connect("plan", e))?;
+                .map_err(|e| TransportError::connect("orders", e))?;
         }
-        for a in &self.assignments {
-            a.update_connections()
-                .map_err(|e| TransportError::connect("assignment", e))?;
-        }
+        Ok(())
+    }
+
+    /// Changes vehicle `id`'s orders with `change` and sends them.
+    fn send_orders(&mut self, id: u32, change: impl FnOnce(&mut Orders)) -> Result<(), WorldError> {
+        let (Some(orders), Some(publisher)) = (
+            self.orders_sent.get_mut(id as usize),
+            self.orders.get(id as usize),
+        ) else {
+            return Ok(());
+        };
+        change(orders);
+        let bytes = erased::Json::to_json(orders).map_err(|reason| WorldError::Encode {
+            what: "orders",
+            reason,
+        })?;
+        send_blob(publisher, &bytes)?;
         Ok(())
     }
 
@@ -130,7 +135,7 @@ impl Ports {
 struct AgentStatus {
     joined: bool,
     lost: bool,
-    /// The report of the latest tick the world has reached (later ones wait in `Ahead`).
+    /// The report of the latest tick the world has reached (later ones wait in the inbox).
     last_report: Option<StepReport>,
     /// The latest tick reported, reached or not.
     reported_tick: u64,
@@ -196,35 +201,12 @@ struct World<'a> {
     detections: Vec<Detection>,
     /// This tick's obstacle reports and replan requests (a buffer reused every tick).
     reports_in: Vec<Intake>,
-    /// What vehicles ahead within a lockstep window sent for ticks the world has not reached.
-    ahead: AheadOfWorld,
+    /// What the vehicles sent, held until the world reaches its tick.
+    inbox: Inbox,
     /// Windows of ticks issued so far.
     windows: u64,
     /// Wall time from the world's start to every agent joined (s).
     join_s: f64,
-}
-
-/// The messages held for ticks the world has not reached, per kind.
-struct AheadOfWorld {
-    reports: Ahead<StepReport>,
-    telemetry: Ahead<TelemetrySample>,
-    predictions: Ahead<PredictionSample>,
-    obstacle_reports: Ahead<ObstacleReport>,
-    replan_requests: Ahead<ReplanRequest>,
-}
-
-impl AheadOfWorld {
-    /// Room for a window of each per vehicle of `n` before anything allocates.
-    fn new(n: usize) -> AheadOfWorld {
-        let window = config::wire::LOCKSTEP_WINDOW_MAX_TICKS as usize;
-        AheadOfWorld {
-            reports: Ahead::with_capacity(n * window),
-            telemetry: Ahead::with_capacity(n * window),
-            predictions: Ahead::with_capacity(n * window),
-            obstacle_reports: Ahead::with_capacity(n),
-            replan_requests: Ahead::with_capacity(n),
-        }
-    }
 }
 
 /// Runs the mission to its end; `progress` is called about twice a second of wall time, and
@@ -345,7 +327,7 @@ impl<'a> World<'a> {
         let plan = plan_scenario(s, map)?;
         let limits = config::ipc::RunLimits::for_run(n, s.radio_cell_capacity() as usize);
         let transport = Transport::join_with(&args.run, &args.root, limits, "world")?;
-        let ports = open_ports(&transport, s, &plan)?;
+        let (ports, uplink) = open_ports(&transport, s, &plan)?;
         let mut plans = vec![None; n];
         let mut mob = MobMeter::new(n, MobSettings::default());
         for v in &plan.vehicles {
@@ -379,12 +361,12 @@ impl<'a> World<'a> {
             obstacles: ObstacleTracker::new(s),
             detections: Vec::with_capacity(n * s.obstacles.len()),
             reports_in: Vec::with_capacity(n),
-            ahead: AheadOfWorld::new(n),
+            inbox: Inbox::new(uplink, n),
             windows: 0,
             join_s: 0.0,
             plans,
         };
-        wait_for_agents(args, &world.ports, &mut world.agents, stop)?;
+        wait_for_agents(args, &world.ports, &mut world.inbox, &mut world.agents, stop)?;
         world.join_s = started.elapsed().as_secs_f64();
         // Silence counts from the start of the clock, not from each agent's join: starting
         // hundreds of processes on two cores takes longer than the silence timeout.
@@ -462,10 +444,11 @@ impl World<'_> {
 mod args;
 mod collect;
 mod faults;
+mod inbox;
 mod ports;
 mod record;
 mod replans;
 mod window;
 
+use inbox::Inbox;
 use ports::{erased, open_ports, take_report, take_telemetry, wait_for_agents};
-use window::{Ahead, receive_until};

@@ -3,11 +3,13 @@
 
 use super::*;
 
+/// Opens the world's ports and sends the brief and every vehicle's first orders; the uplink's
+/// subscriber is returned apart, for the inbox.
 pub(super) fn open_ports(
     transport: &Transport,
     s: &Scenario,
     plan: &MissionPlan,
-) -> Result<Ports, WorldError> {
+) -> Result<(Ports, Sub<config::wire::Uplink>), WorldError> {
     let names = transport.names().clone();
     let encode = |what: &'static str, value: &dyn erased::Json| {
         value
@@ -16,9 +18,7 @@ pub(super) fn open_ports(
     };
     // Listen before briefing: an agent may report ready as soon as it has the brief, and a
     // report sent before the world's subscriber exists would be lost.
-    let reports = transport.subscriber(&names.step_reports())?;
-    let telemetry = transport.subscriber(&names.telemetry())?;
-    let predictions = transport.subscriber(&names.predictions())?;
+    let uplink = transport.subscriber(&names.uplink())?;
     let report_event = transport.listener(&names.report_event())?;
     let clock = transport.publisher(&names.clock())?;
     let clock_event = transport.notifier(&names.clock_event())?;
@@ -28,52 +28,42 @@ pub(super) fn open_ports(
     let brief_bytes = encode("brief", &brief_scenario)?;
     let brief = transport.blob_publisher(&names.brief(), brief_bytes.len())?;
     send_blob(&brief, &brief_bytes)?;
-    let mut plans = Vec::with_capacity(plan.vehicles.len());
+    // Plans and ids are in the same order (the planner plans every vehicle, by id).
+    let mut orders = Vec::with_capacity(plan.vehicles.len());
+    let mut orders_sent = Vec::with_capacity(plan.vehicles.len());
     for v in &plan.vehicles {
-        let bytes = encode("plan", &v.reference)?;
-        let publisher = transport.blob_publisher(&names.plan(v.id), bytes.len())?;
+        let first = Orders {
+            assignment: Assignment {
+                version: 1,
+                target_m: v.target_m,
+                id: v.id,
+                cell: v.cell,
+                team: v.team as u32,
+                reserved: 0,
+            },
+            plan_version: 1,
+            reference: v.reference.clone(),
+        };
+        let bytes = encode("orders", &first)?;
+        let publisher = transport.blob_publisher(&names.orders(v.id), bytes.len())?;
         send_blob(&publisher, &bytes)?;
-        plans.push(publisher);
-    }
-    let mut assignments = Vec::with_capacity(plan.vehicles.len());
-    for id in 0..s.vehicles.count {
-        assignments.push(transport.publisher::<Assignment>(&names.assignment(id))?);
+        orders.push(publisher);
+        orders_sent.push(first);
     }
     let mut sensors = Vec::with_capacity(plan.vehicles.len());
     for id in 0..s.vehicles.count {
         sensors.push(transport.publisher(&names.sensor(id))?);
     }
-    let obstacle_reports = transport.subscriber(&names.obstacle_reports())?;
-    let replan_requests = transport.subscriber(&names.replan_requests())?;
-    for v in &plan.vehicles {
-        let a = Assignment {
-            version: 1,
-            target_m: v.target_m,
-            id: v.id,
-            cell: v.cell,
-            team: v.team as u32,
-            reserved: 0,
-        };
-        if let Some(publisher) = assignments.get(v.id as usize) {
-            publisher
-                .send_copy(a)
-                .map_err(|e| TransportError::send("assignment", e))?;
-        }
-    }
-    Ok(Ports {
+    let ports = Ports {
         brief,
-        plans,
-        assignments,
+        orders,
+        orders_sent,
         clock,
         clock_event,
-        reports,
-        telemetry,
-        predictions,
         report_event,
         sensors,
-        obstacle_reports,
-        replan_requests,
-    })
+    };
+    Ok((ports, uplink))
 }
 
 /// JSON encoding behind a trait object, so one closure encodes both blob types.
@@ -90,37 +80,37 @@ pub(super) mod erased {
     }
 }
 
-/// How often the world connects agents that joined to the brief's, plans' and assignments'
-/// history while it waits for them.
+/// How often the world connects agents that joined to the brief's and orders' history while it
+/// waits for them.
 const WELCOME_EVERY: Duration = Duration::from_millis(20);
 
+/// Waits until every agent has reported ready, welcoming late joiners meanwhile.
 pub(super) fn wait_for_agents(
     args: &WorldArgs,
     ports: &Ports,
+    inbox: &mut Inbox,
     agents: &mut [AgentStatus],
     stop: &AtomicBool,
 ) -> Result<(), WorldError> {
     let start = Instant::now();
     let mut welcomed: Option<Instant> = None;
     loop {
-        // Every ready report wakes the world; connecting the 2N + 1 history publishers at each
+        // Every ready report wakes the world; connecting the N + 1 history publishers at each
         // wake-up would cost O(N) per joining agent, so it is done at most every WELCOME_EVERY.
         if welcomed.is_none_or(|t| t.elapsed() >= WELCOME_EVERY) {
             ports.welcome_late_joiners()?;
             welcomed = Some(Instant::now());
         }
-        while let Some(r) = ports
-            .reports
-            .receive()
-            .map_err(|e| TransportError::receive("step reports", e))?
-        {
-            if let Some(a) = agents.get_mut(r.id as usize)
-                && r.tick == 0
-            {
-                a.joined = true;
-                a.last_heard = Some(Instant::now());
-            }
-        }
+        inbox.pump(agents)?;
+        inbox.reports.release(
+            0,
+            |r| r.tick,
+            |r| {
+                if let Some(a) = agents.get_mut(r.id as usize) {
+                    a.joined = true;
+                }
+            },
+        );
         if agents.iter().all(|a| a.joined) || stop.load(Ordering::Relaxed) {
             return Ok(());
         }
@@ -151,19 +141,17 @@ pub(super) fn take_report(r: &StepReport, agents: &mut [AgentStatus], solve_ms: 
 }
 
 /// Takes into `samples` each vehicle's newest telemetry of tick `tick` or earlier; later ones
-/// wait in `ahead` for their tick.
+/// wait in the inbox for their tick.
 pub(super) fn take_telemetry(
-    ports: &Ports,
-    ahead: &mut Ahead<TelemetrySample>,
+    inbox: &mut Inbox,
+    agents: &mut [AgentStatus],
     tick: u64,
     samples: &mut [Option<TelemetrySample>],
 ) -> Result<(), TransportError> {
-    receive_until(
-        &ports.telemetry,
-        ahead,
+    inbox.pump(agents)?;
+    inbox.telemetry.release(
         tick,
         |t| t.tick,
-        "telemetry",
         |t| {
             if let Some(slot) = samples.get_mut(t.id as usize)
                 && slot.is_none_or(|old| t.tick >= old.tick)
@@ -171,5 +159,6 @@ pub(super) fn take_telemetry(
                 *slot = Some(t);
             }
         },
-    )
+    );
+    Ok(())
 }

@@ -16,12 +16,10 @@ impl World<'_> {
         }
         let mut recorded = Ok(());
         let mcap = &mut self.mcap;
-        receive_until(
-            &self.ports.predictions,
-            &mut self.ahead.predictions,
+        self.inbox.pump(&mut self.agents)?;
+        self.inbox.predictions.release(
             tick,
             |p| p.tick,
-            "predictions",
             |p| {
                 if recorded.is_ok()
                     && let Some(m) = mcap.as_mut()
@@ -29,7 +27,7 @@ impl World<'_> {
                     recorded = m.record_prediction(&p);
                 }
             },
-        )?;
+        );
         recorded?;
         if let Some(m) = &mut self.mcap {
             m.record_tick(time_s, tick_samples, self.referee.tick_min_separation())?;

@@ -52,24 +52,13 @@ impl World<'_> {
         let s = &self.args.scenario;
         let clearance_m = s.vehicles.radius_m + config::layout::PATH_BLOCK_MARGIN_M;
         let mut reports = std::mem::take(&mut self.reports_in);
-        let ahead = &mut self.ahead;
-        let (obstacles, requests) = (&self.ports.obstacle_reports, &self.ports.replan_requests);
-        receive_until(
-            obstacles,
-            &mut ahead.obstacle_reports,
-            tick,
-            |r| r.tick,
-            "obstacle reports",
-            |r| reports.push(Intake::Obstacle(r)),
-        )?;
-        receive_until(
-            requests,
-            &mut ahead.replan_requests,
-            tick,
-            |q| q.tick,
-            "replan requests",
-            |q| reports.push(Intake::Stuck(q)),
-        )?;
+        self.inbox.pump(&mut self.agents)?;
+        self.inbox
+            .obstacle_reports
+            .release(tick, |r| r.tick, |r| reports.push(Intake::Obstacle(r)));
+        self.inbox
+            .replan_requests
+            .release(tick, |q| q.tick, |q| reports.push(Intake::Stuck(q)));
         // Agents step in any order; sorting makes the world's reaction deterministic.
         reports.sort_by_key(Intake::order);
         for intake in reports.drain(..) {
@@ -217,11 +206,10 @@ impl World<'_> {
 
     /// Sends vehicle `id` a new reference path and keeps it as the vehicle's current one.
     pub(super) fn send_plan(&mut self, id: u32, reference: ReferencePath) -> Result<(), WorldError> {
-        let bytes = erased::Json::to_json(&reference)
-            .map_err(|reason| WorldError::Encode { what: "plan", reason })?;
-        if let Some(publisher) = self.ports.plans.get(id as usize) {
-            send_blob(publisher, &bytes)?;
-        }
+        self.ports.send_orders(id, |orders| {
+            orders.plan_version += 1;
+            orders.reference = reference.clone();
+        })?;
         self.mob
             .set_reference(id, &reference, reference.start_time_s, self.map);
         if let Some(slot) = self.plans.get_mut(id as usize) {

@@ -21,59 +21,6 @@ use config::wire::{LOCKSTEP_WINDOW_MAX_TICKS, STEP_ASKED, STEP_HOLDS_OBSTACLES};
 /// an obstacle sensed where the bound said none could be would make the window unsound.
 const SPEED_BOUND_FACTOR: f64 = 3.0;
 
-/// Messages that arrived for a tick the world has not reached yet (their vehicle is ahead
-/// within the window), in arrival order. Holds at most a window's worth per vehicle.
-pub(super) struct Ahead<T> {
-    items: Vec<T>,
-}
-
-impl<T: Copy> Ahead<T> {
-    /// A buffer for `n` messages before it allocates.
-    pub(super) fn with_capacity(n: usize) -> Ahead<T> {
-        Ahead {
-            items: Vec::with_capacity(n),
-        }
-    }
-
-    /// Hands `take` every held message of tick `tick` or earlier, in arrival order.
-    pub(super) fn release(&mut self, tick: u64, tick_of: impl Fn(&T) -> u64, mut take: impl FnMut(T)) {
-        self.items.retain(|item| {
-            let due = tick_of(item) <= tick;
-            if due {
-                take(*item);
-            }
-            !due
-        });
-    }
-
-    /// Keeps `item` for a later tick.
-    pub(super) fn hold(&mut self, item: T) {
-        self.items.push(item);
-    }
-}
-
-/// Takes every message of `sub` (first those held from earlier calls) of tick `tick` or
-/// earlier, and holds the later ones.
-pub(super) fn receive_until<T: Copy + std::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
-    sub: &Sub<T>,
-    ahead: &mut Ahead<T>,
-    tick: u64,
-    tick_of: impl Fn(&T) -> u64,
-    what: &'static str,
-    mut take: impl FnMut(T),
-) -> Result<(), TransportError> {
-    ahead.release(tick, &tick_of, &mut take);
-    while let Some(sample) = sub.receive().map_err(|e| TransportError::receive(what, e))? {
-        let item = *sample;
-        if tick_of(&item) <= tick {
-            take(item);
-        } else {
-            ahead.hold(item);
-        }
-    }
-    Ok(())
-}
-
 impl FaultSchedule {
     /// Whether a kill or restart falls due at or before `time_s`.
     pub(super) fn due_by(&self, time_s: f64) -> bool {
@@ -191,27 +138,5 @@ impl World<'_> {
                 .tick(tick + 1, until, (tick + 1) as f64 * tick_s, ClockCommand::Step)?;
         }
         Ok(())
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::Ahead;
-
-    #[test]
-    fn held_messages_come_out_at_their_tick_in_arrival_order() {
-        let mut ahead = Ahead::with_capacity(4);
-        for (tick, id) in [(3, 'a'), (2, 'b'), (4, 'c'), (2, 'd')] {
-            ahead.hold((tick, id));
-        }
-        let mut out = Vec::new();
-        ahead.release(1, |m| m.0, |m| out.push(m.1));
-        assert!(out.is_empty(), "nothing is due before its tick");
-        ahead.release(2, |m| m.0, |m| out.push(m.1));
-        assert_eq!(out, ['b', 'd']);
-        ahead.release(4, |m| m.0, |m| out.push(m.1));
-        assert_eq!(out, ['b', 'd', 'a', 'c']);
-        ahead.release(9, |m| m.0, |m| out.push(m.1));
-        assert_eq!(out.len(), 4, "each message once");
     }
 }
