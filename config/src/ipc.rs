@@ -130,8 +130,15 @@ pub fn run_config(run: &str, root: &str, limits: RunLimits) -> Result<Config, Ru
     ps.max_subscribers = limits.max_subscribers;
     ps.max_nodes = limits.max_nodes;
     ps.subscriber_max_buffer_size = limits.subscriber_max_buffer_size;
-    // History lets a late joiner (a restarted agent) read the map, its plan and its assignment.
+    // History lets a late joiner (a restarted agent) read the map and its orders.
     ps.publisher_history_size = limits.subscriber_max_buffer_size;
+    // A subscriber keeps the connections of publishers that left while it still had their
+    // samples unread, and reserves heap for as many as this buffer allows on every port:
+    // iceoryx2's default of 128 came to most of an agent's memory (docs/PERFORMANCE.md, "Memory
+    // per agent"). Between two reads no more publishers can leave than a service allows, and a
+    // radio cell is the service with the most publishers any vehicle reads (the world reads the
+    // uplink every tick, where only dead vehicles leave).
+    ps.subscriber_expired_connection_buffer = limits.radio_publishers.max(EXTRA_PARTICIPANTS);
     let ev = &mut config.defaults.event;
     ev.max_listeners = limits.max_event_ports;
     ev.max_notifiers = limits.max_event_ports;
@@ -228,6 +235,16 @@ mod tests {
         assert_eq!(config.defaults.publish_subscribe.max_subscribers, 32);
         assert_eq!(config.defaults.publish_subscribe.max_nodes, 32);
         assert_eq!(config.defaults.event.max_listeners, 32);
+        // Room for every publisher of the busiest radio cell to leave between two reads.
+        let ps = &config.defaults.publish_subscribe;
+        assert_eq!(ps.subscriber_expired_connection_buffer, 32);
+        let big = run_config("t-2", "/tmp/urban-swarm-test/", RunLimits::for_run(1024, 73)).unwrap();
+        assert_eq!(
+            big.defaults
+                .publish_subscribe
+                .subscriber_expired_connection_buffer,
+            89
+        );
     }
 
     #[test]

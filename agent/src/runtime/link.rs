@@ -22,7 +22,6 @@ pub(super) struct Brief {
 
 /// The agent's ports apart from the radio.
 pub(super) struct Ports {
-    pub brief: BlobSub,
     /// This vehicle's assignment and reference path.
     pub orders: BlobSub,
     pub clock: Sub<ClockTick>,
@@ -41,7 +40,6 @@ impl Ports {
     pub fn open(transport: &Transport, id: u32) -> Result<Ports, TransportError> {
         let names = transport.names();
         Ok(Ports {
-            brief: transport.blob_subscriber(&names.brief())?,
             orders: transport.blob_subscriber(&names.orders(id))?,
             clock: transport.subscriber(&names.clock())?,
             clock_event: transport.listener(&names.clock_event())?,
@@ -79,13 +77,17 @@ const BRIEF_POLL_FIRST: Duration = Duration::from_millis(10);
 /// The longest wait between two looks for the brief: what it adds to the join at most.
 const BRIEF_POLL_MAX: Duration = Duration::from_millis(250);
 
-/// Waits for the brief and this vehicle's newest orders; `None` when `stop` is set.
+/// Waits for the brief and this vehicle's newest orders; `None` when `stop` is set. The brief's
+/// port is opened here and closed on return: it is read once, and every port an agent keeps
+/// costs it heap (iceoryx2 reserves room per possible publisher) and the world open files.
 pub(super) fn wait_for_brief(
     args: &AgentArgs,
+    transport: &Transport,
     ports: &Ports,
     stop: &AtomicBool,
 ) -> Result<Option<Brief>, AgentRunError> {
     let id = args.id;
+    let brief: BlobSub = transport.blob_subscriber(&transport.names().brief())?;
     let start = Instant::now();
     let (mut scenario, mut orders) = (None, None);
     let mut poll = BRIEF_POLL_FIRST;
@@ -94,7 +96,7 @@ pub(super) fn wait_for_brief(
             return Ok(None);
         }
         if scenario.is_none()
-            && let Some(bytes) = receive_latest_blob(&ports.brief)?
+            && let Some(bytes) = receive_latest_blob(&brief)?
         {
             scenario = Some(decode::<Scenario>(id, "brief", &bytes)?);
         }

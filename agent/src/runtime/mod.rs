@@ -94,7 +94,7 @@ pub fn run_agent(args: &AgentArgs, stop: &AtomicBool) -> Result<AgentExit, Agent
     let limits = config::ipc::RunLimits::for_run(args.agents, args.cell_capacity);
     let transport = Transport::join_with(&args.run, &args.root, limits, &format!("agent-{}", args.id))?;
     let ports = Ports::open(&transport, args.id)?;
-    let Some(brief) = wait_for_brief(args, &ports, stop)? else {
+    let Some(brief) = wait_for_brief(args, &transport, &ports, stop)? else {
         return Ok(AgentExit::Interrupted);
     };
     let mut agent = FlyingAgent::new(args, transport, ports, brief)?;
