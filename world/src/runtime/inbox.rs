@@ -52,6 +52,8 @@ pub(super) struct Inbox {
     pub(super) predictions: Ahead<PredictionSample>,
     pub(super) obstacle_reports: Ahead<ObstacleReport>,
     pub(super) replan_requests: Ahead<ReplanRequest>,
+    /// Messages of no known kind ignored so far (only a foreign or broken sender sends them).
+    unknown: u64,
 }
 
 impl Inbox {
@@ -66,6 +68,7 @@ impl Inbox {
             predictions: Ahead::with_capacity(n * window),
             obstacle_reports: Ahead::with_capacity(n),
             replan_requests: Ahead::with_capacity(n),
+            unknown: 0,
         }
     }
 
@@ -93,7 +96,16 @@ impl Inbox {
                 Some(UplinkKind::Prediction) => self.predictions.hold(m.prediction),
                 Some(UplinkKind::Obstacle) => self.obstacle_reports.hold(m.obstacle),
                 Some(UplinkKind::Replan) => self.replan_requests.hold(m.replan),
-                None => tracing::warn!(kind = m.kind, "an uplink message of no known kind was ignored"),
+                None => {
+                    // Said once: a sender of garbage must not flood the log.
+                    self.unknown += 1;
+                    if self.unknown == 1 {
+                        tracing::warn!(
+                            kind = m.kind,
+                            "an uplink message of no known kind was ignored (and any later ones will be)"
+                        );
+                    }
+                }
             }
         }
         Ok(())
@@ -102,7 +114,82 @@ impl Inbox {
 
 #[cfg(test)]
 mod tests {
-    use super::Ahead;
+    use super::*;
+    use config::transport::Transport;
+
+    /// Takes every message of tick `tick` or earlier out of `ahead`.
+    fn due<T: Copy>(ahead: &mut Ahead<T>, tick: u64, tick_of: impl Fn(&T) -> u64) -> Vec<T> {
+        let mut out = Vec::new();
+        ahead.release(tick, tick_of, |m| out.push(m));
+        out
+    }
+
+    #[test]
+    fn each_kind_lands_in_its_buffer_and_waits_for_its_tick() {
+        let run = format!("inbox-{}", std::process::id());
+        let root = format!("{}/urban-swarm-test-{run}/", std::env::temp_dir().display());
+        let transport = Transport::join(&run, &root, 4, "world").expect("transport");
+        let names = transport.names().clone();
+        let mut inbox = Inbox::new(transport.subscriber(&names.uplink()).expect("subscriber"), 4);
+        let sender = transport.publisher(&names.uplink()).expect("publisher");
+        let report = StepReport {
+            tick: 3,
+            id: 2,
+            ..StepReport::default()
+        };
+        let telemetry = TelemetrySample {
+            tick: 3,
+            id: 2,
+            ..TelemetrySample::default()
+        };
+        let prediction = PredictionSample {
+            tick: 4,
+            id: 1,
+            ..PredictionSample::default()
+        };
+        let obstacle = ObstacleReport {
+            tick: 3,
+            observer: 1,
+            ..ObstacleReport::default()
+        };
+        let replan = ReplanRequest {
+            tick: 5,
+            vehicle: 3,
+            ..ReplanRequest::default()
+        };
+        let foreign = Uplink {
+            kind: 99,
+            ..Uplink::default()
+        };
+        for m in [
+            Uplink::step(report, telemetry),
+            Uplink::prediction(prediction),
+            Uplink::obstacle(obstacle),
+            Uplink::replan(replan),
+            foreign,
+        ] {
+            sender.send_copy(m).expect("send");
+        }
+        let mut agents = vec![AgentStatus::default(); 4];
+        inbox.pump(&mut agents).expect("pump");
+        // A step counts as hearing from its vehicle on arrival, whatever tick the world is at.
+        assert_eq!(agents[2].reported_tick, 3);
+        assert!(agents[2].last_heard.is_some() && agents[1].last_heard.is_none());
+        assert!(
+            due(&mut inbox.reports, 2, |r| r.tick).is_empty(),
+            "not before its tick"
+        );
+        assert_eq!(due(&mut inbox.reports, 3, |r| r.tick), [report]);
+        assert_eq!(due(&mut inbox.telemetry, 3, |t| t.tick), [telemetry]);
+        assert!(due(&mut inbox.predictions, 3, |p| p.tick).is_empty());
+        assert_eq!(due(&mut inbox.predictions, 4, |p| p.tick), [prediction]);
+        assert_eq!(due(&mut inbox.obstacle_reports, 3, |o| o.tick), [obstacle]);
+        assert_eq!(due(&mut inbox.replan_requests, 5, |q| q.tick), [replan]);
+        assert_eq!(inbox.unknown, 1, "the foreign message is counted and dropped");
+        drop((inbox, sender, transport));
+        config::ipc::remove_run_files(&run, &root).expect("clean run");
+        let _ = std::fs::remove_dir_all(&root);
+    }
 
     #[test]
     fn held_messages_come_out_at_their_tick_in_arrival_order() {
