@@ -22,7 +22,7 @@ pub mod world_lines;
 
 pub use load::{ScenarioError, check_scenario, load_scenario, parse_scenario};
 pub use map::Map;
-pub use reference::{Orders, ReferencePath};
+pub use reference::{Orders, OrdersRef, ReferencePath};
 pub use scenario::Scenario;
 pub use services::ServiceNames;
 pub use validate::MAX_VEHICLES;

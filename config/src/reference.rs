@@ -69,6 +69,17 @@ pub struct Orders {
     pub reference: ReferencePath,
 }
 
+/// [`Orders`] borrowed, for sending: the same JSON, without copying the path.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct OrdersRef<'a> {
+    /// The vehicle's assignment.
+    pub assignment: &'a crate::wire::Assignment,
+    /// The reference path's version.
+    pub plan_version: u64,
+    /// The reference path.
+    pub reference: &'a ReferencePath,
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -109,5 +120,12 @@ mod tests {
         let bytes = serde_json::to_vec(&orders).expect("encode");
         let back: Orders = serde_json::from_slice(&bytes).expect("decode");
         assert_eq!(back, orders);
+        // What the world sends, borrowed, is the same bytes.
+        let borrowed = OrdersRef {
+            assignment: &orders.assignment,
+            plan_version: orders.plan_version,
+            reference: &orders.reference,
+        };
+        assert_eq!(serde_json::to_vec(&borrowed).expect("encode"), bytes);
     }
 }

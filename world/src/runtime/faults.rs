@@ -126,7 +126,10 @@ impl World<'_> {
 
     /// Sends vehicle `id` its new assignment, with the reference path it has.
     fn send_assignment(&mut self, id: u32, a: &crate::mission::CellAssignment) -> Result<(), WorldError> {
-        let assignment = Assignment {
+        let Some(Some(reference)) = self.plans.get(id as usize) else {
+            return Ok(());
+        };
+        let new = Assignment {
             version: a.version,
             target_m: a.target_m,
             id,
@@ -135,7 +138,7 @@ impl World<'_> {
             reserved: 0,
         };
         self.ports
-            .send_orders(id, |orders| orders.assignment = assignment)
+            .send_orders(id, reference, |assignment, _| *assignment = new)
     }
 
     /// Waits until the replacement for `id` has reported "ready", welcoming it and taking the

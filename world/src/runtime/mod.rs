@@ -11,7 +11,7 @@ use config::transport::{
 use config::wire::{
     Assignment, ClockCommand, ClockTick, ObstacleReport, ReplanRequest, StepReport, TelemetrySample,
 };
-use config::{Map, Orders, ReferencePath, Scenario};
+use config::{Map, OrdersRef, ReferencePath, Scenario};
 use iceoryx2::port::update_connections::UpdateConnections;
 
 use crate::events::{EventKind, EventLog};
@@ -73,8 +73,9 @@ struct Ports {
     brief: BlobPub,
     /// Each vehicle's orders, by id.
     orders: Vec<BlobPub>,
-    /// The orders last sent to each vehicle, by id.
-    orders_sent: Vec<Orders>,
+    /// The assignment and reference version last sent to each vehicle, by id (the reference
+    /// itself is the world's `plans`).
+    orders_sent: Vec<(Assignment, u64)>,
     clock: Pub<ClockTick>,
     clock_event: Notify,
     report_event: Listen,
@@ -95,16 +96,27 @@ impl Ports {
         Ok(())
     }
 
-    /// Changes vehicle `id`'s orders with `change` and sends them.
-    fn send_orders(&mut self, id: u32, change: impl FnOnce(&mut Orders)) -> Result<(), WorldError> {
-        let (Some(orders), Some(publisher)) = (
+    /// Changes vehicle `id`'s assignment or reference version with `change` and sends its
+    /// orders, with `reference` as the path.
+    fn send_orders(
+        &mut self,
+        id: u32,
+        reference: &ReferencePath,
+        change: impl FnOnce(&mut Assignment, &mut u64),
+    ) -> Result<(), WorldError> {
+        let (Some((assignment, plan_version)), Some(publisher)) = (
             self.orders_sent.get_mut(id as usize),
             self.orders.get(id as usize),
         ) else {
             return Ok(());
         };
-        change(orders);
-        let bytes = erased::Json::to_json(orders).map_err(|reason| WorldError::Encode {
+        change(assignment, plan_version);
+        let orders = OrdersRef {
+            assignment,
+            plan_version: *plan_version,
+            reference,
+        };
+        let bytes = erased::Json::to_json(&orders).map_err(|reason| WorldError::Encode {
             what: "orders",
             reason,
         })?;

@@ -32,23 +32,24 @@ pub(super) fn open_ports(
     let mut orders = Vec::with_capacity(plan.vehicles.len());
     let mut orders_sent = Vec::with_capacity(plan.vehicles.len());
     for v in &plan.vehicles {
-        let first = Orders {
-            assignment: Assignment {
-                version: 1,
-                target_m: v.target_m,
-                id: v.id,
-                cell: v.cell,
-                team: v.team as u32,
-                reserved: 0,
-            },
+        let assignment = Assignment {
+            version: 1,
+            target_m: v.target_m,
+            id: v.id,
+            cell: v.cell,
+            team: v.team as u32,
+            reserved: 0,
+        };
+        let first = OrdersRef {
+            assignment: &assignment,
             plan_version: 1,
-            reference: v.reference.clone(),
+            reference: &v.reference,
         };
         let bytes = encode("orders", &first)?;
         let publisher = transport.blob_publisher(&names.orders(v.id), bytes.len())?;
         send_blob(&publisher, &bytes)?;
         orders.push(publisher);
-        orders_sent.push(first);
+        orders_sent.push((assignment, 1));
     }
     let mut sensors = Vec::with_capacity(plan.vehicles.len());
     for id in 0..s.vehicles.count {

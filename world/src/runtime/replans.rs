@@ -206,10 +206,8 @@ impl World<'_> {
 
     /// Sends vehicle `id` a new reference path and keeps it as the vehicle's current one.
     pub(super) fn send_plan(&mut self, id: u32, reference: ReferencePath) -> Result<(), WorldError> {
-        self.ports.send_orders(id, |orders| {
-            orders.plan_version += 1;
-            orders.reference = reference.clone();
-        })?;
+        self.ports
+            .send_orders(id, &reference, |_, plan_version| *plan_version += 1)?;
         self.mob
             .set_reference(id, &reference, reference.start_time_s, self.map);
         if let Some(slot) = self.plans.get_mut(id as usize) {
