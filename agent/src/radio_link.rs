@@ -61,7 +61,8 @@ fn cell_publisher(
     cell: (i32, i32),
     capacity: usize,
 ) -> Result<Pub<VehicleState>, RadioLinkError> {
-    let (publisher, vehicles) = transport.counted_publisher(&transport.names().radio_cell(cell.0, cell.1))?;
+    let (publisher, vehicles) =
+        transport.counted_publisher(&transport.names().radio_cell(cell.0, cell.1), capacity)?;
     if vehicles > capacity {
         return Err(RadioLinkError::CellFull {
             vehicle,

@@ -124,6 +124,17 @@ pub fn run_config(run: &str, root: &str, limits: RunLimits) -> Result<Config, Ru
     // An opener waits this long for a service another process is still creating; iceoryx2's
     // 1 s is too short when hundreds of agents start at once on two cores (HangsInCreation).
     config.global.creation_timeout = Duration::from_secs(30);
+    // iceoryx2 by default scans for dead nodes whenever a node is created or dropped (every
+    // node of the run) and whenever a service opens (every node of that service): the first
+    // two made joining and stopping N agents cost N² node reads, the third was 14 % of an
+    // agent's CPU at 256 agents, as every radio-cell change opens services
+    // (docs/PERFORMANCE.md, "Dead-node scans"). The world removes a dead agent's resources
+    // when it sees the node dead (`Transport::agent_nodes(true)`, each tick and at every
+    // kill), a radio publisher recounts after a cleanup before it calls a cell full
+    // (`Transport::counted_publisher`), and the launcher removes what a run leaves.
+    config.global.node.cleanup_dead_nodes_on_creation = false;
+    config.global.node.cleanup_dead_nodes_on_destruction = false;
+    config.global.service.cleanup_dead_nodes_on_open = false;
 
     let ps = &mut config.defaults.publish_subscribe;
     ps.max_publishers = limits.max_publishers;

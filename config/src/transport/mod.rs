@@ -12,7 +12,7 @@ use std::fmt::Debug;
 use iceoryx2::node::NodeView;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
-use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
@@ -123,19 +123,31 @@ impl Transport {
             .map_err(|e| TransportError::service(service, e))
     }
 
-    /// A publisher on `topic` and how many publishers the service has with it (live ones and
-    /// those of processes that died and are not yet cleaned up).
+    /// A publisher on `topic` and how many publishers the service has with it. Above
+    /// `recount_above`, or when the service is full, the service's dead nodes are cleaned up
+    /// first and the publishers counted again, so a process that died and is not yet cleaned
+    /// up does not count.
     pub fn counted_publisher<T: Debug + ZeroCopySend + 'static>(
         &self,
         topic: &Topic<T>,
+        recount_above: usize,
     ) -> Result<(Pub<T>, usize), TransportError> {
         let service = topic.name();
         let factory = self.pubsub::<T>(service, topic.kind(), topic.fanout())?;
-        let publisher = factory
-            .publisher_builder()
-            .create()
-            .map_err(|e| TransportError::port(service, PortKind::Publisher, e))?;
-        Ok((publisher, factory.dynamic_config().number_of_publishers()))
+        let publisher = match factory.publisher_builder().create() {
+            Err(PublisherCreateError::ExceedsMaxSupportedPublishers) => {
+                factory.try_cleanup_dead_nodes();
+                factory.publisher_builder().create()
+            }
+            created => created,
+        }
+        .map_err(|e| TransportError::port(service, PortKind::Publisher, e))?;
+        let mut count = factory.dynamic_config().number_of_publishers();
+        if count > recount_above {
+            factory.try_cleanup_dead_nodes();
+            count = factory.dynamic_config().number_of_publishers();
+        }
+        Ok((publisher, count))
     }
 
     /// A publisher on `topic`.
