@@ -3,20 +3,21 @@
 #   scripts/mem_watch.sh LOG [INTERVAL_S=5] [MIN_AVAILABLE_MB=1500] &
 # Every INTERVAL_S appends one line to LOG: the time, MemAvailable, AnonPages, Shmem and
 # PageTables from /proc/meminfo (MB), and the open files of the run's world process. When the
-# available memory falls under MIN_AVAILABLE_MB it interrupts every `swarm run` (SIGINT, so the
-# launcher ends every process and keeps the logs) and notes it, so a swarm too big for the
-# machine stops before the kernel's OOM killer picks processes. Stop the watch with kill.
+# available memory falls under MIN_AVAILABLE_MB it interrupts every `swarm run` (of any binary
+# named swarm*, as the scripts' SWARM= copies are; SIGINT, so the launcher ends every process
+# and keeps the logs) and notes it, so a swarm too big for the machine stops before the
+# kernel's OOM killer picks processes. Stop the watch with kill.
 set -u
 log=${1:?usage: scripts/mem_watch.sh LOG [INTERVAL_S] [MIN_AVAILABLE_MB]}
 every=${2:-5}; min_mb=${3:-1500}
 while sleep "$every"; do
     mem=$(awk '/^(MemAvailable|AnonPages|Shmem|PageTables):/ {sub(":", "", $1); printf "%s_mb=%d ", $1, $2 / 1024}' /proc/meminfo)
-    world=$(pgrep -f 'swarm world' | head -1)
+    world=$(pgrep -f 'swarm[^ /]* world' | head -1)
     files=$([ -n "$world" ] && ls "/proc/$world/fd" 2>/dev/null | wc -l || echo 0)
     echo "$(date -u +%H:%M:%S) ${mem}world_open_files=$files" >> "$log"
     avail=$(awk '/^MemAvailable:/ {print int($2 / 1024)}' /proc/meminfo)
     if [ "$avail" -lt "$min_mb" ]; then
         echo "$(date -u +%H:%M:%S) available ${avail} MB < ${min_mb} MB: interrupting swarm run" >> "$log"
-        pkill -INT -f 'swarm run' || true
+        pkill -INT -f 'swarm[^ /]* run' || true
     fi
 done

@@ -3,6 +3,10 @@
 
 use super::*;
 
+/// How long a lockstep tick may take before the world looks for dead agents, and how often it
+/// looks at least while it waits.
+const LIVENESS_EVERY: Duration = Duration::from_millis(20);
+
 impl World<'_> {
     /// Takes every step report that has arrived of tick `tick` or earlier, holding later ones.
     pub(super) fn drain_reports(&mut self, tick: u64) -> Result<(), WorldError> {
@@ -23,6 +27,7 @@ impl World<'_> {
     ) -> Result<(), WorldError> {
         let waiting_since = Instant::now();
         let mut last_check = Instant::now();
+        let mut check_every = LIVENESS_EVERY;
         loop {
             self.drain_reports(tick)?;
             let done = self.agents.iter().all(|a| a.lost || a.reported_tick >= tick);
@@ -30,12 +35,13 @@ impl World<'_> {
                 break;
             }
             // A healthy tick takes well under a millisecond; only a slow one pays for a look at
-            // the node list.
-            if waiting_since.elapsed() > Duration::from_millis(20)
-                && last_check.elapsed() > Duration::from_millis(20)
-            {
-                last_check = Instant::now();
+            // the node list. The look reads every node's files, so a large swarm looks less
+            // often: at most a tenth of the wait goes to it.
+            if waiting_since.elapsed() > LIVENESS_EVERY && last_check.elapsed() > check_every {
+                let looked = Instant::now();
                 self.check_liveness(start_s, Some(waiting_since))?;
+                last_check = Instant::now();
+                check_every = LIVENESS_EVERY.max(10 * looked.elapsed());
             }
             wait_for_event(&self.ports.report_event, Duration::from_millis(10))?;
         }
