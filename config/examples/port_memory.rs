@@ -1,0 +1,113 @@
+//! What an agent's radio ports reserve, by swarm size: one process opens a vehicle's radio (one
+//! publisher in its cell, subscribers on the nine cells around it) in a run sized for N agents
+//! and prints how much private memory (`RssAnon`) and how many bytes of heap that took.
+//!
+//!   cargo run --release -p config --example port_memory -- [AGENTS...] [--cell-capacity D]
+//!
+//! No other process joins, so what it prints is what iceoryx2 reserves for the ports a
+//! service allows, before any connection (docs/PERFORMANCE.md, "Memory per agent").
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use config::ipc::{RunLimits, remove_run_files};
+use config::transport::Transport;
+
+/// Counts the bytes this process holds on the heap.
+struct Counting;
+
+static HELD: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        HELD.fetch_add(layout.size(), Ordering::Relaxed);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        HELD.fetch_sub(layout.size(), Ordering::Relaxed);
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static ALLOCATOR: Counting = Counting;
+
+/// This process's `RssAnon` in kB.
+fn rss_anon_kb() -> usize {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("RssAnon:"))
+                .and_then(|l| l.split_whitespace().nth(1).and_then(|v| v.parse().ok()))
+        })
+        .unwrap_or(0)
+}
+
+fn main() {
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    let mut capacity = 73;
+    if let Some(i) = args.iter().position(|a| a == "--cell-capacity") {
+        let Some(value) = args.get(i + 1).and_then(|v| v.parse().ok()) else {
+            eprintln!("error: --cell-capacity needs a number of vehicles");
+            std::process::exit(2);
+        };
+        capacity = value;
+        args.drain(i..=i + 1);
+    }
+    let sizes: Vec<usize> = if args.is_empty() {
+        vec![16, 64, 256, 1024]
+    } else {
+        match args.iter().map(|a| a.parse()).collect() {
+            Ok(sizes) => sizes,
+            Err(_) => {
+                eprintln!("error: agents must be whole numbers, got {args:?}");
+                std::process::exit(2);
+            }
+        }
+    };
+    println!("agents,cell_capacity,radio_publishers,radio_subscribers,heap_kb,rss_anon_kb");
+    for agents in sizes {
+        let run = format!("portmem-{}-{agents}", std::process::id());
+        let root = format!("{}/urban-swarm-{run}/", std::env::temp_dir().display());
+        if let Err(e) = std::fs::create_dir_all(&root) {
+            eprintln!("error: cannot create {root}: {e}");
+            std::process::exit(1);
+        }
+        let limits = RunLimits::for_run(agents, capacity);
+        let result = measure(&run, &root, limits);
+        let _ = remove_run_files(&run, &root);
+        let _ = std::fs::remove_dir_all(&root);
+        match result {
+            Ok((heap, anon)) => println!(
+                "{agents},{capacity},{},{},{},{}",
+                limits.radio_publishers,
+                limits.radio_subscribers,
+                heap / 1024,
+                anon
+            ),
+            Err(e) => {
+                eprintln!("error: {agents} agents: {e}");
+                std::process::exit(1);
+            }
+        }
+    }
+}
+
+/// Heap bytes and `RssAnon` kB that one vehicle's radio ports took in a run with `limits`.
+fn measure(run: &str, root: &str, limits: RunLimits) -> Result<(usize, usize), Box<dyn std::error::Error>> {
+    let transport = Transport::join_with(run, root, limits, "agent-0")?;
+    let (heap0, anon0) = (HELD.load(Ordering::Relaxed), rss_anon_kb());
+    let names = transport.names();
+    let (publisher, _) = transport.counted_publisher(&names.radio_cell(0, 0), usize::MAX)?;
+    let mut subscribers = Vec::new();
+    for k in 0..9 {
+        subscribers.push(transport.subscriber(&names.radio_cell(k % 3 - 1, k / 3 - 1))?);
+    }
+    let taken = (
+        HELD.load(Ordering::Relaxed).saturating_sub(heap0),
+        rss_anon_kb().saturating_sub(anon0),
+    );
+    drop((subscribers, publisher));
+    Ok(taken)
+}
