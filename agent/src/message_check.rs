@@ -148,7 +148,10 @@ impl MessageCheck {
         }
         let outside = |p: [f64; 3]| (0..3).any(|k| p[k] < self.min_m[k] || p[k] > self.max_m[k]);
         let mouth = (state.mouth_plan_s >= 0.0).then(|| state.mouth_m.map(f64::from));
-        if outside(state.position_m) || intent_points(state).any(outside) || mouth.is_some_and(outside) {
+        // The intent is not held to the map: a vehicle near its edge may predict past it, and
+        // dropping its whole state would hide a real neighbour (43 states of the 1 024-agent
+        // town). An intent must still be flyable from the position, which is in the map.
+        if outside(state.position_m) || mouth.is_some_and(outside) {
             return Err(Rejection::OutsideMap);
         }
         let v = Vector3::from(state.velocity_mps);
@@ -231,6 +234,31 @@ mod tests {
     }
 
     #[test]
+    fn a_vehicle_at_the_edge_of_the_map_may_predict_past_it() {
+        let mut c = check();
+        // 5 m inside the east edge (100 m), flying east at 10 m/s: its last points are outside.
+        let mut s = state(3, 10, 5, [95.0, 10.0, 5.0], [10.0, 0.0, 0.0]);
+        s.intent_m = [
+            [102.5, 10.0, 5.0],
+            [110.0, 10.0, 5.0],
+            [117.5, 10.0, 5.0],
+            [125.0, 10.0, 5.0],
+        ];
+        s.intent_step_ms = 750;
+        let cell = radio_cell(Vector3::from(s.position_m), 30.0);
+        assert_eq!(c.check(&s, cell, 11), Ok(()));
+        // The state itself must still be in the map.
+        let mut out = s;
+        out.tick += 1;
+        out.time_s = out.tick as f64 * 0.02;
+        out.sequence += 1;
+        out.position_m[0] = 101.0;
+        out.intent_m = [[101.0, 10.0, 5.0]; 4];
+        let cell = radio_cell(Vector3::from(out.position_m), 30.0);
+        assert_eq!(c.check(&out, cell, 12), Err(Rejection::OutsideMap));
+    }
+
+    #[test]
     fn an_intent_is_checked_like_the_state_it_comes_with() {
         let mut c = check();
         // Flying east at 10 m/s: points 7.5 m apart every 750 ms.
@@ -253,7 +281,8 @@ mod tests {
         };
         let cases = [
             (with(&|s| s.intent_m[2][1] = f32::NAN), Rejection::NotFinite),
-            (with(&|s| s.intent_m[3][0] = 400.0), Rejection::OutsideMap),
+            // Far past the map, and so far from the point before it that no vehicle flies it.
+            (with(&|s| s.intent_m[3][0] = 400.0), Rejection::TooFast),
             // 30 m in the first 750 ms: faster than 1.5 × 12 m/s.
             (with(&|s| s.intent_m[0][0] = 40.0), Rejection::TooFast),
             // Inconsistent with the state: the plan starts 20 m from where the state is.
