@@ -129,9 +129,10 @@ pub fn run_config(run: &str, root: &str, limits: RunLimits) -> Result<Config, Ru
     // two made joining and stopping N agents cost N² node reads, the third was 14 % of an
     // agent's CPU at 256 agents, as every radio-cell change opens services
     // (docs/PERFORMANCE.md, "Dead-node scans"). The world removes a dead agent's resources
-    // when it sees the node dead (`Transport::agent_nodes(true)`, each tick and at every
-    // kill), a radio publisher recounts after a cleanup before it calls a cell full
-    // (`Transport::counted_publisher`), and the launcher removes what a run leaves.
+    // when it sees the node dead (`Transport::agent_nodes(true)`: on a slow lockstep tick,
+    // every 100 ms in wall mode, at every kill), a radio publisher recounts after a cleanup
+    // before it calls a cell full (`Transport::counted_publisher`), and the launcher removes
+    // what a run leaves.
     config.global.node.cleanup_dead_nodes_on_creation = false;
     config.global.node.cleanup_dead_nodes_on_destruction = false;
     config.global.service.cleanup_dead_nodes_on_open = false;
