@@ -233,27 +233,38 @@ mod tests {
         );
     }
 
+    /// Vehicle 3 at tick 10 at `x_m` east, 10 m north, flying east at 10 m/s with its intent:
+    /// points 7.5 m apart every 750 ms.
+    fn flying_east(x_m: f64) -> VehicleState {
+        let mut s = state(3, 10, 5, [x_m, 10.0, 5.0], [10.0, 0.0, 0.0]);
+        let x = x_m as f32;
+        s.intent_m = [1.0, 2.0, 3.0, 4.0].map(|k| [x + 7.5 * k, 10.0, 5.0]);
+        s.intent_step_ms = 750;
+        s
+    }
+
+    /// The next broadcast of the sender of `s`, changed by `f`.
+    fn next(s: &VehicleState, f: impl Fn(&mut VehicleState)) -> VehicleState {
+        let mut n = *s;
+        n.tick += 1;
+        n.time_s = n.tick as f64 * 0.02;
+        n.sequence += 1;
+        f(&mut n);
+        n
+    }
+
     #[test]
     fn a_vehicle_at_the_edge_of_the_map_may_predict_past_it() {
         let mut c = check();
-        // 5 m inside the east edge (100 m), flying east at 10 m/s: its last points are outside.
-        let mut s = state(3, 10, 5, [95.0, 10.0, 5.0], [10.0, 0.0, 0.0]);
-        s.intent_m = [
-            [102.5, 10.0, 5.0],
-            [110.0, 10.0, 5.0],
-            [117.5, 10.0, 5.0],
-            [125.0, 10.0, 5.0],
-        ];
-        s.intent_step_ms = 750;
+        // 5 m inside the east edge (100 m): its last three points are outside.
+        let s = flying_east(95.0);
         let cell = radio_cell(Vector3::from(s.position_m), 30.0);
         assert_eq!(c.check(&s, cell, 11), Ok(()));
         // The state itself must still be in the map.
-        let mut out = s;
-        out.tick += 1;
-        out.time_s = out.tick as f64 * 0.02;
-        out.sequence += 1;
-        out.position_m[0] = 101.0;
-        out.intent_m = [[101.0, 10.0, 5.0]; 4];
+        let out = next(&s, |n| {
+            n.position_m[0] = 101.0;
+            n.intent_m = [[101.0, 10.0, 5.0]; 4];
+        });
         let cell = radio_cell(Vector3::from(out.position_m), 30.0);
         assert_eq!(c.check(&out, cell, 12), Err(Rejection::OutsideMap));
     }
@@ -261,24 +272,9 @@ mod tests {
     #[test]
     fn an_intent_is_checked_like_the_state_it_comes_with() {
         let mut c = check();
-        // Flying east at 10 m/s: points 7.5 m apart every 750 ms.
-        let mut s = state(3, 10, 5, [10.0, 10.0, 5.0], [10.0, 0.0, 0.0]);
-        s.intent_m = [
-            [17.5, 10.0, 5.0],
-            [25.0, 10.0, 5.0],
-            [32.5, 10.0, 5.0],
-            [40.0, 10.0, 5.0],
-        ];
-        s.intent_step_ms = 750;
+        let s = flying_east(10.0);
         assert_eq!(c.check(&s, (0, 0), 11), Ok(()));
-        let with = |f: &dyn Fn(&mut VehicleState)| {
-            let mut bad = s;
-            bad.tick += 1;
-            bad.time_s = bad.tick as f64 * 0.02;
-            bad.sequence += 1;
-            f(&mut bad);
-            bad
-        };
+        let with = |f: &dyn Fn(&mut VehicleState)| next(&s, f);
         let cases = [
             (with(&|s| s.intent_m[2][1] = f32::NAN), Rejection::NotFinite),
             // Far past the map, and so far from the point before it that no vehicle flies it.

@@ -131,7 +131,8 @@ pub fn run_config(run: &str, root: &str, limits: RunLimits) -> Result<Config, Ru
     // (docs/PERFORMANCE.md, "Dead-node scans"). The world removes a dead agent's resources
     // when it sees the node dead (`Transport::agent_nodes(true)`: on a slow lockstep tick,
     // every 100 ms in wall mode, at every kill), a radio publisher recounts after a cleanup
-    // before it calls a cell full (`Transport::counted_publisher`), and the launcher removes
+    // before it calls a cell full (`Transport::counted_publisher`), a port refused for a full
+    // service is tried again after one (`transport::create_port`), and the launcher removes
     // what a run leaves.
     config.global.node.cleanup_dead_nodes_on_creation = false;
     config.global.node.cleanup_dead_nodes_on_destruction = false;

@@ -1,22 +1,38 @@
-//! A radio cell's publisher count and a vehicle that died without cleaning up.
+//! A radio cell's publishers and a vehicle that died without cleaning up.
 //!
 //! iceoryx2's scans for dead nodes on every service open are off (`config::ipc::run_config`),
-//! so a killed process's publisher stays registered until someone cleans it up.
-//! `Transport::counted_publisher` must then clean up and count again before it reports a cell
-//! over its limit. The dead vehicle is this test binary re-run as a child (selected by an
-//! environment variable) and killed with SIGKILL.
+//! so a killed process's publisher stays registered until someone cleans it up. The transport
+//! must then clean up before it reports a cell over its limit, and before it gives up on a
+//! service with no room left. The dead vehicle is this test binary re-run as a child (selected
+//! by an environment variable) and killed with SIGKILL.
 
 use std::io::{BufRead, BufReader, Read};
 use std::process::{Command, Stdio};
 
+use config::ipc::RunLimits;
 use config::transport::Transport;
 
 const CHILD_ENV: &str = "URBAN_SWARM_DEAD_PUBLISHER_RUN";
 const ROOT_ENV: &str = "URBAN_SWARM_DEAD_PUBLISHER_ROOT";
+const ROOM_ENV: &str = "URBAN_SWARM_DEAD_PUBLISHER_ROOM";
 
-/// The child: a publisher in cell (0, 0), kept until the parent kills the process.
-fn publish_and_wait(run: &str, root: &str) {
-    let transport = Transport::join(run, root, 4, "agent-1").expect("join");
+/// The run's limits: `room` publishers per radio cell.
+fn limits(room: usize) -> RunLimits {
+    RunLimits {
+        radio_publishers: room,
+        ..RunLimits::for_agents(4)
+    }
+}
+
+/// In the child: publishes in cell (0, 0) until the parent kills the process. Returns false
+/// in the parent, which goes on with the test.
+fn child_publishes() -> bool {
+    let Ok(run) = std::env::var(CHILD_ENV) else {
+        return false;
+    };
+    let root = std::env::var(ROOT_ENV).expect("root");
+    let room = std::env::var(ROOM_ENV).expect("room").parse().expect("room");
+    let transport = Transport::join_with(&run, &root, limits(room), "agent-1").expect("join");
     let topic = transport.names().radio_cell(0, 0);
     let (_publisher, count) = transport
         .counted_publisher(&topic, usize::MAX)
@@ -25,28 +41,22 @@ fn publish_and_wait(run: &str, root: &str) {
     println!("URBAN_SWARM_PUBLISHER_READY");
     let mut rest = Vec::new();
     let _ = std::io::stdin().read_to_end(&mut rest);
+    true
 }
 
-#[test]
-fn a_dead_vehicles_publisher_is_cleaned_up_before_a_cell_counts_as_full() {
-    if let Ok(run) = std::env::var(CHILD_ENV) {
-        publish_and_wait(&run, &std::env::var(ROOT_ENV).expect("root"));
-        return;
-    }
-    let run = format!("deadpub-{}", std::process::id());
+/// A run whose cell (0, 0) holds the publisher of a vehicle killed with SIGKILL, and the
+/// guard that removes the run; `test` is the test this binary re-runs as the child, with
+/// `room` publishers per cell.
+fn run_with_dead_publisher(test: &str, room: usize) -> (String, String, RemoveOnDrop) {
+    let run = format!("deadpub-{}-{room}", std::process::id());
     let root = format!("{}/urban-swarm-test-{run}/", std::env::temp_dir().display());
     std::fs::create_dir_all(&root).expect("root dir");
-    let _cleanup = RemoveOnDrop(run.clone(), root.clone());
-
+    let cleanup = RemoveOnDrop(run.clone(), root.clone());
     let mut child = Command::new(std::env::current_exe().expect("test binary"))
-        .args([
-            "--exact",
-            "a_dead_vehicles_publisher_is_cleaned_up_before_a_cell_counts_as_full",
-            "--nocapture",
-            "--test-threads=1",
-        ])
+        .args(["--exact", test, "--nocapture", "--test-threads=1"])
         .env(CHILD_ENV, &run)
         .env(ROOT_ENV, &root)
+        .env(ROOM_ENV, room.to_string())
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .spawn()
@@ -58,17 +68,40 @@ fn a_dead_vehicles_publisher_is_cleaned_up_before_a_cell_counts_as_full() {
     child.kill().expect("SIGKILL the publisher process");
     let status = child.wait().expect("wait publisher");
     assert!(ready, "publisher process ended before it published: {status}");
+    (run, root, cleanup)
+}
 
-    let transport = Transport::join(&run, &root, 4, "agent-2").expect("join");
+/// The test this binary re-runs as the child.
+const TEST: &str = "a_dead_vehicles_publisher_neither_counts_nor_keeps_its_place";
+
+// One test, its two cases in turn: run side by side in one process, each spawning a child,
+// they disturbed each other's dead-node detection (1 run in 3 failed).
+#[test]
+fn a_dead_vehicles_publisher_neither_counts_nor_keeps_its_place() {
+    if child_publishes() {
+        return;
+    }
+    {
+        let (run, root, _cleanup) = run_with_dead_publisher(TEST, 20);
+        let transport = Transport::join_with(&run, &root, limits(20), "agent-2").expect("join");
+        let topic = transport.names().radio_cell(0, 0);
+        // Opening the cell leaves the dead publisher registered: two publishers.
+        let (_first, count) = transport
+            .counted_publisher(&topic, usize::MAX)
+            .expect("publisher");
+        assert_eq!(count, 2, "the dead vehicle's publisher is still registered");
+        // Over the limit, the dead one is removed and the live ones counted again.
+        let (_second, count) = transport.counted_publisher(&topic, 2).expect("publisher");
+        assert_eq!(count, 2, "this process's two publishers, the dead one cleaned up");
+    }
+    let (run, root, _cleanup) = run_with_dead_publisher(TEST, 1);
+    let transport = Transport::join_with(&run, &root, limits(1), "agent-2").expect("join");
     let topic = transport.names().radio_cell(0, 0);
-    // Opening the cell leaves the dead publisher registered: two publishers.
-    let (_first, count) = transport
+    // The cell has room for one publisher, which the dead vehicle still holds.
+    let (_publisher, count) = transport
         .counted_publisher(&topic, usize::MAX)
-        .expect("publisher");
-    assert_eq!(count, 2, "the dead vehicle's publisher is still registered");
-    // Over the limit, the dead one is removed and the live ones counted again.
-    let (_second, count) = transport.counted_publisher(&topic, 2).expect("publisher");
-    assert_eq!(count, 2, "this process's two publishers, the dead one cleaned up");
+        .expect("the dead vehicle's place is freed");
+    assert_eq!(count, 1, "only this process's publisher");
 }
 
 /// Removes the run's shared memory and iceoryx2 root even when an assertion fails.

@@ -13,7 +13,7 @@ use iceoryx2::node::NodeView;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
-use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::subscriber::{Subscriber, SubscriberCreateError};
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
 
@@ -124,9 +124,8 @@ impl Transport {
     }
 
     /// A publisher on `topic` and how many publishers the service has with it. Above
-    /// `recount_above`, or when the service is full, the service's dead nodes are cleaned up
-    /// first and the publishers counted again, so a process that died and is not yet cleaned
-    /// up does not count.
+    /// `recount_above` the service's dead nodes are cleaned up and the publishers counted
+    /// again, so a process that died and is not yet cleaned up does not count.
     pub fn counted_publisher<T: Debug + ZeroCopySend + 'static>(
         &self,
         topic: &Topic<T>,
@@ -134,14 +133,8 @@ impl Transport {
     ) -> Result<(Pub<T>, usize), TransportError> {
         let service = topic.name();
         let factory = self.pubsub::<T>(service, topic.kind(), topic.fanout())?;
-        let publisher = match factory.publisher_builder().create() {
-            Err(PublisherCreateError::ExceedsMaxSupportedPublishers) => {
-                factory.try_cleanup_dead_nodes();
-                factory.publisher_builder().create()
-            }
-            created => created,
-        }
-        .map_err(|e| TransportError::port(service, PortKind::Publisher, e))?;
+        let publisher = create_port(&factory, publishers_full, || factory.publisher_builder().create())
+            .map_err(|e| TransportError::port(service, PortKind::Publisher, e))?;
         let mut count = factory.dynamic_config().number_of_publishers();
         if count > recount_above {
             factory.try_cleanup_dead_nodes();
@@ -156,9 +149,8 @@ impl Transport {
         topic: &Topic<T>,
     ) -> Result<Pub<T>, TransportError> {
         let service = topic.name();
-        self.pubsub::<T>(service, topic.kind(), topic.fanout())?
-            .publisher_builder()
-            .create()
+        let factory = self.pubsub::<T>(service, topic.kind(), topic.fanout())?;
+        create_port(&factory, publishers_full, || factory.publisher_builder().create())
             .map_err(|e| TransportError::port(service, PortKind::Publisher, e))
     }
 
@@ -168,10 +160,11 @@ impl Transport {
         topic: &Topic<T>,
     ) -> Result<Sub<T>, TransportError> {
         let service = topic.name();
-        self.pubsub::<T>(service, topic.kind(), topic.fanout())?
-            .subscriber_builder()
-            .create()
-            .map_err(|e| TransportError::port(service, PortKind::Subscriber, e))
+        let factory = self.pubsub::<T>(service, topic.kind(), topic.fanout())?;
+        create_port(&factory, subscribers_full, || {
+            factory.subscriber_builder().create()
+        })
+        .map_err(|e| TransportError::port(service, PortKind::Subscriber, e))
     }
 
     fn blob_builder(
@@ -217,31 +210,35 @@ impl Transport {
             Err(PublishSubscribeOpenError::DoesNotExist) => return Ok(None),
             Err(e) => return Err(TransportError::service(service, e)),
         };
-        factory
-            .subscriber_builder()
-            .create()
-            .map(Some)
-            .map_err(|e| TransportError::port(service, PortKind::Subscriber, e))
+        create_port(&factory, subscribers_full, || {
+            factory.subscriber_builder().create()
+        })
+        .map(Some)
+        .map_err(|e| TransportError::port(service, PortKind::Subscriber, e))
     }
 
     /// A publisher of byte blobs on `topic`, growing as larger blobs are sent.
     pub fn blob_publisher(&self, topic: &BlobTopic, initial_len: usize) -> Result<BlobPub, TransportError> {
         let service = topic.name();
-        self.blob_service(service, topic.fanout())?
-            .publisher_builder()
-            .initial_max_slice_len(initial_len.max(1))
-            .allocation_strategy(AllocationStrategy::PowerOfTwo)
-            .create()
-            .map_err(|e| TransportError::port(service, PortKind::Publisher, e))
+        let factory = self.blob_service(service, topic.fanout())?;
+        create_port(&factory, publishers_full, || {
+            factory
+                .publisher_builder()
+                .initial_max_slice_len(initial_len.max(1))
+                .allocation_strategy(AllocationStrategy::PowerOfTwo)
+                .create()
+        })
+        .map_err(|e| TransportError::port(service, PortKind::Publisher, e))
     }
 
     /// A subscriber of byte blobs on `topic`.
     pub fn blob_subscriber(&self, topic: &BlobTopic) -> Result<BlobSub, TransportError> {
         let service = topic.name();
-        self.blob_service(service, topic.fanout())?
-            .subscriber_builder()
-            .create()
-            .map_err(|e| TransportError::port(service, PortKind::Subscriber, e))
+        let factory = self.blob_service(service, topic.fanout())?;
+        create_port(&factory, subscribers_full, || {
+            factory.subscriber_builder().create()
+        })
+        .map_err(|e| TransportError::port(service, PortKind::Subscriber, e))
     }
 
     fn event(
@@ -276,6 +273,34 @@ impl Transport {
             .create()
             .map_err(|e| TransportError::port(service, PortKind::Listener, e))
     }
+}
+
+/// Creates a port with `create`; when the service has no room for it (`full`), removes the
+/// service's dead nodes first and tries once more. iceoryx2 no longer looks for dead nodes
+/// when a service opens (`ipc::run_config`), so a process that died and is not yet cleaned up
+/// may still hold a port's place.
+fn create_port<F: PortFactory, P, E>(
+    factory: &F,
+    full: fn(&E) -> bool,
+    create: impl Fn() -> Result<P, E>,
+) -> Result<P, E> {
+    match create() {
+        Err(e) if full(&e) => {
+            factory.try_cleanup_dead_nodes();
+            create()
+        }
+        created => created,
+    }
+}
+
+/// Whether a publisher was refused for want of room.
+fn publishers_full(e: &PublisherCreateError) -> bool {
+    matches!(e, PublisherCreateError::ExceedsMaxSupportedPublishers)
+}
+
+/// Whether a subscriber was refused for want of room.
+fn subscribers_full(e: &SubscriberCreateError) -> bool {
+    matches!(e, SubscriberCreateError::ExceedsMaxSupportedSubscribers)
 }
 
 /// The state of one agent's node as iceoryx2 sees it.
