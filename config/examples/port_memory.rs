@@ -66,7 +66,7 @@ fn main() {
             }
         }
     };
-    println!("agents,cell_capacity,radio_publishers,radio_subscribers,heap_kb,rss_anon_kb");
+    println!("agents,cell_capacity,radio_publishers,radio_subscribers,radio_heap_kb,radio_rss_anon_kb,events_heap_kb,events_rss_anon_kb,world_heap_kb,world_rss_anon_kb");
     for agents in sizes {
         let run = format!("portmem-{}-{agents}", std::process::id());
         let root = format!("{}/urban-swarm-{run}/", std::env::temp_dir().display());
@@ -79,12 +79,16 @@ fn main() {
         let _ = remove_run_files(&run, &root);
         let _ = std::fs::remove_dir_all(&root);
         match result {
-            Ok((heap, anon)) => println!(
-                "{agents},{capacity},{},{},{},{}",
+            Ok(t) => println!(
+                "{agents},{capacity},{},{},{},{},{},{},{},{}",
                 limits.radio_publishers,
                 limits.radio_subscribers,
-                heap / 1024,
-                anon
+                t.radio.0 / 1024,
+                t.radio.1,
+                t.events.0 / 1024,
+                t.events.1,
+                t.world.0 / 1024,
+                t.world.1
             ),
             Err(e) => {
                 eprintln!("error: {agents} agents: {e}");
@@ -94,20 +98,51 @@ fn main() {
     }
 }
 
-/// Heap bytes and `RssAnon` kB that one vehicle's radio ports took in a run with `limits`.
-fn measure(run: &str, root: &str, limits: RunLimits) -> Result<(usize, usize), Box<dyn std::error::Error>> {
+/// Heap bytes and `RssAnon` kB taken since `before`.
+fn taken_since(before: (usize, usize)) -> (usize, usize) {
+    (
+        HELD.load(Ordering::Relaxed).saturating_sub(before.0),
+        rss_anon_kb().saturating_sub(before.1),
+    )
+}
+
+/// The heap and `RssAnon` now.
+fn now() -> (usize, usize) {
+    (HELD.load(Ordering::Relaxed), rss_anon_kb())
+}
+
+/// Heap bytes and `RssAnon` kB that one vehicle's ports took in a run with `limits`: its radio
+/// (one publisher in its cell, subscribers on the nine around it), its event ports (clock
+/// listener, report notifier) and its world topics (clock, uplink, sensor, brief, orders).
+fn measure(run: &str, root: &str, limits: RunLimits) -> Result<Taken, Box<dyn std::error::Error>> {
     let transport = Transport::join_with(run, root, limits, "agent-0")?;
-    let (heap0, anon0) = (HELD.load(Ordering::Relaxed), rss_anon_kb());
     let names = transport.names();
+    let before = now();
     let (publisher, _) = transport.counted_publisher(&names.radio_cell(0, 0), usize::MAX)?;
     let mut subscribers = Vec::new();
     for k in 0..9 {
         subscribers.push(transport.subscriber(&names.radio_cell(k % 3 - 1, k / 3 - 1))?);
     }
-    let taken = (
-        HELD.load(Ordering::Relaxed).saturating_sub(heap0),
-        rss_anon_kb().saturating_sub(anon0),
-    );
-    drop((subscribers, publisher));
-    Ok(taken)
+    let radio = taken_since(before);
+    let before = now();
+    let listener = transport.listener(&names.clock_event())?;
+    let notifier = transport.notifier(&names.report_event())?;
+    let events = taken_since(before);
+    let before = now();
+    let clock = transport.subscriber(&names.clock())?;
+    let uplink = transport.publisher(&names.uplink())?;
+    let sensor = transport.subscriber(&names.sensor(0))?;
+    let brief = transport.blob_subscriber(&names.brief())?;
+    let orders = transport.blob_subscriber(&names.orders(0))?;
+    let world = taken_since(before);
+    drop((subscribers, publisher, listener, notifier));
+    drop((clock, uplink, sensor, brief, orders));
+    Ok(Taken { radio, events, world })
+}
+
+/// What each group of ports took: (heap bytes, `RssAnon` kB).
+struct Taken {
+    radio: (usize, usize),
+    events: (usize, usize),
+    world: (usize, usize),
 }

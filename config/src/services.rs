@@ -82,6 +82,19 @@ impl Fanout {
             Fanout::OneToOne => (few, few),
         }
     }
+
+    /// Notifiers and listeners an event service of this fan-out allows under `limits`: each
+    /// port reserves a slot for every port of the other side the service allows.
+    pub fn event_ports(self, limits: &RunLimits) -> (usize, usize) {
+        let all = limits.max_event_ports;
+        let few = EXTRA_PARTICIPANTS.min(all);
+        match self {
+            Fanout::AllToAll => (all, all),
+            Fanout::ToWorld => (all, few),
+            Fanout::FromWorld => (few, all),
+            Fanout::OneToOne => (few, few),
+        }
+    }
 }
 
 /// Samples a subscriber of a report service (the uplink, a vehicle's sensor) holds unread from
@@ -147,12 +160,18 @@ impl BlobTopic {
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct EventTopic {
     name: String,
+    fanout: Fanout,
 }
 
 impl EventTopic {
     /// The iceoryx2 service name.
     pub fn name(&self) -> &str {
         &self.name
+    }
+
+    /// Who notifies and who listens.
+    pub fn fanout(&self) -> Fanout {
+        self.fanout
     }
 }
 
@@ -213,6 +232,7 @@ impl ServiceNames {
     pub fn clock_event(&self) -> EventTopic {
         EventTopic {
             name: format!("urban-swarm/{}/clock-event", self.run),
+            fanout: Fanout::FromWorld,
         }
     }
 
@@ -220,6 +240,7 @@ impl ServiceNames {
     pub fn report_event(&self) -> EventTopic {
         EventTopic {
             name: format!("urban-swarm/{}/report-event", self.run),
+            fanout: Fanout::ToWorld,
         }
     }
 
@@ -287,6 +308,11 @@ mod tests {
         assert_eq!(Fanout::ToWorld.ports(&l), (1040, 16));
         assert_eq!(Fanout::FromWorld.ports(&l), (16, 1040));
         assert_eq!(Fanout::OneToOne.ports(&l), (16, 16));
+        // The world notifies every vehicle of a tick; every vehicle notifies the world of a report.
+        assert_eq!(names.clock_event().fanout(), Fanout::FromWorld);
+        assert_eq!(names.report_event().fanout(), Fanout::ToWorld);
+        assert_eq!(Fanout::FromWorld.event_ports(&l), (16, 1040));
+        assert_eq!(Fanout::ToWorld.event_ports(&l), (1040, 16));
         assert_eq!((l.radio_publishers, l.radio_subscribers), (89, 673));
         // Sixteen vehicles: radio cells as large as before, so nothing Fort Benning does changes.
         let fb = RunLimits::for_run(16, 73);

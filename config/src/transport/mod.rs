@@ -243,14 +243,16 @@ impl Transport {
 
     fn event(
         &self,
-        service: &str,
+        topic: &EventTopic,
     ) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, TransportError> {
+        let service = topic.name();
         let name = ServiceName::new(service).map_err(|e| TransportError::service(service, e))?;
+        let (notifiers, listeners) = topic.fanout().event_ports(&self.limits);
         self.node
             .service_builder(&name)
             .event()
-            .max_notifiers(self.limits.max_event_ports)
-            .max_listeners(self.limits.max_event_ports)
+            .max_notifiers(notifiers)
+            .max_listeners(listeners)
             .max_nodes(self.limits.max_nodes)
             .open_or_create()
             .map_err(|e| TransportError::service(service, e))
@@ -259,7 +261,7 @@ impl Transport {
     /// A notifier on event service `topic`.
     pub fn notifier(&self, topic: &EventTopic) -> Result<Notify, TransportError> {
         let service = topic.name();
-        self.event(service)?
+        self.event(topic)?
             .notifier_builder()
             .create()
             .map_err(|e| TransportError::port(service, PortKind::Notifier, e))
@@ -268,7 +270,7 @@ impl Transport {
     /// A listener on event service `topic`.
     pub fn listener(&self, topic: &EventTopic) -> Result<Listen, TransportError> {
         let service = topic.name();
-        self.event(service)?
+        self.event(topic)?
             .listener_builder()
             .create()
             .map_err(|e| TransportError::port(service, PortKind::Listener, e))
