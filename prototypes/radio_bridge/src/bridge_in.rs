@@ -11,7 +11,7 @@ use zenoh::handlers::FifoChannel;
 
 use crate::domain::{Cell, Domain, send_state};
 use crate::error::BridgeError;
-use crate::state_bytes::{STATE_BYTES, from_bytes};
+use crate::link_wire::{Payload, read_payload};
 use crate::stats::Span;
 use crate::zenoh_link::{LinkEnd, cell_key, open_session};
 
@@ -28,7 +28,7 @@ pub struct BridgeInSummary {
     pub received: u64,
     /// States published into the cell.
     pub republished: u64,
-    /// Payloads refused for their length.
+    /// Payloads refused for their type, version or length.
     pub rejected: u64,
     /// Wall time from the first Zenoh sample to the last (s).
     pub span_s: f64,
@@ -67,15 +67,20 @@ pub fn run(
         summary.received += 1;
         span.mark();
         let payload = sample.payload().to_bytes();
-        let Some(state) = from_bytes(&payload) else {
-            summary.rejected += 1;
-            if summary.rejected <= REPORTED_REJECTIONS {
-                eprintln!(
-                    "bridge-in: refused a {}-byte payload on {key}: a VehicleState is {STATE_BYTES} bytes",
-                    payload.len()
-                );
+        let state = match read_payload(sample.encoding(), &payload) {
+            Ok(Payload::State(state)) => state,
+            // One-way: `bridge-out` sends no fences; a peer that does is not this prototype's.
+            Ok(Payload::Fence(_)) => {
+                summary.rejected += 1;
+                continue;
             }
-            continue;
+            Err(refusal) => {
+                summary.rejected += 1;
+                if summary.rejected <= REPORTED_REJECTIONS {
+                    eprintln!("bridge-in: refused a payload on {key}: {refusal}");
+                }
+                continue;
+            }
         };
         send_state(&publisher, state)?;
         summary.republished += 1;
@@ -92,11 +97,12 @@ pub fn run(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::link_wire::state_encoding;
     use crate::state_bytes::as_bytes;
     use crate::zenoh_link::parse_tcp_endpoint;
 
     #[test]
-    fn a_payload_of_the_wrong_length_is_refused_and_the_bridge_goes_on() {
+    fn a_payload_of_the_wrong_length_or_version_is_refused_and_the_bridge_goes_on() {
         let pid = std::process::id();
         let domain = format!("bbt{pid}-in");
         let endpoint = parse_tcp_endpoint(&format!("tcp/127.0.0.1:{}", 40_000 + pid % 20_000)).unwrap();
@@ -112,14 +118,30 @@ mod tests {
             assert!(Instant::now() < deadline, "bridge-in never subscribed");
             std::thread::sleep(Duration::from_millis(10));
         }
-        publisher.put(vec![0u8; 100]).wait().unwrap();
+        publisher
+            .put(vec![0u8; 100])
+            .encoding(state_encoding())
+            .wait()
+            .unwrap();
         let state = crate::publish::blank_state(2);
+        // The right bytes from a peer that names no type, or another version, are refused.
         publisher.put(as_bytes(&state).to_vec()).wait().unwrap();
+        let old = zenoh::bytes::Encoding::APPLICATION_OCTET_STREAM.with_schema("urban_swarm::VehicleState@2");
+        publisher
+            .put(as_bytes(&state).to_vec())
+            .encoding(old)
+            .wait()
+            .unwrap();
+        publisher
+            .put(as_bytes(&state).to_vec())
+            .encoding(state_encoding())
+            .wait()
+            .unwrap();
         let summary = bridge.join().unwrap().expect("the bridge ends by itself");
         crate::domain::clean(&domain).unwrap();
         assert_eq!(
             (summary.received, summary.rejected, summary.republished),
-            (2, 1, 1)
+            (4, 3, 1)
         );
     }
 }

@@ -1,8 +1,8 @@
 //! `bridge-out`: the cell's states in domain A, out onto Zenoh, byte for byte.
 //!
-//! Every sample any publisher sends on the cell in A goes out; nothing comes back, because
-//! this one-direction prototype has no `bridge-in` into A (a two-way bridge would have to drop
-//! the samples of its own `bridge-in` publisher, by `Sample::origin`, not to echo them).
+//! Every sample any publisher sends on the cell in A goes out, with its versioned type name as
+//! the encoding's schema; nothing comes back, because this one-direction path has no
+//! `bridge-in` into A (the two-way `bridge` drops its own publisher's samples instead).
 
 use std::time::{Duration, Instant};
 
@@ -13,6 +13,7 @@ use zenoh::qos::CongestionControl;
 
 use crate::domain::{Cell, Domain};
 use crate::error::BridgeError;
+use crate::link_wire::state_encoding;
 use crate::state_bytes::as_bytes;
 use crate::stats::Span;
 use crate::subscribe::pause;
@@ -68,6 +69,7 @@ pub fn run(
             // The only copy on this side: shared memory into Zenoh's buffer.
             publisher
                 .put(as_bytes(sample.payload()).to_vec())
+                .encoding(state_encoding())
                 .wait()
                 .map_err(|e| BridgeError::zenoh(format!("put on {key}"), e))?;
             forwarded += 1;

@@ -6,8 +6,9 @@
 
 use config::ipc::{RunLimits, is_valid_run_id, remove_run_files, run_root};
 use config::services::Topic;
-use config::transport::{Pub, Transport, TransportError};
-use config::wire::VehicleState;
+use config::transport::{Pub, Sub, Transport, TransportError};
+use config::wire::{ClockTick, VehicleState};
+use iceoryx2::prelude::{ServiceName, ipc};
 
 use crate::error::BridgeError;
 
@@ -72,7 +73,54 @@ impl Domain {
     pub fn transport(&self) -> &Transport {
         &self.transport
     }
+
+    /// A publisher of window ends on the domain's service `bridge/<what>`.
+    pub fn window_publisher(&self, what: &str) -> Result<Pub<ClockTick>, BridgeError> {
+        let (name, factory) = self.window_service(what)?;
+        factory
+            .publisher_builder()
+            .create()
+            .map_err(|e| BridgeError::Window(format!("{name}: publisher: {e:?}")))
+    }
+
+    /// A subscriber of window ends on the domain's service `bridge/<what>`.
+    pub fn window_subscriber(&self, what: &str) -> Result<Sub<ClockTick>, BridgeError> {
+        let (name, factory) = self.window_service(what)?;
+        factory
+            .subscriber_builder()
+            .create()
+            .map_err(|e| BridgeError::Window(format!("{name}: subscriber: {e:?}")))
+    }
+
+    /// The service a host and its bridge signal window ends on: a prototype's own, next to
+    /// the run's services (a real host would use its clock relay and the world's reports).
+    fn window_service(
+        &self,
+        what: &str,
+    ) -> Result<
+        (
+            String,
+            iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, ClockTick, ()>,
+        ),
+        BridgeError,
+    > {
+        let name = format!("urban-swarm/{}/bridge/{what}", self.transport.names().run());
+        let service = ServiceName::new(&name).map_err(|e| BridgeError::Window(format!("{name}: {e:?}")))?;
+        let factory = self
+            .transport
+            .node()
+            .service_builder(&service)
+            .publish_subscribe::<ClockTick>()
+            .history_size(0)
+            .subscriber_max_buffer_size(WINDOW_BUFFER)
+            .open_or_create()
+            .map_err(|e| BridgeError::Window(format!("{name}: {e:?}")))?;
+        Ok((name, factory))
+    }
 }
+
+/// Window ends a subscriber holds unread: a host is never more than one window ahead.
+const WINDOW_BUFFER: usize = 8;
 
 /// Removes the files domain `name` left (shared memory and its iceoryx2 root); returns how
 /// many shared-memory files went. Only for domains the caller created and that have ended.

@@ -16,6 +16,8 @@ pub enum BridgeError {
         /// What Zenoh said.
         source: zenoh::Error,
     },
+    /// A window service (`bridge/window-done`, `bridge/peer-done`) or one of its ports.
+    Window(String),
     /// A file could not be written.
     Io {
         /// The file.
@@ -49,6 +51,7 @@ impl fmt::Display for BridgeError {
                 None => e.to_string(),
             },
             BridgeError::Zenoh { what, source } => format!("zenoh: {what}: {source}"),
+            BridgeError::Window(what) => format!("window service {what}"),
             BridgeError::Io { path, source } => format!("{path}: {source}"),
         };
         // One line, whatever the library's message holds.

@@ -2,11 +2,14 @@
 //! and the publisher and subscriber that measure it (docs/SCALING.md). Each subcommand is one
 //! OS process; `scripts/bridge_bench.sh` runs them.
 
+mod bridge;
 mod bridge_in;
 mod bridge_out;
 mod clock;
 mod domain;
 mod error;
+mod link_wire;
+mod lockstep;
 mod publish;
 mod state_bytes;
 mod stats;
@@ -91,6 +94,51 @@ enum Command {
         #[arg(long = "seconds", value_name = "S", value_parser = parse_seconds)]
         seconds: f64,
     },
+    /// Bridge a radio cell both ways with a peer host's domain, with end-of-window fences.
+    Bridge {
+        #[command(flatten)]
+        at: CellArgs,
+        /// Zenoh endpoint to listen on (one host of the pair).
+        #[arg(long = "zenoh-listen", value_name = "tcp/HOST:PORT", value_parser = parse_tcp_endpoint,
+              conflicts_with = "connect", required_unless_present = "connect")]
+        listen: Option<EndPoint>,
+        /// Zenoh endpoint of the peer's bridge to connect to (the other host).
+        #[arg(long = "zenoh-connect", value_name = "tcp/HOST:PORT", value_parser = parse_tcp_endpoint)]
+        connect: Option<EndPoint>,
+        /// Run this long, then end (s).
+        #[arg(long = "seconds", value_name = "S", value_parser = parse_seconds)]
+        seconds: f64,
+        /// Sleep between empty polls (µs); 0 only yields.
+        #[arg(long = "poll-us", default_value_t = 100)]
+        poll_us: u64,
+    },
+    /// One host's side of a lockstep run across two hosts: windows of states, each ended and
+    /// waited for, the barrier measured.
+    Lockstep {
+        #[command(flatten)]
+        at: CellArgs,
+        /// Vehicle id this host's states carry (the peer's must differ).
+        #[arg(long, value_name = "ID")]
+        sender: u32,
+        /// Windows to run after the handshake.
+        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..=10_000_000))]
+        windows: u64,
+        /// States sent per window (at most 32, a radio subscriber's buffer).
+        #[arg(long, value_name = "K", default_value_t = 16, value_parser = clap::value_parser!(u64).range(0..=32))]
+        states: u64,
+        /// Service this host ends its windows on.
+        #[arg(long = "fence-out", value_name = "NAME", default_value = "window-done")]
+        fence_out: String,
+        /// Service the peer's window ends arrive on.
+        #[arg(long = "fence-in", value_name = "NAME", default_value = "peer-done")]
+        fence_in: String,
+        /// CSV of window,wall_ns, one row per window.
+        #[arg(long, value_name = "FILE.csv")]
+        out: String,
+        /// Sleep between empty polls (µs); 0 only yields.
+        #[arg(long = "poll-us", default_value_t = 100)]
+        poll_us: u64,
+    },
     /// Remove the files an ended domain left (config::ipc::remove_run_files).
     Clean {
         /// The domain to clean; none of its processes may still run.
@@ -150,6 +198,65 @@ fn run(command: Command) -> Result<String, BridgeError> {
                 s.received, s.republished, s.rejected, s.span_s
             )
         }
+        Command::Bridge {
+            at,
+            listen,
+            connect,
+            seconds,
+            poll_us,
+        } => {
+            let end = match (listen, connect) {
+                (Some(ep), _) => zenoh_link::LinkEnd::Listen(ep),
+                (None, Some(ep)) => zenoh_link::LinkEnd::Connect(ep),
+                (None, None) => unreachable!("clap requires one of --zenoh-listen, --zenoh-connect"),
+            };
+            let s = bridge::run(&at.domain, at.cell, end, seconds, poll_us)?;
+            format!(
+                "bridge: states_out={} fences_out={} echoes_skipped={} states_in={} fences_in={} fence_mismatches={} refused={}",
+                s.states_out,
+                s.fences_out,
+                s.echoes_skipped,
+                s.states_in,
+                s.fences_in,
+                s.fence_mismatches,
+                s.refused
+            )
+        }
+        Command::Lockstep {
+            at,
+            sender,
+            windows,
+            states,
+            fence_out,
+            fence_in,
+            out,
+            poll_us,
+        } => {
+            let s = lockstep::run(&lockstep::LockstepPlan {
+                domain: &at.domain,
+                cell: at.cell,
+                sender,
+                windows,
+                states,
+                fence_out: &fence_out,
+                fence_in: &fence_in,
+                poll_us,
+                out: &out,
+            })?;
+            format!(
+                "lockstep: windows={} sent={} peer_states={} late={} missing={} echoes={} window_p50_us={:.1} window_p99_us={:.1} window_max_us={:.1} windows_per_s={:.1}",
+                s.windows,
+                s.sent,
+                s.peer_states,
+                s.late,
+                s.missing,
+                s.echoes,
+                s.window_p50_us,
+                s.window_p99_us,
+                s.window_max_us,
+                s.windows_per_s
+            )
+        }
         Command::Clean { domain: name } => {
             let removed = domain::clean(&name)?;
             format!("clean: domain={name} removed_files={removed}")
@@ -162,9 +269,20 @@ fn main() {
         Ok(cli) => cli,
         Err(e) if !e.use_stderr() => e.exit(),
         Err(e) => {
-            // One line: clap's first, without the usage that follows it.
+            // One line: clap's message up to the usage that follows it (a missing argument
+            // is named on the line after the first).
             let text = e.to_string();
-            eprintln!("radio-bridge: {}", text.lines().next().unwrap_or("bad arguments"));
+            let message: Vec<&str> = text
+                .lines()
+                .take_while(|l| !l.trim().is_empty())
+                .map(str::trim)
+                .collect();
+            let line = if message.is_empty() {
+                "bad arguments".to_string()
+            } else {
+                message.join(" ")
+            };
+            eprintln!("radio-bridge: {line}");
             std::process::exit(2);
         }
     };
