@@ -66,7 +66,9 @@ fn main() {
             }
         }
     };
-    println!("agents,cell_capacity,radio_publishers,radio_subscribers,radio_heap_kb,radio_rss_anon_kb,events_heap_kb,events_rss_anon_kb,world_heap_kb,world_rss_anon_kb");
+    println!(
+        "agents,cell_capacity,radio_publishers,radio_subscribers,radio_heap_kb,radio_rss_anon_kb,events_heap_kb,events_rss_anon_kb,world_heap_kb,world_rss_anon_kb"
+    );
     for agents in sizes {
         let run = format!("portmem-{}-{agents}", std::process::id());
         let root = format!("{}/urban-swarm-{run}/", std::env::temp_dir().display());
