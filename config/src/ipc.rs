@@ -60,8 +60,9 @@ impl RunLimits {
 /// swarm size so that the world and the agents agree.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct RunTimeouts {
-    /// How long the world waits for every agent to join, and an agent for its brief and for
-    /// the clock's first tick.
+    /// How long the world waits with no agent joining (it waits as long as they keep joining),
+    /// an agent for its brief, and an agent with no word from the world before the clock's
+    /// first tick (the world says it is still waiting every [`JOIN_HEARTBEAT`]).
     pub join: Duration,
     /// How long the world lets a live agent stay silent before declaring it lost.
     pub silence: Duration,
@@ -73,8 +74,8 @@ impl RunTimeouts {
     /// Timeouts for a swarm of `agents` vehicles.
     pub fn for_agents(agents: usize) -> RunTimeouts {
         let n = agents as f64;
-        // Starting hundreds of processes on two cores takes a while: a minute plus ½ s each.
-        let join = Duration::from_secs_f64(60.0 + 0.5 * n);
+        // Not a ceiling on the whole join, which grows with the swarm: a bound on a stall of it.
+        let join = JOIN_STALL;
         // A live agent on an overloaded machine can go unscheduled for a while; dead ones are
         // found by iceoryx2's dead-node detection within milliseconds anyway.
         let silence = Duration::from_secs_f64(2.0 + 0.05 * n);
@@ -84,6 +85,14 @@ impl RunTimeouts {
         RunTimeouts { join, silence, world }
     }
 }
+
+/// How long a join may make no progress: no agent joining for the world; for an agent, no
+/// brief (the world plans before it briefs), or no word from the world before the first tick.
+pub const JOIN_STALL: Duration = Duration::from_secs(60);
+
+/// How often the world notifies the clock event while agents are still joining, so that the
+/// agents waiting for the first tick know it is alive however long the whole join takes.
+pub const JOIN_HEARTBEAT: Duration = Duration::from_secs(1);
 
 /// Why a run's iceoryx2 configuration could not be built.
 #[derive(Debug, thiserror::Error)]

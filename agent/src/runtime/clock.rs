@@ -32,7 +32,10 @@ impl FlyingAgent {
                 self.report(0, None)?;
             }
             // Woken by the world's clock event; the timeout bounds the wait for a dead world.
-            wait_for_event(&self.ports.clock_event, CLOCK_WAIT)?;
+            // Before the first tick the world notifies it while the swarm joins: it is alive.
+            if wait_for_event(&self.ports.clock_event, CLOCK_WAIT)? {
+                last_heard = Instant::now();
+            }
             while let Some(tick) = self
                 .ports
                 .clock
@@ -59,7 +62,8 @@ impl FlyingAgent {
                     self.wake_world()?;
                 }
             }
-            // Before the first tick the world is waiting for the rest of the swarm to join.
+            // Before the first tick the world is waiting for the rest of the swarm to join, and
+            // says so every JOIN_HEARTBEAT.
             let patience = if last_tick == 0 {
                 self.args.join_timeout
             } else {
@@ -77,7 +81,7 @@ impl FlyingAgent {
 
     /// Waits for the world's first tick; `Some(exit)` when the run ends before it.
     fn wait_for_start(&mut self, stop: &AtomicBool) -> Result<Option<AgentExit>, AgentRunError> {
-        let go = Instant::now();
+        let mut go = Instant::now();
         let mut last_ready = Instant::now();
         loop {
             if stop.load(Ordering::Relaxed) {
@@ -87,7 +91,10 @@ impl FlyingAgent {
                 last_ready = Instant::now();
                 self.report(0, None)?;
             }
-            wait_for_event(&self.ports.clock_event, CLOCK_WAIT)?;
+            if wait_for_event(&self.ports.clock_event, CLOCK_WAIT)? {
+                // The world's clock event: a tick, or its word that the swarm is still joining.
+                go = Instant::now();
+            }
             if let Some(tick) = self
                 .ports
                 .clock
@@ -100,7 +107,8 @@ impl FlyingAgent {
                 self.joined_late = tick.tick > 1;
                 return Ok(None);
             }
-            // The world starts the clock once the whole swarm has joined.
+            // The world starts the clock once the whole swarm has joined; until then it
+            // notifies the clock event every JOIN_HEARTBEAT.
             if go.elapsed() > self.args.join_timeout {
                 return Ok(Some(AgentExit::WorldLost));
             }

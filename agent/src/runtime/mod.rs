@@ -33,7 +33,8 @@ pub struct AgentArgs {
     pub agents: usize,
     /// Vehicles one radio cell may hold (sizes the radio services; must match the world's).
     pub cell_capacity: usize,
-    /// How long to wait for the world's brief, plan and assignment.
+    /// How long to wait for the world's brief, plan and assignment, and with no word from the
+    /// world before its first tick.
     pub join_timeout: Duration,
     /// How long the world may stay silent before this agent holds and exits.
     pub world_timeout: Duration,

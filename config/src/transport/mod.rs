@@ -371,11 +371,14 @@ pub fn list_agent_nodes(
     Ok(nodes)
 }
 
-/// Blocks on `listener` until an event or `timeout`; a signal arriving meanwhile (Ctrl-C, the
-/// launcher's death) just ends the wait, so the caller can look at its stop flag.
-pub fn wait_for_event(listener: &Listen, timeout: std::time::Duration) -> Result<(), TransportError> {
-    match listener.timed_wait(|_| {}, timeout) {
-        Ok(_) | Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => Ok(()),
+/// Blocks on `listener` until an event or `timeout`; whether an event came. A signal arriving
+/// meanwhile (Ctrl-C, the launcher's death) just ends the wait, so the caller can look at its
+/// stop flag.
+pub fn wait_for_event(listener: &Listen, timeout: std::time::Duration) -> Result<bool, TransportError> {
+    let mut heard = false;
+    match listener.timed_wait(|_| heard = true, timeout) {
+        Ok(_) => Ok(heard),
+        Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => Ok(false),
         Err(e) => Err(TransportError::Wait {
             source: Box::new(Described(format!("{e:?}"))),
         }),

@@ -20,7 +20,7 @@ pub struct WorldArgs {
     pub out_dir: PathBuf,
     /// Lockstep pacing: at most this many simulated seconds per wall second.
     pub speed: Option<f64>,
-    /// How long to wait for every agent to join.
+    /// How long to wait with no agent joining before the join fails.
     pub join_timeout: Duration,
     /// How long a live agent may stay silent before it is declared lost.
     pub silence_timeout: Duration,

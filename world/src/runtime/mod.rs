@@ -52,11 +52,11 @@ pub enum WorldError {
     #[error(transparent)]
     Recorder(#[from] RecorderError),
     /// Agents never joined.
-    #[error("agents {missing:?} did not join within {seconds:.0} s")]
+    #[error("agents {missing:?} did not join: none joined for {seconds:.0} s")]
     JoinTimeout {
         /// Ids that never reported ready.
         missing: Vec<u32>,
-        /// How long the world waited.
+        /// How long the world waited with no agent joining.
         seconds: f64,
     },
     /// A blob could not be encoded.

@@ -2,6 +2,7 @@
 //! send each tick.
 
 use super::*;
+use config::ipc::JOIN_HEARTBEAT;
 
 /// Opens the world's ports and sends the brief and every vehicle's first orders; the uplink's
 /// subscriber is returned apart, for the inbox.
@@ -85,7 +86,10 @@ pub(super) mod erased {
 /// waits for them.
 const WELCOME_EVERY: Duration = Duration::from_millis(20);
 
-/// Waits until every agent has reported ready, welcoming late joiners meanwhile.
+/// Waits until every agent has reported ready, welcoming late joiners meanwhile and telling
+/// those waiting for the first tick, every [`JOIN_HEARTBEAT`], that the world is alive. Fails
+/// only when no agent has joined for the join timeout: a swarm that keeps joining is waited
+/// for however large it is.
 pub(super) fn wait_for_agents(
     args: &WorldArgs,
     ports: &Ports,
@@ -93,7 +97,9 @@ pub(super) fn wait_for_agents(
     agents: &mut [AgentStatus],
     stop: &AtomicBool,
 ) -> Result<(), WorldError> {
-    let start = Instant::now();
+    let mut progress = Instant::now();
+    let mut joined = 0;
+    let mut beat = Instant::now();
     let mut welcomed: Option<Instant> = None;
     loop {
         // Every ready report wakes the world; connecting the N + 1 history publishers at each
@@ -112,10 +118,22 @@ pub(super) fn wait_for_agents(
                 }
             },
         );
-        if agents.iter().all(|a| a.joined) || stop.load(Ordering::Relaxed) {
+        let now_joined = agents.iter().filter(|a| a.joined).count();
+        if now_joined == agents.len() || stop.load(Ordering::Relaxed) {
             return Ok(());
         }
-        if start.elapsed() > args.join_timeout {
+        if now_joined > joined {
+            joined = now_joined;
+            progress = Instant::now();
+        }
+        if beat.elapsed() >= JOIN_HEARTBEAT {
+            beat = Instant::now();
+            ports
+                .clock_event
+                .notify()
+                .map_err(|e| TransportError::notify("clock event", e))?;
+        }
+        if progress.elapsed() > args.join_timeout {
             let missing = agents
                 .iter()
                 .enumerate()
