@@ -2,21 +2,26 @@
 //! global allocator, alone in this test binary, watches 1000 ticks of 16 vehicles.
 
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicU64, Ordering};
 
 use config::Map;
 use config::wire::TelemetrySample;
 use world::referee::{Referee, RefereeSettings};
 
+/// Counts the allocations of the current thread: the test harness's own thread may allocate
+/// while the test runs (under CI's load it once did, 4 times), and that is not the referee.
 struct CountingAllocator;
 
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+thread_local! {
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
 
-// SAFETY: forwards every call to the system allocator unchanged; only counts.
+// SAFETY: forwards every call to the system allocator unchanged; counting only touches a
+// const-initialised thread-local `Cell`, which itself never allocates.
 unsafe impl GlobalAlloc for CountingAllocator {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        ALLOCATIONS.with(|a| a.set(a.get() + 1));
         // SAFETY: same layout contract as the caller's.
         unsafe { System.alloc(layout) }
     }
@@ -52,7 +57,7 @@ fn a_thousand_ticks_of_sixteen_vehicles_allocate_nothing() {
             }
         })
         .collect();
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = ALLOCATIONS.with(Cell::get);
     for k in 1..=1000u64 {
         for s in samples.iter_mut() {
             s.tick = k;
@@ -62,7 +67,7 @@ fn a_thousand_ticks_of_sixteen_vehicles_allocate_nothing() {
         }
         referee.observe_tick(&samples);
     }
-    let after = ALLOCATIONS.load(Ordering::Relaxed);
+    let after = ALLOCATIONS.with(Cell::get);
     assert_eq!(after - before, 0, "allocations during 1000 ticks");
     let summary = referee.summary();
     assert_eq!(summary.vehicle_collisions, 0);
