@@ -105,8 +105,9 @@ bridged() {
   start "$d/b.log" lockstep --domain "$b" --cell "$cell" --sender 2 --windows "$windows" --states "$states" \
     --out "$d/b.csv" --poll-us "$poll_us"
   wait "$started" || true; wait "$st_a" || true
-  # The bridges end by themselves after their --seconds; nothing more is measured of them.
+  # SIGTERM ends a bridge's loop; it still prints its counts (fence mismatches, refusals).
   kill "$br_a" "$br_b" 2>/dev/null || true; wait "$br_a" "$br_b" 2>/dev/null || true
+  grep -h '^bridge: states_out' "$d"/bridge_*.log | sed "s/^/bridge_lockstep: rep $1: /"
   record bridged "$1" a "$d/a.log"; record bridged "$1" b "$d/b.log"
   next_port=$((port + 1))
 }

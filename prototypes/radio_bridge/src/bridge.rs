@@ -18,6 +18,7 @@
 //! - Payloads are checked by their versioned encoding (`link_wire`); a refused one is reported
 //!   on one line (the first few) and counted, and the bridge goes on.
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use config::transport::{Pub, Sub, TransportError};
@@ -67,6 +68,24 @@ struct DomainPorts {
     peer_done: Pub<ClockTick>,
 }
 
+/// The Zenoh side: the cell's key, both ways, remote peers only.
+struct LinkPorts<'s> {
+    key: String,
+    out: zenoh::pubsub::Publisher<'s>,
+    inbound: zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
+}
+
+/// One bridge at work: its ports and what it has done.
+struct Bridge<'s> {
+    domain: DomainPorts,
+    link: LinkPorts<'s>,
+    summary: BridgeSummary,
+    /// States put for the current local window.
+    out_in_window: u64,
+    /// States received in the peer's current window.
+    in_in_window: u64,
+}
+
 /// Bridges `cell` of domain `domain` with the peer at `end` for `seconds`.
 pub fn run(
     domain: &str,
@@ -84,25 +103,48 @@ pub fn run(
         window_done: domain.window_subscriber("window-done")?,
         peer_done: domain.window_publisher("peer-done")?,
     };
-    let own = ports.cell_out.id();
     let session = open_session(&end)?;
+    let mut bridge = Bridge {
+        domain: ports,
+        link: open_link(&session, cell)?,
+        summary: BridgeSummary::default(),
+        out_in_window: 0,
+        in_in_window: 0,
+    };
+    let interrupted = stop_on_signal();
+    while Instant::now() < stop && !interrupted.load(Ordering::Relaxed) {
+        let busy = bridge.states_out()? | bridge.fences_out()? | bridge.link_in()?;
+        if !busy {
+            pause(poll_us);
+        }
+    }
+    let summary = bridge.summary;
+    drop(bridge);
+    session
+        .close()
+        .wait()
+        .map_err(|e| BridgeError::zenoh("close", e))?;
+    Ok(summary)
+}
+
+/// Declares the cell's key both ways on `session`, and announces when the peer matches.
+fn open_link(session: &zenoh::Session, cell: Cell) -> Result<LinkPorts<'static>, BridgeError> {
     let key = cell_key(cell);
-    let link_out = session
+    let out = session
         .declare_publisher(key.clone())
         .congestion_control(CongestionControl::Block)
         // The peer's bridge only: this session's own subscriber never hears what it puts.
         .allowed_destination(Locality::Remote)
         .wait()
         .map_err(|e| BridgeError::zenoh(format!("publisher on {key}"), e))?;
-    let link_in = session
+    let inbound = session
         .declare_subscriber(key.clone())
         .allowed_origin(Locality::Remote)
         .with(FifoChannel::new(CHANNEL_CAPACITY))
         .wait()
         .map_err(|e| BridgeError::zenoh(format!("subscriber on {key}"), e))?;
     // The script starts the hosts' steppers only after both bridges print this.
-    link_out
-        .matching_listener()
+    out.matching_listener()
         .callback(|status| match status.matching() {
             true => println!("bridge: matched"),
             false => println!("bridge: unmatched"),
@@ -110,92 +152,120 @@ pub fn run(
         .background()
         .wait()
         .map_err(|e| BridgeError::zenoh("matching listener", e))?;
-    let mut s = BridgeSummary::default();
-    // States put for the current local window, and received in the peer's current window.
-    let (mut out_in_window, mut in_in_window) = (0u64, 0u64);
-    let put_states = |s: &mut BridgeSummary, out_in_window: &mut u64| -> Result<bool, BridgeError> {
+    Ok(LinkPorts { key, out, inbound })
+}
+
+impl Bridge<'_> {
+    /// Puts every state waiting on the cell onto the link, but the bridge's own; whether any
+    /// sample was waiting.
+    fn states_out(&mut self) -> Result<bool, BridgeError> {
+        let own = self.domain.cell_out.id();
         let mut got = false;
-        while let Some(sample) = ports
+        while let Some(sample) = self
+            .domain
             .cell_in
             .receive()
             .map_err(|e| TransportError::receive("radio state", e))?
         {
             got = true;
             if sample.origin() == own {
-                s.echoes_skipped += 1;
+                self.summary.echoes_skipped += 1;
                 continue;
             }
-            link_out
-                .put(as_bytes(sample.payload()).to_vec())
-                .encoding(state_encoding())
-                .wait()
-                .map_err(|e| BridgeError::zenoh(format!("put on {key}"), e))?;
-            s.states_out += 1;
-            *out_in_window += 1;
+            self.put(as_bytes(sample.payload()).to_vec(), state_encoding(), "put")?;
+            self.summary.states_out += 1;
+            self.out_in_window += 1;
         }
         Ok(got)
-    };
-    while Instant::now() < stop {
-        let mut busy = put_states(&mut s, &mut out_in_window)?;
-        while let Some(done) = ports
+    }
+
+    /// Puts a fence behind the states of every window the host has ended; whether it had.
+    fn fences_out(&mut self) -> Result<bool, BridgeError> {
+        let mut got = false;
+        while let Some(done) = self
+            .domain
             .window_done
             .receive()
             .map_err(|e| TransportError::receive("window-done", e))?
         {
-            busy = true;
+            got = true;
             // Every state of the window was sent before the host ended it: drain them first.
-            put_states(&mut s, &mut out_in_window)?;
+            self.states_out()?;
             let fence = Fence {
                 window: done.payload().tick,
-                states: out_in_window,
+                states: self.out_in_window,
             };
-            link_out
-                .put(fence.to_bytes().to_vec())
-                .encoding(fence_encoding())
-                .wait()
-                .map_err(|e| BridgeError::zenoh(format!("fence on {key}"), e))?;
-            s.fences_out += 1;
-            out_in_window = 0;
+            self.put(fence.to_bytes().to_vec(), fence_encoding(), "fence")?;
+            self.summary.fences_out += 1;
+            self.out_in_window = 0;
         }
-        while let Ok(Some(sample)) = link_in.try_recv() {
-            busy = true;
+        Ok(got)
+    }
+
+    /// Takes what the peer sent: states into the cell, fences on as `peer-done`, the rest
+    /// refused; whether anything came.
+    fn link_in(&mut self) -> Result<bool, BridgeError> {
+        let mut got = false;
+        while let Ok(Some(sample)) = self.link.inbound.try_recv() {
+            got = true;
             let bytes = sample.payload().to_bytes();
             match read_payload(sample.encoding(), &bytes) {
                 Ok(Payload::State(state)) => {
-                    send_state(&ports.cell_out, state)?;
-                    s.states_in += 1;
-                    in_in_window += 1;
+                    send_state(&self.domain.cell_out, state)?;
+                    self.summary.states_in += 1;
+                    self.in_in_window += 1;
                 }
                 Ok(Payload::Fence(fence)) => {
-                    if fence.states != in_in_window {
-                        s.fence_mismatches += 1;
+                    if fence.states != self.in_in_window {
+                        self.summary.fence_mismatches += 1;
                         eprintln!(
                             "bridge: the peer's fence of window {} announced {} states, {} arrived",
-                            fence.window, fence.states, in_in_window
+                            fence.window, fence.states, self.in_in_window
                         );
                     }
-                    send_window(&ports.peer_done, fence.window)?;
-                    s.fences_in += 1;
-                    in_in_window = 0;
+                    send_window(&self.domain.peer_done, fence.window)?;
+                    self.summary.fences_in += 1;
+                    self.in_in_window = 0;
                 }
                 Err(refusal) => {
-                    s.refused += 1;
-                    if s.refused <= REPORTED_REFUSALS {
-                        eprintln!("bridge: refused a payload on {key}: {refusal}");
+                    self.summary.refused += 1;
+                    if self.summary.refused <= REPORTED_REFUSALS {
+                        eprintln!("bridge: refused a payload on {}: {refusal}", self.link.key);
                     }
                 }
             }
         }
-        if !busy {
-            pause(poll_us);
-        }
+        Ok(got)
     }
-    drop((link_in, link_out));
-    session
-        .close()
-        .wait()
-        .map_err(|e| BridgeError::zenoh("close", e))?;
-    Ok(s)
+
+    /// Puts `bytes` with `encoding` on the link.
+    fn put(&self, bytes: Vec<u8>, encoding: zenoh::bytes::Encoding, what: &str) -> Result<(), BridgeError> {
+        self.link
+            .out
+            .put(bytes)
+            .encoding(encoding)
+            .wait()
+            .map_err(|e| BridgeError::zenoh(format!("{what} on {}", self.link.key), e))
+    }
+}
+
+/// Set by SIGINT or SIGTERM: the bridge ends its loop and still prints its summary.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+extern "C" fn note_signal(_: libc::c_int) {
+    INTERRUPTED.store(true, Ordering::Relaxed);
+}
+
+/// Makes SIGINT and SIGTERM end the bridge's loop instead of the process, so that a script
+/// stopping it still gets its counts.
+fn stop_on_signal() -> &'static AtomicBool {
+    let handler = note_signal as extern "C" fn(libc::c_int) as libc::sighandler_t;
+    // Safety: the handler only stores to an atomic, which is async-signal-safe.
+    unsafe {
+        libc::signal(libc::SIGINT, handler);
+        libc::signal(libc::SIGTERM, handler);
+    }
+    &INTERRUPTED
 }
 
 /// Publishes `ClockTick { tick: window }` on a window service.

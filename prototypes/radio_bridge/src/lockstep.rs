@@ -143,29 +143,7 @@ pub fn run(plan: &LockstepPlan) -> Result<LockstepSummary, BridgeError> {
             sent += 1;
         }
         send_window(&fence_out, w)?;
-        let deadline = Instant::now() + Duration::from_secs_f64(PEER_TIMEOUT_S);
-        while peer_done < w {
-            let mut got = false;
-            while let Some(end) = fence_in
-                .receive()
-                .map_err(|e| TransportError::receive("peer window end", e))?
-            {
-                peer_done = peer_done.max(end.payload().tick);
-                got = true;
-            }
-            // After the peer's end is seen: everything it sent before is in the cell now.
-            tally.drain(&cell)?;
-            if got {
-                continue;
-            }
-            if Instant::now() > deadline {
-                return Err(BridgeError::Window(format!(
-                    "{}: no end of window {w} from the peer within {PEER_TIMEOUT_S} s",
-                    plan.fence_in
-                )));
-            }
-            pause(plan.poll_us);
-        }
+        peer_done = wait_for_peer(w, peer_done, &fence_in, &cell, &mut tally, plan)?;
         // The peer's end may have come before this window started (in the handshake, or with
         // an earlier end): what it sent before it is in the cell all the same.
         tally.drain(&cell)?;
@@ -199,6 +177,42 @@ pub fn run(plan: &LockstepPlan) -> Result<LockstepSummary, BridgeError> {
             0.0
         },
     })
+}
+
+/// Waits until the peer has ended window `w`, taking the cell's states meanwhile; returns the
+/// latest window the peer has ended. Fails after [`PEER_TIMEOUT_S`] without it.
+fn wait_for_peer(
+    w: u64,
+    mut peer_done: u64,
+    fence_in: &Sub<ClockTick>,
+    cell: &Sub<VehicleState>,
+    tally: &mut Tally,
+    plan: &LockstepPlan,
+) -> Result<u64, BridgeError> {
+    let deadline = Instant::now() + Duration::from_secs_f64(PEER_TIMEOUT_S);
+    while peer_done < w {
+        let mut got = false;
+        while let Some(end) = fence_in
+            .receive()
+            .map_err(|e| TransportError::receive("peer window end", e))?
+        {
+            peer_done = peer_done.max(end.payload().tick);
+            got = true;
+        }
+        // After the peer's end is seen: everything it sent before is in the cell now.
+        tally.drain(cell)?;
+        if got {
+            continue;
+        }
+        if Instant::now() > deadline {
+            return Err(BridgeError::Window(format!(
+                "{}: no end of window {w} from the peer within {PEER_TIMEOUT_S} s",
+                plan.fence_in
+            )));
+        }
+        pause(plan.poll_us);
+    }
+    Ok(peer_done)
 }
 
 /// Window 0, with no states: both hosts are up. The end of window 0 goes out again every

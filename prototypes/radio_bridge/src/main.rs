@@ -204,24 +204,7 @@ fn run(command: Command) -> Result<String, BridgeError> {
             connect,
             seconds,
             poll_us,
-        } => {
-            let end = match (listen, connect) {
-                (Some(ep), _) => zenoh_link::LinkEnd::Listen(ep),
-                (None, Some(ep)) => zenoh_link::LinkEnd::Connect(ep),
-                (None, None) => unreachable!("clap requires one of --zenoh-listen, --zenoh-connect"),
-            };
-            let s = bridge::run(&at.domain, at.cell, end, seconds, poll_us)?;
-            format!(
-                "bridge: states_out={} fences_out={} echoes_skipped={} states_in={} fences_in={} fence_mismatches={} refused={}",
-                s.states_out,
-                s.fences_out,
-                s.echoes_skipped,
-                s.states_in,
-                s.fences_in,
-                s.fence_mismatches,
-                s.refused
-            )
-        }
+        } => bridge_line(at, listen, connect, seconds, poll_us)?,
         Command::Lockstep {
             at,
             sender,
@@ -231,37 +214,60 @@ fn run(command: Command) -> Result<String, BridgeError> {
             fence_in,
             out,
             poll_us,
-        } => {
-            let s = lockstep::run(&lockstep::LockstepPlan {
-                domain: &at.domain,
-                cell: at.cell,
-                sender,
-                windows,
-                states,
-                fence_out: &fence_out,
-                fence_in: &fence_in,
-                poll_us,
-                out: &out,
-            })?;
-            format!(
-                "lockstep: windows={} sent={} peer_states={} late={} missing={} echoes={} window_p50_us={:.1} window_p99_us={:.1} window_max_us={:.1} windows_per_s={:.1}",
-                s.windows,
-                s.sent,
-                s.peer_states,
-                s.late,
-                s.missing,
-                s.echoes,
-                s.window_p50_us,
-                s.window_p99_us,
-                s.window_max_us,
-                s.windows_per_s
-            )
-        }
+        } => lockstep_line(&lockstep::LockstepPlan {
+            domain: &at.domain,
+            cell: at.cell,
+            sender,
+            windows,
+            states,
+            fence_out: &fence_out,
+            fence_in: &fence_in,
+            poll_us,
+            out: &out,
+        })?,
         Command::Clean { domain: name } => {
             let removed = domain::clean(&name)?;
             format!("clean: domain={name} removed_files={removed}")
         }
     })
+}
+
+/// Runs `bridge` and returns its summary line.
+fn bridge_line(
+    at: CellArgs,
+    listen: Option<EndPoint>,
+    connect: Option<EndPoint>,
+    seconds: f64,
+    poll_us: u64,
+) -> Result<String, BridgeError> {
+    let end = match (listen, connect) {
+        (Some(ep), _) => zenoh_link::LinkEnd::Listen(ep),
+        (None, Some(ep)) => zenoh_link::LinkEnd::Connect(ep),
+        (None, None) => unreachable!("clap requires one of --zenoh-listen, --zenoh-connect"),
+    };
+    let s = bridge::run(&at.domain, at.cell, end, seconds, poll_us)?;
+    Ok(format!(
+        "bridge: states_out={} fences_out={} echoes_skipped={} states_in={} fences_in={} fence_mismatches={} refused={}",
+        s.states_out, s.fences_out, s.echoes_skipped, s.states_in, s.fences_in, s.fence_mismatches, s.refused
+    ))
+}
+
+/// Runs `lockstep` and returns its summary line.
+fn lockstep_line(plan: &lockstep::LockstepPlan) -> Result<String, BridgeError> {
+    let s = lockstep::run(plan)?;
+    Ok(format!(
+        "lockstep: windows={} sent={} peer_states={} late={} missing={} echoes={} window_p50_us={:.1} window_p99_us={:.1} window_max_us={:.1} windows_per_s={:.1}",
+        s.windows,
+        s.sent,
+        s.peer_states,
+        s.late,
+        s.missing,
+        s.echoes,
+        s.window_p50_us,
+        s.window_p99_us,
+        s.window_max_us,
+        s.windows_per_s
+    ))
 }
 
 fn main() {
