@@ -4,7 +4,9 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use config::transport::{BlobSub, Listen, Notify, Pub, Sub, Transport, TransportError, receive_latest_blob};
+use config::transport::{
+    BlobSub, Listen, Notify, Pub, Sub, Transport, TransportError, receive_latest_blob, wait_for_event,
+};
 use config::wire::{Assignment, ClockTick, ObstacleReport, Uplink};
 use config::{Map, Orders, ReferencePath, Scenario};
 
@@ -88,7 +90,8 @@ pub(super) fn wait_for_brief(
 ) -> Result<Option<Brief>, AgentRunError> {
     let id = args.id;
     let brief: BlobSub = transport.blob_subscriber(&transport.names().brief())?;
-    let start = Instant::now();
+    // Reset by the world's clock event: it notifies it every JOIN_HEARTBEAT while it plans.
+    let mut start = Instant::now();
     let (mut scenario, mut orders) = (None, None);
     let mut poll = BRIEF_POLL_FIRST;
     loop {
@@ -124,7 +127,9 @@ pub(super) fn wait_for_brief(
         }
         // A thousand agents may be waiting on two cores while the world plans: each one that
         // polls often takes the CPU the world needs to brief them, so the wait backs off.
-        std::thread::sleep(poll);
+        if wait_for_event(&ports.clock_event, poll)? {
+            start = Instant::now();
+        }
         poll = (poll * 2).min(BRIEF_POLL_MAX);
     }
 }

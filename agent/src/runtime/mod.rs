@@ -33,8 +33,8 @@ pub struct AgentArgs {
     pub agents: usize,
     /// Vehicles one radio cell may hold (sizes the radio services; must match the world's).
     pub cell_capacity: usize,
-    /// How long to wait for the world's brief, plan and assignment, and with no word from the
-    /// world before its first tick.
+    /// How long to wait with no word from the world for its brief, plan and assignment, and
+    /// then for its first tick.
     pub join_timeout: Duration,
     /// How long the world may stay silent before this agent holds and exits.
     pub world_timeout: Duration,
@@ -60,8 +60,8 @@ pub enum AgentRunError {
     /// The radio could not be opened.
     #[error(transparent)]
     Radio(#[from] RadioLinkError),
-    /// The world never sent what the agent needs.
-    #[error("agent {id}: no {what} from the world within {seconds:.0} s")]
+    /// The world never sent what the agent needs, nor word that it is still planning.
+    #[error("agent {id}: no {what} from the world, and no word from it for {seconds:.0} s")]
     JoinTimeout {
         /// Vehicle id.
         id: u32,

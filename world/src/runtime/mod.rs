@@ -336,9 +336,9 @@ impl<'a> World<'a> {
         let started = Instant::now();
         let s = &args.scenario;
         let n = s.vehicles.count as usize;
-        let plan = plan_scenario(s, map)?;
         let limits = config::ipc::RunLimits::for_run(n, s.radio_cell_capacity() as usize);
         let transport = Transport::join_with(&args.run, &args.root, limits, "world")?;
+        let plan = plan_with_heartbeat(&transport, s, map)?;
         let (ports, uplink) = open_ports(&transport, s, &plan)?;
         let mut plans = vec![None; n];
         let mut mob = MobMeter::new(n, MobSettings::default());
@@ -388,6 +388,30 @@ impl<'a> World<'a> {
         }
         Ok(world)
     }
+}
+
+/// Plans the mission on a thread of its own, notifying the clock event every
+/// [`config::ipc::JOIN_HEARTBEAT`] meanwhile: the agents waiting for their brief then know the
+/// world is alive however long a large town takes to plan.
+fn plan_with_heartbeat(transport: &Transport, s: &Scenario, map: &Map) -> Result<MissionPlan, WorldError> {
+    let heartbeat = transport.notifier(&transport.names().clock_event())?;
+    std::thread::scope(|scope| {
+        let planning = scope.spawn(|| plan_scenario(s, map));
+        let mut beat = Instant::now();
+        while !planning.is_finished() {
+            if beat.elapsed() >= config::ipc::JOIN_HEARTBEAT {
+                beat = Instant::now();
+                heartbeat
+                    .notify()
+                    .map_err(|e| TransportError::notify("clock event", e))?;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        match planning.join() {
+            Ok(plan) => Ok(plan?),
+            Err(panic) => std::panic::resume_unwind(panic),
+        }
+    })
 }
 
 impl World<'_> {
