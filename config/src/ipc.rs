@@ -90,8 +90,10 @@ impl RunTimeouts {
 /// brief (the world plans before it briefs), or no word from the world before the first tick.
 pub const JOIN_STALL: Duration = Duration::from_secs(60);
 
-/// How often the world notifies the clock event while agents are still joining, so that the
-/// agents waiting for the first tick know it is alive however long the whole join takes.
+/// How often the world notifies the clock event while the agents wait on it before a tick:
+/// from joining the run to the first tick (planning, opening every vehicle's services, waiting
+/// for the swarm) and while it waits for a replacement, so that they know it is alive however
+/// long that takes.
 pub const JOIN_HEARTBEAT: Duration = Duration::from_secs(1);
 
 /// Why a run's iceoryx2 configuration could not be built.

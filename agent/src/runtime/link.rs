@@ -90,7 +90,8 @@ pub(super) fn wait_for_brief(
 ) -> Result<Option<Brief>, AgentRunError> {
     let id = args.id;
     let brief: BlobSub = transport.blob_subscriber(&transport.names().brief())?;
-    // Reset by the world's clock event: it notifies it every JOIN_HEARTBEAT while it plans.
+    // Reset by the world's clock event: it notifies it every JOIN_HEARTBEAT while it plans and
+    // opens the swarm's services (and a replacement hears every tick: the world is alive).
     let mut start = Instant::now();
     let (mut scenario, mut orders) = (None, None);
     let mut poll = BRIEF_POLL_FIRST;

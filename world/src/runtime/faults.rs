@@ -142,14 +142,17 @@ impl World<'_> {
     }
 
     /// Waits until the replacement for `id` has reported "ready", welcoming it and taking the
-    /// others' reports meanwhile; false when it never joined within the join timeout.
+    /// others' reports meanwhile; false when it never joined within the join timeout. The
+    /// clock stands still meanwhile, so the world tells the waiting agents it is alive.
     fn wait_for_replacement(&mut self, id: u32, stop: &AtomicBool) -> Result<bool, WorldError> {
         let asked = Instant::now();
+        let mut heartbeat = Heartbeat::open(&self.transport)?;
         self.agents[id as usize] = AgentStatus::default();
         while !self.agents[id as usize].joined {
             if stop.load(Ordering::Relaxed) || asked.elapsed() > self.args.join_timeout {
                 return Ok(false);
             }
+            heartbeat.beat()?;
             self.ports.welcome_late_joiners()?;
             self.inbox.pump(&mut self.agents)?;
             let (agents, solve_ms) = (&mut self.agents, &mut self.solve_ms);

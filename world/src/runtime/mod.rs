@@ -338,8 +338,10 @@ impl<'a> World<'a> {
         let n = s.vehicles.count as usize;
         let limits = config::ipc::RunLimits::for_run(n, s.radio_cell_capacity() as usize);
         let transport = Transport::join_with(&args.run, &args.root, limits, "world")?;
-        let plan = plan_with_heartbeat(&transport, s, map)?;
-        let (ports, uplink) = open_ports(&transport, s, &plan)?;
+        // From here until the first tick the agents wait on the world: it beats all along.
+        let mut heartbeat = Heartbeat::open(&transport)?;
+        let plan = plan_with_heartbeat(&mut heartbeat, s, map)?;
+        let (ports, uplink) = open_ports(&transport, s, &plan, &mut heartbeat)?;
         let mut plans = vec![None; n];
         let mut mob = MobMeter::new(n, MobSettings::default());
         for v in &plan.vehicles {
@@ -348,19 +350,24 @@ impl<'a> World<'a> {
             }
             mob.set_reference(v.id, &v.reference, 0.0, map);
         }
+        heartbeat.beat()?;
+        let recorder = FlightRecorder::create(&args.out_dir)?;
+        let mcap = if args.mcap {
+            let live = args.live.as_deref();
+            heartbeat.beat()?;
+            Some(McapRecorder::create(&args.out_dir, s, map, &plans, live)?)
+        } else {
+            None
+        };
+        heartbeat.beat()?;
         let mut world = World {
             args,
             transport,
             ports,
             mission: Mission::new(s),
             planner: Planner::new(s, map, PlannerSettings::default()),
-            recorder: FlightRecorder::create(&args.out_dir)?,
-            mcap: if args.mcap {
-                let live = args.live.as_deref();
-                Some(McapRecorder::create(&args.out_dir, s, map, &plans, live)?)
-            } else {
-                None
-            },
+            recorder,
+            mcap,
             referee: Referee::new(s, map, RefereeSettings::default()),
             events: EventLog::new(),
             mob,
@@ -378,7 +385,15 @@ impl<'a> World<'a> {
             join_s: 0.0,
             plans,
         };
-        wait_for_agents(args, &world.ports, &mut world.inbox, &mut world.agents, stop)?;
+        heartbeat.beat()?;
+        wait_for_agents(
+            args,
+            &world.ports,
+            &mut world.inbox,
+            &mut world.agents,
+            &mut heartbeat,
+            stop,
+        )?;
         world.join_s = started.elapsed().as_secs_f64();
         // Silence counts from the start of the clock, not from each agent's join: starting
         // hundreds of processes on two cores takes longer than the silence timeout.
@@ -393,18 +408,15 @@ impl<'a> World<'a> {
 /// Plans the mission on a thread of its own, notifying the clock event every
 /// [`config::ipc::JOIN_HEARTBEAT`] meanwhile: the agents waiting for their brief then know the
 /// world is alive however long a large town takes to plan.
-fn plan_with_heartbeat(transport: &Transport, s: &Scenario, map: &Map) -> Result<MissionPlan, WorldError> {
-    let heartbeat = transport.notifier(&transport.names().clock_event())?;
+fn plan_with_heartbeat(
+    heartbeat: &mut Heartbeat,
+    s: &Scenario,
+    map: &Map,
+) -> Result<MissionPlan, WorldError> {
     std::thread::scope(|scope| {
         let planning = scope.spawn(|| plan_scenario(s, map));
-        let mut beat = Instant::now();
         while !planning.is_finished() {
-            if beat.elapsed() >= config::ipc::JOIN_HEARTBEAT {
-                beat = Instant::now();
-                heartbeat
-                    .notify()
-                    .map_err(|e| TransportError::notify("clock event", e))?;
-            }
+            heartbeat.beat()?;
             std::thread::sleep(Duration::from_millis(20));
         }
         match planning.join() {
@@ -487,4 +499,4 @@ mod replans;
 mod window;
 
 use inbox::Inbox;
-use ports::{erased, open_ports, take_report, take_telemetry, wait_for_agents};
+use ports::{Heartbeat, erased, open_ports, take_report, take_telemetry, wait_for_agents};

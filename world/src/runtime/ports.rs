@@ -4,12 +4,44 @@
 use super::*;
 use config::ipc::JOIN_HEARTBEAT;
 
-/// Opens the world's ports and sends the brief and every vehicle's first orders; the uplink's
-/// subscriber is returned apart, for the inbox.
+/// Tells the agents that the world is alive while it is busy before the clock starts
+/// (planning, opening every vehicle's services, waiting for the swarm): it notifies the clock
+/// event at most every [`JOIN_HEARTBEAT`], so an agent's patience is measured from the world's
+/// last word, not from its own start.
+pub(super) struct Heartbeat {
+    notifier: Notify,
+    last: Option<Instant>,
+}
+
+impl Heartbeat {
+    /// A notifier of its own on the clock event.
+    pub(super) fn open(transport: &Transport) -> Result<Heartbeat, WorldError> {
+        Ok(Heartbeat {
+            notifier: transport.notifier(&transport.names().clock_event())?,
+            last: None,
+        })
+    }
+
+    /// Notifies the clock event if the last beat is [`JOIN_HEARTBEAT`] old (or there was none).
+    pub(super) fn beat(&mut self) -> Result<(), WorldError> {
+        if self.last.is_none_or(|t| t.elapsed() >= JOIN_HEARTBEAT) {
+            self.last = Some(Instant::now());
+            self.notifier
+                .notify()
+                .map_err(|e| TransportError::notify("clock event", e))?;
+        }
+        Ok(())
+    }
+}
+
+/// Opens the world's ports and sends the brief and every vehicle's first orders, beating
+/// `heartbeat` as it goes (it opens two services a vehicle); the uplink's subscriber is
+/// returned apart, for the inbox.
 pub(super) fn open_ports(
     transport: &Transport,
     s: &Scenario,
     plan: &MissionPlan,
+    heartbeat: &mut Heartbeat,
 ) -> Result<(Ports, Sub<config::wire::Uplink>), WorldError> {
     let names = transport.names().clone();
     let encode = |what: &'static str, value: &dyn erased::Json| {
@@ -33,6 +65,7 @@ pub(super) fn open_ports(
     let mut orders = Vec::with_capacity(plan.vehicles.len());
     let mut orders_sent = Vec::with_capacity(plan.vehicles.len());
     for v in &plan.vehicles {
+        heartbeat.beat()?;
         let assignment = Assignment {
             version: 1,
             target_m: v.target_m,
@@ -54,6 +87,7 @@ pub(super) fn open_ports(
     }
     let mut sensors = Vec::with_capacity(plan.vehicles.len());
     for id in 0..s.vehicles.count {
+        heartbeat.beat()?;
         sensors.push(transport.publisher(&names.sensor(id))?);
     }
     let ports = Ports {
@@ -87,19 +121,19 @@ pub(super) mod erased {
 const WELCOME_EVERY: Duration = Duration::from_millis(20);
 
 /// Waits until every agent has reported ready, welcoming late joiners meanwhile and telling
-/// those waiting for the first tick, every [`JOIN_HEARTBEAT`], that the world is alive. Fails
-/// only when no agent has joined for the join timeout: a swarm that keeps joining is waited
-/// for however large it is.
+/// those waiting for the first tick that the world is alive (`heartbeat`). Fails only when no
+/// agent has joined for the join timeout: a swarm that keeps joining is waited for however
+/// large it is.
 pub(super) fn wait_for_agents(
     args: &WorldArgs,
     ports: &Ports,
     inbox: &mut Inbox,
     agents: &mut [AgentStatus],
+    heartbeat: &mut Heartbeat,
     stop: &AtomicBool,
 ) -> Result<(), WorldError> {
     let mut progress = Instant::now();
     let mut joined = 0;
-    let mut beat = Instant::now();
     let mut welcomed: Option<Instant> = None;
     loop {
         // Every ready report wakes the world; connecting the N + 1 history publishers at each
@@ -126,13 +160,7 @@ pub(super) fn wait_for_agents(
             joined = now_joined;
             progress = Instant::now();
         }
-        if beat.elapsed() >= JOIN_HEARTBEAT {
-            beat = Instant::now();
-            ports
-                .clock_event
-                .notify()
-                .map_err(|e| TransportError::notify("clock event", e))?;
-        }
+        heartbeat.beat()?;
         if progress.elapsed() > args.join_timeout {
             let missing = agents
                 .iter()
