@@ -23,36 +23,8 @@ mkdir -p "$out"
 results=$out/results.tsv
 printf 'path\trep\thost\twindows\tsent\tpeer_states\tlate\tmissing\techoes\twindow_p50_us\twindow_p99_us\twindow_max_us\twindows_per_s\n' >"$results"
 
-domains=()
-# Kills the children of this script still running, then removes its domains' files.
-cleanup() {
-  local pid d
-  for pid in $(jobs -pr); do kill "$pid" 2>/dev/null || true; done
-  wait 2>/dev/null || true
-  for d in "${domains[@]}"; do "$bin" clean --domain "$d" >/dev/null || true; done
-}
-trap cleanup EXIT
-trap 'exit 130' INT TERM
-
-# start LOG ARGS...: runs radio-bridge ARGS in the background, its output in LOG; sets $started.
-start() {
-  local log=$1; shift
-  "$bin" "$@" >"$log" 2>&1 &
-  started=$!
-}
-
-# wait_line LOG PATTERN PID: until PATTERN is in LOG (0), PID has died (1) or 20 s passed (2).
-wait_line() {
-  local i
-  for ((i = 0; i < 400; i++)); do
-    grep -q -- "$2" "$1" 2>/dev/null && return 0
-    kill -0 "$3" 2>/dev/null || { grep -q -- "$2" "$1" 2>/dev/null && return 0; return 1; }
-    sleep 0.05
-  done
-  return 2
-}
-
-field() { grep -o -- "$2=[^ ]*" "$1" | tail -1 | cut -d= -f2; }
+# cleanup (on exit), start, wait_line, field
+source "$here/scripts/bridge_lib.sh"
 
 # record PATH REP HOST LOG: one row from a stepper's summary line.
 record() {

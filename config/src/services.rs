@@ -73,25 +73,23 @@ pub enum Fanout {
 impl Fanout {
     /// Publishers and subscribers a service of this fan-out allows under `limits`.
     pub fn ports(self, limits: &RunLimits) -> (usize, usize) {
-        let few = EXTRA_PARTICIPANTS.min(limits.max_publishers);
-        let (all_pub, all_sub) = (limits.max_publishers, limits.max_subscribers);
-        match self {
-            Fanout::AllToAll => (all_pub, all_sub),
-            Fanout::ToWorld => (all_pub, few),
-            Fanout::FromWorld => (few, all_sub),
-            Fanout::OneToOne => (few, few),
-        }
+        self.sides(limits.max_publishers, limits.max_subscribers)
     }
 
     /// Notifiers and listeners an event service of this fan-out allows under `limits`: each
     /// port reserves a slot for every port of the other side the service allows.
     pub fn event_ports(self, limits: &RunLimits) -> (usize, usize) {
-        let all = limits.max_event_ports;
-        let few = EXTRA_PARTICIPANTS.min(all);
+        self.sides(limits.max_event_ports, limits.max_event_ports)
+    }
+
+    /// The sending and the receiving side's ports: `all_send` and `all_receive` on a side that
+    /// is every vehicle, [`EXTRA_PARTICIPANTS`] on one that is the world and a few tools.
+    fn sides(self, all_send: usize, all_receive: usize) -> (usize, usize) {
+        let few = EXTRA_PARTICIPANTS.min(all_send);
         match self {
-            Fanout::AllToAll => (all, all),
-            Fanout::ToWorld => (all, few),
-            Fanout::FromWorld => (few, all),
+            Fanout::AllToAll => (all_send, all_receive),
+            Fanout::ToWorld => (all_send, few),
+            Fanout::FromWorld => (few, all_receive),
             Fanout::OneToOne => (few, few),
         }
     }

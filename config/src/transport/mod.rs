@@ -10,8 +10,8 @@
 use std::fmt::Debug;
 
 use iceoryx2::node::NodeView;
-use iceoryx2::port::listener::Listener;
-use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::listener::{Listener, ListenerCreateError};
+use iceoryx2::port::notifier::{Notifier, NotifierCreateError};
 use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
 use iceoryx2::port::subscriber::{Subscriber, SubscriberCreateError};
 use iceoryx2::prelude::*;
@@ -261,18 +261,16 @@ impl Transport {
     /// A notifier on event service `topic`.
     pub fn notifier(&self, topic: &EventTopic) -> Result<Notify, TransportError> {
         let service = topic.name();
-        self.event(topic)?
-            .notifier_builder()
-            .create()
+        let factory = self.event(topic)?;
+        create_port(&factory, notifiers_full, || factory.notifier_builder().create())
             .map_err(|e| TransportError::port(service, PortKind::Notifier, e))
     }
 
     /// A listener on event service `topic`.
     pub fn listener(&self, topic: &EventTopic) -> Result<Listen, TransportError> {
         let service = topic.name();
-        self.event(topic)?
-            .listener_builder()
-            .create()
+        let factory = self.event(topic)?;
+        create_port(&factory, listeners_full, || factory.listener_builder().create())
             .map_err(|e| TransportError::port(service, PortKind::Listener, e))
     }
 }
@@ -303,6 +301,16 @@ fn publishers_full(e: &PublisherCreateError) -> bool {
 /// Whether a subscriber was refused for want of room.
 fn subscribers_full(e: &SubscriberCreateError) -> bool {
     matches!(e, SubscriberCreateError::ExceedsMaxSupportedSubscribers)
+}
+
+/// Whether a notifier was refused for want of room.
+fn notifiers_full(e: &NotifierCreateError) -> bool {
+    matches!(e, NotifierCreateError::ExceedsMaxSupportedNotifiers)
+}
+
+/// Whether a listener was refused for want of room.
+fn listeners_full(e: &ListenerCreateError) -> bool {
+    matches!(e, ListenerCreateError::ExceedsMaxSupportedListeners)
 }
 
 /// The state of one agent's node as iceoryx2 sees it.
