@@ -40,7 +40,8 @@ pub struct RadioCounters {
     pub out_of_range: u32,
     /// Broadcasts rejected as malformed, per [`config::wire::REJECTION_REASONS`].
     pub rejected: [u32; config::wire::REJECTION_KINDS],
-    /// Broadcasts lost to radio impairments or a full receive buffer.
+    /// Broadcasts lost to radio impairments or a full receive buffer (a read that finds one
+    /// sender's iceoryx2 queue full counts one: it may have overwritten the oldest).
     pub lost: u32,
 }
 
@@ -128,6 +129,8 @@ pub struct RadioLink {
     range_m: f64,
     /// The scenario's radio-cell density limit (vehicles).
     capacity: usize,
+    /// Broadcasts a cell's subscriber holds from one sender before the oldest is overwritten.
+    buffer: usize,
     cell: (i32, i32),
     publisher: Pub<VehicleState>,
     /// The publisher of the cell left at the last broadcast tick, kept until the next one: a
@@ -192,6 +195,7 @@ impl RadioLink {
             side_m,
             range_m,
             capacity,
+            buffer: transport.limits().radio_buffer,
             cell,
             publisher,
             previous: None,
@@ -269,8 +273,21 @@ impl RadioLink {
             }
         }
         for s in 0..self.subscribers.len() {
+            // iceoryx2 hands out one sender's queue whole before the next one's, so a run of a
+            // whole buffer from one sender means its queue was full: it may have overwritten the
+            // oldest. Counted, so that a reader that fell behind shows in the summary.
+            let mut run: Option<(iceoryx2::identifiers::UniquePublisherId, usize)> = None;
             // A receive error means a vanished publisher's segment: nothing left to read.
             while let Ok(Some(sample)) = self.subscribers[s].port.receive() {
+                let origin = sample.origin();
+                let length = match run {
+                    Some((o, n)) if o == origin => n + 1,
+                    _ => 1,
+                };
+                run = Some((origin, length));
+                if length == self.buffer {
+                    self.counters.lost += 1;
+                }
                 let state = *sample;
                 let sub = &self.subscribers[s];
                 if state.id == self.own_id || (sub.opened_at_tick > 0 && state.tick <= sub.opened_at_tick) {

@@ -2,7 +2,9 @@
 //! publisher in its cell, subscribers on the nine cells around it) in a run sized for N agents
 //! and prints how much private memory (`RssAnon`) and how many bytes of heap that took.
 //!
-//!   cargo run --release -p config --example port_memory -- [AGENTS...] [--cell-capacity D]
+//!   cargo run --release -p config --example port_memory -- [AGENTS...] [--cell-capacity D] [--wall]
+//!
+//! Sized for lockstep (what `scripts/scaling.sh` flies), or for wall mode with `--wall`.
 //!
 //! No other process joins, so what it prints is what iceoryx2 reserves for the ports a
 //! service allows, before any connection (docs/PERFORMANCE.md, "Memory per agent").
@@ -11,6 +13,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use config::ipc::{RunLimits, remove_run_files};
+use config::scenario::ClockMode;
 use config::transport::Transport;
 
 /// Counts the bytes this process holds on the heap.
@@ -55,6 +58,13 @@ fn main() {
         capacity = value;
         args.drain(i..=i + 1);
     }
+    let clock = match args.iter().position(|a| a == "--wall") {
+        Some(i) => {
+            args.remove(i);
+            ClockMode::Wall
+        }
+        None => ClockMode::Lockstep,
+    };
     let sizes: Vec<usize> = if args.is_empty() {
         vec![16, 64, 256, 1024]
     } else {
@@ -76,7 +86,7 @@ fn main() {
             eprintln!("error: cannot create {root}: {e}");
             std::process::exit(1);
         }
-        let limits = RunLimits::for_run(agents, capacity);
+        let limits = RunLimits::for_run(agents, capacity, clock);
         let result = measure(&run, &root, limits);
         let _ = remove_run_files(&run, &root);
         let _ = std::fs::remove_dir_all(&root);

@@ -9,6 +9,8 @@ use std::time::Duration;
 use iceoryx2::config::Config;
 use iceoryx2::prelude::{FileName, Path, SemanticString};
 
+use crate::scenario::ClockMode;
+
 /// Extra processes beyond the agents that may join a run: world, launcher, restarted agents,
 /// tools such as `swarm kill`, and test probes.
 pub const EXTRA_PARTICIPANTS: usize = 16;
@@ -30,19 +32,64 @@ pub struct RunLimits {
     pub radio_publishers: usize,
     /// Subscribers per radio-cell service: the vehicles of the 3 × 3 cells around it, and room.
     pub radio_subscribers: usize,
+    /// Broadcasts a radio subscriber buffers from one sender before the oldest is overwritten.
+    pub radio_buffer: usize,
+    /// Connections a subscriber keeps to publishers that left with samples it has not read
+    /// (iceoryx2's expired connection buffer, one size for every subscriber of a process).
+    pub expired_connections: usize,
 }
 
+/// Broadcasts a radio subscriber buffers from one sender in lockstep. A vehicle reads its cells
+/// at every tick it steps, and no vehicle starts a window before every other has ended the one
+/// before, which holds at most one broadcast tick: so at most two broadcasts of one sender wait
+/// between two reads (the last of the window before and the one of this window). Twice that.
+pub const LOCKSTEP_RADIO_BUFFER: usize = 4;
+
+/// Broadcasts a radio subscriber buffers from one sender in wall mode: a reader the machine
+/// does not schedule for a while must not lose what was sent meanwhile, so a full second of
+/// 40 ms broadcasts.
+pub const WALL_RADIO_BUFFER: usize = 32;
+
 impl RunLimits {
-    /// Limits for a swarm of `agents` vehicles whose radio cells are unbounded: what a tool
-    /// that only opens existing services asks for.
+    /// Limits for a swarm of `agents` vehicles whose radio cells are unbounded, in wall mode:
+    /// what a tool that opens no radio cell asks for.
     pub fn for_agents(agents: usize) -> RunLimits {
-        RunLimits::for_run(agents, agents)
+        RunLimits::for_run(agents, agents, ClockMode::Wall)
     }
 
     /// Limits for a swarm of `agents` vehicles whose radio cells hold at most `cell_capacity`
-    /// each: a radio-cell service then costs what local density needs, whatever the swarm.
-    pub fn for_run(agents: usize, cell_capacity: usize) -> RunLimits {
+    /// each, under `clock`: a radio-cell service then costs what local density needs, whatever
+    /// the swarm.
+    ///
+    /// In lockstep every vehicle reads its radio cells at every tick and no one runs more than
+    /// a window ahead, so a radio subscriber needs only [`LOCKSTEP_RADIO_BUFFER`] broadcasts of
+    /// a sender, and a sender that leaves a cell has nothing unread there (it keeps the cell's
+    /// publisher until its next broadcast tick, `agent::radio_link`): only vehicles that die
+    /// and tools leave with samples unread. In wall mode a reader may fall behind, so both are
+    /// sized for the worst: a second of broadcasts, and every publisher of the busiest cell
+    /// leaving between two reads.
+    pub fn for_run(agents: usize, cell_capacity: usize, clock: ClockMode) -> RunLimits {
+        RunLimits::sized(agents, cell_capacity, clock)
+    }
+
+    /// [`RunLimits::for_run`] for the world process, which reads no radio cell: room on its
+    /// subscribers for as many vehicles to die with reports unread as a radio cell allows
+    /// publishers, in either mode (one process, so the room costs little).
+    pub fn for_world(agents: usize, cell_capacity: usize, clock: ClockMode) -> RunLimits {
+        let limits = RunLimits::sized(agents, cell_capacity, clock);
+        RunLimits {
+            expired_connections: limits.radio_publishers,
+            ..limits
+        }
+    }
+
+    fn sized(agents: usize, cell_capacity: usize, clock: ClockMode) -> RunLimits {
         let participants = agents + EXTRA_PARTICIPANTS;
+        let radio_publishers = cell_capacity.min(agents) + EXTRA_PARTICIPANTS;
+        let (radio_buffer, expired_connections) = match clock {
+            ClockMode::Lockstep => (LOCKSTEP_RADIO_BUFFER, EXTRA_PARTICIPANTS),
+            ClockMode::Wall => (WALL_RADIO_BUFFER, radio_publishers),
+        };
         RunLimits {
             max_publishers: participants,
             max_subscribers: participants,
@@ -50,8 +97,10 @@ impl RunLimits {
             // Enough for a full second of 40 ms broadcasts from one sender between two reads.
             subscriber_max_buffer_size: 32,
             max_event_ports: participants,
-            radio_publishers: cell_capacity.min(agents) + EXTRA_PARTICIPANTS,
+            radio_publishers,
             radio_subscribers: (9 * cell_capacity).min(agents) + EXTRA_PARTICIPANTS,
+            radio_buffer,
+            expired_connections,
         }
     }
 }
@@ -159,10 +208,8 @@ pub fn run_config(run: &str, root: &str, limits: RunLimits) -> Result<Config, Ru
     // A subscriber keeps the connections of publishers that left while it still had their
     // samples unread, and reserves heap for as many as this buffer allows on every port:
     // iceoryx2's default of 128 came to most of an agent's memory (docs/PERFORMANCE.md, "Memory
-    // per agent"). Between two reads no more publishers can leave than a service allows, and a
-    // radio cell is the service with the most publishers any vehicle reads (the world reads the
-    // uplink every tick, where only dead vehicles leave).
-    ps.subscriber_expired_connection_buffer = limits.radio_publishers.max(EXTRA_PARTICIPANTS);
+    // per agent"). How many can leave so between two reads is in `RunLimits::for_run`.
+    ps.subscriber_expired_connection_buffer = limits.expired_connections.max(EXTRA_PARTICIPANTS);
     let ev = &mut config.defaults.event;
     ev.max_listeners = limits.max_event_ports;
     ev.max_notifiers = limits.max_event_ports;
@@ -259,16 +306,21 @@ mod tests {
         assert_eq!(config.defaults.publish_subscribe.max_subscribers, 32);
         assert_eq!(config.defaults.publish_subscribe.max_nodes, 32);
         assert_eq!(config.defaults.event.max_listeners, 32);
-        // Room for every publisher of the busiest radio cell to leave between two reads.
+        // Wall mode: room for every publisher of the busiest radio cell to leave between two
+        // reads.
         let ps = &config.defaults.publish_subscribe;
         assert_eq!(ps.subscriber_expired_connection_buffer, 32);
-        let big = run_config("t-2", "/tmp/urban-swarm-test/", RunLimits::for_run(1024, 73)).unwrap();
-        assert_eq!(
-            big.defaults
-                .publish_subscribe
-                .subscriber_expired_connection_buffer,
-            89
-        );
+        let expired = |clock| {
+            let limits = RunLimits::for_run(1024, 73, clock);
+            let c = run_config("t-2", "/tmp/urban-swarm-test/", limits).unwrap();
+            (
+                c.defaults.publish_subscribe.subscriber_expired_connection_buffer,
+                limits.radio_buffer,
+            )
+        };
+        assert_eq!(expired(ClockMode::Wall), (89, 32));
+        // Lockstep: only the dead and tools leave a cell with samples unread.
+        assert_eq!(expired(ClockMode::Lockstep), (16, 4));
     }
 
     #[test]

@@ -19,7 +19,7 @@ pub struct ServiceSettings {
 /// The settings of each service kind of a run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ServiceKind {
-    /// Radio state broadcasts: no history, a second of broadcasts buffered.
+    /// Radio state broadcasts: no history, buffered for the clock mode (`RunLimits::radio_buffer`).
     Radio,
     /// Lockstep clock ticks: no history.
     Clock,
@@ -35,7 +35,7 @@ impl ServiceKind {
         match self {
             ServiceKind::Radio => ServiceSettings {
                 history: 0,
-                buffer: limits.subscriber_max_buffer_size,
+                buffer: limits.radio_buffer,
             },
             ServiceKind::Clock => ServiceSettings {
                 history: 0,
@@ -268,6 +268,7 @@ impl ServiceNames {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::scenario::ClockMode;
 
     #[test]
     fn names_of_two_runs_never_collide() {
@@ -301,7 +302,7 @@ mod tests {
             (names.sensor(3).fanout(), names.orders(3).fanout()),
             (Fanout::OneToOne, Fanout::OneToOne)
         );
-        let l = RunLimits::for_run(1024, 73);
+        let l = RunLimits::for_run(1024, 73, ClockMode::Lockstep);
         assert_eq!(Fanout::AllToAll.ports(&l), (1040, 1040));
         assert_eq!(Fanout::ToWorld.ports(&l), (1040, 16));
         assert_eq!(Fanout::FromWorld.ports(&l), (16, 1040));
@@ -313,7 +314,7 @@ mod tests {
         assert_eq!(Fanout::ToWorld.event_ports(&l), (1040, 16));
         assert_eq!((l.radio_publishers, l.radio_subscribers), (89, 673));
         // Sixteen vehicles: radio cells as large as before, so nothing Fort Benning does changes.
-        let fb = RunLimits::for_run(16, 73);
+        let fb = RunLimits::for_run(16, 73, ClockMode::Lockstep);
         assert_eq!((fb.radio_publishers, fb.radio_subscribers), (32, 32));
     }
 }

@@ -81,6 +81,10 @@ pub struct AgentFlags {
     /// below the swarm).
     #[arg(long, value_name = "K")]
     pub cell_capacity: Option<usize>,
+    /// The run's clock mode (sizes the radio buffers; the agent stops with an error if the
+    /// run's is the other).
+    #[arg(long, value_enum, default_value = "lockstep")]
+    pub clock: crate::overrides::ClockFlag,
 }
 
 /// A flag set by SIGINT or SIGTERM (every `swarm` process installs it once).
@@ -206,6 +210,10 @@ pub fn agent(flags: &AgentFlags) -> Result<(), CliError> {
         id: flags.id,
         agents: flags.agents,
         cell_capacity: flags.cell_capacity.unwrap_or(flags.agents),
+        clock: match flags.clock {
+            crate::overrides::ClockFlag::Lockstep => config::scenario::ClockMode::Lockstep,
+            crate::overrides::ClockFlag::Wall => config::scenario::ClockMode::Wall,
+        },
         join_timeout: timeouts.join,
         world_timeout: timeouts.world,
     };

@@ -55,6 +55,7 @@ pub fn run(flags: &RogueFlags) -> Result<(), CliError> {
         config::ipc::RunLimits::for_run(
             scenario.vehicles.count as usize,
             scenario.radio_cell_capacity() as usize,
+            scenario.clock.mode,
         ),
         "rogue",
     )

@@ -33,6 +33,8 @@ pub struct AgentArgs {
     pub agents: usize,
     /// Vehicles one radio cell may hold (sizes the radio services; must match the world's).
     pub cell_capacity: usize,
+    /// The run's clock mode (sizes the radio buffers; must be the brief's).
+    pub clock: ClockMode,
     /// How long to wait with no word from the world for its brief, plan and assignment, and
     /// then for its first tick.
     pub join_timeout: Duration,
@@ -70,6 +72,16 @@ pub enum AgentRunError {
         /// How long it waited.
         seconds: f64,
     },
+    /// The agent was started for another clock mode than the run's.
+    #[error("agent {id}: started with --clock {given}, but the run's clock is {run}")]
+    ClockMismatch {
+        /// Vehicle id.
+        id: u32,
+        /// The mode the agent was started for.
+        given: &'static str,
+        /// The brief's mode.
+        run: &'static str,
+    },
     /// A blob from the world did not decode.
     #[error("agent {id}: the world's {what} does not decode: {reason}")]
     BadBlob {
@@ -92,17 +104,33 @@ pub enum AgentRunError {
 
 /// Runs vehicle `args.id` until the world stops the run, the world is lost, or `stop` is set.
 pub fn run_agent(args: &AgentArgs, stop: &AtomicBool) -> Result<AgentExit, AgentRunError> {
-    let limits = config::ipc::RunLimits::for_run(args.agents, args.cell_capacity);
+    let limits = config::ipc::RunLimits::for_run(args.agents, args.cell_capacity, args.clock);
     let transport = Transport::join_with(&args.run, &args.root, limits, &format!("agent-{}", args.id))?;
     let ports = Ports::open(&transport, args.id)?;
     let Some(brief) = wait_for_brief(args, &transport, &ports, stop)? else {
         return Ok(AgentExit::Interrupted);
     };
+    if brief.scenario.clock.mode != args.clock {
+        // Its radio cells would be sized for the other mode, and refuse the swarm's ports.
+        return Err(AgentRunError::ClockMismatch {
+            id: args.id,
+            given: clock_name(args.clock),
+            run: clock_name(brief.scenario.clock.mode),
+        });
+    }
     let mut agent = FlyingAgent::new(args, transport, ports, brief)?;
     // Ready: the world starts the clock when every agent has reported tick 0.
     agent.report(0, None)?;
     match agent.clock_mode() {
         ClockMode::Lockstep => agent.run_lockstep(stop),
         ClockMode::Wall => agent.run_wall(stop),
+    }
+}
+
+/// The command-line name of a clock mode.
+fn clock_name(mode: ClockMode) -> &'static str {
+    match mode {
+        ClockMode::Lockstep => "lockstep",
+        ClockMode::Wall => "wall",
     }
 }

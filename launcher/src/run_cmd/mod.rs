@@ -100,6 +100,7 @@ pub fn run(flags: &RunFlags) -> Result<u8, CliError> {
         run,
         agents: scenario.vehicles.count,
         cell_capacity: scenario.radio_cell_capacity(),
+        clock: scenario.clock.mode,
     };
     let (stale_runs, stale_files) = crate::faults::clean_stale_runs();
     if stale_runs > 0 {

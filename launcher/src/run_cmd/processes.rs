@@ -22,6 +22,8 @@ pub(super) struct AgentSpawner {
     pub agents: u32,
     /// The scenario's radio-cell density limit, passed to every agent.
     pub cell_capacity: u32,
+    /// The run's clock mode, passed to every agent.
+    pub clock: config::scenario::ClockMode,
 }
 
 impl AgentSpawner {
@@ -45,6 +47,11 @@ impl AgentSpawner {
             &n_arg,
             "--cell-capacity",
             &k_arg,
+            "--clock",
+            match self.clock {
+                config::scenario::ClockMode::Lockstep => "lockstep",
+                config::scenario::ClockMode::Wall => "wall",
+            },
         ]);
         spawn(cmd, &format!("agent {id}"), Stdio::null())
     }

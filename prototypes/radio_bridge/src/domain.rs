@@ -5,6 +5,7 @@
 //! file, so a sample gets from one to the other only through the bridge.
 
 use config::ipc::{RunLimits, is_valid_run_id, remove_run_files, run_root};
+use config::scenario::ClockMode;
 use config::services::Topic;
 use config::transport::{Pub, Sub, Transport, TransportError};
 use config::wire::{ClockTick, VehicleState};
@@ -59,7 +60,9 @@ pub struct Domain {
 impl Domain {
     /// Joins domain `name` as node `node_name`, with the run configuration the launcher uses.
     pub fn join(name: &str, node_name: &str) -> Result<Domain, BridgeError> {
-        let limits = RunLimits::for_run(DOMAIN_AGENTS, DOMAIN_AGENTS);
+        // Sized for wall mode: a bridge reads a cell when its own loop comes round, not at
+        // every tick of the domain's vehicles.
+        let limits = RunLimits::for_run(DOMAIN_AGENTS, DOMAIN_AGENTS, ClockMode::Wall);
         let transport = Transport::join_with(name, &run_root(name), limits, node_name)?;
         Ok(Domain { transport })
     }

@@ -336,7 +336,7 @@ impl<'a> World<'a> {
         let started = Instant::now();
         let s = &args.scenario;
         let n = s.vehicles.count as usize;
-        let limits = config::ipc::RunLimits::for_run(n, s.radio_cell_capacity() as usize);
+        let limits = config::ipc::RunLimits::for_world(n, s.radio_cell_capacity() as usize, s.clock.mode);
         let transport = Transport::join_with(&args.run, &args.root, limits, "world")?;
         // From here until the first tick the agents wait on the world: it beats all along.
         let mut heartbeat = Heartbeat::open(&transport)?;
