@@ -129,8 +129,6 @@ pub struct RadioLink {
     range_m: f64,
     /// The scenario's radio-cell density limit (vehicles).
     capacity: usize,
-    /// Broadcasts a cell's subscriber holds from one sender before the oldest is overwritten.
-    buffer: usize,
     cell: (i32, i32),
     publisher: Pub<VehicleState>,
     /// The publisher of the cell left at the last broadcast tick, kept until the next one: a
@@ -195,7 +193,6 @@ impl RadioLink {
             side_m,
             range_m,
             capacity,
-            buffer: transport.limits().radio_buffer,
             cell,
             publisher,
             previous: None,
@@ -276,6 +273,7 @@ impl RadioLink {
             // iceoryx2 hands out one sender's queue whole before the next one's, so a run of a
             // whole buffer from one sender means its queue was full: it may have overwritten the
             // oldest. Counted, so that a reader that fell behind shows in the summary.
+            let full = self.subscribers[s].port.buffer_size();
             let mut run: Option<(iceoryx2::identifiers::UniquePublisherId, usize)> = None;
             // A receive error means a vanished publisher's segment: nothing left to read.
             while let Ok(Some(sample)) = self.subscribers[s].port.receive() {
@@ -285,7 +283,7 @@ impl RadioLink {
                     _ => 1,
                 };
                 run = Some((origin, length));
-                if length == self.buffer {
+                if length == full {
                     self.counters.lost += 1;
                 }
                 let state = *sample;

@@ -40,9 +40,10 @@ pub struct RunLimits {
 }
 
 /// Broadcasts a radio subscriber buffers from one sender in lockstep. A vehicle reads its cells
-/// at every tick it steps, and no vehicle starts a window before every other has ended the one
-/// before, which holds at most one broadcast tick: so at most two broadcasts of one sender wait
-/// between two reads (the last of the window before and the one of this window). Twice that.
+/// at every tick it steps, and no live vehicle starts a window before every other has ended the
+/// one before, which holds at most one broadcast tick: so at most two broadcasts of one sender
+/// wait between two reads of a live vehicle (the last of the window before and the one of this
+/// window). Twice that.
 pub const LOCKSTEP_RADIO_BUFFER: usize = 4;
 
 /// Broadcasts a radio subscriber buffers from one sender in wall mode: a reader the machine

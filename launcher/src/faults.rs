@@ -36,8 +36,15 @@ pub fn parse_kill(text: &str) -> Result<Kill, String> {
     Ok(Kill { id, at_s })
 }
 
-/// Checks a schedule against the scenario: existing ids, each killed once, inside the mission.
-pub fn check_kills(kills: &[Kill], vehicles: u32, time_limit_s: f64) -> Result<(), String> {
+/// The most kills that may fall due at one tick. A killed vehicle's last broadcast is still
+/// unread on its cell, and in lockstep a subscriber keeps room for this many publishers that
+/// left with broadcasts unread (`config::ipc::RunLimits::for_run`): past it iceoryx2 would drop
+/// them unseen.
+pub const MAX_KILLS_AT_ONE_TICK: usize = config::ipc::EXTRA_PARTICIPANTS;
+
+/// Checks a schedule against the scenario: existing ids, each killed once, inside the mission,
+/// at most [`MAX_KILLS_AT_ONE_TICK`] due at one tick of `tick_s`.
+pub fn check_kills(kills: &[Kill], vehicles: u32, time_limit_s: f64, tick_s: f64) -> Result<(), String> {
     for (k, kill) in kills.iter().enumerate() {
         if kill.id >= vehicles {
             return Err(format!(
@@ -59,6 +66,22 @@ pub fn check_kills(kills: &[Kill], vehicles: u32, time_limit_s: f64) -> Result<(
         return Err(format!(
             "--kill: {} kills leave no vehicle of {vehicles}",
             kills.len()
+        ));
+    }
+    // The world applies a kill at the first tick whose start is at or after its time.
+    let mut ticks: Vec<u64> = kills
+        .iter()
+        .map(|k| (k.at_s / tick_s - 1e-9).ceil().max(0.0) as u64)
+        .collect();
+    ticks.sort_unstable();
+    if let Some(same) = ticks
+        .chunk_by(|a, b| a == b)
+        .find(|t| t.len() > MAX_KILLS_AT_ONE_TICK)
+    {
+        return Err(format!(
+            "--kill: {} vehicles are killed at {:.3} s, more than {MAX_KILLS_AT_ONE_TICK} at one tick",
+            same.len(),
+            same[0] as f64 * tick_s
         ));
     }
     Ok(())
@@ -238,9 +261,29 @@ mod tests {
         assert!(parse_kill("3").unwrap_err().contains("ID@T"));
         assert!(parse_kill("x@3").unwrap_err().contains("vehicle id"));
         assert!(parse_kill("3@-1").unwrap_err().contains("≥ 0"));
-        assert!(check_kills(&[Kill { id: 16, at_s: 1.0 }], 16, 150.0).is_err());
-        assert!(check_kills(&[Kill { id: 1, at_s: 1.0 }, Kill { id: 1, at_s: 2.0 }], 16, 150.0).is_err());
-        assert!(check_kills(&[Kill { id: 1, at_s: 150.0 }], 16, 150.0).is_err());
+        assert!(check_kills(&[Kill { id: 16, at_s: 1.0 }], 16, 150.0, 0.02).is_err());
+        assert!(
+            check_kills(
+                &[Kill { id: 1, at_s: 1.0 }, Kill { id: 1, at_s: 2.0 }],
+                16,
+                150.0,
+                0.02
+            )
+            .is_err()
+        );
+        assert!(check_kills(&[Kill { id: 1, at_s: 150.0 }], 16, 150.0, 0.02).is_err());
+        // Sixteen at one tick are allowed, seventeen are not; 20.005 s falls due with 20.01 s.
+        let at = |n: u32, at_s: f64| (0..n).map(|id| Kill { id, at_s }).collect::<Vec<_>>();
+        assert!(check_kills(&at(16, 20.0), 32, 150.0, 0.02).is_ok());
+        let mut seventeen = at(16, 20.01);
+        seventeen.push(Kill { id: 20, at_s: 20.005 });
+        assert_eq!(
+            check_kills(&seventeen, 32, 150.0, 0.02).unwrap_err(),
+            "--kill: 17 vehicles are killed at 20.020 s, more than 16 at one tick"
+        );
+        let mut apart = at(16, 20.0);
+        apart.push(Kill { id: 20, at_s: 20.03 });
+        assert!(check_kills(&apart, 32, 150.0, 0.02).is_ok());
     }
 
     #[test]

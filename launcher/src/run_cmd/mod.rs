@@ -180,7 +180,8 @@ fn kill_schedule(flags: &RunFlags, scenario: &config::Scenario) -> Result<Vec<Ki
         Some(k) => crate::faults::random_kills(k, count, limit_s, scenario.seed).map_err(bad)?,
         None => flags.kill.clone(),
     };
-    crate::faults::check_kills(&kills, count, limit_s).map_err(bad)?;
+    let tick_s = f64::from(scenario.clock.tick_ms) / 1000.0;
+    crate::faults::check_kills(&kills, count, limit_s, tick_s).map_err(bad)?;
     crate::faults::check_restarts(&flags.restart, count, limit_s).map_err(bad)?;
     Ok(kills)
 }
