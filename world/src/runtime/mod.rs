@@ -405,27 +405,6 @@ impl<'a> World<'a> {
     }
 }
 
-/// Plans the mission on a thread of its own, notifying the clock event every
-/// [`config::ipc::JOIN_HEARTBEAT`] meanwhile: the agents waiting for their brief then know the
-/// world is alive however long a large town takes to plan.
-fn plan_with_heartbeat(
-    heartbeat: &mut Heartbeat,
-    s: &Scenario,
-    map: &Map,
-) -> Result<MissionPlan, WorldError> {
-    std::thread::scope(|scope| {
-        let planning = scope.spawn(|| plan_scenario(s, map));
-        while !planning.is_finished() {
-            heartbeat.beat()?;
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        match planning.join() {
-            Ok(plan) => Ok(plan?),
-            Err(panic) => std::panic::resume_unwind(panic),
-        }
-    })
-}
-
 impl World<'_> {
     /// Kills and restarts due at or before `start_s` happen now, and the tick waits until each
     /// is done (the loss detected, the replacement joined), so a lockstep run with faults stays
@@ -499,4 +478,6 @@ mod replans;
 mod window;
 
 use inbox::Inbox;
-use ports::{Heartbeat, erased, open_ports, take_report, take_telemetry, wait_for_agents};
+use ports::{
+    Heartbeat, erased, open_ports, plan_with_heartbeat, take_report, take_telemetry, wait_for_agents,
+};

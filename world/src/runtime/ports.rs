@@ -209,3 +209,24 @@ pub(super) fn take_telemetry(
     );
     Ok(())
 }
+
+/// Plans the mission on a thread of its own, notifying the clock event every
+/// [`config::ipc::JOIN_HEARTBEAT`] meanwhile: the agents waiting for their brief then know the
+/// world is alive however long a large town takes to plan.
+pub(super) fn plan_with_heartbeat(
+    heartbeat: &mut Heartbeat,
+    s: &Scenario,
+    map: &Map,
+) -> Result<MissionPlan, WorldError> {
+    std::thread::scope(|scope| {
+        let planning = scope.spawn(|| plan_scenario(s, map));
+        while !planning.is_finished() {
+            heartbeat.beat()?;
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        match planning.join() {
+            Ok(plan) => Ok(plan?),
+            Err(panic) => std::panic::resume_unwind(panic),
+        }
+    })
+}
