@@ -202,17 +202,7 @@ mod tests {
     fn state(id: u32, tick: u64, sequence: u64, p: [f64; 3], v: [f64; 3]) -> VehicleState {
         VehicleState {
             sequence,
-            tick,
-            time_s: tick as f64 * 0.02,
-            position_m: p,
-            velocity_mps: v,
-            id,
-            mode: 0,
-            intent_m: config::wire::NO_INTENT,
-            intent_step_ms: 0,
-            goal_plan_s: -1.0,
-            mouth_m: config::wire::NO_MOUTH.0,
-            mouth_plan_s: config::wire::NO_MOUTH.1,
+            ..VehicleState::plain(id, tick, tick as f64 * 0.02, p, v)
         }
     }
 

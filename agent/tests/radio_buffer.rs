@@ -28,20 +28,8 @@ fn scenario() -> Scenario {
 
 /// Vehicle `id`'s state at `tick`, hovering at `p`.
 fn hovering(s: &Scenario, id: u32, tick: u64, p: Vector3<f64>) -> VehicleState {
-    VehicleState {
-        sequence: 0,
-        tick,
-        time_s: tick as f64 * f64::from(s.clock.tick_ms) / 1000.0,
-        position_m: p.into(),
-        velocity_mps: [0.0; 3],
-        id,
-        mode: 0,
-        intent_m: config::wire::NO_INTENT,
-        intent_step_ms: 0,
-        goal_plan_s: -1.0,
-        mouth_m: config::wire::NO_MOUTH.0,
-        mouth_plan_s: config::wire::NO_MOUTH.1,
-    }
+    let time_s = tick as f64 * f64::from(s.clock.tick_ms) / 1000.0;
+    VehicleState::plain(id, tick, time_s, p.into(), [0.0; 3])
 }
 
 /// Vehicle 1 broadcasts `sent` times, one broadcast period apart, before vehicle 0 reads; returns

@@ -56,17 +56,7 @@ impl Message for VehicleState {
     fn with_sequence(sequence: u64) -> Self {
         VehicleState {
             sequence,
-            tick: sequence,
-            time_s: 0.02,
-            position_m: [1.0, 2.0, 3.0],
-            velocity_mps: [10.0, 0.0, 0.0],
-            id: 1,
-            mode: 0,
-            intent_m: config::wire::NO_INTENT,
-            intent_step_ms: 0,
-            goal_plan_s: -1.0,
-            mouth_m: config::wire::NO_MOUTH.0,
-            mouth_plan_s: config::wire::NO_MOUTH.1,
+            ..VehicleState::plain(1, sequence, 0.02, [1.0, 2.0, 3.0], [10.0, 0.0, 0.0])
         }
     }
     fn sequence(&self) -> u64 {

@@ -24,7 +24,8 @@ pub struct RunLimits {
     pub max_subscribers: usize,
     /// Nodes per service.
     pub max_nodes: usize,
-    /// Samples a subscriber buffers before the oldest is overwritten.
+    /// Samples a subscriber buffers before the oldest is overwritten, on a service that sets
+    /// none (every service of a run sets its own: `ServiceKind::settings`).
     pub subscriber_max_buffer_size: usize,
     /// Notifiers and listeners per event service.
     pub max_event_ports: usize,
@@ -70,21 +71,6 @@ impl RunLimits {
     /// sized for the worst: a second of broadcasts, and every publisher of the busiest cell
     /// leaving between two reads.
     pub fn for_run(agents: usize, cell_capacity: usize, clock: ClockMode) -> RunLimits {
-        RunLimits::sized(agents, cell_capacity, clock)
-    }
-
-    /// [`RunLimits::for_run`] for the world process, which reads no radio cell: room on its
-    /// subscribers for as many vehicles to die with reports unread as a radio cell allows
-    /// publishers, in either mode (one process, so the room costs little).
-    pub fn for_world(agents: usize, cell_capacity: usize, clock: ClockMode) -> RunLimits {
-        let limits = RunLimits::sized(agents, cell_capacity, clock);
-        RunLimits {
-            expired_connections: limits.radio_publishers,
-            ..limits
-        }
-    }
-
-    fn sized(agents: usize, cell_capacity: usize, clock: ClockMode) -> RunLimits {
         let participants = agents + EXTRA_PARTICIPANTS;
         let radio_publishers = cell_capacity.min(agents) + EXTRA_PARTICIPANTS;
         let (radio_buffer, expired_connections) = match clock {
@@ -95,13 +81,23 @@ impl RunLimits {
             max_publishers: participants,
             max_subscribers: participants,
             max_nodes: participants,
-            // Enough for a full second of 40 ms broadcasts from one sender between two reads.
-            subscriber_max_buffer_size: 32,
+            subscriber_max_buffer_size: WALL_RADIO_BUFFER,
             max_event_ports: participants,
             radio_publishers,
             radio_subscribers: (9 * cell_capacity).min(agents) + EXTRA_PARTICIPANTS,
             radio_buffer,
             expired_connections,
+        }
+    }
+
+    /// [`RunLimits::for_run`] for the world process, which reads no radio cell: room on its
+    /// subscribers for as many vehicles to die with reports unread as a radio cell allows
+    /// publishers, in either mode (one process, so the room costs little).
+    pub fn for_world(agents: usize, cell_capacity: usize, clock: ClockMode) -> RunLimits {
+        let limits = RunLimits::for_run(agents, cell_capacity, clock);
+        RunLimits {
+            expired_connections: limits.radio_publishers,
+            ..limits
         }
     }
 }

@@ -459,6 +459,16 @@ pub enum ClockMode {
     Wall,
 }
 
+impl ClockMode {
+    /// The mode's name in scenario files and on command lines.
+    pub fn name(self) -> &'static str {
+        match self {
+            ClockMode::Lockstep => "lockstep",
+            ClockMode::Wall => "wall",
+        }
+    }
+}
+
 /// How simulated time advances.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]

@@ -76,6 +76,33 @@ pub struct VehicleState {
     pub mouth_plan_s: f32,
 }
 
+impl VehicleState {
+    /// Vehicle `id`'s state at `tick` (`time_s`) that shares nothing beyond where it is and
+    /// how it moves: no intent, no plan, no corridor mouth ahead; sequence 0, mode 0.
+    pub fn plain(
+        id: u32,
+        tick: u64,
+        time_s: f64,
+        position_m: [f64; 3],
+        velocity_mps: [f64; 3],
+    ) -> VehicleState {
+        VehicleState {
+            sequence: 0,
+            tick,
+            time_s,
+            position_m,
+            velocity_mps,
+            id,
+            mode: 0,
+            intent_m: NO_INTENT,
+            intent_step_ms: 0,
+            goal_plan_s: -1.0,
+            mouth_m: NO_MOUTH.0,
+            mouth_plan_s: NO_MOUTH.1,
+        }
+    }
+}
+
 /// Points of a [`PredictionSample`]: the replanner's predicted positions over its horizon.
 pub const PREDICTION_POINTS: usize = 16;
 

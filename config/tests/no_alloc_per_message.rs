@@ -57,17 +57,13 @@ fn allocations_during(f: impl FnOnce()) -> u64 {
 fn state(sequence: u64) -> VehicleState {
     VehicleState {
         sequence,
-        tick: sequence * 2,
-        time_s: sequence as f64 * 0.04,
-        position_m: [1.0, 2.0, 3.0],
-        velocity_mps: [10.0, 0.0, 0.0],
-        id: 3,
-        mode: 0,
-        intent_m: config::wire::NO_INTENT,
-        intent_step_ms: 0,
-        goal_plan_s: -1.0,
-        mouth_m: config::wire::NO_MOUTH.0,
-        mouth_plan_s: config::wire::NO_MOUTH.1,
+        ..VehicleState::plain(
+            3,
+            sequence * 2,
+            sequence as f64 * 0.04,
+            [1.0, 2.0, 3.0],
+            [10.0, 0.0, 0.0],
+        )
     }
 }
 

@@ -15,6 +15,15 @@ pub enum ClockFlag {
     Wall,
 }
 
+impl From<ClockFlag> for ClockMode {
+    fn from(flag: ClockFlag) -> ClockMode {
+        match flag {
+            ClockFlag::Lockstep => ClockMode::Lockstep,
+            ClockFlag::Wall => ClockMode::Wall,
+        }
+    }
+}
+
 /// The prediction flag's values.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum PredictFlag {
@@ -97,10 +106,7 @@ impl Overrides {
         let mut args = Vec::new();
         if let Some(c) = self.clock {
             args.push("--clock".into());
-            args.push(match c {
-                ClockFlag::Lockstep => "lockstep".into(),
-                ClockFlag::Wall => "wall".into(),
-            });
+            args.push(ClockMode::from(c).name().into());
         }
         if let Some(b) = self.broadcast_ms {
             args.extend(["--broadcast-ms".into(), b.to_string()]);
@@ -159,10 +165,7 @@ impl Overrides {
 pub fn effective_scenario(path: &Path, overrides: &Overrides) -> Result<Scenario, config::ScenarioError> {
     let mut s = config::load_scenario(path)?;
     if let Some(c) = overrides.clock {
-        s.clock.mode = match c {
-            ClockFlag::Lockstep => ClockMode::Lockstep,
-            ClockFlag::Wall => ClockMode::Wall,
-        };
+        s.clock.mode = c.into();
     }
     if let Some(b) = overrides.broadcast_ms {
         s.radio.broadcast_period_ms = b;

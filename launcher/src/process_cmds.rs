@@ -210,10 +210,7 @@ pub fn agent(flags: &AgentFlags) -> Result<(), CliError> {
         id: flags.id,
         agents: flags.agents,
         cell_capacity: flags.cell_capacity.unwrap_or(flags.agents),
-        clock: match flags.clock {
-            crate::overrides::ClockFlag::Lockstep => config::scenario::ClockMode::Lockstep,
-            crate::overrides::ClockFlag::Wall => config::scenario::ClockMode::Wall,
-        },
+        clock: flags.clock.into(),
         join_timeout: timeouts.join,
         world_timeout: timeouts.world,
     };

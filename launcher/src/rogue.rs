@@ -237,19 +237,10 @@ fn garbage(
     };
     let n = scenario.vehicles.count.max(1);
     let tick = now_tick;
+    let id = (now_tick % n as u64) as u32;
     let mut s = VehicleState {
         sequence: u64::MAX / 2,
-        tick,
-        time_s: tick as f64 * tick_s,
-        position_m: centre(cell),
-        velocity_mps: [1.0, 0.0, 0.0],
-        id: (now_tick % n as u64) as u32,
-        mode: 0,
-        intent_m: config::wire::NO_INTENT,
-        intent_step_ms: 0,
-        goal_plan_s: -1.0,
-        mouth_m: config::wire::NO_MOUTH.0,
-        mouth_plan_s: config::wire::NO_MOUTH.1,
+        ..VehicleState::plain(id, tick, tick as f64 * tick_s, centre(cell), [1.0, 0.0, 0.0])
     };
     match REJECTION_REASONS[kind] {
         "not_finite" => s.position_m[0] = f64::NAN,

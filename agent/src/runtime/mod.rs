@@ -114,8 +114,8 @@ pub fn run_agent(args: &AgentArgs, stop: &AtomicBool) -> Result<AgentExit, Agent
         // Its radio cells would be sized for the other mode, and refuse the swarm's ports.
         return Err(AgentRunError::ClockMismatch {
             id: args.id,
-            given: clock_name(args.clock),
-            run: clock_name(brief.scenario.clock.mode),
+            given: args.clock.name(),
+            run: brief.scenario.clock.mode.name(),
         });
     }
     let mut agent = FlyingAgent::new(args, transport, ports, brief)?;
@@ -124,13 +124,5 @@ pub fn run_agent(args: &AgentArgs, stop: &AtomicBool) -> Result<AgentExit, Agent
     match agent.clock_mode() {
         ClockMode::Lockstep => agent.run_lockstep(stop),
         ClockMode::Wall => agent.run_wall(stop),
-    }
-}
-
-/// The command-line name of a clock mode.
-fn clock_name(mode: ClockMode) -> &'static str {
-    match mode {
-        ClockMode::Lockstep => "lockstep",
-        ClockMode::Wall => "wall",
     }
 }

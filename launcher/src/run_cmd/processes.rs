@@ -48,10 +48,7 @@ impl AgentSpawner {
             "--cell-capacity",
             &k_arg,
             "--clock",
-            match self.clock {
-                config::scenario::ClockMode::Lockstep => "lockstep",
-                config::scenario::ClockMode::Wall => "wall",
-            },
+            self.clock.name(),
         ]);
         spawn(cmd, &format!("agent {id}"), Stdio::null())
     }
