@@ -136,17 +136,12 @@ pub fn broadcast(
     claims: Claims,
 ) -> VehicleState {
     VehicleState {
-        sequence: 0,
-        tick,
-        time_s,
-        position_m,
-        velocity_mps,
-        id,
         mode,
         intent_m: intent.0,
         intent_step_ms: intent.1,
         goal_plan_s: claims.goal_plan_s,
         mouth_m: claims.mouth.0,
         mouth_plan_s: claims.mouth.1,
+        ..VehicleState::plain(id, tick, time_s, position_m, velocity_mps)
     }
 }
