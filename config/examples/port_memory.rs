@@ -9,31 +9,15 @@
 //! No other process joins, so what it prints is what iceoryx2 reserves for the ports a
 //! service allows, before any connection (docs/PERFORMANCE.md, "Memory per agent").
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+#[path = "common/counting.rs"]
+mod counting;
 
 use config::ipc::{RunLimits, remove_run_files};
 use config::scenario::ClockMode;
 use config::transport::Transport;
 
-/// Counts the bytes this process holds on the heap.
-struct Counting;
-
-static HELD: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        HELD.fetch_add(layout.size(), Ordering::Relaxed);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        HELD.fetch_sub(layout.size(), Ordering::Relaxed);
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
 #[global_allocator]
-static ALLOCATOR: Counting = Counting;
+static ALLOCATOR: counting::Counting = counting::Counting;
 
 /// This process's `RssAnon` in kB.
 fn rss_anon_kb() -> usize {
@@ -113,14 +97,14 @@ fn main() {
 /// Heap bytes and `RssAnon` kB taken since `before`.
 fn taken_since(before: (usize, usize)) -> (usize, usize) {
     (
-        HELD.load(Ordering::Relaxed).saturating_sub(before.0),
+        counting::held().saturating_sub(before.0),
         rss_anon_kb().saturating_sub(before.1),
     )
 }
 
 /// The heap and `RssAnon` now.
 fn now() -> (usize, usize) {
-    (HELD.load(Ordering::Relaxed), rss_anon_kb())
+    (counting::held(), rss_anon_kb())
 }
 
 /// Heap bytes and `RssAnon` kB that one vehicle's ports took in a run with `limits`: its radio

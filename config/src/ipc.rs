@@ -90,6 +90,13 @@ impl RunLimits {
         }
     }
 
+    /// Nodes a service with `ports` ports in all may hold: every process that opens a service
+    /// holds one of its ports (a dead one's stay counted until it is cleaned up, as its node
+    /// does), so a vehicle's own sensor does not keep a node list for the whole swarm.
+    pub fn nodes_for(&self, ports: usize) -> usize {
+        ports.min(self.max_nodes)
+    }
+
     /// [`RunLimits::for_run`] for the world process, which reads no radio cell: room on its
     /// subscribers for as many vehicles to die with reports unread as a radio cell allows
     /// publishers, in either mode (one process, so the room costs little).

@@ -14,7 +14,13 @@ pub struct ServiceSettings {
     pub history: usize,
     /// Samples buffered per publisher → subscriber connection.
     pub buffer: usize,
+    /// Samples a subscriber may hold received at once.
+    pub borrowed: usize,
 }
+
+/// Samples a subscriber may hold at once on a service that does not need fewer: iceoryx2's
+/// default.
+pub const DEFAULT_BORROWED: usize = 2;
 
 /// The settings of each service kind of a run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -33,21 +39,28 @@ impl ServiceKind {
     /// The settings of this kind for a swarm with `limits`.
     pub fn settings(self, limits: &RunLimits) -> ServiceSettings {
         match self {
+            // A vehicle copies each broadcast out and lets it go before the next: room for a
+            // second borrowed sample would cost every publisher a sample per subscriber the
+            // cell allows, and every connection a byte for each of those.
             ServiceKind::Radio => ServiceSettings {
                 history: 0,
                 buffer: limits.radio_buffer,
+                borrowed: 1,
             },
             ServiceKind::Clock => ServiceSettings {
                 history: 0,
                 buffer: 4,
+                borrowed: DEFAULT_BORROWED,
             },
             ServiceKind::Report => ServiceSettings {
                 history: 0,
                 buffer: REPORT_BUFFER,
+                borrowed: DEFAULT_BORROWED,
             },
             ServiceKind::Blob => ServiceSettings {
                 history: 1,
                 buffer: 2,
+                borrowed: DEFAULT_BORROWED,
             },
         }
     }

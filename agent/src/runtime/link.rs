@@ -14,6 +14,8 @@ use super::{AgentArgs, AgentRunError};
 
 /// What the agent holds from the world.
 pub(super) struct Brief {
+    /// The run's scenario, but for its buildings: they are in `map` (moved, not copied, as an
+    /// agent on a large town would hold them twice).
     pub scenario: Scenario,
     pub map: Map,
     pub plan: ReferencePath,
@@ -109,15 +111,20 @@ pub(super) fn wait_for_brief(
         {
             orders = Some(decode::<Orders>(id, "orders", &bytes)?);
         }
-        if let (Some(s), Some(o)) = (&scenario, &orders) {
-            return Ok(Some(Brief {
-                scenario: s.clone(),
-                map: Map::from_spec(&s.map),
-                plan: o.reference.clone(),
-                plan_version: o.plan_version,
-                assignment: o.assignment,
-            }));
-        }
+        (scenario, orders) = match (scenario, orders) {
+            (Some(mut scenario), Some(orders)) => {
+                let map = Map::from_spec(&scenario.map);
+                scenario.map.buildings = Vec::new();
+                return Ok(Some(Brief {
+                    scenario,
+                    map,
+                    plan: orders.reference,
+                    plan_version: orders.plan_version,
+                    assignment: orders.assignment,
+                }));
+            }
+            waiting => waiting,
+        };
         if start.elapsed() > args.join_timeout {
             let what = if scenario.is_none() { "brief" } else { "orders" };
             return Err(AgentRunError::JoinTimeout {

@@ -116,9 +116,10 @@ impl Transport {
             .publish_subscribe::<T>()
             .history_size(s.history)
             .subscriber_max_buffer_size(s.buffer)
+            .subscriber_max_borrowed_samples(s.borrowed)
             .max_publishers(publishers)
             .max_subscribers(subscribers)
-            .max_nodes(l.max_nodes)
+            .max_nodes(l.nodes_for(publishers + subscribers))
             .open_or_create()
             .map_err(|e| TransportError::service(service, e))
     }
@@ -182,9 +183,10 @@ impl Transport {
             .publish_subscribe::<[u8]>()
             .history_size(s.history)
             .subscriber_max_buffer_size(s.buffer)
+            .subscriber_max_borrowed_samples(s.borrowed)
             .max_publishers(publishers)
             .max_subscribers(subscribers)
-            .max_nodes(self.limits.max_nodes))
+            .max_nodes(self.limits.nodes_for(publishers + subscribers)))
     }
 
     fn blob_service(
@@ -253,7 +255,7 @@ impl Transport {
             .event()
             .max_notifiers(notifiers)
             .max_listeners(listeners)
-            .max_nodes(self.limits.max_nodes)
+            .max_nodes(self.limits.nodes_for(notifiers + listeners))
             .open_or_create()
             .map_err(|e| TransportError::service(service, e))
     }

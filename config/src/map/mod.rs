@@ -55,8 +55,12 @@ struct GridIndex {
     origin_m: [f64; 2],
     columns: usize,
     rows: usize,
-    /// Building ids per cell, row-major.
-    cells: Vec<Vec<u32>>,
+    /// Where each cell's ids start in `ids`, row-major, and one past the last cell's end: one
+    /// `u32` a cell, where a `Vec` a cell cost 24 bytes and an allocation (0.5 MB an agent on
+    /// the 1 024-agent scaling town's 14 400 cells).
+    starts: Vec<u32>,
+    /// Building ids of every cell, cell after cell, each cell's in building order.
+    ids: Vec<u32>,
 }
 
 impl Building {
@@ -268,22 +272,44 @@ impl GridIndex {
     fn build(min: [f64; 2], max: [f64; 2], buildings: &[Building]) -> GridIndex {
         let columns = (((max[0] - min[0]) / INDEX_CELL_M).ceil() as usize).max(1);
         let rows = (((max[1] - min[1]) / INDEX_CELL_M).ceil() as usize).max(1);
-        let mut cells = vec![Vec::new(); columns * rows];
-        for (i, b) in buildings.iter().enumerate() {
+        // Two passes: count each cell's buildings, then place them, so each cell's ids keep
+        // building order and nothing is allocated per cell.
+        let covered = |b: &Building| {
             let (c0, r0) = cell_of(min, columns, rows, b.bbox_min_m);
             let (c1, r1) = cell_of(min, columns, rows, b.bbox_max_m);
-            for r in r0..=r1 {
-                for c in c0..=c1 {
-                    cells[r * columns + c].push(i as u32);
-                }
+            (r0..=r1).flat_map(move |r| (c0..=c1).map(move |c| r * columns + c))
+        };
+        let mut starts = vec![0u32; columns * rows + 1];
+        for b in buildings {
+            for cell in covered(b) {
+                starts[cell + 1] += 1;
+            }
+        }
+        for cell in 0..columns * rows {
+            starts[cell + 1] += starts[cell];
+        }
+        let mut next: Vec<u32> = starts[..columns * rows].to_vec();
+        let mut ids = vec![0u32; starts[columns * rows] as usize];
+        for (i, b) in buildings.iter().enumerate() {
+            for cell in covered(b) {
+                ids[next[cell] as usize] = i as u32;
+                next[cell] += 1;
             }
         }
         GridIndex {
             origin_m: min,
             columns,
             rows,
-            cells,
+            starts,
+            ids,
         }
+    }
+
+    /// The buildings whose box touches `cell` (row-major), in building order.
+    // Inline: the queries that call it are generic, so they are built in the caller's crate.
+    #[inline]
+    fn cell(&self, cell: usize) -> &[u32] {
+        &self.ids[self.starts[cell] as usize..self.starts[cell + 1] as usize]
     }
 
     /// Calls `visit` once for each building whose box touches a cell within `radius_m` of `p`.
@@ -308,7 +334,7 @@ impl GridIndex {
         );
         for r in r0..=r1 {
             for c in c0..=c1 {
-                for &i in &self.cells[r * self.columns + c] {
+                for &i in self.cell(r * self.columns + c) {
                     // Report a building only from the first window cell it occupies, so that
                     // a building spanning several cells is visited once, with no scratch set.
                     let b = &buildings[i as usize];
@@ -385,109 +411,4 @@ fn nearest_on_segment(a: Vector2<f64>, b: Vector2<f64>, p: Vector2<f64>) -> Vect
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn box_spec(name: &str, c: [f64; 2], s: [f64; 2], h: f64) -> BuildingSpec {
-        BuildingSpec {
-            name: name.into(),
-            height_m: h,
-            footprint_m: None,
-            center_m: Some(c),
-            size_m: Some(s),
-        }
-    }
-
-    fn two_box_map() -> Map {
-        Map::from_spec(&MapSpec {
-            min_m: [0.0, 0.0, 0.0],
-            max_m: [100.0, 100.0, 40.0],
-            buildings: vec![
-                box_spec("a", [20.0, 20.0], [10.0, 10.0], 8.0),
-                box_spec("b", [60.0, 20.0], [30.0, 4.0], 12.0),
-            ],
-        })
-    }
-
-    #[test]
-    fn point_inside_box_is_found_and_outside_is_not() {
-        let map = two_box_map();
-        assert_eq!(map.building_at(Vector3::new(20.0, 20.0, 4.0)), Some(0));
-        assert_eq!(map.building_at(Vector3::new(20.0, 20.0, 8.5)), None);
-        assert_eq!(map.building_at(Vector3::new(50.0, 21.0, 11.0)), Some(1));
-        assert_eq!(map.building_at(Vector3::new(50.0, 23.0, 11.0)), None);
-    }
-
-    #[test]
-    fn nearest_surface_distances_match_geometry() {
-        let map = two_box_map();
-        let beside = map.clearance(Vector3::new(28.0, 20.0, 3.0), 30.0).unwrap();
-        assert_eq!(beside.building, 0);
-        assert!((beside.distance_m - 3.0).abs() < 1e-12);
-        assert!((beside.point_m - Vector3::new(25.0, 20.0, 3.0)).norm() < 1e-12);
-        let above = map.clearance(Vector3::new(20.0, 20.0, 10.0), 30.0).unwrap();
-        assert!((above.distance_m - 2.0).abs() < 1e-12);
-        let inside = map.clearance(Vector3::new(24.0, 20.0, 3.0), 30.0).unwrap();
-        assert!((inside.distance_m + 1.0).abs() < 1e-12);
-        let corner = map.clearance(Vector3::new(28.0, 28.0, 11.0), 30.0).unwrap();
-        assert!((corner.distance_m - (9.0f64 + 9.0 + 9.0).sqrt()).abs() < 1e-12);
-    }
-
-    #[test]
-    fn surfaces_within_radius_visit_each_building_once() {
-        let map = two_box_map();
-        let mut seen = Vec::new();
-        map.for_each_surface_within(Vector3::new(40.0, 20.0, 5.0), 30.0, |s| seen.push(s.building));
-        seen.sort();
-        assert_eq!(seen, vec![0, 1]);
-        let mut far = 0;
-        map.for_each_surface_within(Vector3::new(90.0, 90.0, 5.0), 10.0, |_| far += 1);
-        assert_eq!(far, 0);
-    }
-
-    #[test]
-    fn segment_through_a_building_has_negative_clearance() {
-        let map = two_box_map();
-        let through = map
-            .segment_clearance(
-                Vector3::new(5.0, 20.0, 3.0),
-                Vector3::new(35.0, 20.0, 3.0),
-                0.5,
-                10.0,
-            )
-            .unwrap();
-        assert!(through.distance_m < 0.0);
-        let beside = map
-            .segment_clearance(
-                Vector3::new(5.0, 30.0, 3.0),
-                Vector3::new(35.0, 30.0, 3.0),
-                0.5,
-                10.0,
-            )
-            .unwrap();
-        assert!((beside.distance_m - 5.0).abs() < 1e-9);
-    }
-
-    #[test]
-    fn clockwise_polygon_is_normalised_and_l_shape_contains_correctly() {
-        let spec = BuildingSpec {
-            name: "L".into(),
-            height_m: 10.0,
-            footprint_m: Some(vec![
-                [0.0, 0.0],
-                [0.0, 20.0],
-                [10.0, 20.0],
-                [10.0, 10.0],
-                [20.0, 10.0],
-                [20.0, 0.0],
-            ]),
-            center_m: None,
-            size_m: None,
-        };
-        let b = Building::from_spec(&spec).unwrap();
-        assert!(signed_area(&b.footprint_m) > 0.0);
-        assert!((b.area_m2() - 300.0).abs() < 1e-9);
-        assert!(b.footprint_contains(Vector2::new(5.0, 15.0)));
-        assert!(!b.footprint_contains(Vector2::new(15.0, 15.0)));
-    }
-}
+mod tests;
