@@ -1,6 +1,6 @@
 //! What an agent's brief costs on the heap, by scenario: the scenario decoded from the JSON the
 //! world sends, then the map built from it, its buildings then dropped from the scenario, as
-//! `agent::runtime::link` does.
+//! `agent::runtime::link` does (`config::Map::take_from`).
 //!
 //!   cargo run --release -p config --example brief_memory -- SCENARIO.toml...
 //!
@@ -54,8 +54,7 @@ fn main() {
             }
         };
         let decoded = counting::held() - base;
-        let map = config::Map::from_spec(&brief.map);
-        brief.map.buildings = Vec::new();
+        let map = config::Map::take_from(&mut brief.map);
         let held = counting::held() - base;
         let peak = counting::peak() - base;
         println!(

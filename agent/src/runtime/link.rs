@@ -113,8 +113,7 @@ pub(super) fn wait_for_brief(
         }
         (scenario, orders) = match (scenario, orders) {
             (Some(mut scenario), Some(orders)) => {
-                let map = Map::from_spec(&scenario.map);
-                scenario.map.buildings = Vec::new();
+                let map = Map::take_from(&mut scenario.map);
                 return Ok(Some(Brief {
                     scenario,
                     map,

@@ -185,6 +185,14 @@ impl Map {
         }
     }
 
+    /// Builds the map of `spec` and empties its building list, which the map then holds: a
+    /// process that keeps the scenario need not keep a large town twice.
+    pub fn take_from(spec: &mut MapSpec) -> Map {
+        let map = Map::from_spec(spec);
+        spec.buildings = Vec::new();
+        map
+    }
+
     /// Whether `p` lies inside the simulated volume.
     pub fn in_bounds(&self, p: Vector3<f64>) -> bool {
         (0..3).all(|k| p[k] >= self.min_m[k] && p[k] <= self.max_m[k])
