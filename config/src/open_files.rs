@@ -1,11 +1,13 @@
 //! The open-file limit a run needs. iceoryx2 keeps a file open for every shared segment it maps
 //! and for every service's config, dynamic and port-tag files, so the world, which holds ports
 //! on every vehicle's services, needs about 17 open files a vehicle: 2 207 at 128 agents
-//! (docs/PERFORMANCE.md), past the usual soft limit of 1 024 at about 60 agents and past a hard
-//! limit of 20 000 at about 1 150.
+//! (docs/PERFORMANCE.md), and one more for the pidfd it watches the vehicle's process by
+//! (`process_watch`): past the usual soft limit of 1 024 at about 55 agents and past a hard
+//! limit of 20 000 at about 1 100.
 
-/// Open files the world keeps per vehicle, with some room (17.2 measured at 128 agents).
-pub const WORLD_FILES_PER_AGENT: u64 = 18;
+/// Open files the world keeps per vehicle, with some room (17.2 measured at 128 agents, plus
+/// the pidfd).
+pub const WORLD_FILES_PER_AGENT: u64 = 19;
 
 /// Open files the world keeps whatever the swarm's size, with room: libraries, logs, its own
 /// services (31 measured).
@@ -72,6 +74,6 @@ mod tests {
             "{e}"
         );
         assert_eq!(open_file_limits(), (soft, hard));
-        assert_eq!(files_needed(1024), 256 + 18 * 1024);
+        assert_eq!(files_needed(1024), 256 + 19 * 1024);
     }
 }

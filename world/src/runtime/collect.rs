@@ -34,9 +34,10 @@ impl World<'_> {
             if done || stop.load(Ordering::Relaxed) {
                 break;
             }
-            // A healthy tick takes well under a millisecond; only a slow one pays for a look at
-            // the node list. The look reads every node's files, so a large swarm looks less
-            // often: at most a tenth of the wait goes to it.
+            // A healthy tick takes well under a millisecond; only a slow one pays for a look.
+            // A look is one poll of the vehicles' pidfds, unless it must read every node's
+            // files (a process ended, or one is not watched yet): then a large swarm looks less
+            // often, so that at most a tenth of the wait goes to it.
             if waiting_since.elapsed() > LIVENESS_EVERY && last_check.elapsed() > check_every {
                 let looked = Instant::now();
                 self.check_liveness(start_s, Some(waiting_since))?;

@@ -181,6 +181,8 @@ impl World<'_> {
             return Ok(());
         }
         agent.lost = true;
+        // A lost vehicle's process may still end later: that is no news.
+        self.watch.forget(id);
         tracing::warn!(vehicle = id, "lost: {detail}");
         self.mob.mark_lost(id);
         if self.referee.mark_lost(id) {
@@ -241,13 +243,7 @@ impl World<'_> {
         time_s: f64,
         asked_at: Option<Instant>,
     ) -> Result<(), WorldError> {
-        let dead: Vec<u32> = self
-            .transport
-            .agent_nodes(true)?
-            .iter()
-            .filter(|n| !n.alive)
-            .map(|n| n.id)
-            .collect();
+        let dead = self.dead_agents()?;
         let timeout = self.args.silence_timeout;
         for (i, a) in self.agents.clone().iter().enumerate() {
             if a.lost {
@@ -273,5 +269,28 @@ impl World<'_> {
             }
         }
         Ok(())
+    }
+
+    /// The vehicles whose node iceoryx2 sees dead. The node list is read, and dead nodes cleaned
+    /// up, only when a watched process has ended or a live vehicle's process is not watched
+    /// yet (before its first look, after a restart, or where the kernel has no pidfds).
+    fn dead_agents(&mut self) -> Result<Vec<u32>, WorldError> {
+        let unwatched = (0..self.agents.len() as u32)
+            .any(|id| !self.agents[id as usize].lost && !self.watch.is_watched(id));
+        if !unwatched && !self.watch.any_ended() {
+            return Ok(Vec::new());
+        }
+        let nodes = self.transport.agent_nodes(true)?;
+        let mut dead = Vec::new();
+        for n in &nodes {
+            if !n.alive {
+                self.watch.forget(n.id);
+                dead.push(n.id);
+            } else if self.agents.get(n.id as usize).is_some_and(|a| !a.lost) && !self.watch.is_watched(n.id)
+            {
+                self.watch.watch(n.id, n.pid);
+            }
+        }
+        Ok(dead)
     }
 }

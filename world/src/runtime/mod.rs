@@ -4,6 +4,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+use config::process_watch::ProcessWatch;
 use config::scenario::ClockMode;
 use config::transport::{
     BlobPub, Listen, Notify, Pub, Sub, Transport, TransportError, send_blob, wait_for_event,
@@ -201,6 +202,8 @@ struct World<'a> {
     /// The buildings, for finding corridors on new plans.
     map: &'a Map,
     agents: Vec<AgentStatus>,
+    /// A pidfd per vehicle process, polled before anything reads the node list.
+    watch: ProcessWatch,
     /// The latest ground truth of each vehicle (for replanning survivors from where they are).
     last_sample: Vec<Option<TelemetrySample>>,
     samples: Vec<Option<TelemetrySample>>,
@@ -374,6 +377,7 @@ impl<'a> World<'a> {
             mob_events: Vec::with_capacity(n),
             map,
             agents: vec![AgentStatus::default(); n],
+            watch: ProcessWatch::new(n),
             last_sample: vec![None; n],
             samples: vec![None; n],
             solve_ms: Vec::with_capacity(n * 2048),
