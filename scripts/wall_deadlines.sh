@@ -2,17 +2,27 @@
 # Wall-mode loop jitter and deadline misses of the default mission: RUNS runs of
 # `swarm run --clock wall`, one table row each (docs/PERFORMANCE.md).
 # Usage: scripts/wall_deadlines.sh [RUNS] [OUT_DIR] [-- extra swarm run flags]
+#
+# Beside each run, scripts/steal_watch.py reads the machine's steal time (CPU time the
+# hypervisor gave to other guests while this one wanted it) every 100 ms into
+# OUT_DIR/run-N/steal.csv: the last two columns say how much of the run the host took, in
+# all and in its worst 100 ms, so a miss in a host stall can be told from one of ours.
 set -euo pipefail
 runs=${1:-5}
 out=${2:-/tmp/wall_deadlines}
 shift $(( $# > 2 ? 2 : $# )); [[ ${1:-} == -- ]] && shift
 swarm=${SWARM:-target/release/swarm}
+here=$(dirname "$0")
 mkdir -p "$out"
-echo "| run | load before | mission | arrived | deadline misses (of all agents' steps) | lateness p99, median agent / worst | lateness max, median agent / worst | MPC solve p99 / max |"
-echo "|---|---|---|---|---|---|---|---|"
+echo "| run | load before | mission | arrived | deadline misses (of all agents' steps) | lateness p99, median agent / worst | lateness max, median agent / worst | MPC solve p99 / max | host steal, all / worst 100 ms |"
+echo "|---|---|---|---|---|---|---|---|---|"
 for i in $(seq 1 "$runs"); do
   load=$(cut -d' ' -f1 /proc/loadavg)
+  mkdir -p "$out/run-$i"
+  python3 "$here/steal_watch.py" "$out/run-$i/steal.csv" &
+  watcher=$!
   "$swarm" run --clock wall --quiet --force "$@" --out "$out/run-$i" >/dev/null 2>&1 || true
+  kill "$watcher" 2>/dev/null; wait "$watcher" 2>/dev/null || true
   python3 - "$out/run-$i" "$i" "$load" <<'PY'
 import csv, json, statistics, sys
 d, i, load = sys.argv[1:4]
@@ -24,8 +34,9 @@ miss = s["deadline_misses"]
 p99 = sorted(float(r["loop_late_p99_ms"]) for r in rows)
 mx = sorted(float(r["loop_late_max_ms"]) for r in rows)
 m = s["mpc_solve_ms"]
+steal = [float(r["steal_ms"]) for r in csv.DictReader(open(f"{d}/steal.csv"))]
 print(f"| {i} | {load} | {s['mission_time_s']:.1f} s | {s['arrived']}/{s['agents']} | {miss} ({100 * miss / steps:.3f} %) "
       f"| {statistics.median(p99):.2f} / {p99[-1]:.2f} ms | {statistics.median(mx):.1f} / {mx[-1]:.1f} ms "
-      f"| {m['p99']:.2f} / {m['max']:.2f} ms |")
+      f"| {m['p99']:.2f} / {m['max']:.2f} ms | {sum(steal):.0f} / {max(steal, default=0):.0f} ms |")
 PY
 done
