@@ -1,11 +1,13 @@
 #!/usr/bin/env python3
-"""Writes the machine's steal time every 100 ms, until killed, to the CSV file named.
+"""Writes the machine's steal time, and how late this loop woke, every PERIOD s until killed.
 
 Steal is CPU time a virtual machine's cores were ready to run but the hypervisor ran another
 guest instead (the eighth field of /proc/stat's "cpu" line, summed over the cores, in clock
-ticks of 1/USER_HZ s). A burst of it while every agent is late is the host's stall, not ours.
+ticks of 1/USER_HZ s). A burst of it while every agent is late is the host's stall, not ours;
+`late_ms`, how much longer than PERIOD a sleep took, shows a stall of the whole guest as this
+loop saw it.
 
-Usage: scripts/steal_watch.py OUT.csv
+Usage: scripts/steal_watch.py OUT.csv [PERIOD_S]   (default 0.1)
 """
 import os
 import sys
@@ -20,15 +22,18 @@ def steal_ticks():
 
 
 def main():
+    period_s = float(sys.argv[2]) if len(sys.argv) > 2 else 0.1
     with open(sys.argv[1], "w", buffering=1) as out:
-        out.write("t_s,steal_ms\n")
-        start, last = time.monotonic(), steal_ticks()
+        out.write("t_s,late_ms,steal_ms\n")
+        start = before = time.monotonic()
+        last = steal_ticks()
         try:
             while True:
-                time.sleep(0.1)
-                now = steal_ticks()
-                out.write(f"{time.monotonic() - start:.3f},{(now - last) * TICK_MS:.0f}\n")
-                last = now
+                time.sleep(period_s)
+                now, steal = time.monotonic(), steal_ticks()
+                late_ms = (now - before - period_s) * 1e3
+                out.write(f"{now - start:.3f},{late_ms:.1f},{(steal - last) * TICK_MS:.0f}\n")
+                before, last = now, steal
         except KeyboardInterrupt:
             pass
 

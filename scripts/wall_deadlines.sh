@@ -5,7 +5,7 @@
 #
 # Beside each run, scripts/steal_watch.py reads the machine's steal time (CPU time the
 # hypervisor gave to other guests while this one wanted it) every 100 ms into
-# OUT_DIR/run-N/steal.csv: the last two columns say how much of the run the host took, in
+# OUT_DIR/run-N/steal.csv: the last column says how much of the run the host took, in
 # all and in its worst 100 ms, so a miss in a host stall can be told from one of ours.
 set -euo pipefail
 runs=${1:-5}

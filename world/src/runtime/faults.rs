@@ -245,11 +245,12 @@ impl World<'_> {
     ) -> Result<(), WorldError> {
         let dead = self.dead_agents()?;
         let timeout = self.args.silence_timeout;
-        for (i, a) in self.agents.clone().iter().enumerate() {
-            if a.lost {
+        for i in 0..self.agents.len() {
+            let (lost, last_heard) = (self.agents[i].lost, self.agents[i].last_heard);
+            if lost {
                 continue;
             }
-            let since = match (a.last_heard, asked_at) {
+            let since = match (last_heard, asked_at) {
                 (Some(t), Some(asked)) => Some(t.max(asked)),
                 (t, _) => t,
             };
@@ -275,8 +276,11 @@ impl World<'_> {
     /// up, only when a watched process has ended or a live vehicle's process is not watched
     /// yet (before its first look, after a restart, or where the kernel has no pidfds).
     fn dead_agents(&mut self) -> Result<Vec<u32>, WorldError> {
-        let unwatched = (0..self.agents.len() as u32)
-            .any(|id| !self.agents[id as usize].lost && !self.watch.is_watched(id));
+        let unwatched = self
+            .agents
+            .iter()
+            .enumerate()
+            .any(|(id, a)| !a.lost && !self.watch.is_watched(id as u32));
         if !unwatched && !self.watch.any_ended() {
             return Ok(Vec::new());
         }
@@ -284,7 +288,7 @@ impl World<'_> {
         let mut dead = Vec::new();
         for n in &nodes {
             if !n.alive {
-                self.watch.forget(n.id);
+                // Its watch, if any, is dropped when the caller loses it.
                 dead.push(n.id);
             } else if self.agents.get(n.id as usize).is_some_and(|a| !a.lost) && !self.watch.is_watched(n.id)
             {
