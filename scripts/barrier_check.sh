@@ -1,9 +1,7 @@
 #!/usr/bin/env bash
-# Flies each case under the per-tick barrier, under windows ended at every broadcast tick
-# (per-broadcast) and under lockstep windows with peer meets (window, the default), and checks
-# that flight.csv is the same bytes, events.csv too but for wall-clock delays, and that
-# summary.json agrees but for wall-clock figures, each way against per-tick.
-# Usage: scripts/barrier_check.sh [OUT_DIR] [SWARM_BINARY]
+# Flies each case under the per-tick barrier and under lockstep windows, and checks that
+# flight.csv is the same bytes, events.csv too but for wall-clock delays, and that summary.json agrees but for wall-clock
+# figures. Usage: scripts/barrier_check.sh [OUT_DIR] [SWARM_BINARY]
 set -euo pipefail
 out=${1:-/tmp/barrier_check}
 swarm=${2:-target/release/swarm}
@@ -21,32 +19,28 @@ if [[ -n "${TOWN:-}" ]]; then cases+=("town|--scenario $TOWN"); fi
 fail=0
 for c in "${cases[@]}"; do
   name=${c%%|*}; args=${c#*|}
-  for b in window per-broadcast per-tick; do
+  for b in window per-tick; do
     # shellcheck disable=SC2086
     "$swarm" run --quiet --force --no-mcap --barrier "$b" $args --out "$out/$name-$b" >/dev/null 2>&1 || true
   done
   same=yes
+  cmp -s "$out/$name-window/flight.csv" "$out/$name-per-tick/flight.csv" || same="no (flight.csv differs)"
   # Events may quote wall-clock delays ("joined after 35 ms (wall)"); those are masked.
   mask() { sed -E 's/[0-9.]+ ms \(wall\)/N ms (wall)/g' "$1"; }
-  for b in window per-broadcast; do
-    cmp -s "$out/$name-$b/flight.csv" "$out/$name-per-tick/flight.csv" || same="no ($b flight.csv differs)"
-    cmp -s <(mask "$out/$name-$b/events.csv") <(mask "$out/$name-per-tick/events.csv") \
-      || same="no ($b events.csv differs)"
-    if ! python3 - "$out/$name-$b/summary.json" "$out/$name-per-tick/summary.json" <<'PY'
+  cmp -s <(mask "$out/$name-window/events.csv") <(mask "$out/$name-per-tick/events.csv") \
+    || same="no (events.csv differs)"
+  if ! python3 - "$out/$name-window/summary.json" "$out/$name-per-tick/summary.json" <<'PY'
 import json, sys
 wall = {"wall_s", "join_s", "mpc_solve_ms", "loop_late_ms", "clock_windows"}
 a, b = (json.load(open(p)) for p in sys.argv[1:3])
 strip = lambda d: {k: v for k, v in d.items() if k not in wall}
 sys.exit(0 if strip(a) == strip(b) else 1)
 PY
-    then same="no ($b summary.json differs)"; fi
-  done
+  then same="no (summary.json differs)"; fi
   wall_w=$(python3 -c "import json;print(json.load(open('$out/$name-window/summary.json'))['wall_s'])")
-  wall_b=$(python3 -c "import json;print(json.load(open('$out/$name-per-broadcast/summary.json'))['wall_s'])")
   wall_p=$(python3 -c "import json;print(json.load(open('$out/$name-per-tick/summary.json'))['wall_s'])")
   md5=$(md5sum < "$out/$name-window/flight.csv" | cut -c1-8)
-  printf '%-13s flight %s  same: %-26s wall window %.2f s, per-broadcast %.2f s, per-tick %.2f s\n' \
-    "$name" "$md5" "$same" "$wall_w" "$wall_b" "$wall_p"
+  printf '%-13s flight %s  same: %-26s wall window %.2f s, per-tick %.2f s\n' "$name" "$md5" "$same" "$wall_w" "$wall_p"
   [[ $same == yes ]] || fail=1
 done
 exit $fail

@@ -1,8 +1,7 @@
 #!/usr/bin/env bash
-# The default mission's speed in lockstep windows (peer meets, the default), in windows ended at
-# every broadcast tick (per-broadcast) and under the per-tick barrier, alternated in one
-# sitting: median wall time, speed (sim / wall) and cores busy ((user + sys) / elapsed of the
-# whole `swarm run`). Usage: scripts/barrier_speed.sh [RUNS] [OUT_DIR] [-- swarm run flags]
+# The default mission's speed in lockstep windows against the per-tick barrier, alternated in
+# one sitting: median wall time, speed (sim / wall) and cores busy ((user + sys) / elapsed of
+# the whole `swarm run`). Usage: scripts/barrier_speed.sh [RUNS] [OUT_DIR] [-- swarm run flags]
 set -euo pipefail
 runs=${1:-5}
 out=${2:-/tmp/barrier_speed}
@@ -12,7 +11,7 @@ mkdir -p "$out"
 : > "$out/runs.csv"
 echo "load before: $(cut -d' ' -f1-3 /proc/loadavg)"
 for i in $(seq 1 "$runs"); do
-  for b in window per-broadcast per-tick; do
+  for b in window per-tick; do
     dir="$out/$b-$i"
     /usr/bin/time -f "%e %U %S" -o "$out/time.txt" \
       "$swarm" run --quiet --force --barrier "$b" "$@" --out "$dir" >/dev/null 2>&1
@@ -28,17 +27,15 @@ python3 - "$out/runs.csv" <<'PY'
 import csv, statistics, sys
 rows = list(csv.reader(open(sys.argv[1])))
 med = {}
-for b in ("window", "per-broadcast", "per-tick"):
+for b in ("window", "per-tick"):
     r = [x for x in rows if x[0] == b]
     walls = sorted(float(x[2]) for x in r)
     wall = statistics.median(walls)
     sim = float(r[0][1])
     cores = statistics.median(float(x[3]) for x in r)
     med[b] = wall
-    print(f"{b:13} wall {', '.join(f'{w:.2f}' for w in walls)} s; median {wall:.2f} s = "
+    print(f"{b:9} wall {', '.join(f'{w:.2f}' for w in walls)} s; median {wall:.2f} s = "
           f"{sim / wall:.1f}x real time; cores busy {cores:.2f}; windows {r[0][4]} for {sim / 0.02:.0f} ticks")
-print(f"windows / per-tick speed: {med['per-tick'] / med['window']:.2f}x; "
-      f"per-broadcast / per-tick: {med['per-tick'] / med['per-broadcast']:.2f}x; "
-      f"windows / per-broadcast: {med['per-broadcast'] / med['window']:.2f}x")
+print(f"windows / per-tick speed: {med['per-tick'] / med['window']:.2f}x")
 PY
 echo "load after: $(cut -d' ' -f1-3 /proc/loadavg)"

@@ -10,7 +10,6 @@ pub mod load;
 pub mod map;
 pub mod obstacles;
 pub mod open_files;
-pub mod peer_barrier;
 pub mod process_watch;
 pub mod reference;
 pub mod scenario;

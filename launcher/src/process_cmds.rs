@@ -56,11 +56,8 @@ pub struct WorldFlags {
 /// How the lockstep world synchronises the agents (docs/ARCHITECTURE.md, "One lockstep tick").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum BarrierFlag {
-    /// Windows of ticks across broadcast ticks, at which the agents wait for each other (not
-    /// for the world) before they step on.
+    /// Windows of ticks up to the next tick at which anything sent could be heard.
     Window,
-    /// Windows of ticks up to the next broadcast tick, where the world waits for every agent.
-    PerBroadcast,
     /// A barrier at every tick: every agent waits for every other at every tick.
     PerTick,
 }
@@ -181,8 +178,7 @@ fn world_args(flags: &WorldFlags, scenario: config::Scenario) -> WorldArgs {
         restarts: orders(&flags.restart),
         mcap: !flags.no_mcap,
         live: flags.live.clone(),
-        lookahead: flags.barrier != BarrierFlag::PerTick,
-        peer_meets: flags.barrier == BarrierFlag::Window,
+        lookahead: flags.barrier == BarrierFlag::Window,
     }
 }
 

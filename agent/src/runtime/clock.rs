@@ -56,23 +56,9 @@ impl FlyingAgent {
                 }
                 let from = (last_tick + 1).max(tick.tick);
                 for t in from..=tick.until {
-                    // A broadcast tick inside the window: what was sent at it is heard from
-                    // the next, so every live vehicle must have stepped it first.
-                    if t > from
-                        && (t - 1).is_multiple_of(self.broadcast_every)
-                        && let Some(exit) = self.meet_peers(t - 1, stop)?
-                    {
-                        return Ok(exit);
-                    }
                     self.refresh_mission()?;
                     self.step(t)?;
                     last_tick = t;
-                    if let Some(peers) = &self.peers {
-                        peers.step_done(self.args.id as usize, t);
-                        if t < tick.until && t.is_multiple_of(self.broadcast_every) {
-                            peers.release_if_all_reached(t);
-                        }
-                    }
                     if self.asked {
                         break;
                     }
@@ -96,31 +82,6 @@ impl FlyingAgent {
                 return Ok(AgentExit::WorldLost);
             }
         }
-    }
-
-    /// Waits until every live vehicle has stepped broadcast tick `tick`; `Some(exit)` when the
-    /// run ends first. The world withdraws a vehicle it loses, so a dead one holds no one up
-    /// past the silence timeout; an agent gives up after its own patience for the world.
-    fn meet_peers(&self, tick: u64, stop: &AtomicBool) -> Result<Option<AgentExit>, AgentRunError> {
-        let Some(peers) = &self.peers else {
-            return Ok(None);
-        };
-        let since = Instant::now();
-        while !peers.wait(tick, CLOCK_WAIT) {
-            if stop.load(Ordering::Relaxed) {
-                return Ok(Some(AgentExit::Interrupted));
-            }
-            if since.elapsed() > self.args.world_timeout {
-                tracing::warn!(
-                    id = self.args.id,
-                    tick,
-                    "peers silent for {:?}: holding position and exiting",
-                    self.args.world_timeout
-                );
-                return Ok(Some(AgentExit::WorldLost));
-            }
-        }
-        Ok(None)
     }
 
     /// Waits for the world's first tick; `Some(exit)` when the run ends before it.

@@ -19,7 +19,6 @@ use crate::radio_link::RadioLink;
 use crate::stuck::StuckWatch;
 use crate::vehicle::Vehicle;
 use config::layout::TOWN_MARGIN_M;
-use config::peer_barrier::PeerBarrier;
 
 /// One vehicle in flight with its ports and everything it needs each tick.
 pub struct FlyingAgent {
@@ -30,7 +29,7 @@ pub struct FlyingAgent {
     vehicle: Vehicle,
     radio: RadioLink,
     pub(super) tick_s: f64,
-    pub(super) broadcast_every: u64,
+    broadcast_every: u64,
     /// The team's altitude band, flown inside the town's extent.
     band: Option<(f64, f64)>,
     town_min_m: [f64; 2],
@@ -50,8 +49,6 @@ pub struct FlyingAgent {
     /// Whether this step asked the world for something (a plan, or shared an obstacle):
     /// in a lockstep window the vehicle then waits for the world's answer before stepping on.
     pub(super) asked: bool,
-    /// Lockstep: where the agents meet at a broadcast tick inside a window.
-    pub(super) peers: Option<PeerBarrier>,
 }
 
 impl FlyingAgent {
@@ -74,10 +71,6 @@ impl FlyingAgent {
             .map(|(t, _)| (s.teams[t].altitude_min_m, s.teams[t].altitude_max_m));
         let (lo, hi) = s.cells.extent_m();
         let radio = RadioLink::open(&transport, id, s, vehicle.position_m())?;
-        let peers = match s.clock.mode {
-            ClockMode::Lockstep => Some(PeerBarrier::open(&args.root)?),
-            ClockMode::Wall => None,
-        };
         let coordination = Coordination::new(
             id,
             &s.replanner,
@@ -105,7 +98,6 @@ impl FlyingAgent {
             coordination,
             joined_late: false,
             asked: false,
-            peers,
         })
     }
 

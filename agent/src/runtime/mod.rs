@@ -62,9 +62,6 @@ pub enum AgentRunError {
     /// The radio could not be opened.
     #[error(transparent)]
     Radio(#[from] RadioLinkError),
-    /// The lockstep peer barrier could not be opened.
-    #[error(transparent)]
-    PeerBarrier(#[from] config::peer_barrier::PeerBarrierError),
     /// The world never sent what the agent needs, nor word that it is still planning.
     #[error("agent {id}: no {what} from the world, and no word from it for {seconds:.0} s")]
     JoinTimeout {

@@ -201,14 +201,8 @@ fn world_command(flags: &RunFlags, ids: &AgentSpawner, out: &Path, kills: &[Kill
     if flags.no_mcap {
         cmd.arg("--no-mcap");
     }
-    match flags.barrier {
-        crate::process_cmds::BarrierFlag::Window => {}
-        crate::process_cmds::BarrierFlag::PerBroadcast => {
-            cmd.args(["--barrier", "per-broadcast"]);
-        }
-        crate::process_cmds::BarrierFlag::PerTick => {
-            cmd.args(["--barrier", "per-tick"]);
-        }
+    if flags.barrier == crate::process_cmds::BarrierFlag::PerTick {
+        cmd.args(["--barrier", "per-tick"]);
     }
     if let Some(address) = &flags.live {
         cmd.args(["--live", address]);

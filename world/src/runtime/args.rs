@@ -35,8 +35,4 @@ pub struct WorldArgs {
     /// Lockstep: issue windows of ticks where no input can arrive between them (the default),
     /// instead of a barrier at every tick; the flight is the same either way.
     pub lookahead: bool,
-    /// Lockstep windows: let a window span broadcast ticks, at which the agents meet each other
-    /// ([`config::peer_barrier`]) instead of the world (the default); else a window ends at
-    /// the next broadcast tick.
-    pub peer_meets: bool,
 }

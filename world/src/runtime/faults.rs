@@ -111,11 +111,6 @@ impl World<'_> {
             );
             return Ok(());
         }
-        // Its first window starts at `time_s`: the others wait for it from there on.
-        if let Some(peers) = &self.peers {
-            let tick_s = s.clock.tick_ms as f64 / 1000.0;
-            peers.rejoin(id as usize, (time_s / tick_s).round() as u64);
-        }
         let a = assignment;
         let detail = format!(
             "replacement launched from the start area, joined after {:.0} ms (wall); flies to cell {}",
@@ -188,10 +183,6 @@ impl World<'_> {
         agent.lost = true;
         // A lost vehicle's process may still end later: that is no news.
         self.watch.forget(id);
-        // Nor does any vehicle wait for it at a broadcast tick any more.
-        if let Some(peers) = &self.peers {
-            peers.withdraw(id as usize);
-        }
         tracing::warn!(vehicle = id, "lost: {detail}");
         self.mob.mark_lost(id);
         if self.referee.mark_lost(id) {

@@ -4,7 +4,6 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use config::peer_barrier::PeerBarrier;
 use config::process_watch::ProcessWatch;
 use config::scenario::ClockMode;
 use config::transport::{
@@ -61,9 +60,6 @@ pub enum WorldError {
         /// How long the world waited with no agent joining.
         seconds: f64,
     },
-    /// The lockstep peer barrier could not be created.
-    #[error(transparent)]
-    PeerBarrier(#[from] config::peer_barrier::PeerBarrierError),
     /// A blob could not be encoded.
     #[error("cannot encode the {what}: {reason}")]
     Encode {
@@ -208,8 +204,6 @@ struct World<'a> {
     agents: Vec<AgentStatus>,
     /// A pidfd per vehicle process, polled before anything reads the node list.
     watch: ProcessWatch,
-    /// Lockstep: where the agents meet at broadcast ticks inside a window.
-    peers: Option<PeerBarrier>,
     /// The latest ground truth of each vehicle (for replanning survivors from where they are).
     last_sample: Vec<Option<TelemetrySample>>,
     samples: Vec<Option<TelemetrySample>>,
@@ -349,11 +343,6 @@ impl<'a> World<'a> {
         let transport = Transport::join_with(&args.run, &args.root, limits, "world")?;
         // From here until the first tick the agents wait on the world: it beats all along.
         let mut heartbeat = Heartbeat::open(&transport)?;
-        // Before the brief goes out: an agent opens the board once briefed.
-        let peers = match s.clock.mode {
-            ClockMode::Lockstep => Some(PeerBarrier::create(&args.root, n)?),
-            ClockMode::Wall => None,
-        };
         let plan = plan_with_heartbeat(&mut heartbeat, s, map)?;
         let (ports, uplink) = open_ports(&transport, s, &plan, &mut heartbeat)?;
         let mut plans = vec![None; n];
@@ -389,7 +378,6 @@ impl<'a> World<'a> {
             map,
             agents: vec![AgentStatus::default(); n],
             watch: ProcessWatch::new(n),
-            peers,
             last_sample: vec![None; n],
             samples: vec![None; n],
             solve_ms: Vec::with_capacity(n * 2048),

@@ -89,12 +89,7 @@ impl World<'_> {
         let mut end = tick;
         // Tick `end + 1` joins the window when nothing its vehicles hear can come from a tick
         // inside it: no broadcast at `end`, no fault due at its start, nothing to sense then.
-        // With peer meets the agents wait for each other at a broadcast tick inside the window.
-        let heard_inside = !self.args.peer_meets;
-        while end < max_ticks
-            && end + 1 - tick < LOCKSTEP_WINDOW_MAX_TICKS
-            && !(heard_inside && end.is_multiple_of(every))
-        {
+        while end < max_ticks && end + 1 - tick < LOCKSTEP_WINDOW_MAX_TICKS && !end.is_multiple_of(every) {
             let start_s = end as f64 * tick_s;
             let ahead_s = (end + 1 - tick) as f64 * tick_s;
             if faults.due_by(start_s) || self.may_sense(tick, start_s, ahead_s) {
