@@ -2,7 +2,7 @@
 """What grows per agent between two swarm sizes: two `perf record -a` profiles, each normalised
 to samples per agent per simulated second, grouped (docs/PERFORMANCE.md, "Scaling").
 
-    scripts/profile_growth.py SMALL.data AGENT_SIM_S SMALL BIG.data AGENT_SIM_S_BIG
+    scripts/profile_growth.py SMALL.data AGENT_SIM_S_SMALL BIG.data AGENT_SIM_S_BIG
 
 AGENT_SIM_S is agents × simulated seconds the profile covers (the whole run, or the flight
 between two reads of flight.csv's last line). Prints each group's samples per agent-second in

@@ -54,7 +54,7 @@ impl FlyingAgent {
                 if tick.tick <= last_tick {
                     continue;
                 }
-                let from = (last_tick + 1).max(tick.tick);
+                let from = tick.tick;
                 for t in from..=tick.until {
                     self.refresh_mission()?;
                     self.step(t)?;
