@@ -5,7 +5,7 @@
 use std::marker::PhantomData;
 
 use crate::ipc::{EXTRA_PARTICIPANTS, RunLimits};
-use crate::wire::{ClockTick, ObstacleReport, Uplink, VehicleState};
+use crate::wire::{ClockTick, Departure, ObstacleReport, Uplink, VehicleState};
 
 /// How a service of one kind keeps and buffers samples.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -263,6 +263,16 @@ impl ServiceNames {
     pub fn sensor(&self, vehicle: u32) -> Topic<ObstacleReport> {
         Topic::new(
             format!("urban-swarm/{}/sensor/{vehicle}", self.run),
+            ServiceKind::Report,
+            Fanout::OneToOne,
+        )
+    }
+
+    /// Vehicles of other hosts that left the run, from the world's relay to the world (a run
+    /// across hosts, docs/SCALING.md).
+    pub fn departures(&self) -> Topic<Departure> {
+        Topic::new(
+            format!("urban-swarm/{}/departures", self.run),
             ServiceKind::Report,
             Fanout::OneToOne,
         )

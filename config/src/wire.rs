@@ -440,4 +440,49 @@ impl Uplink {
             ..Uplink::default()
         }
     }
+
+    /// The vehicle that sent it, read from the payload its kind fills; `None` for a kind no
+    /// peer should send.
+    pub fn sender(&self) -> Option<u32> {
+        Some(match UplinkKind::from_wire(self.kind)? {
+            UplinkKind::Step | UplinkKind::Ready => self.report.id,
+            UplinkKind::Prediction => self.prediction.id,
+            UplinkKind::Obstacle => self.obstacle.observer,
+            UplinkKind::Replan => self.replan.vehicle,
+        })
+    }
+}
+
+/// Why a vehicle of another host left the run, as [`Departure::reason`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u32)]
+pub enum DepartureReason {
+    /// Its process ended (killed, crashed or stopped): the host saw it go.
+    ProcessEnded = 0,
+    /// Its host left the run or its link was cut: nothing more will come from it.
+    HostLost = 1,
+}
+
+impl DepartureReason {
+    /// Decodes a wire value; `None` for a value no peer should send.
+    pub fn from_wire(value: u32) -> Option<DepartureReason> {
+        match value {
+            0 => Some(DepartureReason::ProcessEnded),
+            1 => Some(DepartureReason::HostLost),
+            _ => None,
+        }
+    }
+}
+
+/// A vehicle on another host is gone: what the world's relay tells the world when that
+/// vehicle's Zenoh liveliness token goes (docs/SCALING.md). The world reads it where it reads
+/// iceoryx2's dead nodes for the vehicles of its own host.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[repr(C)]
+#[type_name("urban_swarm::Departure@1")]
+pub struct Departure {
+    /// The vehicle.
+    pub id: u32,
+    /// A [`DepartureReason`] value.
+    pub reason: u32,
 }

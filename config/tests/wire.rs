@@ -42,6 +42,37 @@ fn wire_types_have_fixed_size_and_alignment() {
         (248, 8)
     );
     assert_eq!((size_of::<Uplink>(), align_of::<Uplink>()), (664, 8));
+    assert_eq!(
+        (
+            size_of::<config::wire::Departure>(),
+            align_of::<config::wire::Departure>()
+        ),
+        (8, 4)
+    );
+}
+
+#[test]
+fn an_uplink_names_its_sender_whatever_its_kind() {
+    let report = StepReport {
+        id: 7,
+        ..StepReport::default()
+    };
+    assert_eq!(Uplink::ready(report).sender(), Some(7));
+    let obstacle = ObstacleReport {
+        observer: 3,
+        ..ObstacleReport::default()
+    };
+    assert_eq!(Uplink::obstacle(obstacle).sender(), Some(3));
+    let replan = ReplanRequest {
+        vehicle: 5,
+        ..ReplanRequest::default()
+    };
+    assert_eq!(Uplink::replan(replan).sender(), Some(5));
+    let bad = Uplink {
+        kind: 99,
+        ..Uplink::default()
+    };
+    assert_eq!(bad.sender(), None);
 }
 
 #[test]

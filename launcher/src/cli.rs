@@ -37,6 +37,8 @@ enum Command {
     Rogue(crate::rogue::RogueFlags),
     /// Remove the shared memory of earlier runs that did not end cleanly.
     Clean,
+    /// The daemon of one machine in a run across hosts (`swarm run --hosts`, docs/SCALING.md).
+    Host(crate::host_cmd::HostFlags),
     /// The world process (started by `swarm run`).
     World(crate::process_cmds::WorldFlags),
     /// One agent process (started by `swarm run`).
@@ -113,6 +115,8 @@ fn run(cli: Cli) -> Result<(), CliError> {
             kill: Vec::new(),
             restart: Vec::new(),
             kill_random: None,
+            hosts: Vec::new(),
+            certs: None,
             overrides: Default::default(),
         }),
         Some(Command::Run(flags)) => fly(&flags),
@@ -131,6 +135,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
             println!("removed {files} shared-memory files of {runs} runs that did not end cleanly");
             Ok(())
         }
+        Some(Command::Host(flags)) => crate::host_cmd::run(&flags),
         Some(Command::World(flags)) => crate::process_cmds::world(&flags),
         Some(Command::Agent(flags)) => crate::process_cmds::agent(&flags),
         Some(Command::Plan { file, out }) => crate::plan_cmd::run(&file, &load_scenario_file(&file)?, &out),

@@ -3,6 +3,7 @@
 
 pub mod cli;
 pub mod faults;
+pub mod host_cmd;
 pub mod outcome;
 pub mod overrides;
 pub mod plan_cmd;

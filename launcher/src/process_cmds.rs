@@ -48,6 +48,10 @@ pub struct WorldFlags {
     /// Lockstep synchronisation (the flight is the same either way).
     #[arg(long, value_enum, default_value_t = BarrierFlag::Window)]
     pub barrier: BarrierFlag,
+    /// Vehicles that fly on other hosts (`swarm run --hosts`): their departures come from the
+    /// relay, not from this host's node list. Comma-separated ids.
+    #[arg(long, value_delimiter = ',')]
+    pub remote_agents: Vec<u32>,
     /// Scenario overrides.
     #[command(flatten)]
     pub overrides: Overrides,
@@ -179,6 +183,7 @@ fn world_args(flags: &WorldFlags, scenario: config::Scenario) -> WorldArgs {
         mcap: !flags.no_mcap,
         live: flags.live.clone(),
         lookahead: flags.barrier == BarrierFlag::Window,
+        remote_agents: flags.remote_agents.clone(),
     }
 }
 

@@ -5,6 +5,7 @@
 //! Files: [`processes`] starts, follows and stops the child processes; [`out_dir`] prepares
 //! the output directory and reads back from it.
 
+mod multi_host;
 mod out_dir;
 mod processes;
 
@@ -65,6 +66,15 @@ pub struct RunFlags {
     /// Kill K distinct agents at seeded random times in the first 10–40 % of the time limit.
     #[arg(long, value_name = "K", conflicts_with = "kill")]
     pub kill_random: Option<u32>,
+    /// Fly the vehicles on other machines, each running `swarm host`: NAME=ENDPOINT[,...]
+    /// (e.g. b=tcp/127.0.0.1:7448). The world stays here; vehicles are placed by region
+    /// (docs/SCALING.md).
+    #[arg(long, value_delimiter = ',', value_name = "NAME=ENDPOINT")]
+    pub hosts: Vec<String>,
+    /// The run's certificates for TLS between hosts (ca.pem, launcher.pem, launcher.key;
+    /// scripts/make_certs.sh). Without them, hosts must be on loopback.
+    #[arg(long, value_name = "DIR", requires = "hosts")]
+    pub certs: Option<PathBuf>,
     /// Scenario overrides.
     #[command(flatten)]
     pub overrides: Overrides,
@@ -115,8 +125,22 @@ pub fn run(flags: &RunFlags) -> Result<u8, CliError> {
     // The world holds about 30 files open a vehicle; every process inherits what is set here.
     let needed = config::open_files::files_needed(agents.agents as usize);
     config::open_files::ensure_open_files(needed).map_err(|message| CliError { message, code: 1 })?;
+    let mut remote = multi_host::connect(&flags.hosts, flags.certs.as_deref(), &scenario, &agents.run)?;
+    let remote_ids = remote
+        .as_ref()
+        .map(multi_host::Remote::remote_ids)
+        .unwrap_or_default();
     let stop = crate::process_cmds::stop_flag()?;
-    let mut processes = launch(world_command(flags, &agents, &out, &kills), &agents)?;
+    let world = world_command(flags, &agents, &out, &kills, &remote_ids);
+    let mut processes = launch(world, &agents, remote.is_none())?;
+    if let Some(r) = remote.as_mut()
+        && let Err(e) = r.start(&agents, &scenario)
+    {
+        stop_all(&mut processes);
+        r.end();
+        let _ = config::ipc::remove_run_files(&agents.run, &agents.root);
+        return Err(e);
+    }
     let pids: Vec<String> = processes
         .iter()
         .map(|p| format!("{} {}", p.role, p.child.id()))
@@ -127,12 +151,21 @@ pub fn run(flags: &RunFlags) -> Result<u8, CliError> {
         processes.len(),
         pids.join(", ")
     );
-    write_process_table(&out, &processes);
+    write_process_table(&out, &processes, &[]);
 
     let progress = progress_reader(&mut processes[0], scenario.mission.time_limit_s, flags.quiet);
-    let ending = supervise(&mut processes, &stop, &progress, &agents);
+    let ending = supervise(&mut processes, &stop, &progress, &agents, remote.as_mut());
     progress.bar.finish_and_clear();
     stop_all(&mut processes);
+    let crossing = remote.as_mut().map(|r| {
+        let (endings, world_side) = r.end();
+        (endings, world_side, r.cluster.hosts().len())
+    });
+    let remote_rows: Vec<(String, hosts::control::ProcessRow)> = crossing
+        .iter()
+        .flat_map(|(endings, _, _)| endings.iter())
+        .flat_map(|e| e.processes.iter().map(|p| (e.host.clone(), p.clone())))
+        .collect();
     let cell_full_said = ending.cell_full.then(|| {
         std::fs::read_to_string(crate::process_cmds::cell_full_file(&agents.root))
             .unwrap_or_else(|_| "a radio cell holds more vehicles than the scenario's density limit".into())
@@ -141,8 +174,14 @@ pub fn run(flags: &RunFlags) -> Result<u8, CliError> {
     if let Err(e) = config::ipc::remove_run_files(&agents.run, &agents.root) {
         tracing::warn!("could not clean the run's shared memory: {e}");
     }
-    write_process_table(&out, &processes);
+    write_process_table(&out, &processes, &remote_rows);
+    let crossing_lines = crossing
+        .map(|(endings, world_side, hosts)| multi_host::record_crossing(&out, &endings, &world_side, hosts))
+        .unwrap_or_default();
     report_results(&out, &scenario);
+    for line in crossing_lines {
+        println!("{line}");
+    }
     if let Some(said) = cell_full_said {
         return Err(CliError {
             message: said,
@@ -187,7 +226,13 @@ fn kill_schedule(flags: &RunFlags, scenario: &config::Scenario) -> Result<Vec<Ki
 }
 
 /// The world process's command line.
-fn world_command(flags: &RunFlags, ids: &AgentSpawner, out: &Path, kills: &[Kill]) -> Command {
+fn world_command(
+    flags: &RunFlags,
+    ids: &AgentSpawner,
+    out: &Path,
+    kills: &[Kill],
+    remote: &[u32],
+) -> Command {
     let mut cmd = Command::new(&ids.exe);
     cmd.arg("world")
         .arg("--scenario")
@@ -214,14 +259,19 @@ fn world_command(flags: &RunFlags, ids: &AgentSpawner, out: &Path, kills: &[Kill
     if !flags.restart.is_empty() {
         cmd.args(["--restart", &list(&flags.restart)]);
     }
+    if !remote.is_empty() {
+        let ids: Vec<String> = remote.iter().map(ToString::to_string).collect();
+        cmd.args(["--remote-agents", &ids.join(",")]);
+    }
     cmd
 }
 
-/// Starts the world, then every agent; on a failure stops what was started.
-fn launch(world_cmd: Command, agents: &AgentSpawner) -> Result<Vec<Process>, CliError> {
+/// Starts the world, then every agent when they fly here; on a failure stops what was started.
+fn launch(world_cmd: Command, agents: &AgentSpawner, local_agents: bool) -> Result<Vec<Process>, CliError> {
     let mut processes = Vec::with_capacity(agents.agents as usize + 1);
     processes.push(spawn(world_cmd, "world", Stdio::piped())?);
-    for id in 0..agents.agents {
+    let here = if local_agents { agents.agents } else { 0 };
+    for id in 0..here {
         match agents.spawn(id) {
             Ok(p) => processes.push(p),
             Err(e) => {

@@ -135,12 +135,18 @@ pub(super) fn supervise(
     stop: &AtomicBool,
     progress: &ProgressReader,
     agents: &AgentSpawner,
+    mut remote: Option<&mut super::multi_host::Remote>,
 ) -> Ending {
     let mut asked_to_stop: Option<Instant> = None;
     let mut cell_full = false;
     loop {
         while let Ok(line) = progress.lines.try_recv() {
-            act_on(processes, &progress.bar, &line, agents);
+            act_on(processes, &progress.bar, &line, agents, remote.as_deref());
+        }
+        if let Some(r) = remote.as_deref_mut() {
+            for line in r.news() {
+                say(&progress.bar, line);
+            }
         }
         for p in processes.iter_mut().skip(1).filter(|p| p.status.is_none()) {
             if let Ok(Some(status)) = p.child.try_wait() {
@@ -156,7 +162,7 @@ pub(super) fn supervise(
         if let Ok(Some(status)) = world.child.try_wait() {
             world.status = Some(status);
             while let Ok(line) = progress.lines.recv_timeout(Duration::from_millis(100)) {
-                act_on(processes, &progress.bar, &line, agents);
+                act_on(processes, &progress.bar, &line, agents, remote.as_deref());
             }
             return Ending {
                 world: Some(status),
@@ -178,28 +184,40 @@ pub(super) fn supervise(
     }
 }
 
-/// A line from the world: progress, or a request for the launcher (which owns the processes).
-fn act_on(processes: &mut Vec<Process>, bar: &ProgressBar, line: &str, agents: &AgentSpawner) {
-    let say = |said: String| {
-        if bar.is_hidden() {
-            println!("{said}")
-        } else {
-            bar.println(said)
-        }
-    };
+/// Prints `said` above the progress bar (or alone when it is hidden).
+fn say(bar: &ProgressBar, said: String) {
+    if bar.is_hidden() {
+        println!("{said}")
+    } else {
+        bar.println(said)
+    }
+}
+
+/// A line from the world: progress, or a request for the launcher (which owns the processes,
+/// or passes the request to the vehicle's host).
+fn act_on(
+    processes: &mut Vec<Process>,
+    bar: &ProgressBar,
+    line: &str,
+    agents: &AgentSpawner,
+    remote: Option<&super::multi_host::Remote>,
+) {
+    let say = |said: String| say(bar, said);
     // Anything else the world prints is its own log, not for the launcher to act on.
     let Ok(line) = line.parse::<WorldLine>() else {
         return;
     };
-    match line {
-        WorldLine::Restart { id } => match agents.spawn(id) {
+    match (line, remote) {
+        (WorldLine::Restart { id }, Some(r)) => say(r.restart(id)),
+        (WorldLine::Kill { id }, Some(r)) => say(r.kill(id)),
+        (WorldLine::Restart { id }, None) => match agents.spawn(id) {
             Ok(p) => {
                 say(format!("restarted agent {id} (pid {})", p.child.id()));
                 processes.push(p);
             }
             Err(e) => say(format!("could not restart agent {id}: {}", e.message)),
         },
-        WorldLine::Kill { id } => {
+        (WorldLine::Kill { id }, None) => {
             // The newest process of that agent: a restarted one replaces the first.
             let role = format!("agent {id}");
             match processes.iter().rev().find(|p| p.role == role) {
@@ -210,7 +228,7 @@ fn act_on(processes: &mut Vec<Process>, bar: &ProgressBar, line: &str, agents: &
                 None => say(format!("the world asked to kill unknown agent {id}")),
             }
         }
-        WorldLine::Progress(p) => show_progress(bar, &p),
+        (WorldLine::Progress(p), _) => show_progress(bar, &p),
     }
 }
 
@@ -264,14 +282,22 @@ pub(super) fn stop_all(processes: &mut [Process]) {
     }
 }
 
-/// Writes `processes.csv`: each process's role, pid and exit status.
-pub(super) fn write_process_table(out: &Path, processes: &[Process]) {
-    let mut text = String::from("role,pid,exit\n");
+/// Writes `processes.csv`: each process's role, pid, exit status and host (`local` for this
+/// one), with `remote`'s processes of other hosts as they reported them.
+pub(super) fn write_process_table(
+    out: &Path,
+    processes: &[Process],
+    remote: &[(String, hosts::control::ProcessRow)],
+) {
+    let mut text = String::from("role,pid,exit,host\n");
     for p in processes {
         let exit = p
             .status
             .map_or("running".to_string(), |s| s.to_string().replace(',', ";"));
-        text.push_str(&format!("{},{},{}\n", p.role, p.child.id(), exit));
+        text.push_str(&format!("{},{},{},local\n", p.role, p.child.id(), exit));
+    }
+    for (host, row) in remote {
+        text.push_str(&format!("{},{},{},{host}\n", row.role, row.pid, row.exit));
     }
     let _ = crate::outcome::write_file(&out.join("processes.csv"), text.as_bytes());
 }

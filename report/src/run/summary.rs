@@ -157,7 +157,8 @@ pub fn summary_table(summary: &Value) -> String {
             let known = ROWS
                 .iter()
                 .any(|(_, pointers, _)| pointers.iter().any(|p| p[1..].split('/').next() == Some(key)));
-            if !known {
+            // A run across hosts: the launcher prints what crossed in lines of its own.
+            if !known && key != "hosts" {
                 rows.push((key.clone(), show(Some(value), &Format::Plain)));
             }
         }

@@ -35,4 +35,7 @@ pub struct WorldArgs {
     /// Lockstep: issue windows of ticks where no input can arrive between them (the default),
     /// instead of a barrier at every tick; the flight is the same either way.
     pub lookahead: bool,
+    /// Vehicles that fly on other hosts (a run across hosts, docs/SCALING.md): the world hears
+    /// of their end from its relay's departures, not from this host's node list.
+    pub remote_agents: Vec<u32>,
 }

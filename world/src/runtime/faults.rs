@@ -20,16 +20,19 @@ impl World<'_> {
         request(WorldLine::Kill { id });
         let deadline = asked + self.args.silence_timeout;
         loop {
-            let dead = self
-                .transport
-                .agent_nodes(true)?
-                .iter()
-                .any(|n| n.id == id && !n.alive);
+            let dead = if self.watch.is_remote(id) {
+                self.watch.has_departed(id)?
+            } else {
+                self.transport
+                    .agent_nodes(true)?
+                    .iter()
+                    .any(|n| n.id == id && !n.alive)
+            };
             if dead || Instant::now() > deadline {
-                let how = if dead {
-                    "dead node detected"
-                } else {
-                    "silent past the timeout"
+                let how = match (dead, self.watch.is_remote(id)) {
+                    (true, false) => "dead node detected",
+                    (true, true) => "its host reported its process ended",
+                    (false, _) => "silent past the timeout",
                 };
                 let detail = format!(
                     "{how} {:.0} ms (wall) after the kill; sim delay 0.00 s",
@@ -272,20 +275,21 @@ impl World<'_> {
         Ok(())
     }
 
-    /// The vehicles whose node iceoryx2 sees dead. The node list is read, and dead nodes cleaned
+    /// The vehicles whose node iceoryx2 sees dead, and those of other hosts reported gone. The node list is read, and dead nodes cleaned
     /// up, only when a watched process has ended or a live vehicle's process is not watched
     /// yet (before its first look, after a restart, or where the kernel has no pidfds).
     fn dead_agents(&mut self) -> Result<Vec<u32>, WorldError> {
+        // Vehicles of other hosts: their host saw them go, and the relay said so.
+        let mut dead = self.watch.take_departed()?;
         let unwatched = self
             .agents
             .iter()
             .enumerate()
             .any(|(id, a)| !a.lost && !self.watch.is_watched(id as u32));
-        if !unwatched && !self.watch.any_ended() {
-            return Ok(Vec::new());
+        if !unwatched && !self.watch.any_local_ended() {
+            return Ok(dead);
         }
         let nodes = self.transport.agent_nodes(true)?;
-        let mut dead = Vec::new();
         for n in &nodes {
             if !n.alive {
                 // Its watch, if any, is dropped when the caller loses it.

@@ -4,7 +4,6 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use config::process_watch::ProcessWatch;
 use config::scenario::ClockMode;
 use config::transport::{
     BlobPub, Listen, Notify, Pub, Sub, Transport, TransportError, send_blob, wait_for_event,
@@ -202,8 +201,9 @@ struct World<'a> {
     /// The buildings, for finding corridors on new plans.
     map: &'a Map,
     agents: Vec<AgentStatus>,
-    /// A pidfd per vehicle process, polled before anything reads the node list.
-    watch: ProcessWatch,
+    /// A pidfd per local vehicle process, polled before anything reads the node list, and the
+    /// departures of the vehicles of other hosts.
+    watch: watch::VehicleWatch,
     /// The latest ground truth of each vehicle (for replanning survivors from where they are).
     last_sample: Vec<Option<TelemetrySample>>,
     samples: Vec<Option<TelemetrySample>>,
@@ -345,6 +345,7 @@ impl<'a> World<'a> {
         let mut heartbeat = Heartbeat::open(&transport)?;
         let plan = plan_with_heartbeat(&mut heartbeat, s, map)?;
         let (ports, uplink) = open_ports(&transport, s, &plan, &mut heartbeat)?;
+        let watch = watch::VehicleWatch::open(&transport, s.vehicles.count as usize, &args.remote_agents)?;
         let mut plans = vec![None; n];
         let mut mob = MobMeter::new(n, MobSettings::default());
         for v in &plan.vehicles {
@@ -377,7 +378,7 @@ impl<'a> World<'a> {
             mob_events: Vec::with_capacity(n),
             map,
             agents: vec![AgentStatus::default(); n],
-            watch: ProcessWatch::new(n),
+            watch,
             last_sample: vec![None; n],
             samples: vec![None; n],
             solve_ms: Vec::with_capacity(n * 2048),
@@ -479,6 +480,7 @@ mod inbox;
 mod ports;
 mod record;
 mod replans;
+mod watch;
 mod window;
 
 use inbox::Inbox;
