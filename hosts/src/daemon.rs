@@ -42,7 +42,7 @@ const STOP_GRACE: Duration = Duration::from_secs(5);
 pub struct HostOptions {
     /// The host's name in runs (letters, digits, '-').
     pub name: String,
-    /// The endpoint it listens on (`tcp/…` on loopback, `tls/…` with certificates).
+    /// The endpoint it listens on (`tcp/…` on loopback, `quic/…` with certificates).
     pub listen: zenoh::config::EndPoint,
     /// TLS with mutual authentication, or none (loopback only).
     pub security: Option<LinkSecurity>,
@@ -81,7 +81,7 @@ pub fn serve(options: &HostOptions, stop: &AtomicBool) -> Result<(), String> {
         .wait()
         .map_err(|e| format!("Zenoh token: {e}"))?;
     let how = if options.security.is_some() {
-        "TLS, peers must show a certificate of the run's CA"
+        "QUIC with TLS 1.3, peers must show a certificate of the run's CA"
     } else {
         "plain TCP, loopback only"
     };

@@ -5,9 +5,13 @@
 //! world's side connects to every host's listening endpoint: a star, with the world at its
 //! centre, which is also the path every message of a lockstep run must take anyway.
 //!
-//! Between machines the links are TLS with mutual authentication ([`LinkSecurity`]): a host
-//! accepts only a peer whose certificate the run's CA signed, and access control limits each
-//! peer to the run's own key space (`urban-swarm/**`). Plain TCP is allowed only on loopback.
+//! Between machines the links are QUIC, which is TLS 1.3, with mutual authentication
+//! ([`LinkSecurity`]): a host accepts only a peer whose certificate the run's CA signed, and
+//! access control limits each peer to the project's key space (`urban-swarm/**`). Plain TCP
+//! is allowed only on loopback. Zenoh's `tls/` (TLS over TCP) is not offered: in zenoh 1.10 its
+//! link reads and writes one rustls connection from two tasks at once, and with two hosts under
+//! a lockstep run's load every link failed within a second ("handshake not complete" on send,
+//! docs/SCALING.md); QUIC's streams have no such sharing.
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -100,26 +104,26 @@ pub fn check_endpoint(text: &str, secure: bool) -> Result<EndPoint, String> {
     let endpoint: EndPoint = text.parse().map_err(|e| format!("endpoint '{text}': {e}"))?;
     let (proto, address) = text.split_once('/').unwrap_or(("", text));
     match (proto, secure) {
-        ("tls", true) => {}
+        ("quic", true) => {}
         ("tcp", false) if is_loopback(address) => {}
         ("tcp", false) => {
             return Err(format!(
-                "endpoint '{text}': plain TCP is allowed only on loopback; between machines give the run's certificates (--certs DIR) and a tls/ endpoint"
+                "endpoint '{text}': plain TCP is allowed only on loopback; between machines give the run's certificates (--certs DIR) and a quic/ endpoint"
             ));
         }
-        ("tcp", true) => {
+        ("tcp" | "tls", true) => {
             return Err(format!(
-                "endpoint '{text}': with certificates the link is TLS: write tls/{address}"
+                "endpoint '{text}': with certificates the link is QUIC (TLS 1.3, mutual authentication): write quic/{address}"
             ));
         }
-        ("tls", false) => {
+        ("quic", false) => {
             return Err(format!(
-                "endpoint '{text}': a tls/ endpoint needs the run's certificates (--certs DIR)"
+                "endpoint '{text}': a quic/ endpoint needs the run's certificates (--certs DIR)"
             ));
         }
         _ => {
             return Err(format!(
-                "endpoint '{text}' must be tcp/HOST:PORT or tls/HOST:PORT"
+                "endpoint '{text}' must be tcp/HOST:PORT (loopback) or quic/HOST:PORT"
             ));
         }
     }
@@ -204,7 +208,7 @@ const ACCESS_RULES: &str = r#"{
     permission: "allow",
     key_exprs: ["urban-swarm/**"],
   }],
-  subjects: [{ id: "tls-peers", link_protocols: ["tls"] }],
+  subjects: [{ id: "tls-peers", link_protocols: ["quic"] }],
   policies: [{ rules: ["urban-swarm"], subjects: ["tls-peers"] }],
 }"#;
 
@@ -213,22 +217,18 @@ mod tests {
     use super::*;
 
     #[test]
-    fn plain_tcp_only_on_loopback_and_tls_only_with_certificates() {
+    fn plain_tcp_only_on_loopback_and_quic_only_with_certificates() {
         assert!(check_endpoint("tcp/127.0.0.1:7448", false).is_ok());
         assert!(check_endpoint("tcp/localhost:7448", false).is_ok());
         let e = check_endpoint("tcp/10.0.0.2:7448", false).unwrap_err();
         assert!(e.contains("only on loopback"), "{e}");
-        assert!(check_endpoint("tls/10.0.0.2:7448", true).is_ok());
-        assert!(
-            check_endpoint("tls/10.0.0.2:7448", false)
-                .unwrap_err()
-                .contains("certificates")
-        );
-        assert!(
-            check_endpoint("tcp/10.0.0.2:7448", true)
-                .unwrap_err()
-                .contains("tls/")
-        );
+        assert!(check_endpoint("quic/10.0.0.2:7448", true).is_ok());
+        let needs = check_endpoint("quic/10.0.0.2:7448", false).unwrap_err();
+        assert!(needs.contains("certificates"), "{needs}");
+        for text in ["tcp/10.0.0.2:7448", "tls/10.0.0.2:7448"] {
+            let e = check_endpoint(text, true).unwrap_err();
+            assert!(e.contains("quic/10.0.0.2:7448"), "{e}");
+        }
         assert!(check_endpoint("udp/127.0.0.1:7448", false).is_err());
     }
 
@@ -242,6 +242,6 @@ mod tests {
             certificate: "/x/a.pem".into(),
             key: "/x/a.key".into(),
         };
-        assert!(session_config(&Side::Listen("tls/127.0.0.1:1".parse().unwrap()), Some(&secure)).is_ok());
+        assert!(session_config(&Side::Listen("quic/127.0.0.1:1".parse().unwrap()), Some(&secure)).is_ok());
     }
 }

@@ -14,11 +14,11 @@ pub struct HostFlags {
     /// names it the same.
     #[arg(long)]
     pub name: String,
-    /// Where to listen: tcp/127.0.0.1:PORT on loopback, tls/ADDRESS:PORT between machines.
+    /// Where to listen: tcp/127.0.0.1:PORT on loopback, quic/ADDRESS:PORT between machines.
     #[arg(long, value_name = "ENDPOINT")]
     pub listen: String,
-    /// The run's certificates (ca.pem, NAME.pem, NAME.key; scripts/make_certs.sh): TLS with
-    /// mutual authentication, and only peers of this CA.
+    /// The run's certificates (ca.pem, NAME.pem, NAME.key; scripts/make_certs.sh): QUIC (TLS 1.3)
+    /// with mutual authentication, and only peers of this CA.
     #[arg(long, value_name = "DIR")]
     pub certs: Option<PathBuf>,
 }

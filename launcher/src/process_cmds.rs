@@ -187,7 +187,8 @@ fn world_args(flags: &WorldFlags, scenario: config::Scenario) -> WorldArgs {
     }
 }
 
-/// Waits (at most 3 s) for the run's agents to exit, then removes its shared memory.
+/// Waits (at most 3 s) for the run's agents to exit, then removes its shared memory. Several
+/// orphans may do it at once: a file another has removed is no failure.
 fn clean_up_orphaned_run(run: &str, root: &str) {
     let deadline = std::time::Instant::now() + Duration::from_secs(3);
     if let Ok(config) = config::ipc::run_config(run, root, config::ipc::RunLimits::for_agents(1)) {
@@ -199,14 +200,34 @@ fn clean_up_orphaned_run(run: &str, root: &str) {
             std::thread::sleep(Duration::from_millis(50));
         }
     }
-    match config::ipc::remove_run_files(run, root) {
-        Ok(n) => tracing::info!("launcher gone: removed {n} shared-memory files of run {run}"),
-        Err(e) => tracing::warn!("launcher gone: could not clean run {run}: {e}"),
+    let mut outcome = config::ipc::remove_run_files(run, root);
+    for _ in 0..3 {
+        if outcome.is_ok() {
+            break;
+        }
+        outcome = config::ipc::remove_run_files(run, root);
+    }
+    match outcome {
+        Ok(n) => tracing::info!("parent gone: removed {n} shared-memory files of run {run}"),
+        Err(e) => tracing::warn!("parent gone: could not clean run {run}: {e}"),
     }
 }
 
-/// Runs one agent process.
+/// Runs one agent process; an agent whose parent died (a `swarm host` killed with SIGKILL)
+/// removes its domain's shared memory once the last vehicle of it has gone.
 pub fn agent(flags: &AgentFlags) -> Result<(), CliError> {
+    // Safety: getppid has no preconditions.
+    let parent = unsafe { libc::getppid() };
+    let outcome = fly_agent(flags);
+    // Safety: getppid has no preconditions.
+    if unsafe { libc::getppid() } != parent {
+        clean_up_orphaned_run(&flags.run, &flags.root);
+    }
+    outcome
+}
+
+/// Flies one agent to the end of the run.
+fn fly_agent(flags: &AgentFlags) -> Result<(), CliError> {
     let stop = stop_flag()?;
     let timeouts = config::ipc::RunTimeouts::for_agents(flags.agents);
     let args = AgentArgs {

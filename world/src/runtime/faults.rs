@@ -259,10 +259,15 @@ impl World<'_> {
             };
             let silent_ms = since.map_or(0.0, |t| t.elapsed().as_secs_f64() * 1e3);
             if dead.contains(&(i as u32)) {
+                let how = if self.watch.is_remote(i as u32) {
+                    "its host reported it gone"
+                } else {
+                    "dead node detected"
+                };
                 self.lose(
                     i as u32,
                     time_s,
-                    &format!("dead node detected {silent_ms:.0} ms (wall) after its last report"),
+                    &format!("{how} {silent_ms:.0} ms (wall) after its last report"),
                 )?;
             } else if since.is_some_and(|t| t.elapsed() > timeout) {
                 self.lose(
