@@ -92,6 +92,15 @@ fn host_publishers(
         .collect()
 }
 
+/// Whether a host's subscriber is known to `publisher`.
+fn is_matched(publisher: &zenoh::pubsub::Publisher<'_>) -> Result<bool, String> {
+    publisher
+        .matching_status()
+        .wait()
+        .map(|m| m.matching())
+        .map_err(|x| format!("Zenoh matching status: {x}"))
+}
+
 fn put(
     publisher: &zenoh::pubsub::Publisher<'_>,
     bundle: &mut Bundle,
@@ -170,6 +179,11 @@ fn world_to_hosts(
     let _ = ready.send(Ok(()));
     let mut bundles: Vec<Bundle> = plan.hosts.iter().map(|_| Bundle::new()).collect();
     let mut ticks: Vec<ClockTick> = Vec::new();
+    // Zenoh drops what is put before a subscriber is known, and the brief and orders are sent
+    // once: each host gets the latest of both when its subscriber first matches.
+    let mut matched = vec![false; plan.hosts.len()];
+    let mut brief: Option<Vec<u8>> = None;
+    let mut orders: Vec<Option<Vec<u8>>> = vec![None; vehicles as usize];
     while !stop.load(Ordering::Relaxed) {
         let heard = wait_for_event(&clock_event, Duration::from_millis(50)).map_err(e)?;
         // The clock first: everything the world sent before these ticks is queued by now.
@@ -178,14 +192,35 @@ fn world_to_hosts(
             ticks.push(*s.payload());
         }
         bundles.iter_mut().for_each(Bundle::clear);
-        if let Some(b) = receive_latest_blob(&ports.brief).map_err(e)? {
-            for bundle in &mut bundles {
-                bundle.push(&Frame::Brief(&b));
+        for (h, publisher) in publishers.iter().enumerate() {
+            if matched[h] || !is_matched(publisher)? {
+                continue;
             }
+            matched[h] = true;
+            if let Some(b) = &brief {
+                bundles[h].push(&Frame::Brief(b));
+            }
+            for (id, o) in orders.iter().enumerate() {
+                if let Some(bytes) = o.as_deref().filter(|_| plan.host_of[id] == h) {
+                    bundles[h].push(&Frame::Orders { id: id as u32, bytes });
+                }
+            }
+        }
+        if let Some(b) = receive_latest_blob(&ports.brief).map_err(e)? {
+            for (h, bundle) in bundles.iter_mut().enumerate() {
+                if matched[h] {
+                    bundle.push(&Frame::Brief(&b));
+                }
+            }
+            brief = Some(b);
         }
         for (id, sub) in &ports.orders {
             if let Some(b) = receive_latest_blob(sub).map_err(e)? {
-                bundles[plan.host_of[*id as usize]].push(&Frame::Orders { id: *id, bytes: &b });
+                let h = plan.host_of[*id as usize];
+                if matched[h] {
+                    bundles[h].push(&Frame::Orders { id: *id, bytes: &b });
+                }
+                orders[*id as usize] = Some(b);
             }
         }
         for (id, sub) in &ports.sensors {

@@ -1,0 +1,218 @@
+//! One run across several hosts, each a `swarm host` daemon with its own iceoryx2 domain,
+//! talking Zenoh over loopback: the flight is the single host's to the byte, a host killed
+//! mid-run is survived and leaves nothing behind, and a host without the run's certificate
+//! never joins.
+
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+#[path = "common.rs"]
+mod common;
+use common::{FOUR, LiveRun, OutDir, alive, sigkill, summary, swarm_run, wait_all_gone};
+
+/// A `swarm host` daemon, ended when dropped.
+struct Host {
+    child: Child,
+    name: String,
+    endpoint: String,
+}
+
+impl Host {
+    /// Starts host `name` on a free loopback port (`quic` with `certs`, else `tcp`), and waits
+    /// until it says it listens.
+    fn start(name: &str, certs: Option<&Path>) -> Host {
+        let endpoint = match certs {
+            Some(_) => format!("quic/127.0.0.1:{}", free_udp_port()),
+            None => format!("tcp/127.0.0.1:{}", free_tcp_port()),
+        };
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_swarm"));
+        cmd.args(["host", "--name", name, "--listen", &endpoint]);
+        if let Some(dir) = certs {
+            cmd.arg("--certs").arg(dir);
+        }
+        let mut child = cmd
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .expect("start swarm host");
+        let mut lines = BufReader::new(child.stdout.take().expect("stdout")).lines();
+        let first = lines.next().expect("the host says it listens").expect("utf-8");
+        assert!(first.contains("listening on"), "{first}");
+        std::thread::spawn(move || for _ in lines.map_while(Result::ok) {});
+        Host {
+            child,
+            name: name.to_string(),
+            endpoint,
+        }
+    }
+
+    /// `NAME=ENDPOINT` for `--hosts`.
+    fn spec(&self) -> String {
+        format!("{}={}", self.name, self.endpoint)
+    }
+}
+
+impl Drop for Host {
+    fn drop(&mut self) {
+        // Safety: kill only signals our own child.
+        unsafe {
+            libc::kill(self.child.id() as i32, libc::SIGTERM);
+        }
+        let deadline = Instant::now() + Duration::from_secs(10);
+        while Instant::now() < deadline {
+            if let Ok(Some(_)) = self.child.try_wait() {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn free_tcp_port() -> u16 {
+    let l = std::net::TcpListener::bind("127.0.0.1:0").expect("a free port");
+    l.local_addr().expect("address").port()
+}
+
+fn free_udp_port() -> u16 {
+    let s = std::net::UdpSocket::bind("127.0.0.1:0").expect("a free port");
+    s.local_addr().expect("address").port()
+}
+
+fn md5_of(path: &Path) -> String {
+    let out = Command::new("md5sum").arg(path).output().expect("md5sum");
+    String::from_utf8_lossy(&out.stdout)
+        .split_whitespace()
+        .next()
+        .unwrap_or_default()
+        .to_string()
+}
+
+/// The (role, pid) of every vehicle the launcher says a host started (`host b: agent 0 PID, …`).
+fn host_agents(stdout: &[String], host: &str) -> Vec<(String, i32)> {
+    let prefix = format!("host {host}: agent ");
+    let line = stdout
+        .iter()
+        .find(|l| l.starts_with(&prefix))
+        .unwrap_or_else(|| panic!("no vehicles of host {host} in {stdout:?}"));
+    line[format!("host {host}: ").len()..]
+        .split(", ")
+        .map(|e| {
+            let (role, pid) = e.rsplit_once(' ').expect("role pid");
+            (role.to_string(), pid.parse().expect("pid"))
+        })
+        .collect()
+}
+
+/// Waits until the domain of run `run` on host `host` has no shared memory and no root left.
+fn domain_left(run: &str, host: &str, limit: Duration) -> Vec<String> {
+    let domain = format!("{run}-{host}");
+    let deadline = Instant::now() + limit;
+    loop {
+        let mut left = config::ipc::leftover_run_files(&domain);
+        let root = config::ipc::run_root(&domain);
+        if Path::new(&root).exists() {
+            left.push(root);
+        }
+        if left.is_empty() || Instant::now() > deadline {
+            return left;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+#[test]
+fn two_hosts_fly_the_single_host_flight_to_the_byte() {
+    let one = OutDir::new("hosts-one");
+    let result = swarm_run(FOUR, &one.0, &["--no-mcap"]);
+    assert_eq!(result.status.code(), Some(0), "{}", String::from_utf8_lossy(&result.stderr));
+    let (a, b) = (Host::start("a", None), Host::start("b", None));
+    let two = OutDir::new("hosts-two");
+    let hosts = format!("{},{}", a.spec(), b.spec());
+    let result = swarm_run(FOUR, &two.0, &["--no-mcap", "--hosts", &hosts]);
+    let stdout = String::from_utf8_lossy(&result.stdout);
+    assert_eq!(result.status.code(), Some(0), "{stdout}\n{}", String::from_utf8_lossy(&result.stderr));
+    assert!(stdout.contains("placement: host a: 2 vehicles"), "{stdout}");
+    assert_eq!(md5_of(&one.0.join("flight.csv")), md5_of(&two.0.join("flight.csv")));
+    let s = summary(&two.0);
+    assert_eq!(s["arrived"], 4);
+    assert_eq!(s["hosts"]["answered_at_end"], 2);
+    assert!(s["hosts"]["world_side"]["frames_in"].as_u64().unwrap_or(0) > 0, "{s}");
+    assert_eq!(s["hosts"]["per_host"][0]["files_left"], 0);
+    let processes = std::fs::read_to_string(two.0.join("processes.csv")).expect("processes.csv");
+    assert_eq!(processes.lines().filter(|l| l.ends_with(",a")).count(), 2, "{processes}");
+    assert_eq!(processes.lines().filter(|l| l.ends_with(",b")).count(), 2, "{processes}");
+    assert!(processes.lines().all(|l| l.contains("exit status: 0") || l.starts_with("role")), "{processes}");
+}
+
+#[test]
+fn a_host_killed_mid_run_loses_its_vehicles_and_leaves_nothing() {
+    let (a, b) = (Host::start("a", None), Host::start("b", None));
+    let out = OutDir::new("hosts-killed");
+    let hosts = format!("{},{}", a.spec(), b.spec());
+    // Paced, so that the host dies mid-flight (about 20 s of simulated time in).
+    let mut run = LiveRun::start(&out.0, &["--no-mcap", "--speed", "4", "--hosts", &hosts]);
+    let b_agents = host_agents(&run.stdout, "b");
+    assert_eq!(b_agents.len(), 2, "{:?}", run.stdout);
+    std::thread::sleep(Duration::from_secs(5));
+    sigkill(b.child.id() as i32);
+    let code = run.wait(Duration::from_secs(120));
+    assert_eq!(code, Some(0), "the survivors fly on and arrive");
+    let s = summary(&out.0);
+    assert_eq!(s["lost"], 2, "{s}");
+    assert_eq!(s["arrived"], 2, "{s}");
+    for kind in ["vehicle_collisions", "building_collisions", "ground_collisions"] {
+        assert_eq!(s[kind], 0, "{kind}: {s}");
+    }
+    let events = std::fs::read_to_string(out.0.join("events.csv")).expect("events.csv");
+    assert_eq!(
+        events.lines().filter(|l| l.contains(",lost,") && l.contains("its host reported it gone")).count(),
+        2,
+        "{events}"
+    );
+    assert!(wait_all_gone(&b_agents, Duration::from_secs(10)).is_empty(), "host b's vehicles ended");
+    assert!(
+        domain_left(&run.run, "b", Duration::from_secs(10)).is_empty(),
+        "host b's shared memory removed"
+    );
+    assert!(domain_left(&run.run, "a", Duration::from_secs(10)).is_empty());
+    assert!(config::ipc::leftover_run_files(&run.run).is_empty());
+    assert!(!alive(run.pid("world")));
+}
+
+#[test]
+fn a_host_without_the_runs_certificate_cannot_join() {
+    let dir = OutDir::new("hosts-certs");
+    let make = |d: &Path, names: &[&str]| {
+        let status = Command::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../scripts/make_certs.sh"))
+            .arg(d)
+            .args(names)
+            .stdout(Stdio::null())
+            .status()
+            .expect("make_certs.sh");
+        assert!(status.success());
+    };
+    let (run_ca, stranger) = (dir.0.join("run"), dir.0.join("stranger"));
+    make(&run_ca, &["launcher", "a"]);
+    make(&stranger, &["b"]);
+    let a = Host::start("a", Some(&run_ca));
+    let b = Host::start("b", Some(&stranger));
+    let out = dir.0.join("out");
+    let certs = run_ca.to_string_lossy().into_owned();
+    let hosts = format!("{},{}", a.spec(), b.spec());
+    let result = swarm_run(FOUR, &out, &["--no-mcap", "--certs", &certs, "--hosts", &hosts]);
+    let stderr = String::from_utf8_lossy(&result.stderr);
+    assert_eq!(result.status.code(), Some(1), "{stderr}");
+    let said: Vec<&str> = stderr.lines().filter(|l| l.starts_with("error:")).collect();
+    assert_eq!(said.len(), 1, "{stderr}");
+    assert!(said[0].contains(&format!("host b ({})", b.endpoint)), "{stderr}");
+    assert!(!said[0].contains("host a"), "{stderr}");
+    assert!(!out.join("flight.csv").exists(), "the run never started");
+    // A plain-TCP host cannot be named in a run with certificates at all.
+    let result = swarm_run(FOUR, &out, &["--certs", &certs, "--hosts", "c=tcp/127.0.0.1:1"]);
+    assert_eq!(result.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&result.stderr).contains("write quic/127.0.0.1:1"));
+}
