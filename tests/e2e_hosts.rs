@@ -27,7 +27,21 @@ impl Host {
             Some(_) => format!("quic/127.0.0.1:{}", free_udp_port()),
             None => format!("tcp/127.0.0.1:{}", free_tcp_port()),
         };
-        let mut cmd = Command::new(env!("CARGO_BIN_EXE_swarm"));
+        Host::start_in(name, certs, &endpoint, None)
+    }
+
+    /// Starts host `name` listening on `endpoint`, inside network namespace `netns` if given.
+    fn start_in(name: &str, certs: Option<&Path>, endpoint: &str, netns: Option<&str>) -> Host {
+        let endpoint = endpoint.to_string();
+        let mut cmd = match netns {
+            // `ip netns exec` execs the command: the child is the daemon itself.
+            Some(ns) => {
+                let mut c = Command::new("ip");
+                c.args(["netns", "exec", ns, env!("CARGO_BIN_EXE_swarm")]);
+                c
+            }
+            None => Command::new(env!("CARGO_BIN_EXE_swarm")),
+        };
         cmd.args(["host", "--name", name, "--listen", &endpoint]);
         if let Some(dir) = certs {
             cmd.arg("--certs").arg(dir);
@@ -69,6 +83,62 @@ impl Drop for Host {
         }
         let _ = self.child.kill();
         let _ = self.child.wait();
+    }
+}
+
+/// A network namespace joined to this one by a veth pair, deleted (with the pair) when dropped.
+struct Netns {
+    name: String,
+    /// This side's end of the pair.
+    here: String,
+    /// The namespace's address.
+    address: String,
+}
+
+fn ip(args: &[&str]) {
+    let status = Command::new("ip").args(args).status().expect("ip (iproute2)");
+    assert!(
+        status.success(),
+        "ip {args:?} failed: this test needs root and ip netns"
+    );
+}
+
+impl Netns {
+    fn new() -> Netns {
+        let id = std::process::id() % 200 + 20;
+        let name = format!("us-hosts-{id}");
+        let (here, there) = (format!("vush{id}"), format!("vusn{id}"));
+        let _ = Command::new("ip").args(["netns", "del", &name]).status();
+        ip(&["netns", "add", &name]);
+        let ns = Netns {
+            name,
+            here,
+            address: format!("10.77.{id}.2"),
+        };
+        ip(&["link", "add", &ns.here, "type", "veth", "peer", "name", &there]);
+        ip(&["link", "set", &there, "netns", &ns.name]);
+        ip(&["addr", "add", &format!("10.77.{id}.1/30"), "dev", &ns.here]);
+        ip(&["link", "set", &ns.here, "up"]);
+        let inside = |args: &[&str]| {
+            let mut all = vec!["netns", "exec", &ns.name, "ip"];
+            all.extend_from_slice(args);
+            ip(&all);
+        };
+        inside(&["addr", "add", &format!("{}/30", ns.address), "dev", &there]);
+        inside(&["link", "set", &there, "up"]);
+        inside(&["link", "set", "lo", "up"]);
+        ns
+    }
+
+    /// Cuts the link: this side's end goes down.
+    fn cut(&self) {
+        ip(&["link", "set", &self.here, "down"]);
+    }
+}
+
+impl Drop for Netns {
+    fn drop(&mut self) {
+        let _ = Command::new("ip").args(["netns", "del", &self.name]).status();
     }
 }
 
@@ -128,24 +198,53 @@ fn domain_left(run: &str, host: &str, limit: Duration) -> Vec<String> {
 fn two_hosts_fly_the_single_host_flight_to_the_byte() {
     let one = OutDir::new("hosts-one");
     let result = swarm_run(FOUR, &one.0, &["--no-mcap"]);
-    assert_eq!(result.status.code(), Some(0), "{}", String::from_utf8_lossy(&result.stderr));
+    assert_eq!(
+        result.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&result.stderr)
+    );
     let (a, b) = (Host::start("a", None), Host::start("b", None));
     let two = OutDir::new("hosts-two");
     let hosts = format!("{},{}", a.spec(), b.spec());
     let result = swarm_run(FOUR, &two.0, &["--no-mcap", "--hosts", &hosts]);
     let stdout = String::from_utf8_lossy(&result.stdout);
-    assert_eq!(result.status.code(), Some(0), "{stdout}\n{}", String::from_utf8_lossy(&result.stderr));
+    assert_eq!(
+        result.status.code(),
+        Some(0),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&result.stderr)
+    );
     assert!(stdout.contains("placement: host a: 2 vehicles"), "{stdout}");
-    assert_eq!(md5_of(&one.0.join("flight.csv")), md5_of(&two.0.join("flight.csv")));
+    assert_eq!(
+        md5_of(&one.0.join("flight.csv")),
+        md5_of(&two.0.join("flight.csv"))
+    );
     let s = summary(&two.0);
     assert_eq!(s["arrived"], 4);
     assert_eq!(s["hosts"]["answered_at_end"], 2);
-    assert!(s["hosts"]["world_side"]["frames_in"].as_u64().unwrap_or(0) > 0, "{s}");
+    assert!(
+        s["hosts"]["world_side"]["frames_in"].as_u64().unwrap_or(0) > 0,
+        "{s}"
+    );
     assert_eq!(s["hosts"]["per_host"][0]["files_left"], 0);
     let processes = std::fs::read_to_string(two.0.join("processes.csv")).expect("processes.csv");
-    assert_eq!(processes.lines().filter(|l| l.ends_with(",a")).count(), 2, "{processes}");
-    assert_eq!(processes.lines().filter(|l| l.ends_with(",b")).count(), 2, "{processes}");
-    assert!(processes.lines().all(|l| l.contains("exit status: 0") || l.starts_with("role")), "{processes}");
+    assert_eq!(
+        processes.lines().filter(|l| l.ends_with(",a")).count(),
+        2,
+        "{processes}"
+    );
+    assert_eq!(
+        processes.lines().filter(|l| l.ends_with(",b")).count(),
+        2,
+        "{processes}"
+    );
+    assert!(
+        processes
+            .lines()
+            .all(|l| l.contains("exit status: 0") || l.starts_with("role")),
+        "{processes}"
+    );
 }
 
 #[test]
@@ -169,11 +268,17 @@ fn a_host_killed_mid_run_loses_its_vehicles_and_leaves_nothing() {
     }
     let events = std::fs::read_to_string(out.0.join("events.csv")).expect("events.csv");
     assert_eq!(
-        events.lines().filter(|l| l.contains(",lost,") && l.contains("its host reported it gone")).count(),
+        events
+            .lines()
+            .filter(|l| l.contains(",lost,") && l.contains("its host reported it gone"))
+            .count(),
         2,
         "{events}"
     );
-    assert!(wait_all_gone(&b_agents, Duration::from_secs(10)).is_empty(), "host b's vehicles ended");
+    assert!(
+        wait_all_gone(&b_agents, Duration::from_secs(10)).is_empty(),
+        "host b's vehicles ended"
+    );
     assert!(
         domain_left(&run.run, "b", Duration::from_secs(10)).is_empty(),
         "host b's shared memory removed"
@@ -186,18 +291,9 @@ fn a_host_killed_mid_run_loses_its_vehicles_and_leaves_nothing() {
 #[test]
 fn a_host_without_the_runs_certificate_cannot_join() {
     let dir = OutDir::new("hosts-certs");
-    let make = |d: &Path, names: &[&str]| {
-        let status = Command::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../scripts/make_certs.sh"))
-            .arg(d)
-            .args(names)
-            .stdout(Stdio::null())
-            .status()
-            .expect("make_certs.sh");
-        assert!(status.success());
-    };
     let (run_ca, stranger) = (dir.0.join("run"), dir.0.join("stranger"));
-    make(&run_ca, &["launcher", "a"]);
-    make(&stranger, &["b"]);
+    make_certs(&run_ca, &["launcher", "a"]);
+    make_certs(&stranger, &["b"]);
     let a = Host::start("a", Some(&run_ca));
     let b = Host::start("b", Some(&stranger));
     let out = dir.0.join("out");
@@ -215,4 +311,62 @@ fn a_host_without_the_runs_certificate_cannot_join() {
     let result = swarm_run(FOUR, &out, &["--certs", &certs, "--hosts", "c=tcp/127.0.0.1:1"]);
     assert_eq!(result.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&result.stderr).contains("write quic/127.0.0.1:1"));
+}
+
+fn make_certs(dir: &Path, names: &[&str]) {
+    let status = Command::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../scripts/make_certs.sh"))
+        .arg(dir)
+        .args(names)
+        .stdout(Stdio::null())
+        .status()
+        .expect("make_certs.sh");
+    assert!(status.success());
+}
+
+#[test]
+fn a_host_whose_link_is_cut_is_lost_and_ends_its_part_of_the_run() {
+    let dir = OutDir::new("hosts-cut");
+    let certs = dir.0.join("certs");
+    make_certs(&certs, &["launcher", "a", "b"]);
+    let ns = Netns::new();
+    let a = Host::start("a", Some(&certs));
+    let b_endpoint = format!("quic/{}:7448", ns.address);
+    let b = Host::start_in("b", Some(&certs), &b_endpoint, Some(&ns.name));
+    let out = dir.0.join("out");
+    let hosts = format!("{},{}", a.spec(), b.spec());
+    let certs_arg = certs.to_string_lossy().into_owned();
+    let mut run = LiveRun::start(
+        &out,
+        &[
+            "--no-mcap",
+            "--speed",
+            "4",
+            "--certs",
+            &certs_arg,
+            "--hosts",
+            &hosts,
+        ],
+    );
+    let b_agents = host_agents(&run.stdout, "b");
+    std::thread::sleep(Duration::from_secs(5));
+    ns.cut();
+    let code = run.wait(Duration::from_secs(120));
+    assert_eq!(code, Some(0), "the survivors fly on and arrive");
+    let s = summary(&out);
+    assert_eq!(s["lost"], 2, "{s}");
+    assert_eq!(s["arrived"], 2, "{s}");
+    for kind in ["vehicle_collisions", "building_collisions", "ground_collisions"] {
+        assert_eq!(s[kind], 0, "{kind}: {s}");
+    }
+    // Host b lives on behind the cut: it sees the world's token go, ends its vehicles and
+    // cleans its domain by itself.
+    assert!(
+        wait_all_gone(&b_agents, Duration::from_secs(20)).is_empty(),
+        "host b's vehicles ended"
+    );
+    assert!(
+        domain_left(&run.run, "b", Duration::from_secs(10)).is_empty(),
+        "host b cleaned up"
+    );
+    assert!(alive(b.child.id() as i32), "host b's daemon serves on");
 }
