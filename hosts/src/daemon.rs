@@ -28,7 +28,8 @@ use zenoh::qos::CongestionControl;
 use zenoh::sample::SampleKind;
 
 use crate::control::{HostCommand, HostEnding, HostReport, ProcessRow, RunOrder};
-use crate::host_bridge::{BridgeThreads, Domain, start_host_bridge};
+use crate::host_bridge::start_host_bridge;
+use crate::link::{BridgeThreads, Domain};
 use crate::session::{
     LinkSecurity, Side, agent_token_key, host_commands_key, host_reports_key, host_token_key, open_session,
     world_token_key,

@@ -14,122 +14,29 @@
 //!   their way. It listens to the 3 × 3 cells around each of its vehicles (from their latest
 //!   telemetry), opened before the world can issue the next window.
 
+use std::collections::btree_map::Entry;
 use std::collections::{BTreeMap, BTreeSet};
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
-use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use config::ipc::RunLimits;
 use config::layout::radio_cell;
-use config::transport::{BlobPub, Pub, Sub, Transport, TransportError, send_blob, wait_for_event};
-use config::wire::{ObstacleReport, Uplink, UplinkKind, VehicleState};
+use config::transport::{
+    BlobPub, Listen, Notify, Pub, Sub, Transport, TransportError, send_blob, wait_for_event,
+};
+use config::wire::{ClockTick, ObstacleReport, Uplink, UplinkKind, VehicleState};
 use iceoryx2::port::update_connections::UpdateConnections;
 use zenoh::Wait;
 use zenoh::handlers::FifoChannel;
 use zenoh::qos::CongestionControl;
 
-use crate::control::{LinkCounts, PlacedVehicle};
-use crate::frame::{Bundle, Frame, check_encoding, link_encoding, now_ns, read_bundle};
+use crate::control::PlacedVehicle;
+use crate::frame::{Bundle, Frame, link_encoding};
+use crate::link::{BridgeThreads, CHANNEL_CAPACITY, Domain, checked_frames, put_bundle};
 use crate::link_stats::LinkStats;
-
-/// Bundles held between Zenoh's threads and a bridge's loop.
-pub(crate) const CHANNEL_CAPACITY: usize = 8_192;
 
 /// How often blob publishers offer their history to processes that joined since.
 const WELCOME_EVERY: Duration = Duration::from_millis(20);
-
-/// The iceoryx2 domain a bridge works in: a run id (its services' prefix), root and limits.
-#[derive(Debug, Clone)]
-pub struct Domain {
-    /// The domain's run id.
-    pub run: String,
-    /// Its iceoryx2 root.
-    pub root: String,
-    /// The limits its services are made with (the world's, so a bridge never runs short).
-    pub limits: RunLimits,
-}
-
-/// One thread's work: given the stop flag, the link's counts and a channel to say it is
-/// ready (or why it could not start).
-pub(crate) type BridgeJob = Box<
-    dyn FnOnce(Arc<AtomicBool>, LinkStats, mpsc::Sender<Result<(), String>>) -> Result<(), String> + Send,
->;
-
-/// A bridge's threads and their counts.
-pub struct BridgeThreads {
-    stop: Arc<AtomicBool>,
-    threads: Vec<JoinHandle<Result<(), String>>>,
-    stats: LinkStats,
-}
-
-impl BridgeThreads {
-    /// Starts `jobs` (each given the stop flag, the stats and a channel to say it is ready or
-    /// why it could not start) and waits until every one is ready.
-    pub(crate) fn start(jobs: Vec<BridgeJob>) -> Result<BridgeThreads, String> {
-        let stop = Arc::new(AtomicBool::new(false));
-        let stats = LinkStats::default();
-        let (tx, rx) = mpsc::channel();
-        let mut threads = Vec::new();
-        let count = jobs.len();
-        for job in jobs {
-            let (stop, stats, tx) = (stop.clone(), stats.clone(), tx.clone());
-            threads.push(std::thread::spawn(move || {
-                let said = tx.clone();
-                let result = job(stop, stats, tx);
-                if let Err(e) = &result {
-                    let _ = said.send(Err(e.clone()));
-                }
-                result
-            }));
-        }
-        let mut bridge = BridgeThreads { stop, threads, stats };
-        for _ in 0..count {
-            match rx.recv_timeout(Duration::from_secs(30)) {
-                Ok(Ok(())) => {}
-                Ok(Err(e)) => {
-                    bridge.stop();
-                    return Err(e);
-                }
-                Err(_) => {
-                    bridge.stop();
-                    return Err("a bridge thread did not start within 30 s".into());
-                }
-            }
-        }
-        Ok(bridge)
-    }
-
-    /// Stops the threads; what crossed, and the first error a thread ended with.
-    pub fn stop(&mut self) -> (LinkCounts, Option<String>) {
-        self.stop.store(true, Ordering::Relaxed);
-        let mut first = None;
-        for t in self.threads.drain(..) {
-            match t.join() {
-                Ok(Ok(())) => {}
-                Ok(Err(e)) => {
-                    first.get_or_insert(e);
-                }
-                Err(_) => {
-                    first.get_or_insert("a bridge thread panicked".to_string());
-                }
-            }
-        }
-        (self.stats.counts(), first)
-    }
-
-    /// What crossed so far.
-    pub fn counts(&self) -> LinkCounts {
-        self.stats.counts()
-    }
-}
-
-impl Drop for BridgeThreads {
-    fn drop(&mut self) {
-        self.stop();
-    }
-}
 
 /// Starts a host's bridge for its vehicles `vehicles` in `domain`, on `session`.
 pub fn start_host_bridge(
@@ -217,6 +124,100 @@ impl RadioRepublisher {
     }
 }
 
+/// The host's ports for what comes from the world, made as it first comes.
+struct HostIn {
+    t: Transport,
+    clock: Pub<ClockTick>,
+    clock_event: Notify,
+    brief: Option<BlobPub>,
+    orders: BTreeMap<u32, BlobPub>,
+    sensors: BTreeMap<u32, Pub<ObstacleReport>>,
+    radio: RadioRepublisher,
+}
+
+impl HostIn {
+    fn open(domain: &Domain) -> Result<HostIn, String> {
+        let t =
+            Transport::join_with(&domain.run, &domain.root, domain.limits, "host-in").map_err(port_error)?;
+        Ok(HostIn {
+            clock: t.publisher(&t.names().clock()).map_err(port_error)?,
+            clock_event: t.notifier(&t.names().clock_event()).map_err(port_error)?,
+            t,
+            brief: None,
+            orders: BTreeMap::new(),
+            sensors: BTreeMap::new(),
+            radio: RadioRepublisher::default(),
+        })
+    }
+
+    /// Publishes one frame; whether the vehicles must be woken for it.
+    fn publish(&mut self, frame: Frame<'_>, stats: &LinkStats) -> Result<bool, String> {
+        let names = self.t.names().clone();
+        match frame {
+            Frame::Radio { cell, state } => self.radio.publish(&self.t, cell, state)?,
+            Frame::Sensor { id, report } => {
+                let port = match self.sensors.entry(id) {
+                    Entry::Occupied(e) => e.into_mut(),
+                    Entry::Vacant(e) => e.insert(self.t.publisher(&names.sensor(id)).map_err(port_error)?),
+                };
+                port.send_copy(report)
+                    .map_err(|e| format!("sensor {id}: cannot send: {e:?}"))?;
+            }
+            Frame::Brief(b) => {
+                if self.brief.is_none() {
+                    self.brief = Some(
+                        self.t
+                            .blob_publisher(&names.brief(), b.len())
+                            .map_err(port_error)?,
+                    );
+                }
+                if let Some(p) = &self.brief {
+                    send_blob(p, b).map_err(port_error)?;
+                }
+                return Ok(true);
+            }
+            Frame::Orders { id, bytes } => {
+                let port = match self.orders.entry(id) {
+                    Entry::Occupied(e) => e.into_mut(),
+                    Entry::Vacant(e) => e.insert(
+                        self.t
+                            .blob_publisher(&names.orders(id), bytes.len())
+                            .map_err(port_error)?,
+                    ),
+                };
+                send_blob(port, bytes).map_err(port_error)?;
+                return Ok(true);
+            }
+            Frame::Clock(tick) => {
+                self.clock
+                    .send_copy(tick)
+                    .map_err(|e| format!("clock: cannot send: {e:?}"))?;
+                return Ok(true);
+            }
+            Frame::Beat => return Ok(true),
+            Frame::Uplink(_) => stats.refused(),
+        }
+        Ok(false)
+    }
+
+    /// Wakes the vehicles (the clock event).
+    fn wake(&self) -> Result<(), String> {
+        self.clock_event
+            .notify()
+            .map(|_| ())
+            .map_err(|e| format!("clock event: cannot notify: {e:?}"))
+    }
+
+    /// Offers the brief's and orders' history to processes that joined since the last call.
+    fn welcome(&self) -> Result<(), String> {
+        for p in self.brief.iter().chain(self.orders.values()) {
+            p.update_connections()
+                .map_err(|e| format!("brief/orders: cannot connect late joiners: {e:?}"))?;
+        }
+        Ok(())
+    }
+}
+
 /// The in-thread of a host: bundles from the world into the domain.
 fn world_to_host(
     session: &zenoh::Session,
@@ -226,14 +227,7 @@ fn world_to_host(
     stats: &LinkStats,
     ready: &mpsc::Sender<Result<(), String>>,
 ) -> Result<(), String> {
-    let t = Transport::join_with(&domain.run, &domain.root, domain.limits, "host-in").map_err(port_error)?;
-    let names = t.names().clone();
-    let clock = t.publisher(&names.clock()).map_err(port_error)?;
-    let clock_event = t.notifier(&names.clock_event()).map_err(port_error)?;
-    let mut brief: Option<BlobPub> = None;
-    let mut orders: BTreeMap<u32, BlobPub> = BTreeMap::new();
-    let mut sensors: BTreeMap<u32, Pub<ObstacleReport>> = BTreeMap::new();
-    let mut radio = RadioRepublisher::default();
+    let mut ports = HostIn::open(domain)?;
     let inbound = session
         .declare_subscriber(key.to_string())
         .with(FifoChannel::new(CHANNEL_CAPACITY))
@@ -247,73 +241,17 @@ fn world_to_host(
             .map_err(|e| format!("Zenoh: {key}: {e}"))?
         {
             let bytes = sample.payload().to_bytes();
-            let frames = match check_encoding(sample.encoding()).and_then(|()| read_bundle(&bytes)) {
-                Ok((sent_ns, frames)) => {
-                    stats.received(frames.len(), bytes.len(), sent_ns);
-                    frames
-                }
-                Err(e) => {
-                    stats.refused();
-                    tracing::warn!("refused a bundle from the world: {e}");
-                    continue;
-                }
-            };
             let mut wake = false;
-            for frame in frames {
-                match frame {
-                    Frame::Radio { cell, state } => radio.publish(&t, cell, state)?,
-                    Frame::Sensor { id, report } => {
-                        let port = match sensors.entry(id) {
-                            std::collections::btree_map::Entry::Occupied(e) => e.into_mut(),
-                            std::collections::btree_map::Entry::Vacant(e) => {
-                                e.insert(t.publisher(&names.sensor(id)).map_err(port_error)?)
-                            }
-                        };
-                        port.send_copy(report)
-                            .map_err(|e| format!("sensor {id}: cannot send: {e:?}"))?;
-                    }
-                    Frame::Brief(b) => {
-                        if brief.is_none() {
-                            brief = Some(t.blob_publisher(&names.brief(), b.len()).map_err(port_error)?);
-                        }
-                        if let Some(p) = &brief {
-                            send_blob(p, b).map_err(port_error)?;
-                        }
-                        wake = true;
-                    }
-                    Frame::Orders { id, bytes } => {
-                        let port = match orders.entry(id) {
-                            std::collections::btree_map::Entry::Occupied(e) => e.into_mut(),
-                            std::collections::btree_map::Entry::Vacant(e) => e.insert(
-                                t.blob_publisher(&names.orders(id), bytes.len())
-                                    .map_err(port_error)?,
-                            ),
-                        };
-                        send_blob(port, bytes).map_err(port_error)?;
-                        wake = true;
-                    }
-                    Frame::Clock(tick) => {
-                        clock
-                            .send_copy(tick)
-                            .map_err(|e| format!("clock: cannot send: {e:?}"))?;
-                        wake = true;
-                    }
-                    Frame::Beat => wake = true,
-                    Frame::Uplink(_) => stats.refused(),
-                }
+            for frame in checked_frames(&sample, &bytes, stats, "the world").unwrap_or_default() {
+                wake |= ports.publish(frame, stats)?;
             }
             if wake {
-                clock_event
-                    .notify()
-                    .map_err(|e| format!("clock event: cannot notify: {e:?}"))?;
+                ports.wake()?;
             }
         }
         if welcomed.elapsed() >= WELCOME_EVERY {
             welcomed = Instant::now();
-            for p in brief.iter().chain(orders.values()) {
-                p.update_connections()
-                    .map_err(|e| format!("brief/orders: cannot connect late joiners: {e:?}"))?;
-            }
+            ports.welcome()?;
         }
     }
     Ok(())
@@ -329,6 +267,91 @@ pub(crate) fn cell_distance(a: (i32, i32), b: (i32, i32)) -> i32 {
     (a.0 - b.0).abs().max((a.1 - b.1).abs())
 }
 
+/// The host's ports for what its vehicles send, and where they are.
+struct HostOut {
+    t: Transport,
+    uplink: Sub<Uplink>,
+    report_event: Listen,
+    local: BTreeSet<u32>,
+    start_cell: BTreeMap<u32, (i32, i32)>,
+    /// Each vehicle's radio cell by its latest telemetry.
+    position: BTreeMap<u32, (i32, i32)>,
+    /// The cells listened to.
+    cells: BTreeMap<(i32, i32), Sub<VehicleState>>,
+    side_m: f64,
+    /// The uplink taken in this look.
+    uplinks: Vec<Uplink>,
+}
+
+impl HostOut {
+    fn open(domain: &Domain, vehicles: &[PlacedVehicle], side_m: f64) -> Result<HostOut, String> {
+        let t =
+            Transport::join_with(&domain.run, &domain.root, domain.limits, "host-out").map_err(port_error)?;
+        let start_cell: BTreeMap<u32, (i32, i32)> = vehicles
+            .iter()
+            .map(|v| (v.id, radio_cell(v.start_m, side_m)))
+            .collect();
+        let mut out = HostOut {
+            uplink: t.subscriber(&t.names().uplink()).map_err(port_error)?,
+            report_event: t.listener(&t.names().report_event()).map_err(port_error)?,
+            t,
+            local: vehicles.iter().map(|v| v.id).collect(),
+            position: start_cell.clone(),
+            start_cell,
+            cells: BTreeMap::new(),
+            side_m,
+            uplinks: Vec::new(),
+        };
+        follow_vehicles(&out.t, &out.position, &mut out.cells)?;
+        Ok(out)
+    }
+
+    /// Takes the uplink (first: every state sent before a report is in its cell by now) and
+    /// moves each vehicle to the cell of its latest telemetry.
+    fn take_uplink(&mut self) -> Result<(), String> {
+        self.uplinks.clear();
+        while let Some(s) = self
+            .uplink
+            .receive()
+            .map_err(|e| format!("uplink: cannot receive: {e:?}"))?
+        {
+            self.uplinks.push(*s.payload());
+        }
+        for u in &self.uplinks {
+            match UplinkKind::from_wire(u.kind) {
+                Some(UplinkKind::Step) => {
+                    let cell = radio_cell(u.telemetry.position_m, self.side_m);
+                    self.position.insert(u.telemetry.id, cell);
+                }
+                Some(UplinkKind::Ready) => {
+                    if let Some(&c) = self.start_cell.get(&u.report.id) {
+                        self.position.insert(u.report.id, c);
+                    }
+                }
+                _ => {}
+            }
+        }
+        Ok(())
+    }
+
+    /// Adds the states its vehicles sent to `bundle`, then follows them to their new cells.
+    fn take_radio(&mut self, bundle: &mut Bundle) -> Result<(), String> {
+        for (&cell, sub) in &self.cells {
+            while let Some(s) = sub
+                .receive()
+                .map_err(|e| format!("radio: cannot receive: {e:?}"))?
+            {
+                let state = *s.payload();
+                // The host's own vehicles only: the others' states came in from the world.
+                if self.local.contains(&state.id) {
+                    bundle.push(&Frame::Radio { cell, state });
+                }
+            }
+        }
+        follow_vehicles(&self.t, &self.position, &mut self.cells)
+    }
+}
+
 /// The out-thread of a host: its vehicles' reports and broadcasts to the world.
 #[allow(clippy::too_many_arguments)]
 fn host_to_world(
@@ -341,18 +364,7 @@ fn host_to_world(
     stats: &LinkStats,
     ready: &mpsc::Sender<Result<(), String>>,
 ) -> Result<(), String> {
-    let t = Transport::join_with(&domain.run, &domain.root, domain.limits, "host-out").map_err(port_error)?;
-    let names = t.names().clone();
-    let uplink: Sub<Uplink> = t.subscriber(&names.uplink()).map_err(port_error)?;
-    let report_event = t.listener(&names.report_event()).map_err(port_error)?;
-    let local: BTreeSet<u32> = vehicles.iter().map(|v| v.id).collect();
-    let start_cell: BTreeMap<u32, (i32, i32)> = vehicles
-        .iter()
-        .map(|v| (v.id, radio_cell(v.start_m, radio_side_m)))
-        .collect();
-    let mut position = start_cell.clone();
-    let mut cells: BTreeMap<(i32, i32), Sub<VehicleState>> = BTreeMap::new();
-    follow_vehicles(&t, &position, &mut cells)?;
+    let mut ports = HostOut::open(domain, vehicles, radio_side_m)?;
     let publisher = session
         .declare_publisher(key.to_string())
         .congestion_control(CongestionControl::Block)
@@ -360,57 +372,16 @@ fn host_to_world(
         .wait()
         .map_err(|e| format!("Zenoh publisher on {key}: {e}"))?;
     let _ = ready.send(Ok(()));
-    let mut uplinks: Vec<Uplink> = Vec::new();
     let mut bundle = Bundle::new();
     while !stop.load(Ordering::Relaxed) {
-        wait_for_event(&report_event, Duration::from_millis(50)).map_err(port_error)?;
-        uplinks.clear();
-        while let Some(s) = uplink
-            .receive()
-            .map_err(|e| format!("uplink: cannot receive: {e:?}"))?
-        {
-            uplinks.push(*s.payload());
-        }
-        for u in &uplinks {
-            match UplinkKind::from_wire(u.kind) {
-                Some(UplinkKind::Step) => {
-                    position.insert(u.telemetry.id, radio_cell(u.telemetry.position_m, radio_side_m));
-                }
-                Some(UplinkKind::Ready) => {
-                    if let Some(&c) = start_cell.get(&u.report.id) {
-                        position.insert(u.report.id, c);
-                    }
-                }
-                _ => {}
-            }
-        }
+        wait_for_event(&ports.report_event, Duration::from_millis(50)).map_err(port_error)?;
+        ports.take_uplink()?;
         bundle.clear();
-        for (&cell, sub) in &cells {
-            while let Some(s) = sub
-                .receive()
-                .map_err(|e| format!("radio: cannot receive: {e:?}"))?
-            {
-                let state = *s.payload();
-                // The host's own vehicles only: the others' states came in from the world.
-                if local.contains(&state.id) {
-                    bundle.push(&Frame::Radio { cell, state });
-                }
-            }
-        }
-        follow_vehicles(&t, &position, &mut cells)?;
-        for u in &uplinks {
+        ports.take_radio(&mut bundle)?;
+        for u in &ports.uplinks {
             bundle.push(&Frame::Uplink(*u));
         }
-        if !bundle.is_empty() {
-            let frames = bundle.len();
-            let bytes = bundle.seal(now_ns());
-            let n = bytes.len();
-            publisher
-                .put(bytes.to_vec())
-                .wait()
-                .map_err(|e| format!("Zenoh: cannot put on {key}: {e}"))?;
-            stats.sent(frames, n);
-        }
+        put_bundle(&publisher, &mut bundle, stats)?;
     }
     Ok(())
 }
@@ -424,7 +395,7 @@ fn follow_vehicles(
 ) -> Result<(), String> {
     for &c in position.values() {
         for cell in cells_around(c, 1) {
-            if let std::collections::btree_map::Entry::Vacant(e) = cells.entry(cell) {
+            if let Entry::Vacant(e) = cells.entry(cell) {
                 e.insert(
                     t.subscriber(&t.names().radio_cell(cell.0, cell.1))
                         .map_err(port_error)?,

@@ -15,21 +15,25 @@
 //!   world's `departures` topic, which the world reads where it reads its own dead nodes.
 
 use std::collections::BTreeMap;
+use std::collections::btree_map::Entry;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::Duration;
 
 use config::layout::radio_cell;
-use config::transport::{BlobSub, Pub, Sub, Transport, receive_latest_blob, wait_for_event};
+use config::transport::{
+    BlobSub, Listen, Notify, Pub, Sub, Transport, TransportError, receive_latest_blob, wait_for_event,
+};
 use config::wire::{ClockTick, Departure, DepartureReason, ObstacleReport, Uplink, UplinkKind};
 use zenoh::Wait;
 use zenoh::handlers::FifoChannel;
 use zenoh::qos::CongestionControl;
-use zenoh::sample::SampleKind;
+use zenoh::sample::{Sample, SampleKind};
 
-use crate::frame::{Bundle, Frame, check_encoding, link_encoding, now_ns, read_bundle};
-use crate::host_bridge::{BridgeThreads, CHANNEL_CAPACITY, Domain, cell_distance};
+use crate::frame::{Bundle, Frame, link_encoding};
+use crate::host_bridge::cell_distance;
+use crate::link::{BridgeThreads, CHANNEL_CAPACITY, Domain, checked_frames, put_bundle};
 use crate::link_stats::LinkStats;
 use crate::session::{
     agent_of_token, agent_tokens, host_token_key, to_host_key, to_world_key, world_token_key,
@@ -101,25 +105,6 @@ fn is_matched(publisher: &zenoh::pubsub::Publisher<'_>) -> Result<bool, String> 
         .map_err(|x| format!("Zenoh matching status: {x}"))
 }
 
-fn put(
-    publisher: &zenoh::pubsub::Publisher<'_>,
-    bundle: &mut Bundle,
-    stats: &LinkStats,
-) -> Result<(), String> {
-    if bundle.is_empty() {
-        return Ok(());
-    }
-    let frames = bundle.len();
-    let bytes = bundle.seal(now_ns());
-    let n = bytes.len();
-    publisher
-        .put(bytes.to_vec())
-        .wait()
-        .map_err(|e| format!("Zenoh: cannot put on {}: {e}", publisher.key_expr()))?;
-    stats.sent(frames, n);
-    Ok(())
-}
-
 /// Holds the world's liveliness token until stopped.
 fn hold_world_token(
     session: &zenoh::Session,
@@ -141,12 +126,113 @@ fn hold_world_token(
     Ok(())
 }
 
-/// The world's ports the out-thread reads.
-struct WorldOut {
+/// The world's ports the out-thread reads, and what each host has been sent.
+struct RelayOut {
+    clock_event: Listen,
     clock: Sub<ClockTick>,
     brief: BlobSub,
-    orders: Vec<(u32, BlobSub)>,
-    sensors: Vec<(u32, Sub<ObstacleReport>)>,
+    orders: Vec<BlobSub>,
+    sensors: Vec<Sub<ObstacleReport>>,
+    host_of: Vec<usize>,
+    /// Zenoh drops what is put before a subscriber is known, and the brief and orders are sent
+    /// once: each host gets the latest of both when its subscriber first matches.
+    matched: Vec<bool>,
+    latest_brief: Option<Vec<u8>>,
+    latest_orders: Vec<Option<Vec<u8>>>,
+    /// The clock ticks taken in this look.
+    ticks: Vec<ClockTick>,
+}
+
+impl RelayOut {
+    fn open(t: &Transport, plan: &RelayPlan) -> Result<RelayOut, String> {
+        let e = |e: TransportError| e.to_string();
+        let names = t.names();
+        let vehicles = plan.host_of.len() as u32;
+        let mut orders = Vec::with_capacity(vehicles as usize);
+        let mut sensors = Vec::with_capacity(vehicles as usize);
+        for id in 0..vehicles {
+            orders.push(t.blob_subscriber(&names.orders(id)).map_err(e)?);
+            sensors.push(t.subscriber(&names.sensor(id)).map_err(e)?);
+        }
+        Ok(RelayOut {
+            clock_event: t.listener(&names.clock_event()).map_err(e)?,
+            clock: t.subscriber(&names.clock()).map_err(e)?,
+            brief: t.blob_subscriber(&names.brief()).map_err(e)?,
+            orders,
+            sensors,
+            host_of: plan.host_of.clone(),
+            matched: vec![false; plan.hosts.len()],
+            latest_brief: None,
+            latest_orders: vec![None; vehicles as usize],
+            ticks: Vec::new(),
+        })
+    }
+
+    /// Takes the clock (first: everything the world sent before these ticks is queued by now).
+    fn take_clock(&mut self) -> Result<(), String> {
+        self.ticks.clear();
+        while let Some(s) = self.clock.receive().map_err(|x| format!("clock: {x:?}"))? {
+            self.ticks.push(*s.payload());
+        }
+        Ok(())
+    }
+
+    /// For each host whose subscriber has just matched, the latest brief and its orders.
+    fn catch_up(
+        &mut self,
+        publishers: &[zenoh::pubsub::Publisher<'static>],
+        bundles: &mut [Bundle],
+    ) -> Result<(), String> {
+        for (h, publisher) in publishers.iter().enumerate() {
+            if self.matched[h] || !is_matched(publisher)? {
+                continue;
+            }
+            self.matched[h] = true;
+            if let Some(b) = &self.latest_brief {
+                bundles[h].push(&Frame::Brief(b));
+            }
+            for (id, o) in self.latest_orders.iter().enumerate() {
+                if let Some(bytes) = o.as_deref().filter(|_| self.host_of[id] == h) {
+                    bundles[h].push(&Frame::Orders { id: id as u32, bytes });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The brief, orders and sensor reports the world sent, to the hosts they are for.
+    fn take_data(&mut self, bundles: &mut [Bundle]) -> Result<(), String> {
+        let e = |e: TransportError| e.to_string();
+        if let Some(b) = receive_latest_blob(&self.brief).map_err(e)? {
+            for (h, bundle) in bundles.iter_mut().enumerate() {
+                if self.matched[h] {
+                    bundle.push(&Frame::Brief(&b));
+                }
+            }
+            self.latest_brief = Some(b);
+        }
+        for (id, sub) in self.orders.iter().enumerate() {
+            if let Some(b) = receive_latest_blob(sub).map_err(e)? {
+                let h = self.host_of[id];
+                if self.matched[h] {
+                    bundles[h].push(&Frame::Orders {
+                        id: id as u32,
+                        bytes: &b,
+                    });
+                }
+                self.latest_orders[id] = Some(b);
+            }
+        }
+        for (id, sub) in self.sensors.iter().enumerate() {
+            while let Some(s) = sub.receive().map_err(|x| format!("sensor: {x:?}"))? {
+                bundles[self.host_of[id]].push(&Frame::Sensor {
+                    id: id as u32,
+                    report: *s.payload(),
+                });
+            }
+        }
+        Ok(())
+    }
 }
 
 fn world_to_hosts(
@@ -157,90 +243,28 @@ fn world_to_hosts(
     stats: &LinkStats,
     ready: &mpsc::Sender<Result<(), String>>,
 ) -> Result<(), String> {
-    let e = |e: config::transport::TransportError| e.to_string();
-    let t = Transport::join_with(&domain.run, &domain.root, domain.limits, "relay-out").map_err(e)?;
-    let names = t.names().clone();
-    let clock_event = t.listener(&names.clock_event()).map_err(e)?;
-    let vehicles = plan.host_of.len() as u32;
-    let mut ports = WorldOut {
-        clock: t.subscriber(&names.clock()).map_err(e)?,
-        brief: t.blob_subscriber(&names.brief()).map_err(e)?,
-        orders: Vec::with_capacity(vehicles as usize),
-        sensors: Vec::with_capacity(vehicles as usize),
-    };
-    for id in 0..vehicles {
-        ports
-            .orders
-            .push((id, t.blob_subscriber(&names.orders(id)).map_err(e)?));
-        ports
-            .sensors
-            .push((id, t.subscriber(&names.sensor(id)).map_err(e)?));
-    }
+    let t = Transport::join_with(&domain.run, &domain.root, domain.limits, "relay-out")
+        .map_err(|e| e.to_string())?;
+    let mut ports = RelayOut::open(&t, plan)?;
     let _ = ready.send(Ok(()));
     let mut bundles: Vec<Bundle> = plan.hosts.iter().map(|_| Bundle::new()).collect();
-    let mut ticks: Vec<ClockTick> = Vec::new();
-    // Zenoh drops what is put before a subscriber is known, and the brief and orders are sent
-    // once: each host gets the latest of both when its subscriber first matches.
-    let mut matched = vec![false; plan.hosts.len()];
-    let mut brief: Option<Vec<u8>> = None;
-    let mut orders: Vec<Option<Vec<u8>>> = vec![None; vehicles as usize];
     while !stop.load(Ordering::Relaxed) {
-        let heard = wait_for_event(&clock_event, Duration::from_millis(50)).map_err(e)?;
-        // The clock first: everything the world sent before these ticks is queued by now.
-        ticks.clear();
-        while let Some(s) = ports.clock.receive().map_err(|x| format!("clock: {x:?}"))? {
-            ticks.push(*s.payload());
-        }
+        let heard =
+            wait_for_event(&ports.clock_event, Duration::from_millis(50)).map_err(|e| e.to_string())?;
+        ports.take_clock()?;
         bundles.iter_mut().for_each(Bundle::clear);
-        for (h, publisher) in publishers.iter().enumerate() {
-            if matched[h] || !is_matched(publisher)? {
-                continue;
-            }
-            matched[h] = true;
-            if let Some(b) = &brief {
-                bundles[h].push(&Frame::Brief(b));
-            }
-            for (id, o) in orders.iter().enumerate() {
-                if let Some(bytes) = o.as_deref().filter(|_| plan.host_of[id] == h) {
-                    bundles[h].push(&Frame::Orders { id: id as u32, bytes });
-                }
-            }
-        }
-        if let Some(b) = receive_latest_blob(&ports.brief).map_err(e)? {
-            for (h, bundle) in bundles.iter_mut().enumerate() {
-                if matched[h] {
-                    bundle.push(&Frame::Brief(&b));
-                }
-            }
-            brief = Some(b);
-        }
-        for (id, sub) in &ports.orders {
-            if let Some(b) = receive_latest_blob(sub).map_err(e)? {
-                let h = plan.host_of[*id as usize];
-                if matched[h] {
-                    bundles[h].push(&Frame::Orders { id: *id, bytes: &b });
-                }
-                orders[*id as usize] = Some(b);
-            }
-        }
-        for (id, sub) in &ports.sensors {
-            while let Some(s) = sub.receive().map_err(|x| format!("sensor: {x:?}"))? {
-                bundles[plan.host_of[*id as usize]].push(&Frame::Sensor {
-                    id: *id,
-                    report: *s.payload(),
-                });
-            }
-        }
+        ports.catch_up(publishers, &mut bundles)?;
+        ports.take_data(&mut bundles)?;
         for bundle in &mut bundles {
-            for tick in &ticks {
+            for tick in &ports.ticks {
                 bundle.push(&Frame::Clock(*tick));
             }
-            if heard && ticks.is_empty() {
+            if heard && ports.ticks.is_empty() {
                 bundle.push(&Frame::Beat);
             }
         }
         for (bundle, publisher) in bundles.iter_mut().zip(publishers) {
-            put(publisher, bundle, stats)?;
+            put_bundle(publisher, bundle, stats)?;
         }
     }
     Ok(())
@@ -298,6 +322,126 @@ impl Interest {
     }
 }
 
+/// The world's ports the in-thread publishes on, and who can hear what.
+struct RelayIn {
+    t: Transport,
+    report_event: Notify,
+    departures: Pub<Departure>,
+    /// One uplink publisher per vehicle, as the vehicle's own.
+    uplinks: BTreeMap<u32, Pub<Uplink>>,
+    interest: Interest,
+    hosts: Vec<String>,
+    /// States passed on to each host from this bundle.
+    forward: Vec<Bundle>,
+}
+
+impl RelayIn {
+    fn open(domain: &Domain, plan: &RelayPlan) -> Result<RelayIn, String> {
+        let e = |e: TransportError| e.to_string();
+        let t = Transport::join_with(&domain.run, &domain.root, domain.limits, "relay-in").map_err(e)?;
+        Ok(RelayIn {
+            report_event: t.notifier(&t.names().report_event()).map_err(e)?,
+            departures: t.publisher(&t.names().departures()).map_err(e)?,
+            t,
+            uplinks: BTreeMap::new(),
+            interest: Interest::new(plan),
+            hosts: plan.hosts.clone(),
+            forward: plan.hosts.iter().map(|_| Bundle::new()).collect(),
+        })
+    }
+
+    /// Passes a host's states on to the hosts that can hear them, then publishes its reports
+    /// to the world and wakes it: no tick that follows from the reports can overtake the states.
+    fn take_bundle(
+        &mut self,
+        frames: &[Frame<'_>],
+        publishers: &[zenoh::pubsub::Publisher<'static>],
+        stats: &LinkStats,
+    ) -> Result<(), String> {
+        self.forward.iter_mut().for_each(Bundle::clear);
+        for frame in frames {
+            if let Frame::Radio { cell, state } = frame {
+                let origin = self.interest.host_of.get(state.id as usize).copied();
+                for (h, bundle) in self.forward.iter_mut().enumerate() {
+                    if Some(h) != origin && self.interest.heard_on(h, *cell) {
+                        bundle.push(frame);
+                    }
+                }
+            }
+        }
+        for (bundle, publisher) in self.forward.iter_mut().zip(publishers) {
+            put_bundle(publisher, bundle, stats)?;
+        }
+        let mut woke = false;
+        for frame in frames {
+            if let Frame::Uplink(u) = frame {
+                self.interest.take(u);
+                let Some(id) = u
+                    .sender()
+                    .filter(|&id| (id as usize) < self.interest.host_of.len())
+                else {
+                    continue;
+                };
+                let port = match self.uplinks.entry(id) {
+                    Entry::Occupied(o) => o.into_mut(),
+                    Entry::Vacant(v) => v.insert(
+                        self.t
+                            .publisher(&self.t.names().uplink())
+                            .map_err(|e| e.to_string())?,
+                    ),
+                };
+                port.send_copy(*u)
+                    .map_err(|x| format!("uplink: cannot send: {x:?}"))?;
+                woke = true;
+            }
+        }
+        if woke {
+            self.report_event
+                .notify()
+                .map_err(|x| format!("report event: cannot notify: {x:?}"))?;
+        }
+        Ok(())
+    }
+
+    /// Tells the world vehicle `id` is gone.
+    fn depart(&mut self, id: u32, reason: DepartureReason) -> Result<(), String> {
+        if let Some(g) = self.interest.gone.get_mut(id as usize) {
+            *g = true;
+        }
+        self.departures
+            .send_copy(Departure {
+                id,
+                reason: reason as u32,
+            })
+            .map(|_| ())
+            .map_err(|x| format!("departures: cannot send: {x:?}"))
+    }
+
+    /// A vehicle's token that went (its process ended), or a host's (all its vehicles).
+    fn take_liveliness(&mut self, sample: &Sample, host_token: bool) -> Result<(), String> {
+        if sample.kind() != SampleKind::Delete {
+            return Ok(());
+        }
+        let key = sample.key_expr().as_str();
+        if !host_token {
+            if let Some(id) = agent_of_token(key) {
+                self.depart(id, DepartureReason::ProcessEnded)?;
+            }
+            return Ok(());
+        }
+        let Some(h) = self.hosts.iter().position(|h| host_token_key(h) == key) else {
+            return Ok(());
+        };
+        tracing::warn!("host {} is gone: its vehicles are lost", self.hosts[h]);
+        for id in 0..self.interest.host_of.len() as u32 {
+            if self.interest.host_of[id as usize] == h && !self.interest.gone[id as usize] {
+                self.depart(id, DepartureReason::HostLost)?;
+            }
+        }
+        Ok(())
+    }
+}
+
 fn hosts_to_world(
     session: &zenoh::Session,
     domain: &Domain,
@@ -307,126 +451,42 @@ fn hosts_to_world(
     stats: &LinkStats,
     ready: &mpsc::Sender<Result<(), String>>,
 ) -> Result<(), String> {
-    let e = |e: config::transport::TransportError| e.to_string();
-    let t = Transport::join_with(&domain.run, &domain.root, domain.limits, "relay-in").map_err(e)?;
-    let names = t.names().clone();
-    let report_event = t.notifier(&names.report_event()).map_err(e)?;
-    let departures: Pub<Departure> = t.publisher(&names.departures()).map_err(e)?;
-    let mut uplinks: BTreeMap<u32, Pub<Uplink>> = BTreeMap::new();
+    let mut ports = RelayIn::open(domain, plan)?;
     let key = to_world_key(&plan.run);
+    let zenoh_error = |x: zenoh::Error| format!("Zenoh: {x}");
     let inbound = session
         .declare_subscriber(key.clone())
         .with(FifoChannel::new(CHANNEL_CAPACITY))
         .wait()
-        .map_err(|x| format!("Zenoh subscriber on {key}: {x}"))?;
+        .map_err(zenoh_error)?;
     let agents = session
         .liveliness()
         .declare_subscriber(agent_tokens(&plan.run))
         .with(FifoChannel::new(CHANNEL_CAPACITY))
         .wait()
-        .map_err(|x| format!("Zenoh liveliness subscriber: {x}"))?;
+        .map_err(zenoh_error)?;
     let host_tokens = session
         .liveliness()
         .declare_subscriber("urban-swarm/host/*")
         .with(FifoChannel::new(256))
         .wait()
-        .map_err(|x| format!("Zenoh liveliness subscriber: {x}"))?;
+        .map_err(zenoh_error)?;
     let _ = ready.send(Ok(()));
-    let mut interest = Interest::new(plan);
-    let mut forward: Vec<Bundle> = plan.hosts.iter().map(|_| Bundle::new()).collect();
-    let depart = |id: u32, reason: DepartureReason, interest: &mut Interest| -> Result<(), String> {
-        if let Some(g) = interest.gone.get_mut(id as usize) {
-            *g = true;
-        }
-        departures
-            .send_copy(Departure {
-                id,
-                reason: reason as u32,
-            })
-            .map(|_| ())
-            .map_err(|x| format!("departures: cannot send: {x:?}"))
-    };
     while !stop.load(Ordering::Relaxed) {
         if let Some(sample) = inbound
             .recv_timeout(Duration::from_millis(5))
-            .map_err(|x| format!("Zenoh: {key}: {x}"))?
+            .map_err(zenoh_error)?
         {
             let bytes = sample.payload().to_bytes();
-            match check_encoding(sample.encoding()).and_then(|()| read_bundle(&bytes)) {
-                Ok((sent_ns, frames)) => {
-                    stats.received(frames.len(), bytes.len(), sent_ns);
-                    forward.iter_mut().for_each(Bundle::clear);
-                    for frame in &frames {
-                        if let Frame::Radio { cell, state } = frame {
-                            let origin = interest.host_of.get(state.id as usize).copied();
-                            for (h, bundle) in forward.iter_mut().enumerate() {
-                                if Some(h) != origin && interest.heard_on(h, *cell) {
-                                    bundle.push(frame);
-                                }
-                            }
-                        }
-                    }
-                    // The states first: no tick that follows from these reports may overtake them.
-                    for (bundle, publisher) in forward.iter_mut().zip(publishers) {
-                        put(publisher, bundle, stats)?;
-                    }
-                    let mut woke = false;
-                    for frame in &frames {
-                        if let Frame::Uplink(u) = frame {
-                            interest.take(u);
-                            let Some(id) = u.sender().filter(|&id| (id as usize) < plan.host_of.len()) else {
-                                continue;
-                            };
-                            let port = match uplinks.entry(id) {
-                                std::collections::btree_map::Entry::Occupied(o) => o.into_mut(),
-                                std::collections::btree_map::Entry::Vacant(v) => {
-                                    v.insert(t.publisher(&names.uplink()).map_err(e)?)
-                                }
-                            };
-                            port.send_copy(*u)
-                                .map_err(|x| format!("uplink: cannot send: {x:?}"))?;
-                            woke = true;
-                        }
-                    }
-                    if woke {
-                        report_event
-                            .notify()
-                            .map_err(|x| format!("report event: cannot notify: {x:?}"))?;
-                    }
-                }
-                Err(x) => {
-                    stats.refused();
-                    tracing::warn!("refused a bundle from a host: {x}");
-                }
+            if let Some(frames) = checked_frames(&sample, &bytes, stats, "a host") {
+                ports.take_bundle(&frames, publishers, stats)?;
             }
         }
-        while let Some(s) = agents.try_recv().map_err(|x| format!("Zenoh liveliness: {x}"))? {
-            if s.kind() == SampleKind::Delete
-                && let Some(id) = agent_of_token(s.key_expr().as_str())
-            {
-                depart(id, DepartureReason::ProcessEnded, &mut interest)?;
-            }
+        while let Some(s) = agents.try_recv().map_err(zenoh_error)? {
+            ports.take_liveliness(&s, false)?;
         }
-        while let Some(s) = host_tokens
-            .try_recv()
-            .map_err(|x| format!("Zenoh liveliness: {x}"))?
-        {
-            if s.kind() != SampleKind::Delete {
-                continue;
-            }
-            let Some(h) = plan
-                .hosts
-                .iter()
-                .position(|h| host_token_key(h) == s.key_expr().as_str())
-            else {
-                continue;
-            };
-            tracing::warn!("host {} is gone: its vehicles are lost", plan.hosts[h]);
-            for id in 0..plan.host_of.len() as u32 {
-                if plan.host_of[id as usize] == h && !interest.gone[id as usize] {
-                    depart(id, DepartureReason::HostLost, &mut interest)?;
-                }
-            }
+        while let Some(s) = host_tokens.try_recv().map_err(zenoh_error)? {
+            ports.take_liveliness(&s, true)?;
         }
     }
     Ok(())

@@ -112,16 +112,7 @@ pub fn run(flags: &RunFlags) -> Result<u8, CliError> {
         cell_capacity: scenario.radio_cell_capacity(),
         clock: scenario.clock.mode,
     };
-    let (stale_runs, stale_files) = crate::faults::clean_stale_runs();
-    if stale_runs > 0 {
-        println!(
-            "cleaned {stale_files} stale shared-memory files of {stale_runs} earlier runs that did not end cleanly"
-        );
-    }
-    if !kills.is_empty() {
-        let list: Vec<String> = kills.iter().map(ToString::to_string).collect();
-        println!("kill schedule: {}", list.join(", "));
-    }
+    clean_and_say_schedule(&kills);
     // The world holds about 30 files open a vehicle; every process inherits what is set here.
     let needed = config::open_files::files_needed(agents.agents as usize);
     config::open_files::ensure_open_files(needed).map_err(|message| CliError { message, code: 1 })?;
@@ -133,39 +124,17 @@ pub fn run(flags: &RunFlags) -> Result<u8, CliError> {
     let stop = crate::process_cmds::stop_flag()?;
     let world = world_command(flags, &agents, &out, &kills, &remote_ids);
     let mut processes = launch(world, &agents, remote.is_none())?;
-    if let Some(r) = remote.as_mut()
-        && let Err(e) = r.start(&agents, &scenario)
-    {
-        stop_all(&mut processes);
-        r.end();
-        let _ = config::ipc::remove_run_files(&agents.run, &agents.root);
-        return Err(e);
+    if let Some(r) = remote.as_mut() {
+        start_on_hosts(r, &agents, &scenario, &mut processes)?;
     }
-    let pids: Vec<String> = processes
-        .iter()
-        .map(|p| format!("{} {}", p.role, p.child.id()))
-        .collect();
-    println!(
-        "run {}: {} processes: {}",
-        agents.run,
-        processes.len(),
-        pids.join(", ")
-    );
+    print_processes(&agents.run, &processes);
     write_process_table(&out, &processes, &[]);
 
     let progress = progress_reader(&mut processes[0], scenario.mission.time_limit_s, flags.quiet);
     let ending = supervise(&mut processes, &stop, &progress, &agents, remote.as_mut());
     progress.bar.finish_and_clear();
     stop_all(&mut processes);
-    let crossing = remote.as_mut().map(|r| {
-        let (endings, world_side) = r.end();
-        (endings, world_side, r.cluster.hosts().len())
-    });
-    let remote_rows: Vec<(String, hosts::control::ProcessRow)> = crossing
-        .iter()
-        .flat_map(|(endings, _, _)| endings.iter())
-        .flat_map(|e| e.processes.iter().map(|p| (e.host.clone(), p.clone())))
-        .collect();
+    let (remote_rows, crossing_lines) = remote.as_mut().map(|r| r.finish(&out)).unwrap_or_default();
     let cell_full_said = ending.cell_full.then(|| {
         std::fs::read_to_string(crate::process_cmds::cell_full_file(&agents.root))
             .unwrap_or_else(|_| "a radio cell holds more vehicles than the scenario's density limit".into())
@@ -175,9 +144,6 @@ pub fn run(flags: &RunFlags) -> Result<u8, CliError> {
         tracing::warn!("could not clean the run's shared memory: {e}");
     }
     write_process_table(&out, &processes, &remote_rows);
-    let crossing_lines = crossing
-        .map(|(endings, world_side, hosts)| multi_host::record_crossing(&out, &endings, &world_side, hosts))
-        .unwrap_or_default();
     report_results(&out, &scenario);
     for line in crossing_lines {
         println!("{line}");
@@ -189,6 +155,43 @@ pub fn run(flags: &RunFlags) -> Result<u8, CliError> {
         });
     }
     exit_code(stop.load(Ordering::Relaxed), ending.world)
+}
+
+/// Removes what earlier runs left, and prints the kill schedule.
+fn clean_and_say_schedule(kills: &[Kill]) {
+    let (stale_runs, stale_files) = crate::faults::clean_stale_runs();
+    if stale_runs > 0 {
+        println!(
+            "cleaned {stale_files} stale shared-memory files of {stale_runs} earlier runs that did not end cleanly"
+        );
+    }
+    if !kills.is_empty() {
+        let list: Vec<String> = kills.iter().map(ToString::to_string).collect();
+        println!("kill schedule: {}", list.join(", "));
+    }
+}
+
+/// Starts the run on its hosts; on a failure stops the world and cleans up.
+fn start_on_hosts(
+    remote: &mut multi_host::Remote,
+    agents: &AgentSpawner,
+    scenario: &config::Scenario,
+    processes: &mut [Process],
+) -> Result<(), CliError> {
+    remote.start(agents, scenario).inspect_err(|_| {
+        stop_all(processes);
+        remote.end();
+        let _ = config::ipc::remove_run_files(&agents.run, &agents.root);
+    })
+}
+
+/// Prints the run id and every process started here, for a user who wants to kill one.
+fn print_processes(run: &str, processes: &[Process]) {
+    let pids: Vec<String> = processes
+        .iter()
+        .map(|p| format!("{} {}", p.role, p.child.id()))
+        .collect();
+    println!("run {run}: {} processes: {}", processes.len(), pids.join(", "));
 }
 
 /// A bad-input error.

@@ -5,8 +5,8 @@ use std::path::Path;
 use std::time::Duration;
 
 use hosts::cluster::{Cluster, HostSpec, parse_host};
-use hosts::control::{HostEnding, LinkCounts, PlacedVehicle, RunOrder};
-use hosts::host_bridge::{BridgeThreads, Domain};
+use hosts::control::{HostEnding, LinkCounts, PlacedVehicle, ProcessRow, RunOrder};
+use hosts::link::{BridgeThreads, Domain};
 use hosts::relay::{RelayPlan, start_relay};
 use hosts::session::LinkSecurity;
 
@@ -181,6 +181,18 @@ impl Remote {
             ));
         }
         lines
+    }
+
+    /// Ends the run on every host and records what crossed in `out`'s `summary.json`: the
+    /// hosts' processes for `processes.csv`, and the lines to print after the summary.
+    pub fn finish(&mut self, out: &Path) -> (Vec<(String, ProcessRow)>, Vec<String>) {
+        let (endings, world_side) = self.end();
+        let rows = endings
+            .iter()
+            .flat_map(|e| e.processes.iter().map(|p| (e.host.clone(), p.clone())))
+            .collect();
+        let lines = record_crossing(out, &endings, &world_side, self.cluster.hosts().len());
+        (rows, lines)
     }
 
     /// Ends the run on every host, stops the relay; what each host reported and what crossed
