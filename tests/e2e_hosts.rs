@@ -194,6 +194,17 @@ fn domain_left(run: &str, host: &str, limit: Duration) -> Vec<String> {
     }
 }
 
+/// The four-UAV run of `out` lost one host's two vehicles, and the other two arrived with no
+/// collision.
+fn assert_host_lost_and_the_rest_arrived(out: &Path) {
+    let s = summary(out);
+    assert_eq!(s["lost"], 2, "{s}");
+    assert_eq!(s["arrived"], 2, "{s}");
+    for kind in ["vehicle_collisions", "building_collisions", "ground_collisions"] {
+        assert_eq!(s[kind], 0, "{kind}: {s}");
+    }
+}
+
 #[test]
 fn two_hosts_fly_the_single_host_flight_to_the_byte() {
     let one = OutDir::new("hosts-one");
@@ -260,12 +271,7 @@ fn a_host_killed_mid_run_loses_its_vehicles_and_leaves_nothing() {
     sigkill(b.child.id() as i32);
     let code = run.wait(Duration::from_secs(120));
     assert_eq!(code, Some(0), "the survivors fly on and arrive");
-    let s = summary(&out.0);
-    assert_eq!(s["lost"], 2, "{s}");
-    assert_eq!(s["arrived"], 2, "{s}");
-    for kind in ["vehicle_collisions", "building_collisions", "ground_collisions"] {
-        assert_eq!(s[kind], 0, "{kind}: {s}");
-    }
+    assert_host_lost_and_the_rest_arrived(&out.0);
     let events = std::fs::read_to_string(out.0.join("events.csv")).expect("events.csv");
     assert_eq!(
         events
@@ -352,12 +358,7 @@ fn a_host_whose_link_is_cut_is_lost_and_ends_its_part_of_the_run() {
     ns.cut();
     let code = run.wait(Duration::from_secs(120));
     assert_eq!(code, Some(0), "the survivors fly on and arrive");
-    let s = summary(&out);
-    assert_eq!(s["lost"], 2, "{s}");
-    assert_eq!(s["arrived"], 2, "{s}");
-    for kind in ["vehicle_collisions", "building_collisions", "ground_collisions"] {
-        assert_eq!(s[kind], 0, "{kind}: {s}");
-    }
+    assert_host_lost_and_the_rest_arrived(&out);
     // Host b lives on behind the cut: it sees the world's token go, ends its vehicles and
     // cleans its domain by itself.
     assert!(

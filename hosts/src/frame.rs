@@ -10,7 +10,10 @@
 //! then each frame: a 16-byte header (tag, vehicle id, cell ix, cell iy) and a u32 length,
 //! u32 reserved, then the body (a wire type's bytes, or a blob). All little-endian.
 
-use config::wire::{ClockTick, ObstacleReport, Uplink, VehicleState};
+use config::wire::{
+    ClockTick, ObstacleReport, PredictionSample, ReplanRequest, StepReport, TelemetrySample, Uplink,
+    UplinkKind, VehicleState,
+};
 use zenoh::bytes::Encoding;
 
 use crate::plain::{Plain, bytes_of, read};
@@ -59,6 +62,14 @@ const TAG_BEAT: u32 = 4;
 const TAG_SENSOR: u32 = 5;
 const TAG_BRIEF: u32 = 6;
 const TAG_ORDERS: u32 = 7;
+// An uplink travels as the one payload its kind fills (a step's report and telemetry are 224
+// bytes of its 664), and is rebuilt by the same constructor the vehicle used.
+const TAG_STEP: u32 = 8;
+const TAG_READY: u32 = 9;
+const TAG_PREDICTION: u32 = 10;
+const TAG_OBSTACLE: u32 = 11;
+const TAG_REPLAN: u32 = 12;
+const STEP_BYTES: usize = size_of::<StepReport>() + size_of::<TelemetrySample>();
 
 const BUNDLE_HEADER: usize = 16;
 const FRAME_HEADER: usize = 24;
@@ -74,6 +85,10 @@ pub fn link_schema() -> String {
             <Uplink as ZeroCopySend>::type_name(),
             <ClockTick as ZeroCopySend>::type_name(),
             <ObstacleReport as ZeroCopySend>::type_name(),
+            <StepReport as ZeroCopySend>::type_name(),
+            <TelemetrySample as ZeroCopySend>::type_name(),
+            <PredictionSample as ZeroCopySend>::type_name(),
+            <ReplanRequest as ZeroCopySend>::type_name(),
         ]
     };
     format!("urban_swarm::HostLink@1({})", names.join(","))
@@ -118,6 +133,9 @@ impl Bundle {
 
     /// Appends `frame`.
     pub fn push(&mut self, frame: &Frame<'_>) {
+        if let Frame::Uplink(u) = frame {
+            return self.push_uplink(u);
+        }
         let (tag, id, (ix, iy), body): (u32, u32, (i32, i32), &[u8]) = match frame {
             Frame::Radio { cell, state } => (TAG_RADIO, state.id, *cell, bytes_of(state)),
             Frame::Uplink(u) => (TAG_UPLINK, u.sender().unwrap_or(u32::MAX), (0, 0), bytes_of(u)),
@@ -127,10 +145,39 @@ impl Bundle {
             Frame::Brief(b) => (TAG_BRIEF, 0, (0, 0), b),
             Frame::Orders { id, bytes } => (TAG_ORDERS, *id, (0, 0), bytes),
         };
-        for word in [tag, id, ix as u32, iy as u32, body.len() as u32, 0] {
+        self.push_raw(tag, id, (ix, iy), &[body]);
+    }
+
+    /// Appends an uplink as the payload its kind fills (whole if its kind is unknown).
+    fn push_uplink(&mut self, u: &Uplink) {
+        let id = u.sender().unwrap_or(u32::MAX);
+        match UplinkKind::from_wire(u.kind) {
+            Some(UplinkKind::Step) => {
+                self.push_raw(
+                    TAG_STEP,
+                    id,
+                    (0, 0),
+                    &[bytes_of(&u.report), bytes_of(&u.telemetry)],
+                );
+            }
+            Some(UplinkKind::Ready) => self.push_raw(TAG_READY, id, (0, 0), &[bytes_of(&u.report)]),
+            Some(UplinkKind::Prediction) => {
+                self.push_raw(TAG_PREDICTION, id, (0, 0), &[bytes_of(&u.prediction)]);
+            }
+            Some(UplinkKind::Obstacle) => self.push_raw(TAG_OBSTACLE, id, (0, 0), &[bytes_of(&u.obstacle)]),
+            Some(UplinkKind::Replan) => self.push_raw(TAG_REPLAN, id, (0, 0), &[bytes_of(&u.replan)]),
+            None => self.push_raw(TAG_UPLINK, id, (0, 0), &[bytes_of(u)]),
+        }
+    }
+
+    fn push_raw(&mut self, tag: u32, id: u32, (ix, iy): (i32, i32), body: &[&[u8]]) {
+        let len: usize = body.iter().map(|b| b.len()).sum();
+        for word in [tag, id, ix as u32, iy as u32, len as u32, 0] {
             self.bytes.extend_from_slice(&word.to_le_bytes());
         }
-        self.bytes.extend_from_slice(body);
+        for part in body {
+            self.bytes.extend_from_slice(part);
+        }
         self.frames += 1;
     }
 
@@ -225,6 +272,14 @@ fn frame_of(tag: u32, id: u32, cell: (i32, i32), body: &[u8]) -> Option<Frame<'_
             state: fixed(body)?,
         },
         TAG_UPLINK => Frame::Uplink(fixed(body)?),
+        TAG_STEP if body.len() == STEP_BYTES => {
+            let (report, telemetry) = body.split_at(size_of::<StepReport>());
+            Frame::Uplink(Uplink::step(fixed(report)?, fixed(telemetry)?))
+        }
+        TAG_READY => Frame::Uplink(Uplink::ready(fixed(body)?)),
+        TAG_PREDICTION => Frame::Uplink(Uplink::prediction(fixed(body)?)),
+        TAG_OBSTACLE => Frame::Uplink(Uplink::obstacle(fixed(body)?)),
+        TAG_REPLAN => Frame::Uplink(Uplink::replan(fixed(body)?)),
         TAG_CLOCK => Frame::Clock(fixed(body)?),
         TAG_BEAT if body.is_empty() => Frame::Beat,
         TAG_SENSOR => Frame::Sensor {
@@ -281,6 +336,55 @@ mod tests {
                 Frame::Clock(tick)
             ]
         );
+    }
+
+    #[test]
+    fn an_uplink_crosses_as_its_payload_and_comes_back_whole() {
+        let report = StepReport {
+            id: 3,
+            tick: 9,
+            ..StepReport::default()
+        };
+        let telemetry = TelemetrySample {
+            id: 3,
+            position_m: [1.0, 2.0, 3.0],
+            ..TelemetrySample::default()
+        };
+        let ups = [
+            Uplink::step(report, telemetry),
+            Uplink::ready(report),
+            Uplink::prediction(PredictionSample::default()),
+            Uplink::obstacle(ObstacleReport::default()),
+            Uplink::replan(ReplanRequest::default()),
+            Uplink {
+                kind: 77,
+                ..Uplink::default()
+            },
+        ];
+        let mut b = Bundle::new();
+        for u in &ups {
+            b.push(&Frame::Uplink(*u));
+        }
+        let bytes = b.seal(5).to_vec();
+        // The step goes as its 224 bytes, not the uplink's 664; the unknown kind whole.
+        let frame_bytes = |body: usize| FRAME_HEADER + body;
+        let expected = BUNDLE_HEADER
+            + frame_bytes(STEP_BYTES)
+            + frame_bytes(size_of::<StepReport>())
+            + frame_bytes(size_of::<PredictionSample>())
+            + frame_bytes(size_of::<ObstacleReport>())
+            + frame_bytes(size_of::<ReplanRequest>())
+            + frame_bytes(size_of::<Uplink>());
+        assert_eq!(bytes.len(), expected);
+        let (_, frames) = read_bundle(&bytes).expect("a good bundle");
+        let back: Vec<Uplink> = frames
+            .into_iter()
+            .map(|f| match f {
+                Frame::Uplink(u) => u,
+                other => panic!("{other:?}"),
+            })
+            .collect();
+        assert_eq!(back, ups);
     }
 
     #[test]

@@ -6,7 +6,10 @@
 //! names every type's version ([`crate::frame::link_schema`]), so a peer built with another
 //! layout is refused by name, not misread.
 
-use config::wire::{ClockTick, ObstacleReport, Uplink, VehicleState};
+use config::wire::{
+    ClockTick, ObstacleReport, PredictionSample, ReplanRequest, StepReport, TelemetrySample, Uplink,
+    VehicleState,
+};
 
 /// A wire type whose every bit pattern is a valid value and that has no implicit padding.
 ///
@@ -23,6 +26,14 @@ unsafe impl Plain for ClockTick {}
 unsafe impl Plain for ObstacleReport {}
 // Safety: as above.
 unsafe impl Plain for Uplink {}
+// Safety: as above.
+unsafe impl Plain for StepReport {}
+// Safety: as above.
+unsafe impl Plain for TelemetrySample {}
+// Safety: as above.
+unsafe impl Plain for PredictionSample {}
+// Safety: as above.
+unsafe impl Plain for ReplanRequest {}
 
 /// The bytes of `value`.
 pub fn bytes_of<T: Plain>(value: &T) -> &[u8] {
