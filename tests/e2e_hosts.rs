@@ -177,16 +177,22 @@ fn host_agents(stdout: &[String], host: &str) -> Vec<(String, i32)> {
         .collect()
 }
 
+/// The shared-memory files and root of run `run`'s domain on host `host`.
+fn domain_files(run: &str, host: &Host) -> Vec<String> {
+    let domain = hosts::daemon::domain_run(host.child.id(), run, &host.name);
+    let mut files = config::ipc::leftover_run_files(&domain);
+    let root = config::ipc::run_root(&domain);
+    if Path::new(&root).exists() {
+        files.push(root);
+    }
+    files
+}
+
 /// Waits until the domain of run `run` on host `host` has no shared memory and no root left.
-fn domain_left(run: &str, host: &str, limit: Duration) -> Vec<String> {
-    let domain = format!("{run}-{host}");
+fn domain_left(run: &str, host: &Host, limit: Duration) -> Vec<String> {
     let deadline = Instant::now() + limit;
     loop {
-        let mut left = config::ipc::leftover_run_files(&domain);
-        let root = config::ipc::run_root(&domain);
-        if Path::new(&root).exists() {
-            left.push(root);
-        }
+        let left = domain_files(run, host);
         if left.is_empty() || Instant::now() > deadline {
             return left;
         }
@@ -268,6 +274,10 @@ fn a_host_killed_mid_run_loses_its_vehicles_and_leaves_nothing() {
     let b_agents = host_agents(&run.stdout, "b");
     assert_eq!(b_agents.len(), 2, "{:?}", run.stdout);
     std::thread::sleep(Duration::from_secs(5));
+    assert!(
+        !domain_files(&run.run, &b).is_empty(),
+        "host b's domain is where the test looks"
+    );
     sigkill(b.child.id() as i32);
     let code = run.wait(Duration::from_secs(120));
     assert_eq!(code, Some(0), "the survivors fly on and arrive");
@@ -286,10 +296,10 @@ fn a_host_killed_mid_run_loses_its_vehicles_and_leaves_nothing() {
         "host b's vehicles ended"
     );
     assert!(
-        domain_left(&run.run, "b", Duration::from_secs(10)).is_empty(),
+        domain_left(&run.run, &b, Duration::from_secs(10)).is_empty(),
         "host b's shared memory removed"
     );
-    assert!(domain_left(&run.run, "a", Duration::from_secs(10)).is_empty());
+    assert!(domain_left(&run.run, &a, Duration::from_secs(10)).is_empty());
     assert!(config::ipc::leftover_run_files(&run.run).is_empty());
     assert!(!alive(run.pid("world")));
 }
@@ -355,6 +365,10 @@ fn a_host_whose_link_is_cut_is_lost_and_ends_its_part_of_the_run() {
     );
     let b_agents = host_agents(&run.stdout, "b");
     std::thread::sleep(Duration::from_secs(5));
+    assert!(
+        !domain_files(&run.run, &b).is_empty(),
+        "host b's domain is where the test looks"
+    );
     ns.cut();
     let code = run.wait(Duration::from_secs(120));
     assert_eq!(code, Some(0), "the survivors fly on and arrive");
@@ -366,7 +380,7 @@ fn a_host_whose_link_is_cut_is_lost_and_ends_its_part_of_the_run() {
         "host b's vehicles ended"
     );
     assert!(
-        domain_left(&run.run, "b", Duration::from_secs(10)).is_empty(),
+        domain_left(&run.run, &b, Duration::from_secs(10)).is_empty(),
         "host b cleaned up"
     );
     assert!(alive(b.child.id() as i32), "host b's daemon serves on");

@@ -1,8 +1,8 @@
 //! `swarm host`: the daemon of one machine in a run across hosts.
 //!
 //! It listens on one Zenoh endpoint and holds a liveliness token while it runs. A run comes
-//! as a [`HostCommand::Start`]: the daemon opens the run's iceoryx2 domain on this machine (the
-//! run's id and the host's name, so two daemons on one machine never share a file), starts its
+//! as a [`HostCommand::Start`]: the daemon opens the run's iceoryx2 domain on this machine (its
+//! pid, the run's id and the host's name, so two daemons on one machine never share a file), starts its
 //! bridge, then the vehicles' processes, each with a liveliness token of its own that goes
 //! when the process ends (a pidfd says so, `config::process_watch`). It kills and restarts
 //! vehicles when the launcher asks, and when the world ends (or the world's token goes: the
@@ -56,9 +56,12 @@ pub fn is_valid_host_name(name: &str) -> bool {
     !name.is_empty() && name.len() <= 32 && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-')
 }
 
-/// The run id of host `host`'s domain in run `run`.
-pub fn domain_run(run: &str, host: &str) -> String {
-    format!("{run}-{host}")
+/// The run id of host `host`'s domain in run `run`, as the daemon of process `daemon_pid` makes
+/// it. It begins `r<daemon pid>-`, as a launcher's run begins with the launcher's: a `swarm run`
+/// or `swarm clean` on that machine removes what a run left only once its process is gone
+/// (`launcher::faults::clean_stale_runs`), and the launcher's own pid means nothing there.
+pub fn domain_run(daemon_pid: u32, run: &str, host: &str) -> String {
+    format!("r{daemon_pid}-{}-{host}", run.trim_start_matches('r'))
 }
 
 /// Serves runs, one at a time, until `stop` is set.
@@ -228,7 +231,7 @@ impl HostRun {
             "wall" => ClockMode::Wall,
             other => return Err(format!("clock '{other}' is neither lockstep nor wall")),
         };
-        let run = domain_run(&order.run, &options.name);
+        let run = domain_run(std::process::id(), &order.run, &options.name);
         if !is_valid_run_id(&run) {
             return Err(format!("run id '{}' cannot name a domain", order.run));
         }
@@ -429,6 +432,8 @@ mod tests {
         assert!(is_valid_host_name("lab-2"));
         assert!(!is_valid_host_name("lab_2"));
         assert!(!is_valid_host_name(""));
-        assert!(is_valid_run_id(&domain_run("r12-345", "lab-2")));
+        let domain = domain_run(77, "r12-345", "lab-2");
+        assert_eq!(domain, "r77-12-345-lab-2");
+        assert!(is_valid_run_id(&domain));
     }
 }
