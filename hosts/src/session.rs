@@ -151,6 +151,10 @@ pub enum Side {
 pub fn open_session(side: &Side, security: Option<&LinkSecurity>) -> Result<Session, String> {
     let config = session_config(side, security).map_err(|e| format!("Zenoh configuration: {e}"))?;
     zenoh::open(config).wait().map_err(|e| match side {
+        // Zenoh's message carries its source paths; the cause a user can act on is this one.
+        Side::Listen(ep) if e.to_string().contains("Address already in use") => {
+            format!("cannot listen on {ep}: the address is in use (another swarm host?)")
+        }
         Side::Listen(ep) => format!("cannot listen on {ep}: {e}"),
         Side::Connect(_) => format!("cannot open the Zenoh session: {e}"),
     })

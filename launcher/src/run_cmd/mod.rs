@@ -73,7 +73,7 @@ pub struct RunFlags {
     pub hosts: Vec<String>,
     /// The run's certificates for TLS between hosts (ca.pem, launcher.pem, launcher.key;
     /// scripts/make_certs.sh). Without them, hosts must be on loopback.
-    #[arg(long, value_name = "DIR", requires = "hosts")]
+    #[arg(long, value_name = "DIR")]
     pub certs: Option<PathBuf>,
     /// Scenario overrides.
     #[command(flatten)]
