@@ -33,6 +33,8 @@ pub enum ServiceKind {
     Report,
     /// The brief and orders: the latest version is kept for late joiners.
     Blob,
+    /// Departures of other hosts' vehicles: room for the whole swarm at once (a host lost).
+    Departures,
 }
 
 impl ServiceKind {
@@ -60,6 +62,11 @@ impl ServiceKind {
             ServiceKind::Blob => ServiceSettings {
                 history: 1,
                 buffer: 2,
+                borrowed: DEFAULT_BORROWED,
+            },
+            ServiceKind::Departures => ServiceSettings {
+                history: 0,
+                buffer: REPORT_BUFFER.max(limits.max_subscribers),
                 borrowed: DEFAULT_BORROWED,
             },
         }
@@ -273,7 +280,7 @@ impl ServiceNames {
     pub fn departures(&self) -> Topic<Departure> {
         Topic::new(
             format!("urban-swarm/{}/departures", self.run),
-            ServiceKind::Report,
+            ServiceKind::Departures,
             Fanout::OneToOne,
         )
     }

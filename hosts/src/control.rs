@@ -47,6 +47,9 @@ pub struct RunOrder {
     pub vehicles: Vec<PlacedVehicle>,
     /// The radio cell's side: the sensing range (m).
     pub radio_side_m: f64,
+    /// The launcher's link schema (`frame::link_schema`): a host of another build refuses the
+    /// run at once instead of refusing every bundle.
+    pub link: String,
 }
 
 /// A vehicle of a host and where it starts.

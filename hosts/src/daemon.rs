@@ -38,6 +38,10 @@ use crate::session::{
 /// How long vehicles have to stop by themselves after the world ended before they are killed.
 const STOP_GRACE: Duration = Duration::from_secs(5);
 
+/// How long a run may wait for the world's token after it started here: a launcher that died
+/// between its command and the token's arrival would otherwise keep the host busy for good.
+const WORLD_TOKEN_WAIT: Duration = Duration::from_secs(10);
+
 /// How a daemon was started.
 #[derive(Debug, Clone)]
 pub struct HostOptions {
@@ -111,7 +115,14 @@ pub fn serve(options: &HostOptions, stop: &AtomicBool) -> Result<(), String> {
         }
         if let Some(run) = &mut current {
             run.reap();
-            if run.world_gone() {
+            let failed = run.bridge_failed();
+            if let Some(why) = &failed {
+                println!(
+                    "host {name}: run {}: the bridge stopped ({why}); ending it",
+                    run.order.run
+                );
+            }
+            if failed.is_some() || run.world_gone() {
                 println!("host {name}: run {}: the world is gone; ending it", run.order.run);
                 let ending = current.take().map(HostRun::end);
                 if let Some(e) = ending {
@@ -222,6 +233,9 @@ struct HostRun {
     watch: ProcessWatch,
     ended: Vec<ProcessRow>,
     world: zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
+    /// Whether the world's token has been seen, and when the run started here.
+    world_seen: bool,
+    started: Instant,
 }
 
 impl HostRun {
@@ -249,6 +263,19 @@ impl HostRun {
             .with(FifoChannel::new(64))
             .wait()
             .map_err(|e| format!("Zenoh liveliness subscriber: {e}"))?;
+        if order.link != crate::frame::link_schema() {
+            return Err(format!(
+                "the launcher's link is {}, this host's {}: build both from the same commit",
+                order.link,
+                crate::frame::link_schema()
+            ));
+        }
+        if !(order.radio_side_m.is_finite() && order.radio_side_m > 0.0) {
+            return Err(format!(
+                "radio cell side {} m: must be a positive number",
+                order.radio_side_m
+            ));
+        }
         let bridge = start_host_bridge(
             session,
             &order.run,
@@ -256,7 +283,11 @@ impl HostRun {
             &domain,
             &order.vehicles,
             order.radio_side_m,
-        )?;
+        )
+        .inspect_err(|_| {
+            // Its threads had joined the domain before one failed.
+            let _ = remove_run_files(&domain.run, &domain.root);
+        })?;
         let mut run = HostRun {
             watch: ProcessWatch::new(order.agents as usize),
             order,
@@ -266,6 +297,8 @@ impl HostRun {
             agents: BTreeMap::new(),
             ended: Vec::new(),
             world,
+            world_seen: false,
+            started: Instant::now(),
         };
         let ids: Vec<u32> = run.order.vehicles.iter().map(|v| v.id).collect();
         for id in ids {
@@ -312,7 +345,7 @@ impl HostRun {
         self.watch.watch(id, pid as i32);
         let token = session
             .liveliness()
-            .declare_token(agent_token_key(&self.order.run, id))
+            .declare_token(agent_token_key(&self.order.run, id, pid))
             .wait()
             .map_err(|e| format!("Zenoh token of vehicle {id}: {e}"))?;
         if let Some(old) = self.agents.insert(
@@ -349,13 +382,20 @@ impl HostRun {
         }
     }
 
-    /// Whether the world's token has gone (the launcher died or its link was cut).
-    fn world_gone(&self) -> bool {
+    /// Whether the world's token has gone (the launcher died or its link was cut), or never
+    /// came within [`WORLD_TOKEN_WAIT`].
+    fn world_gone(&mut self) -> bool {
         let mut gone = false;
         while let Ok(Some(s)) = self.world.try_recv() {
+            self.world_seen |= s.kind() == SampleKind::Put;
             gone |= s.kind() == SampleKind::Delete;
         }
-        gone
+        gone || (!self.world_seen && self.started.elapsed() > WORLD_TOKEN_WAIT)
+    }
+
+    /// Why the bridge stopped, if one of its threads has.
+    fn bridge_failed(&mut self) -> Option<String> {
+        self.bridge.failed()
     }
 
     fn kill(&mut self, id: u32) -> String {
@@ -373,9 +413,13 @@ impl HostRun {
             return format!("vehicle {id} does not fly here");
         }
         if let Some(a) = self.agents.get_mut(&id) {
-            // The old process must be gone (it was killed or lost): reap it first.
+            // The old process must be gone (it was killed or lost): reap it first. Its token
+            // goes only after the replacement's is declared (`spawn`), so the relay, which
+            // follows the newest process of each vehicle, never takes its end for the
+            // replacement's.
             let _ = a.child.kill();
             let _ = a.child.wait();
+            self.watch.forget(id);
         }
         match self.spawn(id, session) {
             Ok(pid) => format!("restarted vehicle {id} (pid {pid})"),

@@ -32,6 +32,7 @@ use zenoh::qos::CongestionControl;
 
 use crate::control::PlacedVehicle;
 use crate::frame::{Bundle, Frame, link_encoding};
+use crate::interest::{cell_distance, cells_around};
 use crate::link::{BridgeThreads, CHANNEL_CAPACITY, Domain, checked_frames, put_bundle};
 use crate::link_stats::LinkStats;
 
@@ -85,7 +86,15 @@ struct SenderPorts {
     cell: (i32, i32),
     port: Pub<VehicleState>,
     previous: Option<Pub<VehicleState>>,
+    /// The tick of the sender's last state.
+    last_tick: u64,
 }
+
+/// Ticks a remote sender may stay silent before its ports here close: two of the longest
+/// windows, long after every vehicle here has read its last state. A sender killed, or no
+/// longer heard here, would otherwise hold a place in its last cell and count against the
+/// cell's density limit for the rest of the run.
+const SILENT_SENDER_TICKS: u64 = 2 * config::wire::LOCKSTEP_WINDOW_MAX_TICKS;
 
 impl RadioRepublisher {
     /// Publishes `state` on `cell` as its sender's own port would.
@@ -114,8 +123,10 @@ impl RadioRepublisher {
                 cell,
                 port: open()?,
                 previous: None,
+                last_tick: state.tick,
             }),
         };
+        ports.last_tick = state.tick;
         ports
             .port
             .send_copy(state)
@@ -192,6 +203,7 @@ impl HostIn {
                 self.clock
                     .send_copy(tick)
                     .map_err(|e| format!("clock: cannot send: {e:?}"))?;
+                self.radio.forget_silent(tick.tick);
                 return Ok(true);
             }
             Frame::Beat => return Ok(true),
@@ -215,6 +227,14 @@ impl HostIn {
                 .map_err(|e| format!("brief/orders: cannot connect late joiners: {e:?}"))?;
         }
         Ok(())
+    }
+}
+
+impl RadioRepublisher {
+    /// Closes the ports of senders silent for [`SILENT_SENDER_TICKS`] before `tick`.
+    pub(crate) fn forget_silent(&mut self, tick: u64) {
+        self.senders
+            .retain(|_, p| p.last_tick.saturating_add(SILENT_SENDER_TICKS) >= tick);
     }
 }
 
@@ -255,16 +275,6 @@ fn world_to_host(
         }
     }
     Ok(())
-}
-
-/// The cells within `reach` (Chebyshev) of `cell`.
-pub(crate) fn cells_around(cell: (i32, i32), reach: i32) -> impl Iterator<Item = (i32, i32)> {
-    (-reach..=reach).flat_map(move |dx| (-reach..=reach).map(move |dy| (cell.0 + dx, cell.1 + dy)))
-}
-
-/// Chebyshev distance between two cells.
-pub(crate) fn cell_distance(a: (i32, i32), b: (i32, i32)) -> i32 {
-    (a.0 - b.0).abs().max((a.1 - b.1).abs())
 }
 
 /// The host's ports for what its vehicles send, and where they are.

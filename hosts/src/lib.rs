@@ -6,6 +6,7 @@
 //!   the run's keys;
 //! - [`frame`] and [`plain`]: what crosses, in bundles that keep their order;
 //! - [`host_bridge`]: a host's side of a run, in the host's domain;
+//! - `interest`: who can hear what (radio cells near each vehicle's latest telemetry);
 //! - [`link`]: what a bridge's threads share (their domain, start and stop, bundles put and taken);
 //! - [`relay`]: the world's side, in the launcher;
 //! - [`daemon`]: `swarm host`, one per machine: it opens a run's domain, starts, kills and
@@ -19,6 +20,7 @@ pub mod control;
 pub mod daemon;
 pub mod frame;
 pub mod host_bridge;
+mod interest;
 pub mod link;
 mod link_stats;
 pub mod placement;

@@ -96,6 +96,18 @@ impl BridgeThreads {
         (self.stats.counts(), first)
     }
 
+    /// Why a thread has stopped by itself (an error, a panic), if one has; the bridge no longer
+    /// carries everything once one has.
+    pub fn failed(&mut self) -> Option<String> {
+        let i = self.threads.iter().position(JoinHandle::is_finished)?;
+        let why = match self.threads.swap_remove(i).join() {
+            Ok(Ok(())) => "a bridge thread ended".to_string(),
+            Ok(Err(e)) => e,
+            Err(_) => "a bridge thread panicked".to_string(),
+        };
+        Some(why)
+    }
+
     /// What crossed so far.
     pub fn counts(&self) -> LinkCounts {
         self.stats.counts()

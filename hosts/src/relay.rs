@@ -21,18 +21,17 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::Duration;
 
-use config::layout::radio_cell;
 use config::transport::{
     BlobSub, Listen, Notify, Pub, Sub, Transport, TransportError, receive_latest_blob, wait_for_event,
 };
-use config::wire::{ClockTick, Departure, DepartureReason, ObstacleReport, Uplink, UplinkKind};
+use config::wire::{ClockTick, Departure, DepartureReason, ObstacleReport, Uplink};
 use zenoh::Wait;
 use zenoh::handlers::FifoChannel;
 use zenoh::qos::CongestionControl;
 use zenoh::sample::{Sample, SampleKind};
 
 use crate::frame::{Bundle, Frame, link_encoding};
-use crate::host_bridge::cell_distance;
+use crate::interest::Interest;
 use crate::link::{BridgeThreads, CHANNEL_CAPACITY, Domain, checked_frames, put_bundle};
 use crate::link_stats::LinkStats;
 use crate::session::{
@@ -270,58 +269,6 @@ fn world_to_hosts(
     Ok(())
 }
 
-/// Who can hear what: each vehicle's radio cell by its latest telemetry, and whether it left.
-struct Interest {
-    host_of: Vec<usize>,
-    start_cell: Vec<(i32, i32)>,
-    cell: Vec<(i32, i32)>,
-    gone: Vec<bool>,
-    side_m: f64,
-}
-
-impl Interest {
-    fn new(plan: &RelayPlan) -> Interest {
-        let start_cell: Vec<(i32, i32)> = plan
-            .starts_m
-            .iter()
-            .map(|s| radio_cell(*s, plan.radio_side_m))
-            .collect();
-        Interest {
-            host_of: plan.host_of.clone(),
-            cell: start_cell.clone(),
-            start_cell,
-            gone: vec![false; plan.host_of.len()],
-            side_m: plan.radio_side_m,
-        }
-    }
-
-    fn take(&mut self, u: &Uplink) {
-        match UplinkKind::from_wire(u.kind) {
-            Some(UplinkKind::Step) => {
-                if let Some(c) = self.cell.get_mut(u.telemetry.id as usize) {
-                    *c = radio_cell(u.telemetry.position_m, self.side_m);
-                }
-            }
-            Some(UplinkKind::Ready) => {
-                let id = u.report.id as usize;
-                if id < self.cell.len() {
-                    self.cell[id] = self.start_cell[id];
-                    self.gone[id] = false;
-                }
-            }
-            _ => {}
-        }
-    }
-
-    /// Whether a vehicle of host `host` may hear a state sent on `cell` before the next window:
-    /// one within two cells of it (its telemetry is at most a window old, and it hears the
-    /// cells next to its own).
-    fn heard_on(&self, host: usize, cell: (i32, i32)) -> bool {
-        (0..self.cell.len())
-            .any(|i| self.host_of[i] == host && !self.gone[i] && cell_distance(self.cell[i], cell) <= 2)
-    }
-}
-
 /// The world's ports the in-thread publishes on, and who can hear what.
 struct RelayIn {
     t: Transport,
@@ -331,6 +278,8 @@ struct RelayIn {
     uplinks: BTreeMap<u32, Pub<Uplink>>,
     interest: Interest,
     hosts: Vec<String>,
+    /// The process of each vehicle whose token came last.
+    newest_pid: Vec<Option<u32>>,
     /// States passed on to each host from this bundle.
     forward: Vec<Bundle>,
 }
@@ -344,8 +293,9 @@ impl RelayIn {
             departures: t.publisher(&t.names().departures()).map_err(e)?,
             t,
             uplinks: BTreeMap::new(),
-            interest: Interest::new(plan),
+            interest: Interest::new(&plan.host_of, &plan.starts_m, plan.radio_side_m),
             hosts: plan.hosts.clone(),
+            newest_pid: vec![None; plan.host_of.len()],
             forward: plan.hosts.iter().map(|_| Bundle::new()).collect(),
         })
     }
@@ -361,7 +311,11 @@ impl RelayIn {
         self.forward.iter_mut().for_each(Bundle::clear);
         for frame in frames {
             if let Frame::Radio { cell, state } = frame {
-                let origin = self.interest.host_of.get(state.id as usize).copied();
+                // A state of no vehicle of the run goes nowhere: a host would open a port for it.
+                let Some(origin) = self.interest.host_of.get(state.id as usize).copied() else {
+                    continue;
+                };
+                let origin = Some(origin);
                 for (h, bundle) in self.forward.iter_mut().enumerate() {
                     if Some(h) != origin && self.interest.heard_on(h, *cell) {
                         bundle.push(frame);
@@ -417,16 +371,28 @@ impl RelayIn {
             .map_err(|x| format!("departures: cannot send: {x:?}"))
     }
 
-    /// A vehicle's token that went (its process ended), or a host's (all its vehicles).
+    /// A vehicle's token that came (its newest process) or went (that process ended), or a
+    /// host's that went (all its vehicles).
     fn take_liveliness(&mut self, sample: &Sample, host_token: bool) -> Result<(), String> {
-        if sample.kind() != SampleKind::Delete {
-            return Ok(());
-        }
         let key = sample.key_expr().as_str();
         if !host_token {
-            if let Some(id) = agent_of_token(key) {
-                self.depart(id, DepartureReason::ProcessEnded)?;
+            let Some((id, pid)) = agent_of_token(key) else {
+                return Ok(());
+            };
+            let Some(newest) = self.newest_pid.get_mut(id as usize) else {
+                return Ok(());
+            };
+            match sample.kind() {
+                SampleKind::Put => *newest = Some(pid),
+                // The end of a process a replacement has taken over from is no news.
+                SampleKind::Delete if newest.is_none_or(|n| n == pid) => {
+                    self.depart(id, DepartureReason::ProcessEnded)?;
+                }
+                SampleKind::Delete => {}
             }
+            return Ok(());
+        }
+        if sample.kind() != SampleKind::Delete {
             return Ok(());
         }
         let Some(h) = self.hosts.iter().position(|h| host_token_key(h) == key) else {

@@ -49,13 +49,16 @@ pub fn to_world_key(run: &str) -> String {
 }
 
 /// The liveliness token of vehicle `id`'s process in run `run`, held by its host.
-pub fn agent_token_key(run: &str, id: u32) -> String {
-    format!("urban-swarm/run/{run}/agent/{id}")
+///
+/// The key names the process too (`agent/<id>/<pid>`), so the token of a replacement and that of
+/// the process it replaces are never taken for each other.
+pub fn agent_token_key(run: &str, id: u32, pid: u32) -> String {
+    format!("urban-swarm/run/{run}/agent/{id}/{pid}")
 }
 
 /// Every agent token of run `run`.
 pub fn agent_tokens(run: &str) -> String {
-    format!("urban-swarm/run/{run}/agent/*")
+    format!("urban-swarm/run/{run}/agent/*/*")
 }
 
 /// The liveliness token of the world's side of run `run`, held by the launcher's relay.
@@ -63,9 +66,10 @@ pub fn world_token_key(run: &str) -> String {
     format!("urban-swarm/run/{run}/world")
 }
 
-/// The vehicle of an agent token's key.
-pub fn agent_of_token(key: &str) -> Option<u32> {
-    key.rsplit_once("/agent/")?.1.parse().ok()
+/// The vehicle and process of an agent token's key.
+pub fn agent_of_token(key: &str) -> Option<(u32, u32)> {
+    let (id, pid) = key.rsplit_once("/agent/")?.1.split_once('/')?;
+    Some((id.parse().ok()?, pid.parse().ok()?))
 }
 
 /// The certificates of one host: the run's CA, and this host's certificate and key (PEM).
@@ -238,7 +242,8 @@ mod tests {
 
     #[test]
     fn keys_name_the_run_the_host_and_the_vehicle() {
-        assert_eq!(agent_of_token(&agent_token_key("r1", 12)), Some(12));
+        assert_eq!(agent_of_token(&agent_token_key("r1", 12, 345)), Some((12, 345)));
+        assert_eq!(agent_of_token("urban-swarm/run/r1/agent/12"), None);
         assert_eq!(agent_of_token("urban-swarm/run/r1/world"), None);
         assert_ne!(to_host_key("r1", "a"), to_host_key("r2", "a"));
         let secure = LinkSecurity {

@@ -180,7 +180,8 @@ fn start_on_hosts(
 ) -> Result<(), CliError> {
     remote.start(agents, scenario).inspect_err(|_| {
         stop_all(processes);
-        remote.end();
+        // A host that refused, or never got the run, has nothing to report.
+        remote.end_within(std::time::Duration::from_secs(2));
         let _ = config::ipc::remove_run_files(&agents.run, &agents.root);
     })
 }

@@ -63,6 +63,7 @@ pub(super) fn connect(
             )));
         }
     }
+    check_interest_reach(scenario)?;
     if security.is_none() {
         println!(
             "hosts: plain TCP on loopback, no certificates (between machines give --certs, docs/SCALING.md)"
@@ -82,6 +83,23 @@ pub(super) fn connect(
         run: run.to_string(),
         relay: None,
     }))
+}
+
+/// The hosts listen to the radio cells next to their vehicles' last known cells, one window old
+/// at most: a vehicle must not cross a cell in two windows, or a state could be missed and the
+/// flight would differ from one host's. Refused, with the figures, where it could.
+fn check_interest_reach(scenario: &config::Scenario) -> Result<(), CliError> {
+    let tick_s = f64::from(scenario.clock.tick_ms) / 1e3;
+    let two_windows_s = 2.0 * config::wire::LOCKSTEP_WINDOW_MAX_TICKS as f64 * tick_s;
+    // The fastest a vehicle's state may claim (the receivers' `too_fast` check).
+    let reach_m = 1.5 * scenario.vehicles.max_speed_mps * two_windows_s;
+    let side_m = scenario.radio.sensing_range_m;
+    if reach_m >= side_m {
+        return Err(CliError::bad_input(format!(
+            "--hosts: a vehicle may fly {reach_m:.1} m in two windows ({two_windows_s:.2} s at 1.5 x vehicles.max_speed_mps), more than a radio cell ({side_m:.1} m, radio.sensing_range_m): the hosts could miss a state; use a longer sensing range or fly on one host"
+        )));
+    }
+    Ok(())
 }
 
 fn start_positions(scenario: &config::Scenario) -> Vec<[f64; 3]> {
@@ -136,6 +154,7 @@ impl Remote {
                     })
                     .collect(),
                 radio_side_m: side_m,
+                link: hosts::frame::link_schema(),
             })
             .collect();
         let started = self.cluster.start(&orders, START_TIMEOUT).map_err(fail)?;
@@ -172,6 +191,11 @@ impl Remote {
         }
     }
 
+    /// Why the relay stopped, if it has: the run cannot go on.
+    pub fn relay_failed(&mut self) -> Option<String> {
+        self.relay.as_mut()?.failed()
+    }
+
     /// What happened on the hosts since the last look: their lines, and hosts lost.
     pub fn news(&mut self) -> Vec<String> {
         let mut lines = self.cluster.said(&self.run);
@@ -198,7 +222,12 @@ impl Remote {
     /// Ends the run on every host, stops the relay; what each host reported and what crossed
     /// the world's side of the links.
     pub fn end(&mut self) -> (Vec<HostEnding>, LinkCounts) {
-        let endings = self.cluster.end(&self.run, END_TIMEOUT);
+        self.end_within(END_TIMEOUT)
+    }
+
+    /// [`Remote::end`], waiting for the hosts at most `timeout`.
+    pub fn end_within(&mut self, timeout: Duration) -> (Vec<HostEnding>, LinkCounts) {
+        let endings = self.cluster.end(&self.run, timeout);
         let counts = self.relay.take().map(|mut r| r.stop().0).unwrap_or_default();
         (endings, counts)
     }

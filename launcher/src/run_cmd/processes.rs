@@ -147,6 +147,16 @@ pub(super) fn supervise(
             for line in r.news() {
                 say(&progress.bar, line);
             }
+            if let Some(why) = r.relay_failed()
+                && asked_to_stop.is_none()
+            {
+                say(
+                    &progress.bar,
+                    format!("the relay to the hosts stopped ({why}): stopping the run"),
+                );
+                asked_to_stop = Some(Instant::now());
+                signal(&processes[0], libc::SIGINT);
+            }
         }
         for p in processes.iter_mut().skip(1).filter(|p| p.status.is_none()) {
             if let Ok(Some(status)) = p.child.try_wait() {
