@@ -2,6 +2,11 @@
 //! order of a run's report: the world writes them and the launcher's sweep reads them, so the
 //! list lives here once.
 
+/// The object a run across hosts adds to `summary.json` (the launcher writes it after the
+/// world's summary): `hosts`, `answered_at_end`, `world_side` and `per_host[]`, the link
+/// counts of `hosts::control::LinkCounts`. Not flattened into a sweep's columns.
+pub const HOSTS_KEY: &str = "hosts";
+
 /// Every key of `summary.json`, flattened with `_`, in report order.
 pub const SUMMARY_KEYS: [&str; 56] = [
     "scenario",

@@ -12,9 +12,8 @@
 //! last of them has gone (`swarm agent`), so a daemon killed with SIGKILL leaves nothing.
 
 use std::collections::BTreeMap;
-use std::os::unix::process::CommandExt;
 use std::path::PathBuf;
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
@@ -27,6 +26,7 @@ use zenoh::liveliness::LivelinessToken;
 use zenoh::qos::CongestionControl;
 use zenoh::sample::SampleKind;
 
+use crate::agent_process::{AgentLaunch, die_with_parent};
 use crate::control::{HostCommand, HostEnding, HostReport, ProcessRow, RunOrder};
 use crate::host_bridge::start_host_bridge;
 use crate::link::{BridgeThreads, Domain};
@@ -312,32 +312,19 @@ impl HostRun {
 
     /// Starts vehicle `id`'s process, watches it and declares its token.
     fn spawn(&mut self, id: u32, session: &zenoh::Session) -> Result<u32, String> {
-        let mut cmd = Command::new(&self.exe);
-        cmd.args([
-            "agent",
-            "--run",
-            &self.domain.run,
-            "--root",
-            &self.domain.root,
-            "--id",
-            &id.to_string(),
-            "--agents",
-            &self.order.agents.to_string(),
-            "--cell-capacity",
-            &self.order.cell_capacity.to_string(),
-            "--clock",
-            &self.order.clock,
-        ]);
+        let launch = AgentLaunch {
+            exe: &self.exe,
+            run: &self.domain.run,
+            root: &self.domain.root,
+            agents: self.order.agents,
+            cell_capacity: self.order.cell_capacity,
+            clock: &self.order.clock,
+        };
+        let mut cmd = launch.command(id);
         cmd.stdin(Stdio::null())
             .stdout(Stdio::null())
             .stderr(Stdio::inherit());
-        // Safety: prctl only sets a flag of the calling (child) process, async-signal-safe.
-        unsafe {
-            cmd.pre_exec(|| {
-                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
-                Ok(())
-            });
-        }
+        die_with_parent(&mut cmd);
         let child = cmd
             .spawn()
             .map_err(|e| format!("cannot start vehicle {id}: {e}"))?;

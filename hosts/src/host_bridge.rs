@@ -20,11 +20,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use config::layout::radio_cell;
 use config::transport::{
     BlobPub, Listen, Notify, Pub, Sub, Transport, TransportError, send_blob, wait_for_event,
 };
-use config::wire::{ClockTick, ObstacleReport, Uplink, UplinkKind, VehicleState};
+use config::wire::{ClockTick, ObstacleReport, Uplink, VehicleState};
 use iceoryx2::port::update_connections::UpdateConnections;
 use zenoh::Wait;
 use zenoh::handlers::FifoChannel;
@@ -32,7 +31,7 @@ use zenoh::qos::CongestionControl;
 
 use crate::control::PlacedVehicle;
 use crate::frame::{Bundle, Frame, link_encoding};
-use crate::interest::{cell_distance, cells_around};
+use crate::interest::{VehicleCells, cell_distance, cells_around};
 use crate::link::{BridgeThreads, CHANNEL_CAPACITY, Domain, checked_frames, put_bundle};
 use crate::link_stats::LinkStats;
 
@@ -163,13 +162,14 @@ impl HostIn {
 
     /// Publishes one frame; whether the vehicles must be woken for it.
     fn publish(&mut self, frame: Frame<'_>, stats: &LinkStats) -> Result<bool, String> {
-        let names = self.t.names().clone();
+        // Per frame, nothing is allocated: names are built only for a port made the first time.
+        let t = &self.t;
         match frame {
-            Frame::Radio { cell, state } => self.radio.publish(&self.t, cell, state)?,
+            Frame::Radio { cell, state } => self.radio.publish(t, cell, state)?,
             Frame::Sensor { id, report } => {
                 let port = match self.sensors.entry(id) {
                     Entry::Occupied(e) => e.into_mut(),
-                    Entry::Vacant(e) => e.insert(self.t.publisher(&names.sensor(id)).map_err(port_error)?),
+                    Entry::Vacant(e) => e.insert(t.publisher(&t.names().sensor(id)).map_err(port_error)?),
                 };
                 port.send_copy(report)
                     .map_err(|e| format!("sensor {id}: cannot send: {e:?}"))?;
@@ -177,8 +177,7 @@ impl HostIn {
             Frame::Brief(b) => {
                 if self.brief.is_none() {
                     self.brief = Some(
-                        self.t
-                            .blob_publisher(&names.brief(), b.len())
+                        t.blob_publisher(&t.names().brief(), b.len())
                             .map_err(port_error)?,
                     );
                 }
@@ -191,8 +190,7 @@ impl HostIn {
                 let port = match self.orders.entry(id) {
                     Entry::Occupied(e) => e.into_mut(),
                     Entry::Vacant(e) => e.insert(
-                        self.t
-                            .blob_publisher(&names.orders(id), bytes.len())
+                        t.blob_publisher(&t.names().orders(id), bytes.len())
                             .map_err(port_error)?,
                     ),
                 };
@@ -283,12 +281,10 @@ struct HostOut {
     uplink: Sub<Uplink>,
     report_event: Listen,
     local: BTreeSet<u32>,
-    start_cell: BTreeMap<u32, (i32, i32)>,
-    /// Each vehicle's radio cell by its latest telemetry.
-    position: BTreeMap<u32, (i32, i32)>,
+    /// Each of its vehicles' radio cells by their latest telemetry.
+    position: VehicleCells,
     /// The cells listened to.
     cells: BTreeMap<(i32, i32), Sub<VehicleState>>,
-    side_m: f64,
     /// The uplink taken in this look.
     uplinks: Vec<Uplink>,
 }
@@ -297,19 +293,13 @@ impl HostOut {
     fn open(domain: &Domain, vehicles: &[PlacedVehicle], side_m: f64) -> Result<HostOut, String> {
         let t =
             Transport::join_with(&domain.run, &domain.root, domain.limits, "host-out").map_err(port_error)?;
-        let start_cell: BTreeMap<u32, (i32, i32)> = vehicles
-            .iter()
-            .map(|v| (v.id, radio_cell(v.start_m, side_m)))
-            .collect();
         let mut out = HostOut {
             uplink: t.subscriber(&t.names().uplink()).map_err(port_error)?,
             report_event: t.listener(&t.names().report_event()).map_err(port_error)?,
             t,
             local: vehicles.iter().map(|v| v.id).collect(),
-            position: start_cell.clone(),
-            start_cell,
+            position: VehicleCells::new(vehicles.iter().map(|v| (v.id, v.start_m)), side_m),
             cells: BTreeMap::new(),
-            side_m,
             uplinks: Vec::new(),
         };
         follow_vehicles(&out.t, &out.position, &mut out.cells)?;
@@ -328,18 +318,7 @@ impl HostOut {
             self.uplinks.push(*s.payload());
         }
         for u in &self.uplinks {
-            match UplinkKind::from_wire(u.kind) {
-                Some(UplinkKind::Step) => {
-                    let cell = radio_cell(u.telemetry.position_m, self.side_m);
-                    self.position.insert(u.telemetry.id, cell);
-                }
-                Some(UplinkKind::Ready) => {
-                    if let Some(&c) = self.start_cell.get(&u.report.id) {
-                        self.position.insert(u.report.id, c);
-                    }
-                }
-                _ => {}
-            }
+            self.position.take(u);
         }
         Ok(())
     }
@@ -400,10 +379,10 @@ fn host_to_world(
 /// every vehicle (a vehicle moves well under a cell a window, so none is missed).
 fn follow_vehicles(
     t: &Transport,
-    position: &BTreeMap<u32, (i32, i32)>,
+    position: &VehicleCells,
     cells: &mut BTreeMap<(i32, i32), Sub<VehicleState>>,
 ) -> Result<(), String> {
-    for &c in position.values() {
+    for (_, c) in position.iter() {
         for cell in cells_around(c, 1) {
             if let Entry::Vacant(e) = cells.entry(cell) {
                 e.insert(
@@ -413,6 +392,6 @@ fn follow_vehicles(
             }
         }
     }
-    cells.retain(|&cell, _| position.values().any(|&c| cell_distance(c, cell) <= 2));
+    cells.retain(|&cell, _| position.iter().any(|(_, c)| cell_distance(c, cell) <= 2));
     Ok(())
 }

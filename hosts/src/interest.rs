@@ -1,6 +1,8 @@
 //! Who can hear what, one level up from a vehicle's radio: the radio cells near each vehicle's
 //! latest telemetry, which a host's bridge listens to and the relay forwards by.
 
+use std::collections::BTreeMap;
+
 use config::layout::radio_cell;
 use config::wire::{Uplink, UplinkKind};
 
@@ -17,43 +19,80 @@ pub(crate) fn cell_distance(a: (i32, i32), b: (i32, i32)) -> i64 {
     d(a.0, b.0).max(d(a.1, b.1))
 }
 
-/// Who can hear what: each vehicle's radio cell by its latest telemetry, and whether it left.
+/// A radio cell (ix, iy).
+type Cell = (i32, i32);
+
+/// Each vehicle's radio cell by its latest telemetry, back to its start cell when it (or its
+/// replacement) reports ready: what a host's bridge and the relay both follow.
+pub(crate) struct VehicleCells {
+    /// Start cell and current cell, by vehicle id.
+    cells: BTreeMap<u32, (Cell, Cell)>,
+    side_m: f64,
+}
+
+impl VehicleCells {
+    /// Vehicles `(id, start position)` on radio cells of side `side_m`, each in its start cell.
+    pub(crate) fn new(starts_m: impl IntoIterator<Item = (u32, [f64; 3])>, side_m: f64) -> VehicleCells {
+        let cells = starts_m
+            .into_iter()
+            .map(|(id, s)| {
+                let c = radio_cell(s, side_m);
+                (id, (c, c))
+            })
+            .collect();
+        VehicleCells { cells, side_m }
+    }
+
+    /// Follows `u`: a step moves its vehicle to its telemetry's cell, a ready report puts it at
+    /// its start; whether it was a ready report of a vehicle followed here.
+    pub(crate) fn take(&mut self, u: &Uplink) -> bool {
+        match UplinkKind::from_wire(u.kind) {
+            Some(UplinkKind::Step) => {
+                if let Some((_, now)) = self.cells.get_mut(&u.telemetry.id) {
+                    *now = radio_cell(u.telemetry.position_m, self.side_m);
+                }
+                false
+            }
+            Some(UplinkKind::Ready) => match self.cells.get_mut(&u.report.id) {
+                Some((start, now)) => {
+                    *now = *start;
+                    true
+                }
+                None => false,
+            },
+            _ => false,
+        }
+    }
+
+    /// Each vehicle and its current cell, by id.
+    pub(crate) fn iter(&self) -> impl Iterator<Item = (u32, (i32, i32))> + '_ {
+        self.cells.iter().map(|(&id, &(_, now))| (id, now))
+    }
+}
+
+/// Who can hear what: each vehicle's cell and host, and whether it left.
 pub(crate) struct Interest {
     pub(crate) host_of: Vec<usize>,
-    start_cell: Vec<(i32, i32)>,
-    cell: Vec<(i32, i32)>,
+    cells: VehicleCells,
     pub(crate) gone: Vec<bool>,
-    side_m: f64,
 }
 
 impl Interest {
     /// Vehicles on hosts `host_of`, starting at `starts_m`, on radio cells of side `side_m`.
     pub(crate) fn new(host_of: &[usize], starts_m: &[[f64; 3]], side_m: f64) -> Interest {
-        let start_cell: Vec<(i32, i32)> = starts_m.iter().map(|s| radio_cell(*s, side_m)).collect();
         Interest {
             host_of: host_of.to_vec(),
-            cell: start_cell.clone(),
-            start_cell,
+            cells: VehicleCells::new((0..).zip(starts_m.iter().copied()), side_m),
             gone: vec![false; host_of.len()],
-            side_m,
         }
     }
 
+    /// Follows `u` (a replacement that reports ready is back, at its start).
     pub(crate) fn take(&mut self, u: &Uplink) {
-        match UplinkKind::from_wire(u.kind) {
-            Some(UplinkKind::Step) => {
-                if let Some(c) = self.cell.get_mut(u.telemetry.id as usize) {
-                    *c = radio_cell(u.telemetry.position_m, self.side_m);
-                }
-            }
-            Some(UplinkKind::Ready) => {
-                let id = u.report.id as usize;
-                if id < self.cell.len() {
-                    self.cell[id] = self.start_cell[id];
-                    self.gone[id] = false;
-                }
-            }
-            _ => {}
+        if self.cells.take(u)
+            && let Some(g) = self.gone.get_mut(u.report.id as usize)
+        {
+            *g = false;
         }
     }
 
@@ -61,8 +100,10 @@ impl Interest {
     /// one within two cells of it (its telemetry is at most a window old, and it hears the
     /// cells next to its own).
     pub(crate) fn heard_on(&self, host: usize, cell: (i32, i32)) -> bool {
-        (0..self.cell.len())
-            .any(|i| self.host_of[i] == host && !self.gone[i] && cell_distance(self.cell[i], cell) <= 2)
+        self.cells.iter().any(|(id, c)| {
+            let i = id as usize;
+            self.host_of.get(i) == Some(&host) && !self.gone[i] && cell_distance(c, cell) <= 2
+        })
     }
 }
 

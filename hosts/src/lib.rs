@@ -11,10 +11,12 @@
 //! - [`relay`]: the world's side, in the launcher;
 //! - [`daemon`]: `swarm host`, one per machine: it opens a run's domain, starts, kills and
 //!   restarts its vehicles, and holds their liveliness tokens;
+//! - [`agent_process`]: a vehicle's process as every host (and a single-machine launcher) starts it;
 //! - [`cluster`]: the launcher's view of the hosts of one run;
 //! - [`control`]: what the launcher and a daemon say to each other;
 //! - [`placement`]: which host flies which vehicle.
 
+pub mod agent_process;
 pub mod cluster;
 pub mod control;
 pub mod daemon;

@@ -134,7 +134,7 @@ pub fn run(flags: &RunFlags) -> Result<u8, CliError> {
     let ending = supervise(&mut processes, &stop, &progress, &agents, remote.as_mut());
     progress.bar.finish_and_clear();
     stop_all(&mut processes);
-    let (remote_rows, crossing_lines) = remote.as_mut().map(|r| r.finish(&out)).unwrap_or_default();
+    let remote_rows = remote.as_mut().map(|r| r.finish(&out)).unwrap_or_default();
     let cell_full_said = ending.cell_full.then(|| {
         std::fs::read_to_string(crate::process_cmds::cell_full_file(&agents.root))
             .unwrap_or_else(|_| "a radio cell holds more vehicles than the scenario's density limit".into())
@@ -145,9 +145,6 @@ pub fn run(flags: &RunFlags) -> Result<u8, CliError> {
     }
     write_process_table(&out, &processes, &remote_rows);
     report_results(&out, &scenario);
-    for line in crossing_lines {
-        println!("{line}");
-    }
     if let Some(said) = cell_full_said {
         return Err(CliError {
             message: said,

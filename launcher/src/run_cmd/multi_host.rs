@@ -207,16 +207,16 @@ impl Remote {
         lines
     }
 
-    /// Ends the run on every host and records what crossed in `out`'s `summary.json`: the
-    /// hosts' processes for `processes.csv`, and the lines to print after the summary.
-    pub fn finish(&mut self, out: &Path) -> (Vec<(String, ProcessRow)>, Vec<String>) {
+    /// Ends the run on every host and records what crossed in `out`'s `summary.json`; the
+    /// hosts' processes, for `processes.csv`.
+    pub fn finish(&mut self, out: &Path) -> Vec<(String, ProcessRow)> {
         let (endings, world_side) = self.end();
         let rows = endings
             .iter()
             .flat_map(|e| e.processes.iter().map(|p| (e.host.clone(), p.clone())))
             .collect();
-        let lines = record_crossing(out, &endings, &world_side, self.cluster.hosts().len());
-        (rows, lines)
+        record_crossing(out, &endings, &world_side, self.cluster.hosts().len());
+        rows
     }
 
     /// Ends the run on every host, stops the relay; what each host reported and what crossed
@@ -233,13 +233,9 @@ impl Remote {
     }
 }
 
-/// Adds what crossed the hosts to `summary.json` (key `hosts`), and the lines to print.
-pub(super) fn record_crossing(
-    out: &Path,
-    endings: &[HostEnding],
-    world_side: &LinkCounts,
-    hosts: usize,
-) -> Vec<String> {
+/// Adds what crossed the hosts to `summary.json` (`config::summary::HOSTS_KEY`), where the
+/// summary table finds it.
+pub(super) fn record_crossing(out: &Path, endings: &[HostEnding], world_side: &LinkCounts, hosts: usize) {
     let path = out.join("summary.json");
     let per_host: Vec<serde_json::Value> = endings
         .iter()
@@ -262,37 +258,9 @@ pub(super) fn record_crossing(
         && let Ok(mut summary) = serde_json::from_slice::<serde_json::Value>(&bytes)
         && let Some(map) = summary.as_object_mut()
     {
-        map.insert("hosts".into(), hosts_json);
+        map.insert(config::summary::HOSTS_KEY.into(), hosts_json);
         if let Ok(text) = serde_json::to_vec_pretty(&summary) {
             let _ = crate::outcome::write_file(&path, &text);
         }
     }
-    let host_in: Vec<f64> = endings.iter().map(|e| e.link.latency_p50_us).collect();
-    let mut lines = vec![format!(
-        "  across hosts                 {} hosts; to the world {} messages in {} bundles ({:.1} kB), from it {} messages ({:.1} kB)",
-        hosts,
-        world_side.frames_in,
-        world_side.bundles_in,
-        world_side.bytes_in as f64 / 1e3,
-        world_side.frames_out,
-        world_side.bytes_out as f64 / 1e3,
-    )];
-    lines.push(format!(
-        "  host link latency            to the world p50 {:.0} µs, p99 {:.0} µs; to the hosts p50 {} µs",
-        world_side.latency_p50_us,
-        world_side.latency_p99_us,
-        host_in
-            .iter()
-            .map(|l| format!("{l:.0}"))
-            .collect::<Vec<_>>()
-            .join("/"),
-    ));
-    let left: usize = endings.iter().map(|e| e.files_left).sum();
-    if endings.len() < hosts || left > 0 {
-        lines.push(format!(
-            "  hosts at the end             {} of {hosts} answered; {left} shared-memory files left on them",
-            endings.len()
-        ));
-    }
-    lines
 }

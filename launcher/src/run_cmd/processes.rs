@@ -2,7 +2,6 @@
 //! stdout (progress, kill and restart requests), signals, and stopping everything at the end.
 
 use std::io::{BufRead, BufReader};
-use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -29,27 +28,15 @@ pub(super) struct AgentSpawner {
 impl AgentSpawner {
     /// Starts agent `id`.
     pub fn spawn(&self, id: u32) -> Result<Process, CliError> {
-        let mut cmd = Command::new(&self.exe);
-        let (id_arg, n_arg, k_arg) = (
-            id.to_string(),
-            self.agents.to_string(),
-            self.cell_capacity.to_string(),
-        );
-        cmd.args([
-            "agent",
-            "--run",
-            &self.run,
-            "--root",
-            &self.root,
-            "--id",
-            &id_arg,
-            "--agents",
-            &n_arg,
-            "--cell-capacity",
-            &k_arg,
-            "--clock",
-            self.clock.name(),
-        ]);
+        let launch = hosts::agent_process::AgentLaunch {
+            exe: &self.exe,
+            run: &self.run,
+            root: &self.root,
+            agents: self.agents,
+            cell_capacity: self.cell_capacity,
+            clock: self.clock.name(),
+        };
+        let cmd = launch.command(id);
         spawn(cmd, &format!("agent {id}"), Stdio::null())
     }
 }
@@ -64,14 +51,8 @@ pub(super) struct Process {
 /// Starts `cmd` as the run's `role`; it dies with the launcher.
 pub(super) fn spawn(mut cmd: Command, role: &str, stdout: Stdio) -> Result<Process, CliError> {
     cmd.stdin(Stdio::null()).stdout(stdout).stderr(Stdio::inherit());
-    // Safety: prctl only sets a flag of the calling (child) process, async-signal-safe.
-    unsafe {
-        cmd.pre_exec(|| {
-            // The child dies with the launcher: no orphans if the launcher is killed.
-            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
-            Ok(())
-        });
-    }
+    // The child dies with the launcher: no orphans if the launcher is killed.
+    hosts::agent_process::die_with_parent(&mut cmd);
     let child = cmd.spawn().map_err(|e| CliError {
         message: format!("cannot start the {role} process: {e}"),
         code: 1,

@@ -126,6 +126,61 @@ fn show(value: Option<&Value>, format: &Format) -> String {
     }
 }
 
+/// The rows of a run across hosts: what crossed, how long it took, and whether every host
+/// answered and cleaned up at the end.
+fn host_rows(h: &Value) -> Vec<(String, String)> {
+    let n = |v: &Value| v.as_f64().unwrap_or(f64::NAN);
+    let w = &h["world_side"];
+    let per_host: Vec<&Value> = h["per_host"]
+        .as_array()
+        .map(|a| a.iter().collect())
+        .unwrap_or_default();
+    let hosts = h["hosts"].as_u64().unwrap_or(0);
+    let us = |v: &Value| {
+        let x = n(v);
+        if x.is_finite() {
+            format!("{x:.0}")
+        } else {
+            MISSING.to_string()
+        }
+    };
+    let mut rows = vec![
+        (
+            "across hosts".to_string(),
+            format!(
+                "{hosts} hosts; to the world {} messages in {} bundles ({:.1} kB), from it {} messages ({:.1} kB)",
+                w["frames_in"],
+                w["bundles_in"],
+                n(&w["bytes_in"]) / 1e3,
+                w["frames_out"],
+                n(&w["bytes_out"]) / 1e3
+            ),
+        ),
+        (
+            "host link latency".to_string(),
+            format!(
+                "to the world p50 {} µs, p99 {} µs; to the hosts p50 {} µs",
+                us(&w["latency_p50_us"]),
+                us(&w["latency_p99_us"]),
+                per_host
+                    .iter()
+                    .map(|p| us(&p["link"]["latency_p50_us"]))
+                    .collect::<Vec<_>>()
+                    .join("/")
+            ),
+        ),
+    ];
+    let answered = h["answered_at_end"].as_u64().unwrap_or(0);
+    let left: u64 = per_host.iter().filter_map(|p| p["files_left"].as_u64()).sum();
+    if answered < hosts || left > 0 {
+        rows.push((
+            "hosts at the end".to_string(),
+            format!("{answered} of {hosts} answered; {left} shared-memory files left on them"),
+        ));
+    }
+    rows
+}
+
 /// The summary as a two-column table, one figure per row; missing or null figures show as
 /// "—" and keys the table does not know are listed at the end, so nothing is hidden.
 pub fn summary_table(summary: &Value) -> String {
@@ -151,14 +206,16 @@ pub fn summary_table(summary: &Value) -> String {
         _ => MISSING.to_string(),
     };
     rows.push(("sim / wall speed-up".into(), speed_up));
+    if let Some(hosts) = summary.get(config::summary::HOSTS_KEY) {
+        rows.extend(host_rows(hosts));
+    }
     if let Some(object) = summary.as_object() {
         // serde_json's map iterates in key order (or file order with `preserve_order`): stable.
         for (key, value) in object {
             let known = ROWS
                 .iter()
                 .any(|(_, pointers, _)| pointers.iter().any(|p| p[1..].split('/').next() == Some(key)));
-            // A run across hosts: the launcher prints what crossed in lines of its own.
-            if !known && key != "hosts" {
+            if !known && key != config::summary::HOSTS_KEY {
                 rows.push((key.clone(), show(Some(value), &Format::Plain)));
             }
         }
@@ -218,5 +275,29 @@ mod tests {
                 .is_some_and(|l| l.trim_start().starts_with("new_figure"))
         );
         assert_eq!(value(&t, "new_figure"), "3.5");
+    }
+
+    #[test]
+    fn a_run_across_hosts_shows_what_crossed_and_a_host_that_did_not_answer() {
+        let link = |p50: f64| serde_json::json!({"latency_p50_us": p50, "files_left": 0});
+        let v: Value = serde_json::json!({"agents": 4, "hosts": {
+            "hosts": 2, "answered_at_end": 1,
+            "world_side": {"frames_in": 10, "bundles_in": 3, "bytes_in": 2500, "frames_out": 4,
+                           "bytes_out": 1000, "latency_p50_us": 150.4, "latency_p99_us": 1999.6},
+            "per_host": [{"host": "a", "files_left": 0, "link": link(120.0)}]}});
+        let t = summary_table(&v);
+        assert_eq!(
+            value(&t, "across hosts"),
+            "2 hosts; to the world 10 messages in 3 bundles (2.5 kB), from it 4 messages (1.0 kB)"
+        );
+        assert_eq!(
+            value(&t, "host link latency"),
+            "to the world p50 150 µs, p99 2000 µs; to the hosts p50 120 µs"
+        );
+        assert_eq!(
+            value(&t, "hosts at the end"),
+            "1 of 2 answered; 0 shared-memory files left on them"
+        );
+        assert!(!t.contains("world_side"), "no raw JSON row: {t}");
     }
 }
