@@ -97,7 +97,8 @@ fn killing_the_world_stops_the_run_with_an_error_and_leaves_nothing_behind() {
         "at least half a second of flight was logged"
     );
     assert!(
-        log.lines().skip(1).all(|l| l.split(',').count() == 15),
+        // Every row has all the header's columns (flight.csv has 16).
+        log.lines().skip(1).all(|l| l.split(',').count() == 16),
         "no torn rows"
     );
 }

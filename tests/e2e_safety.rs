@@ -1,6 +1,7 @@
 //! The antipodal benchmark flown end to end (one process per vehicle over iceoryx2): sixteen
-//! vehicles on a circle crossing through its centre, which the replanner's penalties alone do
-//! not get through without collisions and the safety filter does.
+//! vehicles on a circle crossing through its centre. The replanner's penalties alone do not
+//! get through without collisions; with the barrier constraints (docs/REPLANNER.md §7) the
+//! replanner does, without the safety filter and with it.
 
 use std::path::Path;
 #[path = "common.rs"]
@@ -23,22 +24,45 @@ fn fly(out: &Path, extra: &[&str]) -> (Option<i32>, serde_json::Value) {
 }
 
 #[test]
-fn sixteen_vehicles_crossing_through_one_point_collide_without_the_safety_filter_and_not_with_it() {
-    let off = OutDir::new("antipodal-off");
-    let (code_off, s_off) = fly(&off.0, &["--safety", "off"]);
-    assert_eq!(s_off["safety_interventions"], 0);
-    let collisions = s_off["vehicle_collisions"].as_u64().expect("count");
+fn sixteen_vehicles_crossing_through_one_point_collide_with_penalties_alone_and_not_with_barriers() {
+    // The paper's replanner: penalties only, no filter.
+    let penalties = OutDir::new("antipodal-penalties");
+    let text = std::fs::read_to_string(ANTIPODAL_16).expect("scenario");
+    std::fs::create_dir_all(&penalties.0).expect("the output directory");
+    let scenario = penalties.0.join("antipodal_16_penalties.toml");
+    let text = text.replacen("[replanner]", "[replanner]\nconstraints = \"penalties\"", 1);
+    std::fs::write(&scenario, text).expect("write the scenario");
+    let flown = penalties.0.join("run");
+    let r = swarm_run(scenario.to_str().expect("utf-8"), &flown, &["--safety", "off"]);
+    assert_eq!(r.status.code(), Some(3), "{}", String::from_utf8_lossy(&r.stderr));
+    let s_pen = summary(&flown);
+    let collisions = s_pen["vehicle_collisions"].as_u64().expect("count");
     assert!(
-        collisions > 0 && code_off == Some(3),
-        "the crossing no longer needs the filter ({collisions} collisions): the test shows nothing"
+        collisions > 0,
+        "penalties alone no longer collide: the comparison shows nothing"
     );
-    let on = OutDir::new("antipodal-on");
-    let (code_on, s_on) = fly(&on.0, &[]);
-    assert_eq!(code_on, Some(0), "{s_on}");
-    assert_eq!(s_on["arrived"], 16);
-    for key in ["vehicle_collisions", "building_collisions", "ground_collisions"] {
-        assert_eq!(s_on[key], 0, "{key}");
+    // The replanner with its barriers, without the filter and with it.
+    for (name, extra) in [
+        ("antipodal-off", &["--safety", "off"][..]),
+        ("antipodal-on", &[][..]),
+    ] {
+        let out = OutDir::new(name);
+        let (code, s) = fly(&out.0, extra);
+        assert_eq!(code, Some(0), "{name}: {s}");
+        assert_eq!(s["arrived"], 16, "{name}");
+        for key in ["vehicle_collisions", "building_collisions", "ground_collisions"] {
+            assert_eq!(s[key], 0, "{name}: {key}");
+        }
+        assert!(
+            s["min_separation_m"].as_f64().expect("separation") >= 2.0,
+            "{name}"
+        );
+        if extra.is_empty() {
+            // 16 vehicles, every tick of the flight: the rate's denominator.
+            assert!(s["control_steps"].as_u64().expect("steps") >= 16 * 50);
+            assert!(s["safety_interventions_per_1000_steps"].as_f64().is_some());
+        } else {
+            assert_eq!(s["safety_interventions"], 0);
+        }
     }
-    assert!(s_on["min_separation_m"].as_f64().expect("separation") >= 2.0);
-    assert!(s_on["safety_interventions"].as_u64().expect("count") > 0);
 }

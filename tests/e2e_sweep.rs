@@ -74,16 +74,18 @@ fn a_tiny_sweep_writes_csv_and_plots_and_a_rerun_reuses_every_run_with_the_same_
     assert_eq!(keys, ["b40-s1", "b160-s1"]);
     assert!(rows.iter().all(|r| r[3] == "0"), "{rows:?}");
     // The period a run was flown with is the one its summary reports.
-    let sent = header.iter().position(|h| h == "messages_sent").expect("column");
-    let (fast, slow): (u64, u64) = (
-        rows[0][sent].parse().expect("n"),
-        rows[1][sent].parse().expect("n"),
-    );
-    assert_eq!(
-        fast,
-        4 * slow,
-        "four times the broadcasts at a quarter of the period"
-    );
+    // Each vehicle broadcasts once a period while it flies: the runs may last different times.
+    let column = |key: &str| header.iter().position(|h| h == key).expect("column");
+    let (sent, sim, agents) = (column("messages_sent"), column("sim_s"), column("agents"));
+    for (row, period_s) in [(&rows[0], 0.040), (&rows[1], 0.160)] {
+        let sent: f64 = row[sent].parse().expect("n");
+        let agents: f64 = row[agents].parse().expect("n");
+        let expected = agents * row[sim].parse::<f64>().expect("s") / period_s;
+        assert!(
+            (sent - expected).abs() <= agents,
+            "{sent} broadcasts, expected {expected:.0} at {period_s} s"
+        );
+    }
     for plot in [
         "plot_min_separation.svg",
         "plot_conflicts.svg",

@@ -1,14 +1,17 @@
 //! Solve time per solver at N = 30 and 60 with 0, 5 and 15 neighbours and walls nearby (the
-//! vehicle at the mouth of the Fort Benning 5 m alley). Run: `cargo bench -p agent`.
+//! vehicle at the mouth of the Fort Benning 5 m alley), each through the barrier constraints'
+//! augmented Lagrangian loop as the replanner solves (docs/REPLANNER.md §7). Run:
+//! `cargo bench -p agent --bench replanner`.
 
 use std::hint::black_box;
 use std::path::PathBuf;
 
-use agent::replanner::HorizonProblem;
+use agent::replanner::solver::solve_constrained;
+use agent::replanner::{HorizonProblem, Rollout};
 use agent::{NeighbourTable, Panoc, ProjectedGradient, Replanner, Solver};
 use config::scenario::SolverKind;
 use config::{Map, ReferencePath, Scenario};
-use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use criterion::{BatchSize, BenchmarkId, Criterion, criterion_group, criterion_main};
 use nalgebra::Vector3;
 
 fn scenario(horizon: u32) -> Scenario {
@@ -69,6 +72,26 @@ fn problem(horizon: u32, count: usize) -> (Scenario, HorizonProblem) {
     (s, replanner.problem().clone())
 }
 
+/// Solves `pr` once from `start` through the barriers' loop and prints how it ended.
+fn print_exit<S: Solver>(label: &str, which: &str, pr: &HorizonProblem, start: &[f64], solver: &mut S) {
+    let s = scenario(pr.horizon as u32);
+    let limits = agent::replanner::SolveLimits {
+        max_iterations: s.replanner.max_iterations,
+        time_budget: std::time::Duration::from_secs_f64(s.replanner.time_budget_ms / 1000.0),
+        input_set: agent::replanner::input_set_for(&s),
+        tolerance: 1e-4,
+    };
+    let mut p = pr.clone();
+    let mut u = start.to_vec();
+    match solve_constrained(solver, &mut p, &mut u, &limits, &mut Rollout::default()) {
+        Ok(r) => eprintln!(
+            "{label} {which}: {} iterations ({} outer), cost {:.3}, barrier violation {:.4} m, exit {:?}",
+            r.iterations, r.outer_iterations, r.cost, r.violation_m, r.exit
+        ),
+        Err(e) => eprintln!("{label} {which}: {e}"),
+    }
+}
+
 fn bench_solvers(c: &mut Criterion) {
     let mut group = c.benchmark_group("replanner_solve");
     for horizon in [30u32, 60] {
@@ -97,41 +120,40 @@ fn bench_solvers(c: &mut Criterion) {
             let mut warm = vec![0.0; n];
             warm[..n - 3].copy_from_slice(&solved[3..]);
             warm[n - 3..].copy_from_slice(&solved[n - 3..]);
-            let mut u = vec![0.0; n];
+            let mut scratch = Rollout::default();
             for (start, name) in [(&vec![0.0; n], "cold"), (&warm, "warm")] {
-                for (solver, which) in [
-                    (&mut pg as &mut dyn Solver, "projected_gradient"),
-                    (&mut panoc, "panoc"),
-                ] {
-                    u.copy_from_slice(start);
-                    match solver.solve(&pr, &mut u, &limits) {
-                        Ok(r) => eprintln!(
-                            "{label} {which}_{name}: {} iterations, cost {:.3}, exit {:?}",
-                            r.iterations, r.cost, r.exit
-                        ),
-                        Err(e) => eprintln!("{label} {which}_{name}: {e}"),
-                    }
-                }
+                // The exits the runs report: one solve of each, printed.
+                print_exit(&label, &format!("projected_gradient_{name}"), &pr, start, &mut pg);
+                print_exit(&label, &format!("panoc_{name}"), &pr, start, &mut panoc);
                 group.bench_with_input(
                     BenchmarkId::new(format!("projected_gradient_{name}"), &label),
                     &pr,
                     |b, pr| {
-                        b.iter(|| {
-                            u.copy_from_slice(start);
-                            black_box(pg.solve(pr, &mut u, &limits).map(|r| r.cost).unwrap_or(f64::NAN))
-                        })
+                        b.iter_batched_ref(
+                            || (pr.clone(), start.clone()),
+                            |(p, u)| {
+                                black_box(
+                                    solve_constrained(&mut pg, p, u, &limits, &mut scratch)
+                                        .map(|r| r.cost)
+                                        .unwrap_or(f64::NAN),
+                                )
+                            },
+                            BatchSize::LargeInput,
+                        )
                     },
                 );
                 group.bench_with_input(BenchmarkId::new(format!("panoc_{name}"), &label), &pr, |b, pr| {
-                    b.iter(|| {
-                        u.copy_from_slice(start);
-                        black_box(
-                            panoc
-                                .solve(pr, &mut u, &limits)
-                                .map(|r| r.cost)
-                                .unwrap_or(f64::NAN),
-                        )
-                    })
+                    b.iter_batched_ref(
+                        || (pr.clone(), start.clone()),
+                        |(p, u)| {
+                            black_box(
+                                solve_constrained(&mut panoc, p, u, &limits, &mut scratch)
+                                    .map(|r| r.cost)
+                                    .unwrap_or(f64::NAN),
+                            )
+                        },
+                        BatchSize::LargeInput,
+                    )
                 });
             }
         }

@@ -134,9 +134,7 @@ impl Guarded {
     }
 }
 
-/// Vertical gap beyond the collision distance and margin inside which a neighbour's cylinder is
-/// guarded (m): room for a climb or descent at the climb limit to be met by a horizontal push.
-pub const VERTICAL_OVERLAP_M: f64 = 2.0;
+pub use crate::replanner::barriers::VERTICAL_OVERLAP_M;
 
 /// Longest gap between two filtered steps over which the flown acceleration is estimated (s).
 const MAX_VELOCITY_GAP_S: f64 = 0.1;

@@ -3,7 +3,7 @@
 use config::{Map, ReferencePath, Scenario};
 use nalgebra::Vector3;
 
-use crate::controller::{ControllerGains, TrackingController, TrackingSetpoint};
+use crate::controller::{TrackingController, TrackingSetpoint};
 use crate::error::AgentError;
 use crate::neighbours::NeighbourTable;
 use crate::plant::{HelicopterParams, HelicopterPlant, Plant, PointMassPlant, RotorInputs};
@@ -99,12 +99,7 @@ impl Vehicle {
             }
             PlantKind::PointMass => Box::new(PointMassPlant::new(position_m, velocity_mps)),
         };
-        let gains = ControllerGains {
-            max_accel_mps2: ControllerGains::default()
-                .max_accel_mps2
-                .max(scenario.vehicles.max_accel_mps2),
-            ..ControllerGains::default()
-        };
+        let gains = crate::replanner::controller_gains_for(scenario);
         let controller = TrackingController::new(gains, params);
         let mut safety = SafetyFilter::new(
             SafetyParams::for_scenario(scenario),

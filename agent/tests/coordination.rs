@@ -54,6 +54,10 @@ fn scenario(prediction: NeighbourPrediction, coordinate: bool) -> Scenario {
     let mut s = common::scenario();
     s.replanner.prediction = prediction;
     s.replanner.corridor_order = coordinate;
+    // The paper's penalties: with the barrier constraints (docs/REPLANNER.md §7) the follower
+    // no longer pushes in under constant velocity either (0.2 s later: entries 14.24 s and
+    // 16.42 s, in the plan's order), so the inversion this test needs does not arise.
+    s.replanner.constraints = config::scenario::PlanConstraints::Penalties;
     s
 }
 

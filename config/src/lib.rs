@@ -12,6 +12,7 @@ pub mod obstacles;
 pub mod open_files;
 pub mod process_watch;
 pub mod reference;
+pub mod replanner_choices;
 pub mod scenario;
 pub mod scenario_defaults;
 pub mod services;

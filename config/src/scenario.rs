@@ -78,18 +78,7 @@ impl Default for SafetySpec {
     }
 }
 
-/// The replanner's input set U of Eq. 6.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum InputSetKind {
-    /// What the tracking controller can follow: a horizontal disk from its tilt limit and a
-    /// vertical interval (docs/REPLANNER.md §6).
-    #[default]
-    Tilt,
-    /// The paper's box |a_i| ≤ max_accel_mps2 per axis (for ablations; a diagonal asks for
-    /// √2 times the limit).
-    Box,
-}
+pub use crate::replanner_choices::{InputSetKind, PlanConstraints};
 
 /// The onboard obstacle sensor (paper §II-B: a laser range finder) and the cooperative map.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -417,6 +406,9 @@ pub struct ReplannerSpec {
     /// The input set the plan is optimised over.
     #[serde(default)]
     pub input_set: InputSetKind,
+    /// Whether the ground, band and walls are constraints of the plan or only penalties.
+    #[serde(default)]
+    pub constraints: PlanConstraints,
     /// Each neighbour's predicted track is displaced this far to the left of the relative
     /// velocity, so a head-on pair passes on the right (m; 0 disables it).
     pub pass_right_bias_m: f64,

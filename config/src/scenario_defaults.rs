@@ -5,8 +5,8 @@
 
 use crate::scenario::{
     ClockMode, ClockSpec, DEFAULT_CONTACT_MARGIN_M, DEFAULT_CONTACT_WEIGHT, DEFAULT_PASS_RIGHT_BIAS_M,
-    DEFAULT_TRACKING_LINEAR_BEYOND_M, InputSetKind, MissionSpec, NeighbourPrediction, PenaltyGate, RadioSpec,
-    ReplannerSpec, Scenario, SolverKind,
+    DEFAULT_TRACKING_LINEAR_BEYOND_M, InputSetKind, MissionSpec, NeighbourPrediction, PenaltyGate,
+    PlanConstraints, RadioSpec, ReplannerSpec, Scenario, SolverKind,
 };
 
 /// The seed of a file that names none.
@@ -54,8 +54,9 @@ impl Default for ReplannerSpec {
             sigma_min_m: 4.0,
             gate: PenaltyGate::SigmaMin,
             prediction: NeighbourPrediction::ConstantVelocity,
-            solver: SolverKind::ProjectedGradient,
+            solver: SolverKind::Panoc,
             input_set: InputSetKind::default(),
+            constraints: PlanConstraints::default(),
             pass_right_bias_m: DEFAULT_PASS_RIGHT_BIAS_M,
             tracking_linear_beyond_m: DEFAULT_TRACKING_LINEAR_BEYOND_M,
             corridor_order: false,

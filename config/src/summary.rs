@@ -8,7 +8,7 @@
 pub const HOSTS_KEY: &str = "hosts";
 
 /// Every key of `summary.json`, flattened with `_`, in report order.
-pub const SUMMARY_KEYS: [&str; 56] = [
+pub const SUMMARY_KEYS: [&str; 58] = [
     "scenario",
     "seed",
     "clock",
@@ -45,6 +45,8 @@ pub const SUMMARY_KEYS: [&str; 56] = [
     "mpc_solves_time_budget",
     "mpc_solves_stalled",
     "safety_interventions",
+    "control_steps",
+    "safety_interventions_per_1000_steps",
     "messages_sent",
     "messages_received",
     "messages_out_of_range",

@@ -140,7 +140,7 @@ pub struct PredictionSample {
 /// Ground truth of one vehicle for the referee and the flight log; never impaired.
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
 #[repr(C)]
-#[type_name("urban_swarm::TelemetrySample@1")]
+#[type_name("urban_swarm::TelemetrySample@2")]
 pub struct TelemetrySample {
     /// Simulation tick of the sample.
     pub tick: u64,
@@ -158,6 +158,10 @@ pub struct TelemetrySample {
     pub id: u32,
     /// A [`VehicleMode`] value.
     pub mode: u32,
+    /// 1 when the safety filter changed the commanded acceleration at this step, else 0.
+    pub safety: u32,
+    /// Explicit padding, always zero.
+    pub reserved: u32,
 }
 
 /// What the world's clock tells the agents, as carried in [`ClockTick::command`].
@@ -376,7 +380,7 @@ impl UplinkKind {
 /// (docs/PERFORMANCE.md, "Open files").
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
 #[repr(C)]
-#[type_name("urban_swarm::Uplink@1")]
+#[type_name("urban_swarm::Uplink@2")]
 pub struct Uplink {
     /// A [`UplinkKind`] value.
     pub kind: u32,

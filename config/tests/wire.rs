@@ -24,7 +24,7 @@ fn wire_types_have_fixed_size_and_alignment() {
     assert_eq!((size_of::<VehicleState>(), align_of::<VehicleState>()), (152, 8));
     assert_eq!(
         (size_of::<TelemetrySample>(), align_of::<TelemetrySample>()),
-        (120, 8)
+        (128, 8)
     );
     assert_eq!((size_of::<ClockTick>(), align_of::<ClockTick>()), (32, 8));
     assert_eq!((size_of::<StepReport>(), align_of::<StepReport>()), (104, 8));
@@ -41,7 +41,7 @@ fn wire_types_have_fixed_size_and_alignment() {
         ),
         (248, 8)
     );
-    assert_eq!((size_of::<Uplink>(), align_of::<Uplink>()), (664, 8));
+    assert_eq!((size_of::<Uplink>(), align_of::<Uplink>()), (672, 8));
     assert_eq!(
         (
             size_of::<config::wire::Departure>(),
@@ -80,13 +80,13 @@ fn wire_type_names_are_stable() {
     // Safety: type_name only returns the literal given to the derive.
     unsafe {
         assert_eq!(VehicleState::type_name(), "urban_swarm::VehicleState@3");
-        assert_eq!(TelemetrySample::type_name(), "urban_swarm::TelemetrySample@1");
+        assert_eq!(TelemetrySample::type_name(), "urban_swarm::TelemetrySample@2");
         assert_eq!(ClockTick::type_name(), "urban_swarm::ClockTick@2");
         assert_eq!(StepReport::type_name(), "urban_swarm::StepReport@5");
         assert_eq!(Assignment::type_name(), "urban_swarm::Assignment@1");
         assert_eq!(ObstacleReport::type_name(), "urban_swarm::ObstacleReport@1");
         assert_eq!(ReplanRequest::type_name(), "urban_swarm::ReplanRequest@1");
-        assert_eq!(Uplink::type_name(), "urban_swarm::Uplink@1");
+        assert_eq!(Uplink::type_name(), "urban_swarm::Uplink@2");
     }
 }
 
@@ -127,6 +127,8 @@ fn samples() -> (
             reference_m: [1.1, 2.1, 3.1],
             id: 15,
             mode: 0,
+            safety: 0,
+            reserved: 0,
         },
         ClockTick {
             tick: u64::MAX - 1,

@@ -74,7 +74,11 @@ fn flown_as_planned(plan: &MissionPlan) -> FlightLog {
             tracks.entry(id).or_default().push((tick.time_s, p));
         }
     }
-    FlightLog { ticks, tracks }
+    FlightLog {
+        ticks,
+        tracks,
+        interventions: Vec::new(),
+    }
 }
 
 /// (viewBox left, top, right, bottom) of a document.

@@ -47,7 +47,7 @@ fn tiny_run(dir: &Path) {
         // Rows of one tick in scrambled id order: grouping must not depend on it.
         for (id, p) in tick.iter().rev() {
             flight.push_str(&format!(
-                "{:.4},{id},{:.4},{:.4},{:.4},0,0,0,0,0,0,{:.4},{:.4},{:.4},cruise\n",
+                "{:.4},{id},{:.4},{:.4},{:.4},0,0,0,0,0,0,{:.4},{:.4},{:.4},cruise,0\n",
                 0.02 * k as f64,
                 p[0],
                 p[1],
@@ -250,6 +250,8 @@ fn sample_summary() -> serde_json::Value {
             stalled: 17,
         },
         safety_interventions: 42,
+        control_steps: 4200,
+        safety_interventions_per_1000_steps: Some(10.0),
         deadline_misses: 9,
         loop_late_ms: world::recorder::LoopLateness { p99: 1.25, max: 7.5 },
         sim_s: 150.0,
@@ -367,6 +369,8 @@ fn reference_flight(dir: &Path) {
                 reference_m: r,
                 id: v.id,
                 mode: 0,
+                safety: 0,
+                reserved: 0,
             });
         }
         referee.observe_tick(&samples);

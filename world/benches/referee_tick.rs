@@ -26,6 +26,8 @@ fn tick(c: &mut Criterion) {
                 reference_m: p,
                 id,
                 mode: 0,
+                safety: 0,
+                reserved: 0,
             }
         })
         .collect();

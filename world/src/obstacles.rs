@@ -306,6 +306,8 @@ mod tests {
             reference_m: p,
             id,
             mode: 0,
+            safety: 0,
+            reserved: 0,
         })
     }
 

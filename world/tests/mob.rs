@@ -44,6 +44,8 @@ fn sample(id: u32, time_s: f64, x_m: f64, speed_mps: f64) -> TelemetrySample {
         reference_m: [0.0; 3],
         id,
         mode: VehicleMode::Cruise as u32,
+        safety: 0,
+        reserved: 0,
     }
 }
 

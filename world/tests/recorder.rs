@@ -32,6 +32,8 @@ fn telemetry(id: u32, k: u64) -> TelemetrySample {
         reference_m: [-150.0 + 10.0 * t, 40.0 + id as f64 * 10.0, 12.0],
         id,
         mode: if k == 0 { 0 } else { 1 },
+        safety: 0,
+        reserved: 0,
     }
 }
 
@@ -56,7 +58,7 @@ fn flight_csv_has_one_parseable_row_per_agent_per_sample_and_is_flushed_as_it_go
     assert_eq!(body.len() as u64, rows);
     assert_eq!(
         body[0],
-        "0.0000,0,-150.0000,40.0000,12.0000,10.0000,0.0000,0.0000,0.0000,-0.0500,0.0000,-150.0000,40.0000,12.0000,cruise"
+        "0.0000,0,-150.0000,40.0000,12.0000,10.0000,0.0000,0.0000,0.0000,-0.0500,0.0000,-150.0000,40.0000,12.0000,cruise,0"
     );
     for line in &body {
         let fields: Vec<&str> = line.split(',').collect();

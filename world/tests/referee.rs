@@ -25,6 +25,8 @@ fn sample(id: u32, time_s: f64, p: [f64; 3], reference: [f64; 3]) -> TelemetrySa
         reference_m: reference,
         id,
         mode: 0,
+        safety: 0,
+        reserved: 0,
     }
 }
 

@@ -54,6 +54,8 @@ fn a_thousand_ticks_of_sixteen_vehicles_allocate_nothing() {
                 reference_m: start.position_m,
                 id,
                 mode: 0,
+                safety: 0,
+                reserved: 0,
             }
         })
         .collect();

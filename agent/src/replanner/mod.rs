@@ -8,7 +8,9 @@
 //! input set the controller can follow ([`InputSet`]) with the configured solver, bounded by an
 //! iteration cap and a wall-time budget.
 
+pub mod barriers;
 pub mod cost;
+mod guard;
 pub mod input_set;
 pub mod model;
 mod panoc;
@@ -16,11 +18,12 @@ pub mod problem;
 pub mod solver;
 
 pub use cost::{CostWeights, Gate};
+pub use guard::{BARRIER_REACH_M, BarrierSpec, PLAN_RATE_SHARE, controller_gains_for, deliverable_for};
 pub use input_set::InputSet;
 pub use model::{MAX_DECISION, MAX_HORIZON, TranslationalState};
 pub use panoc::Panoc;
 pub use problem::{HorizonProblem, MAX_PROBLEM_NEIGHBOURS, MAX_WALLS_PER_STEP, NeighbourPrediction, Rollout};
-pub use solver::{ProjectedGradient, SolveExit, SolveLimits, SolveReport, Solver};
+pub use solver::{BARRIER_TOLERANCE_M, ProjectedGradient, SolveExit, SolveLimits, SolveReport, Solver};
 
 use std::time::Duration;
 
@@ -105,6 +108,10 @@ pub struct Replanner {
     /// the left of the relative velocity, so both vehicles of a head-on pair pass on the right
     /// instead of braking in a mirror-symmetric stalemate (m; 0 disables it).
     pub pass_right_bias_m: f64,
+    /// The safety filter's barriers the plan keeps as constraints (`None`: penalties only).
+    pub barrier_spec: Option<BarrierSpec>,
+    /// Scratch rollout of the outer loop.
+    scratch: Box<Rollout>,
 }
 
 impl Replanner {
@@ -152,6 +159,8 @@ impl Replanner {
             sensing_range_m: scenario.radio.sensing_range_m,
             pass_right_bias_m: spec.pass_right_bias_m,
             obstacles: Default::default(),
+            barrier_spec: BarrierSpec::for_scenario(scenario),
+            scratch: Box::default(),
         })
     }
 
@@ -207,6 +216,7 @@ impl Replanner {
         if self.has_plan {
             let shift = ((time_s - self.plan.start_time_s) / dt).round().max(0.0) as usize;
             let shift = shift.min(n);
+            pr.barriers.shift(shift, n);
             let last = model::input_at(&self.plan.inputs_mps2, n - 1);
             for k in 0..n {
                 let src = k + shift;
@@ -219,6 +229,7 @@ impl Replanner {
             }
         } else {
             self.warm[..3 * n].fill(0.0);
+            pr.barriers.shift(n, n);
         }
         // Wall points from the warm-start trajectory, fixed during the solve.
         pr.rollout(&self.warm[..3 * n], &mut self.plan.rollout);
@@ -239,6 +250,7 @@ impl Replanner {
             pr.wall_normals[k] = nearest.normals;
             pr.wall_counts[k] = nearest.count;
         }
+        self.guard_barriers(band);
     }
 
     /// Prepares and solves at `time_s`; the plan then starts at `time_s`.
@@ -261,9 +273,14 @@ impl Replanner {
     pub fn solve_prepared(&mut self, time_s: f64) -> Result<SolveReport, AgentError> {
         let n = self.problem.horizon;
         let u = &mut self.warm[..3 * n];
+        let scratch = &mut *self.scratch;
         let report = match &mut self.solver {
-            SolverChoice::ProjectedGradient(s) => s.solve(&self.problem, u, &self.limits),
-            SolverChoice::Panoc(s) => s.solve(&self.problem, u, &self.limits),
+            SolverChoice::ProjectedGradient(s) => {
+                solver::solve_constrained(&mut **s, &mut self.problem, u, &self.limits, scratch)
+            }
+            SolverChoice::Panoc(s) => {
+                solver::solve_constrained(&mut **s, &mut self.problem, u, &self.limits, scratch)
+            }
         }?;
         self.plan.start_time_s = time_s;
         self.plan.inputs_mps2[..3 * n].copy_from_slice(&self.warm[..3 * n]);
@@ -417,6 +434,8 @@ fn select_neighbours(
             Vector3::zeros()
         };
         let bias = left * bias_m;
+        pr.neighbour_bias_m[j] = bias;
+        pr.neighbour_age_s[j] = nb.age_s(time_s).max(0.0);
         if nb.has_intent() {
             // Where its plan says it will be at each step, not where its velocity would take it.
             pr.set_neighbour_track(j, |k| nb.predicted_position_m(time_s + k as f64 * dt) + bias);

@@ -89,6 +89,8 @@ impl Solver for Panoc {
         };
         Ok(SolveReport {
             iterations: status.iterations() as u32,
+            outer_iterations: 1,
+            violation_m: 0.0,
             solve_time_s: start.elapsed().as_secs_f64(),
             cost: status.cost_value(),
             exit,

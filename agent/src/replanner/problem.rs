@@ -16,6 +16,7 @@
 
 use nalgebra::Vector3;
 
+use super::barriers::Barriers;
 use super::cost::{self, CostWeights};
 use super::model::{self, MAX_HORIZON, TranslationalState};
 
@@ -41,12 +42,15 @@ pub struct NeighbourPrediction {
 pub struct Rollout {
     /// States x_0..x_N.
     pub states: [TranslationalState; MAX_HORIZON + 1],
+    /// Scratch of the gradient: ∂/∂p and ∂/∂v of the barrier terms at each state.
+    barrier_gradient: [(Vector3<f64>, Vector3<f64>); MAX_HORIZON + 1],
 }
 
 impl Default for Rollout {
     fn default() -> Rollout {
         Rollout {
             states: [TranslationalState::default(); MAX_HORIZON + 1],
+            barrier_gradient: [(Vector3::zeros(), Vector3::zeros()); MAX_HORIZON + 1],
         }
     }
 }
@@ -69,6 +73,11 @@ pub struct HorizonProblem {
     pub neighbour_tracks: [[Vector3<f64>; MAX_HORIZON + 1]; MAX_PROBLEM_NEIGHBOURS],
     /// How many entries of `neighbour_tracks` are used.
     pub neighbour_count: usize,
+    /// The pass-right displacement added to each neighbour's track (m): the barriers keep
+    /// their distance from the neighbour itself.
+    pub neighbour_bias_m: [Vector3<f64>; MAX_PROBLEM_NEIGHBOURS],
+    /// Age of each neighbour's last report at the solve's start (s).
+    pub neighbour_age_s: [f64; MAX_PROBLEM_NEIGHBOURS],
     /// Building surface points per step, fixed during the solve (m).
     pub walls: [[Vector3<f64>; MAX_WALLS_PER_STEP]; MAX_HORIZON + 1],
     /// Outward unit normal of the surface at each wall point (zero: no contact term).
@@ -79,6 +88,8 @@ pub struct HorizonProblem {
     pub band: Option<(f64, f64)>,
     /// Weights and limits.
     pub weights: CostWeights,
+    /// The braking barriers the plan keeps, with their multipliers (docs/REPLANNER.md §7).
+    pub barriers: Barriers,
 }
 
 impl HorizonProblem {
@@ -92,11 +103,14 @@ impl HorizonProblem {
             reference_velocity_mps: [Vector3::zeros(); MAX_HORIZON + 1],
             neighbour_tracks: [[Vector3::zeros(); MAX_HORIZON + 1]; MAX_PROBLEM_NEIGHBOURS],
             neighbour_count: 0,
+            neighbour_bias_m: [Vector3::zeros(); MAX_PROBLEM_NEIGHBOURS],
+            neighbour_age_s: [0.0; MAX_PROBLEM_NEIGHBOURS],
             walls: [[Vector3::zeros(); MAX_WALLS_PER_STEP]; MAX_HORIZON + 1],
             wall_normals: [[Vector3::zeros(); MAX_WALLS_PER_STEP]; MAX_HORIZON + 1],
             wall_counts: [0; MAX_HORIZON + 1],
             band: None,
             weights,
+            barriers: Barriers::default(),
         }
     }
 
@@ -187,12 +201,26 @@ impl HorizonProblem {
         }
     }
 
-    /// V(u), Eq. 4; allocation-free, rolls out on the fly.
+    /// V(u), Eq. 4, plus the augmented Lagrangian of the barriers when they are on: what the
+    /// solvers minimise. Allocation-free, rolls out on the fly.
     pub fn cost(&self, u: &[f64]) -> f64 {
+        self.total(u, self.barriers.enabled)
+    }
+
+    /// V(u) alone, Eq. 4: the plan's cost as reported.
+    pub fn objective(&self, u: &[f64]) -> f64 {
+        self.total(u, false)
+    }
+
+    fn total(&self, u: &[f64], with_barriers: bool) -> f64 {
         let w = &self.weights;
         let mut x = self.initial;
+        let mut before = x;
         let mut total = 0.0;
         for k in 0..=self.horizon {
+            if with_barriers && k > 0 {
+                total += self.barriers.augmented(k, &before, &x);
+            }
             total += self.tracking_weight(k)
                 * cost::tracking(
                     &x.position_m,
@@ -205,6 +233,7 @@ impl HorizonProblem {
             if k < self.horizon {
                 let uk = model::input_at(u, k);
                 total += cost::effort(&uk, w);
+                before = x;
                 x = model::step(&x, &uk, self.dt_s);
             }
         }
@@ -224,8 +253,22 @@ impl HorizonProblem {
         self.rollout(u, rollout);
         let w = &self.weights;
         let n = self.horizon;
+        rollout.barrier_gradient[..=n].fill((Vector3::zeros(), Vector3::zeros()));
+        if self.barriers.enabled {
+            let Rollout {
+                states,
+                barrier_gradient,
+            } = rollout;
+            for k in 1..=n {
+                let (lo, hi) = barrier_gradient.split_at_mut(k);
+                self.barriers
+                    .add_gradient(k, &states[k - 1], &states[k], &mut lo[k - 1], &mut hi[0]);
+            }
+        }
+        let rollout = &*rollout;
         let state_gradient = |k: usize| -> (Vector3<f64>, Vector3<f64>) {
             let x = &rollout.states[k];
+            let (bp, bv) = rollout.barrier_gradient[k];
             let (tp, tv) = cost::tracking_gradient(
                 &x.position_m,
                 &x.velocity_mps,
@@ -235,7 +278,7 @@ impl HorizonProblem {
             );
             let (sp, sv) = self.obstacle_and_state_gradient(k, x);
             let tw = self.tracking_weight(k);
-            (tp * tw + sp, tv * tw + sv)
+            (tp * tw + sp + bp, tv * tw + sv + bv)
         };
         // λ_N = F_x(x_N).
         let (mut lp, mut lv) = state_gradient(n);

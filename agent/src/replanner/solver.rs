@@ -50,8 +50,12 @@ impl SolveExit {
 /// What one solve did.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SolveReport {
-    /// Iterations taken.
+    /// Iterations taken (inner iterations, summed over the outer loop).
     pub iterations: u32,
+    /// Outer (multiplier) iterations of the barrier constraints; 1 without barriers.
+    pub outer_iterations: u32,
+    /// Largest barrier violation max(0, −g) of the returned plan (m).
+    pub violation_m: f64,
     /// Wall time of the solve (s).
     pub solve_time_s: f64,
     /// Cost V at the returned inputs.
@@ -161,11 +165,82 @@ impl Solver for ProjectedGradient {
         self.step = step;
         Ok(SolveReport {
             iterations,
+            outer_iterations: 1,
+            violation_m: 0.0,
             solve_time_s: start.elapsed().as_secs_f64(),
             cost,
             exit,
         })
     }
+}
+
+/// Largest residual max |min(g, μ/ρ)| of the barrier constraints a converged solve may leave
+/// (m): every plane kept to within a centimetre, and no multiplier on a slack plane.
+pub const BARRIER_TOLERANCE_M: f64 = 0.001;
+
+/// Outer iterations per solve at most (the iteration cap bounds their inner iterations).
+pub const MAX_OUTER_ITERATIONS: u32 = 8;
+
+/// A residual that did not fall below this share of the last one raises the penalty.
+const SUFFICIENT_DECREASE: f64 = 0.25;
+
+/// Solves the problem with its barrier constraints by the augmented Lagrangian method: inner
+/// solves of the augmented cost by `solver`, each followed by the multiplier update, until the
+/// inner solve converged and the barrier residual is within [`BARRIER_TOLERANCE_M`]. The
+/// iteration cap and the time budget bound all inner iterations together. Without barriers it
+/// is one plain solve.
+pub fn solve_constrained<S: Solver>(
+    solver: &mut S,
+    problem: &mut HorizonProblem,
+    u: &mut [f64],
+    limits: &SolveLimits,
+    scratch: &mut Rollout,
+) -> Result<SolveReport, AgentError> {
+    if !problem.barriers.any() {
+        return solver.solve(problem, u, limits);
+    }
+    let start = Instant::now();
+    let n = problem.decision_len();
+    let mut iterations = 0;
+    let mut outer = 0;
+    let mut last_residual = f64::INFINITY;
+    let exit = loop {
+        let inner_limits = SolveLimits {
+            max_iterations: limits.max_iterations - iterations,
+            time_budget: limits.time_budget.saturating_sub(start.elapsed()),
+            ..*limits
+        };
+        let inner = solver.solve(problem, u, &inner_limits)?;
+        iterations += inner.iterations;
+        outer += 1;
+        problem.rollout(&u[..n], scratch);
+        let h = problem.horizon;
+        let (residual, _) = problem.barriers.update(&scratch.states[..=h]);
+        match inner.exit {
+            SolveExit::TimeBudget => break SolveExit::TimeBudget,
+            SolveExit::Converged if residual <= BARRIER_TOLERANCE_M => break SolveExit::Converged,
+            _ => {}
+        }
+        if iterations >= limits.max_iterations || outer >= MAX_OUTER_ITERATIONS {
+            break SolveExit::IterationCap;
+        }
+        if inner.exit == SolveExit::Stalled && residual >= last_residual {
+            break SolveExit::Stalled;
+        }
+        if residual > SUFFICIENT_DECREASE * last_residual {
+            let b = &mut problem.barriers;
+            b.penalty = (b.penalty * super::barriers::PENALTY_GROWTH).min(super::barriers::MAX_PENALTY);
+        }
+        last_residual = residual;
+    };
+    Ok(SolveReport {
+        iterations,
+        outer_iterations: outer,
+        violation_m: problem.barriers.violation(&scratch.states[..=problem.horizon]),
+        solve_time_s: start.elapsed().as_secs_f64(),
+        cost: problem.objective(&u[..n]),
+        exit,
+    })
 }
 
 fn check_finite(cost: f64) -> Result<(), AgentError> {

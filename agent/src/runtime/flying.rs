@@ -234,6 +234,7 @@ impl FlyingAgent {
             self.vehicle.neighbours(),
         );
         let band = self.band_here(p0);
+        let interventions_before = self.vehicle.safety().interventions;
         let out = self
             .vehicle
             .step(t0_s, self.tick_s, &self.brief.plan, &self.brief.map, band)
@@ -263,6 +264,8 @@ impl FlyingAgent {
             reference_m: reference,
             id,
             mode,
+            safety: u32::from(self.vehicle.safety().interventions != interventions_before),
+            reserved: 0,
         };
         if tick.is_multiple_of(self.broadcast_every) {
             self.radio.follow(&self.transport, out.position_m, tick)?;

@@ -31,6 +31,9 @@ pub struct FlightLog {
     pub ticks: Vec<Tick>,
     /// Each vehicle's (time (s), position (m)) samples in time order.
     pub tracks: BTreeMap<u32, Vec<(f64, [f64; 3])>>,
+    /// Where the safety filter changed a vehicle's command: (vehicle, position (m)), in file
+    /// order (empty for a log without the `safety` column).
+    pub interventions: Vec<(u32, [f64; 3])>,
 }
 
 /// One row of `events.csv`.
@@ -95,6 +98,9 @@ impl FlightLog {
             .next()
             .ok_or_else(|| ReportError::csv(path, 1, "empty file, expected a header".into()))?;
         let [c_t, c_id, c_x, c_y, c_z] = columns(header, ["time_s", "id", "x_m", "y_m", "z_m"], path)?;
+        // Older logs have no `safety` column; they simply show no interventions.
+        let c_safety = columns(header, ["safety"], path).ok().map(|[c]| c);
+        let mut interventions = Vec::new();
         let mut ticks: Vec<Tick> = Vec::new();
         // Only looked up, never iterated, so its order does not reach the output.
         let mut tick_of: HashMap<String, usize> = HashMap::new();
@@ -112,6 +118,12 @@ impl FlightLog {
                 number(f.get(c_y).copied(), "y_m", path, line_no)?,
                 number(f.get(c_z).copied(), "z_m", path, line_no)?,
             ];
+            if let Some(c) = c_safety {
+                let acted: u32 = number(f.get(c).copied(), "safety", path, line_no)?;
+                if acted != 0 {
+                    interventions.push((id, p));
+                }
+            }
             let t = *tick_of.entry(time_text.to_string()).or_insert_with(|| {
                 ticks.push(Tick {
                     time_s,
@@ -138,7 +150,11 @@ impl FlightLog {
                 tracks.entry(id).or_default().push((tick.time_s, p));
             }
         }
-        Ok(FlightLog { ticks, tracks })
+        Ok(FlightLog {
+            ticks,
+            tracks,
+            interventions,
+        })
     }
 
     /// Index of the first tick at or after `time_s`.

@@ -196,7 +196,11 @@ mod tests {
             })
             .collect();
         let tracks = BTreeMap::from([(0, ticks.iter().map(|t| (t.time_s, t.positions[0].1)).collect())]);
-        let log = FlightLog { ticks, tracks };
+        let log = FlightLog {
+            ticks,
+            tracks,
+            interventions: Vec::new(),
+        };
         let arrival_row = || EventRow {
             time_s: 50.0,
             kind: EventKind::Arrival.as_str().into(),

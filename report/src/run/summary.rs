@@ -15,7 +15,7 @@ enum Format {
 }
 
 /// Rows of the table: label, JSON pointers of the values (joined by " / "), format.
-const ROWS: [(&str, &[&str], Format); 40] = [
+const ROWS: [(&str, &[&str], Format); 41] = [
     ("scenario", &["/scenario"], Format::Plain),
     ("seed", &["/seed"], Format::Count),
     ("clock", &["/clock"], Format::Plain),
@@ -81,6 +81,11 @@ const ROWS: [(&str, &[&str], Format); 40] = [
         Format::Count,
     ),
     ("safety interventions", &["/safety_interventions"], Format::Count),
+    (
+        "safety per 1000 steps",
+        &["/safety_interventions_per_1000_steps"],
+        Format::Number(1, ""),
+    ),
     (
         "messages sent / received",
         &["/messages/sent", "/messages/received"],

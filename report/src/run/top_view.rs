@@ -130,12 +130,32 @@ fn draw_panel(svg: &mut Svg, p: &Panel, run: &Run) {
         draw_split_points(svg, view, s, run.plan);
         draw_start_positions(svg, view, s);
     }
+    draw_interventions(svg, view, run.log);
     draw_end_markers(svg, view, run);
     draw_targets(svg, view, run.plan);
     draw_incidents(svg, view, run.incidents);
     draw_mob_marks(svg, view, run.mob);
     svg.raw("</g>");
     panel_label(svg, p, (x0, y0, w));
+}
+
+/// Colour of the safety filter's marks.
+const SAFETY_COLOUR: &str = "#8c564b";
+
+/// Marker of one control step at which the safety filter changed the command.
+const SAFETY_MARKER: &str = "<circle r=\"1.6\" fill=\"#8c564b\" fill-opacity=\"0.6\"/>";
+
+/// A small dot wherever the safety filter changed a vehicle's command (one per control step),
+/// so a cluster shows where the plan asked for more than the filter allows.
+fn draw_interventions(svg: &mut Svg, view: &View, log: &FlightLog) {
+    for (_, p) in &log.interventions {
+        let (x, y) = view.px(p[0], p[1]);
+        svg.circle(
+            (x, y),
+            1.6,
+            &format!("class=\"safety-mark\" fill=\"{SAFETY_COLOUR}\" fill-opacity=\"0.6\""),
+        );
+    }
 }
 
 /// The planned references, dashed in team colours: each team's common path and each leg.
@@ -397,7 +417,7 @@ pub fn top_view_svg(
 }
 
 /// The legend's entries beside the whole-map panel: marker and what it means.
-const LEGEND: [(&str, &str); 9] = [
+const LEGEND: [(&str, &str); 10] = [
     (START_MARKER, "start position (id)"),
     (PLANNED_MARKER, "planned path"),
     (FLOWN_MARKER, "flown path"),
@@ -405,6 +425,7 @@ const LEGEND: [(&str, &str); 9] = [
     (SPLIT_MARKER, "team split point"),
     (CELL_MARKER, "designated cell (vehicle)"),
     (END_MARKER, "end position"),
+    (SAFETY_MARKER, "safety filter acted (one control step)"),
     (
         "<circle r=\"4.5\" fill=\"#ff7f0e\" fill-opacity=\"0.35\" stroke=\"#ff7f0e\" stroke-width=\"1.8\"/>",
         "conflict (< σ_min), closest point",

@@ -9,7 +9,7 @@ use config::wire::StepReport;
 use super::RecorderError;
 
 /// Header of `agents.csv`.
-pub const AGENTS_HEADER: &str = "id,team,cell,arrival_s,lost,messages_sent,messages_received,messages_out_of_range,messages_lost,messages_rejected,deadline_misses,loop_late_p99_ms,loop_late_max_ms,min_separation_m,min_building_clearance_m,mpc_converged,mpc_iteration_cap,mpc_time_budget,mpc_stalled,safety_interventions,mob_entries,mob_overtook,mob_pushed_away,mob_time_lost_s,mob_stop_and_go";
+pub const AGENTS_HEADER: &str = "id,team,cell,arrival_s,lost,messages_sent,messages_received,messages_out_of_range,messages_lost,messages_rejected,deadline_misses,loop_late_p99_ms,loop_late_max_ms,min_separation_m,min_building_clearance_m,mpc_converged,mpc_iteration_cap,mpc_time_budget,mpc_stalled,safety_interventions,control_steps,safety_per_1000_steps,mob_entries,mob_overtook,mob_pushed_away,mob_time_lost_s,mob_stop_and_go";
 
 /// One vehicle's row of `agents.csv`.
 #[derive(Debug, Clone, PartialEq)]
@@ -26,6 +26,8 @@ pub struct AgentRow<'a> {
     pub lost: bool,
     /// Its last step report (its counters), if it ever reported.
     pub report: Option<StepReport>,
+    /// Control steps it flew (telemetry samples recorded).
+    pub control_steps: u64,
     /// Its smallest distance to another vehicle (m).
     pub min_separation_m: Option<f64>,
     /// Its smallest clearance to a building (m).
@@ -37,6 +39,11 @@ pub struct AgentRow<'a> {
 /// An empty cell where nothing was measured.
 fn cell_of(v: Option<f64>, decimals: usize) -> String {
     v.map_or(String::new(), |x| format!("{x:.decimals$}"))
+}
+
+/// `count` per 1 000 of `steps`; `None` without steps.
+pub fn per_thousand(count: u64, steps: u64) -> Option<f64> {
+    (steps > 0).then(|| 1000.0 * count as f64 / steps as f64)
 }
 
 /// The text of `agents.csv` for `rows`.
@@ -63,7 +70,7 @@ pub fn agent_table(rows: &[AgentRow]) -> String {
         // Writing to a String cannot fail.
         let _ = writeln!(
             text,
-            "{},{},{},{},{},{},{},{},{},{},{},{:.2},{:.2},{},{},{},{},{},{},{},{},{},{},{:.2},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{:.2},{:.2},{},{},{},{},{},{},{},{},{},{},{},{},{:.2},{}",
             row.id,
             row.team,
             row.cell,
@@ -84,6 +91,11 @@ pub fn agent_table(rows: &[AgentRow]) -> String {
             r.solve_exits[2],
             r.solve_exits[3],
             r.safety_interventions,
+            row.control_steps,
+            cell_of(
+                per_thousand(u64::from(r.safety_interventions), row.control_steps),
+                2
+            ),
             row.mob.entries,
             row.mob.overtook,
             row.mob.pushed_away,
@@ -116,6 +128,7 @@ mod tests {
             arrival_s: None,
             lost: true,
             report: None,
+            control_steps: 0,
             min_separation_m: Some(4.12345),
             min_building_clearance_m: None,
             mob: Default::default(),
@@ -125,7 +138,7 @@ mod tests {
         assert_eq!(lines.next(), Some(AGENTS_HEADER));
         assert_eq!(
             lines.next(),
-            Some("4,B,17,,true,0,0,0,0,0,0,0.00,0.00,4.123,,0,0,0,0,0,0,0,0,0.00,0")
+            Some("4,B,17,,true,0,0,0,0,0,0,0.00,0.00,4.123,,0,0,0,0,0,0,,0,0,0,0.00,0")
         );
         assert_eq!(lines.next(), None);
         assert_eq!(AGENTS_HEADER.split(',').count(), 25);

@@ -21,7 +21,7 @@ pub mod foxglove;
 pub mod recording;
 mod scene;
 
-pub use agents::{AGENTS_HEADER, AgentRow, agent_table, write_agent_table};
+pub use agents::{AGENTS_HEADER, AgentRow, agent_table, per_thousand, write_agent_table};
 
 use crate::events::Event;
 use crate::referee::RefereeSummary;
@@ -30,8 +30,7 @@ use crate::referee::RefereeSummary;
 pub const FLUSH_EVERY_ROWS: usize = 256;
 
 /// Header of `flight.csv`.
-pub const FLIGHT_HEADER: &str =
-    "time_s,id,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,roll_rad,pitch_rad,yaw_rad,ref_x_m,ref_y_m,ref_z_m,mode";
+pub const FLIGHT_HEADER: &str = "time_s,id,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,roll_rad,pitch_rad,yaw_rad,ref_x_m,ref_y_m,ref_z_m,mode,safety";
 
 /// Header of `events.csv`.
 pub const EVENTS_HEADER: &str = "time_s,kind,vehicle,other,value_m,detail";
@@ -216,6 +215,10 @@ pub struct RunSummary {
     pub mpc_solves: SolveExits,
     /// Control steps at which a safety filter changed the commanded acceleration, all vehicles.
     pub safety_interventions: u64,
+    /// Control steps flown, all vehicles.
+    pub control_steps: u64,
+    /// `safety_interventions` per 1 000 `control_steps`; null without steps.
+    pub safety_interventions_per_1000_steps: Option<f64>,
     /// Radio messages.
     pub messages: MessageCounts,
     /// Wall-clock steps that missed their deadline.
@@ -271,6 +274,8 @@ impl RunSummary {
             mpc_solve_ms: SolveTimes::default(),
             mpc_solves: SolveExits::default(),
             safety_interventions: 0,
+            control_steps: 0,
+            safety_interventions_per_1000_steps: None,
             messages: MessageCounts::default(),
             deadline_misses: 0,
             loop_late_ms: LoopLateness::default(),
@@ -376,7 +381,7 @@ impl FlightRecorder {
         self.flight.io(|out| {
             writeln!(
                 out,
-                "{:.4},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{}",
+                "{:.4},{},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{},{}",
                 s.time_s,
                 s.id,
                 p[0],
@@ -391,7 +396,8 @@ impl FlightRecorder {
                 r[0],
                 r[1],
                 r[2],
-                mode_name(s.mode)
+                mode_name(s.mode),
+                s.safety
             )
         })?;
         self.flight_rows += 1;

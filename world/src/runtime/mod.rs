@@ -151,6 +151,8 @@ struct AgentStatus {
     last_report: Option<StepReport>,
     /// The latest tick reported, reached or not.
     reported_tick: u64,
+    /// Telemetry samples recorded: the control steps it flew.
+    control_steps: u64,
     last_heard: Option<Instant>,
 }
 

@@ -13,6 +13,9 @@ impl World<'_> {
     ) -> Result<(), WorldError> {
         for sample in tick_samples {
             self.recorder.record_sample(sample)?;
+            if let Some(a) = self.agents.get_mut(sample.id as usize) {
+                a.control_steps += 1;
+            }
         }
         let mut recorded = Ok(());
         let mcap = &mut self.mcap;
@@ -76,6 +79,9 @@ impl World<'_> {
             summary.mpc_solves.add(&r.solve_exits);
             summary.safety_interventions += u64::from(r.safety_interventions);
         }
+        summary.control_steps = self.agents.iter().map(|a| a.control_steps).sum();
+        summary.safety_interventions_per_1000_steps =
+            crate::recorder::per_thousand(summary.safety_interventions, summary.control_steps);
         progress(&Progress {
             time_s: sim_s,
             time_limit_s: s.mission.time_limit_s,
@@ -131,6 +137,7 @@ fn agent_rows<'a>(
                 arrival_s: referee.arrival_time_s(id),
                 lost: a.lost,
                 report: a.last_report,
+                control_steps: a.control_steps,
                 min_separation_m: referee.vehicle_min_separation_m(id),
                 min_building_clearance_m: referee.vehicle_min_building_clearance_m(id),
                 mob: mob.vehicle(id),

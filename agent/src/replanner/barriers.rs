@@ -1,0 +1,459 @@
+//! The safety filter's braking barriers as constraints of the horizon problem, and the
+//! augmented Lagrangian terms that enforce them (docs/REPLANNER.md §7).
+//!
+//! Each guarded surface of step k (the ground, the band's floor and ceiling, the nearest wall
+//! points) is a plane with outward normal n and the filter's barrier
+//!
+//! ```text
+//! h(x) = n·p − c + τ v_n − max(0, −v_n)² / (2 a_b),   v_n = n·v,
+//! ```
+//!
+//! the clearance left after the reaction lag τ and a stop at the braking acceleration a_b
+//! (`agent/src/safety.rs`, without the flown-acceleration term the plan does not have). The
+//! plan keeps the discrete-time control barrier condition of each plane of step k,
+//!
+//! ```text
+//! g_k = h(x_k) − (1 − α Δt) h(x_{k−1}) ≥ 0,
+//! ```
+//!
+//! the filter's ḣ ≥ −α h over one prediction step: a plan that keeps it asks the filter for
+//! nothing. A plane the measured state already violates (h(x_0) < 0) gets α = 0: the plan may
+//! not make it worse, and recovers as fast as the rest of the cost wants.
+//!
+//! The augmented Lagrangian of the constraints, with multipliers μ ≥ 0 and penalty ρ, adds
+//! Σ (ρ/2)[max(0, μ/ρ − g)² − (μ/ρ)²] to V; between inner solves μ ← max(0, μ − ρ g).
+
+use nalgebra::Vector3;
+
+use super::model::{MAX_HORIZON, TranslationalState};
+use super::problem::{MAX_PROBLEM_NEIGHBOURS, MAX_WALLS_PER_STEP};
+
+/// Vertical gap beyond the collision distance and margin inside which a neighbour's cylinder is
+/// guarded (m), by the plan and the safety filter: room for a climb or descent at the climb
+/// limit to be met by a horizontal push.
+pub const VERTICAL_OVERLAP_M: f64 = 2.0;
+
+/// Planes per horizon step: the ground, the band's floor and ceiling, and the walls.
+pub const MAX_BARRIERS_PER_STEP: usize = MAX_WALLS_PER_STEP + 3;
+
+/// One guarded plane of a horizon step.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Barrier {
+    /// Outward unit normal.
+    pub normal: Vector3<f64>,
+    /// n·p at which the clearance is zero (m).
+    pub offset_m: f64,
+    /// Braking acceleration assumed along n (m/s²).
+    pub braking_mps2: f64,
+    /// 1 − α Δt, or 1 for a plane the measured state violates.
+    pub keep: f64,
+}
+
+impl Barrier {
+    /// h(x) of this plane with reaction lag `lag_s`.
+    #[inline]
+    pub fn value(&self, x: &TranslationalState, lag_s: f64) -> f64 {
+        let vn = self.normal.dot(&x.velocity_mps);
+        let closing = (-vn).max(0.0);
+        self.normal.dot(&x.position_m) - self.offset_m + lag_s * vn
+            - closing * closing / (2.0 * self.braking_mps2)
+    }
+
+    /// ∂h/∂p and ∂h/∂v.
+    #[inline]
+    pub fn gradient(&self, x: &TranslationalState, lag_s: f64) -> (Vector3<f64>, Vector3<f64>) {
+        let closing = (-self.normal.dot(&x.velocity_mps)).max(0.0);
+        (self.normal, self.normal * (lag_s + closing / self.braking_mps2))
+    }
+
+    /// g_k of this plane for the states of steps k − 1 and k.
+    #[inline]
+    pub fn constraint(&self, before: &TranslationalState, at: &TranslationalState, lag_s: f64) -> f64 {
+        self.value(at, lag_s) - self.keep * self.value(before, lag_s)
+    }
+}
+
+/// One neighbour's barrier for the pair of steps (k − 1, k): the filter's vertical cylinder,
+///
+/// ```text
+/// h = ‖d_xy‖ − D + τ v_n − max(0, −v_n)² / (2 a_rel),   v_n = n·r,  n = d_xy / ‖d_xy‖,
+/// ```
+///
+/// with D twice the radius plus the margin plus what a stale report may hide and a_rel the
+/// braking of both vehicles together. Reciprocal, as the filter's: each vehicle of a pair
+/// takes half of the avoidance, so the plan counts its own deviation from coasting twice,
+/// as if the neighbour mirrored it. With c the own coasting position (x_0 extrapolated at its
+/// velocity v_0) and η, w the neighbour's prediction, d = 2p − c − η and r = 2v − v_0 − w.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct NeighbourBarrier {
+    /// Neighbour's predicted position at steps k − 1 and k (m).
+    pub eta_m: [Vector3<f64>; 2],
+    /// Neighbour's predicted velocity at steps k − 1 and k (m/s).
+    pub velocity_mps: [Vector3<f64>; 2],
+    /// Own coasting position at steps k − 1 and k (m).
+    pub coast_m: [Vector3<f64>; 2],
+    /// Own velocity at the solve's start (m/s).
+    pub coast_velocity_mps: Vector3<f64>,
+    /// Distance kept between centres (m).
+    pub distance_m: f64,
+    /// Closing speed a stale report may hide (m/s), added to the closing speed.
+    pub closing_bias_mps: f64,
+    /// Relative braking of both vehicles (m/s²).
+    pub braking_mps2: f64,
+    /// 1 − α Δt, or 1 for a barrier the measured state violates.
+    pub keep: f64,
+}
+
+/// Below this horizontal distance the direction to a neighbour is undefined.
+const MIN_SPAN_M: f64 = 1e-6;
+
+impl NeighbourBarrier {
+    /// The reciprocal relative position and velocity against the neighbour's state `i`.
+    #[inline]
+    fn relative(&self, x: &TranslationalState, i: usize) -> (Vector3<f64>, Vector3<f64>) {
+        (
+            2.0 * x.position_m - self.coast_m[i] - self.eta_m[i],
+            2.0 * x.velocity_mps - self.coast_velocity_mps - self.velocity_mps[i],
+        )
+    }
+
+    /// h(x) against the neighbour's state `i` (0: step k − 1, 1: step k).
+    #[inline]
+    pub fn value(&self, x: &TranslationalState, i: usize, lag_s: f64) -> f64 {
+        let (d, rel) = self.relative(x, i);
+        let span = d.xy().norm();
+        if span < MIN_SPAN_M {
+            return -self.distance_m;
+        }
+        let n = Vector3::new(d.x / span, d.y / span, 0.0);
+        let vn = n.dot(&rel) - self.closing_bias_mps;
+        let closing = (-vn).max(0.0);
+        span - self.distance_m + lag_s * vn - closing * closing / (2.0 * self.braking_mps2)
+    }
+
+    /// ∂h/∂p and ∂h/∂v against the neighbour's state `i`.
+    #[inline]
+    pub fn gradient(&self, x: &TranslationalState, i: usize, lag_s: f64) -> (Vector3<f64>, Vector3<f64>) {
+        let (d, rel) = self.relative(x, i);
+        let span = d.xy().norm();
+        if span < MIN_SPAN_M {
+            return (Vector3::zeros(), Vector3::zeros());
+        }
+        let n = Vector3::new(d.x / span, d.y / span, 0.0);
+        let vn = n.dot(&rel) - self.closing_bias_mps;
+        let closing = (-vn).max(0.0);
+        let dh_dvn = lag_s + closing / self.braking_mps2;
+        // ∂v_n/∂d: the normal turns as d moves across it.
+        let rel_h = Vector3::new(rel.x, rel.y, 0.0);
+        let dvn_dd = (rel_h - n * n.dot(&rel_h)) / span;
+        // d and r move twice as fast as p and v.
+        ((n + dvn_dd * dh_dvn) * 2.0, n * (2.0 * dh_dvn))
+    }
+
+    /// g_k of this barrier for the states of steps k − 1 and k.
+    #[inline]
+    pub fn constraint(&self, before: &TranslationalState, at: &TranslationalState, lag_s: f64) -> f64 {
+        self.value(at, 1, lag_s) - self.keep * self.value(before, 0, lag_s)
+    }
+}
+
+/// First penalty ρ of a solve (1/m²: a metre of violation costs as much as S(x)'s weight).
+pub const INITIAL_PENALTY: f64 = 100.0;
+
+/// Largest penalty: beyond it the inner problem is too stiff to converge within the cap.
+pub const MAX_PENALTY: f64 = 1.0e5;
+
+/// Penalty growth when an outer step did not shrink the residual to a quarter.
+pub const PENALTY_GROWTH: f64 = 10.0;
+
+/// Largest multiplier (keeps an infeasible plane from running away).
+const MAX_MULTIPLIER: f64 = 1.0e6;
+
+/// The barrier constraints of one problem with their multipliers.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Barriers {
+    /// Whether the problem has barrier constraints at all (`constraints = "penalties"`: no).
+    pub enabled: bool,
+    /// Reaction lag τ (s).
+    pub lag_s: f64,
+    /// Planes of step k, guarding the pair (k − 1, k); entry 0 unused.
+    pub planes: [[Barrier; MAX_BARRIERS_PER_STEP]; MAX_HORIZON + 1],
+    /// How many entries of `planes[k]` are used.
+    pub counts: [usize; MAX_HORIZON + 1],
+    /// Multiplier μ of each plane.
+    pub multipliers: [[f64; MAX_BARRIERS_PER_STEP]; MAX_HORIZON + 1],
+    /// Neighbour barriers of step k; entry 0 unused.
+    pub neighbours: [[NeighbourBarrier; MAX_PROBLEM_NEIGHBOURS]; MAX_HORIZON + 1],
+    /// How many entries of `neighbours[k]` are used.
+    pub neighbour_counts: [usize; MAX_HORIZON + 1],
+    /// Multiplier μ of each neighbour barrier.
+    pub neighbour_multipliers: [[f64; MAX_PROBLEM_NEIGHBOURS]; MAX_HORIZON + 1],
+    /// Penalty ρ.
+    pub penalty: f64,
+}
+
+impl Default for Barriers {
+    fn default() -> Barriers {
+        Barriers {
+            enabled: false,
+            lag_s: 0.0,
+            planes: [[Barrier::default(); MAX_BARRIERS_PER_STEP]; MAX_HORIZON + 1],
+            counts: [0; MAX_HORIZON + 1],
+            multipliers: [[0.0; MAX_BARRIERS_PER_STEP]; MAX_HORIZON + 1],
+            neighbours: [[NeighbourBarrier::default(); MAX_PROBLEM_NEIGHBOURS]; MAX_HORIZON + 1],
+            neighbour_counts: [0; MAX_HORIZON + 1],
+            neighbour_multipliers: [[0.0; MAX_PROBLEM_NEIGHBOURS]; MAX_HORIZON + 1],
+            penalty: INITIAL_PENALTY,
+        }
+    }
+}
+
+impl Barriers {
+    /// Whether any plane is guarded.
+    pub fn any(&self) -> bool {
+        self.enabled && (self.counts.iter().any(|&c| c > 0) || self.neighbour_counts.iter().any(|&c| c > 0))
+    }
+
+    /// Every constraint value g of step k with its multiplier, planes first.
+    #[inline]
+    fn for_each_constraint(
+        &self,
+        k: usize,
+        before: &TranslationalState,
+        at: &TranslationalState,
+        mut visit: impl FnMut(f64, f64),
+    ) {
+        for (b, &mu) in self.planes[k][..self.counts[k]].iter().zip(&self.multipliers[k]) {
+            visit(b.constraint(before, at, self.lag_s), mu);
+        }
+        let m = self.neighbour_counts[k];
+        for (b, &mu) in self.neighbours[k][..m].iter().zip(&self.neighbour_multipliers[k]) {
+            visit(b.constraint(before, at, self.lag_s), mu);
+        }
+    }
+
+    /// The augmented Lagrangian term of step k given the states of steps k − 1 and k.
+    #[inline]
+    pub fn augmented(&self, k: usize, before: &TranslationalState, at: &TranslationalState) -> f64 {
+        let rho = self.penalty;
+        let mut total = 0.0;
+        self.for_each_constraint(k, before, at, |g, mu| {
+            let shifted = (mu / rho - g).max(0.0);
+            total += 0.5 * rho * (shifted * shifted - (mu / rho) * (mu / rho));
+        });
+        total
+    }
+
+    /// Adds the gradient of the augmented term of step k to the state gradients (∂/∂p,
+    /// ∂/∂v) of steps k − 1 (`before`) and k (`at`).
+    pub fn add_gradient(
+        &self,
+        k: usize,
+        before: &TranslationalState,
+        at: &TranslationalState,
+        grad_before: &mut (Vector3<f64>, Vector3<f64>),
+        grad_at: &mut (Vector3<f64>, Vector3<f64>),
+    ) {
+        let rho = self.penalty;
+        // d/dg of a term is −ρ max(0, μ/ρ − g); g = h(at) − keep h(before).
+        let mut add = |g: f64,
+                       mu: f64,
+                       keep: f64,
+                       at_grad: (Vector3<f64>, Vector3<f64>),
+                       before_grad: (Vector3<f64>, Vector3<f64>)| {
+            let slope = -rho * (mu / rho - g).max(0.0);
+            grad_at.0 += at_grad.0 * slope;
+            grad_at.1 += at_grad.1 * slope;
+            grad_before.0 -= before_grad.0 * (slope * keep);
+            grad_before.1 -= before_grad.1 * (slope * keep);
+        };
+        for (b, &mu) in self.planes[k][..self.counts[k]].iter().zip(&self.multipliers[k]) {
+            let g = b.constraint(before, at, self.lag_s);
+            if g < mu / rho {
+                add(
+                    g,
+                    mu,
+                    b.keep,
+                    b.gradient(at, self.lag_s),
+                    b.gradient(before, self.lag_s),
+                );
+            }
+        }
+        let m = self.neighbour_counts[k];
+        for (b, &mu) in self.neighbours[k][..m].iter().zip(&self.neighbour_multipliers[k]) {
+            let g = b.constraint(before, at, self.lag_s);
+            if g < mu / rho {
+                add(
+                    g,
+                    mu,
+                    b.keep,
+                    b.gradient(at, 1, self.lag_s),
+                    b.gradient(before, 0, self.lag_s),
+                );
+            }
+        }
+    }
+
+    /// The residual of the states `states[0..=n]` under the current multipliers,
+    /// max |min(g, μ/ρ)| (zero: feasible and complementary), then the multiplier update
+    /// μ ← max(0, μ − ρ g). Returns the residual and the largest violation max(0, −g) (m).
+    pub fn update(&mut self, states: &[TranslationalState]) -> (f64, f64) {
+        let rho = self.penalty;
+        let mut residual: f64 = 0.0;
+        let mut violation: f64 = 0.0;
+        let mut settle = |g: f64, mu: &mut f64| {
+            residual = residual.max(g.min(*mu / rho).abs());
+            violation = violation.max(-g);
+            *mu = (*mu - rho * g).clamp(0.0, MAX_MULTIPLIER);
+        };
+        for k in 1..states.len() {
+            let (before, at) = (&states[k - 1], &states[k]);
+            for j in 0..self.counts[k] {
+                let g = self.planes[k][j].constraint(before, at, self.lag_s);
+                settle(g, &mut self.multipliers[k][j]);
+            }
+            for j in 0..self.neighbour_counts[k] {
+                let g = self.neighbours[k][j].constraint(before, at, self.lag_s);
+                settle(g, &mut self.neighbour_multipliers[k][j]);
+            }
+        }
+        (residual, violation)
+    }
+
+    /// Largest violation max(0, −g) over `states[0..=n]` (m).
+    pub fn violation(&self, states: &[TranslationalState]) -> f64 {
+        let mut worst: f64 = 0.0;
+        for k in 1..states.len() {
+            self.for_each_constraint(k, &states[k - 1], &states[k], |g, _| worst = worst.max(-g));
+        }
+        worst
+    }
+
+    /// Moves the multipliers `shift` steps earlier (the warm start of the next solve), zeroing
+    /// the tail, and restarts the penalty.
+    pub fn shift(&mut self, shift: usize, horizon: usize) {
+        for k in 1..=horizon {
+            let src = k + shift;
+            (self.multipliers[k], self.neighbour_multipliers[k]) = if src <= horizon {
+                (self.multipliers[src], self.neighbour_multipliers[src])
+            } else {
+                ([0.0; MAX_BARRIERS_PER_STEP], [0.0; MAX_PROBLEM_NEIGHBOURS])
+            };
+        }
+        self.penalty = INITIAL_PENALTY;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn state(z: f64, vz: f64) -> TranslationalState {
+        TranslationalState {
+            position_m: Vector3::new(0.0, 0.0, z),
+            velocity_mps: Vector3::new(0.0, 0.0, vz),
+        }
+    }
+
+    fn ground() -> Barrier {
+        Barrier {
+            normal: Vector3::z(),
+            offset_m: 1.3,
+            braking_mps2: 1.5,
+            keep: 0.9,
+        }
+    }
+
+    #[test]
+    fn the_barrier_is_the_clearance_left_after_a_stop() {
+        // 10 m up, descending at 3 m/s, lag 0.4 s: 10 − 1.3 − 1.2 − 9/3 = 4.5 m.
+        assert!((ground().value(&state(10.0, -3.0), 0.4) - 4.5).abs() < 1e-12);
+        // Climbing: no stopping distance, the lag's travel counts up.
+        assert!((ground().value(&state(10.0, 1.0), 0.4) - 9.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_barrier_gradient_matches_finite_differences() {
+        let b = Barrier {
+            normal: Vector3::new(0.6, 0.0, 0.8),
+            ..ground()
+        };
+        let x = TranslationalState {
+            position_m: Vector3::new(1.0, 2.0, 3.0),
+            velocity_mps: Vector3::new(-2.0, 1.0, -1.5),
+        };
+        let (gp, gv) = b.gradient(&x, 0.4);
+        let h = 1e-6;
+        for i in 0..3 {
+            let mut xp = x;
+            xp.position_m[i] += h;
+            let mut xm = x;
+            xm.position_m[i] -= h;
+            let fd = (b.value(&xp, 0.4) - b.value(&xm, 0.4)) / (2.0 * h);
+            assert!((fd - gp[i]).abs() < 1e-6, "p{i}: {fd} vs {}", gp[i]);
+            let mut xp = x;
+            xp.velocity_mps[i] += h;
+            let mut xm = x;
+            xm.velocity_mps[i] -= h;
+            let fd = (b.value(&xp, 0.4) - b.value(&xm, 0.4)) / (2.0 * h);
+            assert!((fd - gv[i]).abs() < 1e-6, "v{i}: {fd} vs {}", gv[i]);
+        }
+    }
+
+    #[test]
+    fn the_neighbour_barrier_gradient_matches_finite_differences() {
+        let b = NeighbourBarrier {
+            eta_m: [Vector3::new(5.0, 1.0, 4.0); 2],
+            velocity_mps: [Vector3::new(-3.0, 0.5, 0.0); 2],
+            coast_m: [Vector3::new(0.5, -0.2, 4.0); 2],
+            coast_velocity_mps: Vector3::new(3.0, 0.0, 0.0),
+            distance_m: 2.3,
+            closing_bias_mps: 0.2,
+            braking_mps2: 6.0,
+            keep: 0.95,
+        };
+        let x = TranslationalState {
+            position_m: Vector3::new(0.0, 0.0, 4.2),
+            velocity_mps: Vector3::new(4.0, 1.0, 0.1),
+        };
+        let (gp, gv) = b.gradient(&x, 1, 0.4);
+        let h = 1e-6;
+        for i in 0..3 {
+            let mut xp = x;
+            xp.position_m[i] += h;
+            let mut xm = x;
+            xm.position_m[i] -= h;
+            let fd = (b.value(&xp, 1, 0.4) - b.value(&xm, 1, 0.4)) / (2.0 * h);
+            assert!((fd - gp[i]).abs() < 1e-6, "p{i}: {fd} vs {}", gp[i]);
+            let mut xp = x;
+            xp.velocity_mps[i] += h;
+            let mut xm = x;
+            xm.velocity_mps[i] -= h;
+            let fd = (b.value(&xp, 1, 0.4) - b.value(&xm, 1, 0.4)) / (2.0 * h);
+            assert!((fd - gv[i]).abs() < 1e-6, "v{i}: {fd} vs {}", gv[i]);
+        }
+    }
+
+    #[test]
+    fn a_violated_plane_raises_its_multiplier_and_a_slack_one_releases_it() {
+        let mut set = Barriers {
+            enabled: true,
+            lag_s: 0.4,
+            ..Barriers::default()
+        };
+        set.planes[1][0] = ground();
+        set.counts[1] = 1;
+        // Falling towards the ground: g < 0.
+        let states = [state(3.0, -3.0), state(2.7, -3.0)];
+        let (residual, violation) = set.update(&states);
+        assert!(violation > 0.0 && residual > 0.0);
+        assert!(set.multipliers[1][0] > 0.0);
+        // Hovering high: g > 0, the multiplier falls back to zero.
+        let states = [state(20.0, 0.0), state(20.0, 0.0)];
+        for _ in 0..10 {
+            set.update(&states);
+        }
+        assert_eq!(set.multipliers[1][0], 0.0);
+        assert_eq!(set.update(&states), (0.0, 0.0));
+    }
+}
