@@ -297,6 +297,8 @@ fn summary_table_prints_every_key_of_a_run_summary() {
         "MPC converged / capped      900 / 80",
         "MPC out of time / stalled   3 / 17",
         "safety interventions        42",
+        "control steps               4200",
+        "safety per 1000 steps       10.0",
         "messages sent / received    60000 / 51234",
         "messages out of range       8766",
         "messages lost               12",
@@ -315,8 +317,8 @@ fn summary_table_prints_every_key_of_a_run_summary() {
             "missing '{row}' in\n{table}"
         );
     }
-    // Every key was known, so no row beyond the 40 figures and the speed-up.
-    assert_eq!(table.lines().count(), 1 + 41, "{table}");
+    // Every key was known, so no row beyond the 42 figures and the speed-up.
+    assert_eq!(table.lines().count(), 1 + 43, "{table}");
 }
 
 /// A flight that follows the plan: each vehicle keeps its formation slot around its team's

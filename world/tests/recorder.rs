@@ -62,7 +62,7 @@ fn flight_csv_has_one_parseable_row_per_agent_per_sample_and_is_flushed_as_it_go
     );
     for line in &body {
         let fields: Vec<&str> = line.split(',').collect();
-        assert_eq!(fields.len(), 15);
+        assert_eq!(fields.len(), 16);
         for f in &fields[..14] {
             f.parse::<f64>().expect("numeric field");
         }

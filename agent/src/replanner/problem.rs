@@ -88,8 +88,9 @@ pub struct HorizonProblem {
     pub band: Option<(f64, f64)>,
     /// Weights and limits.
     pub weights: CostWeights,
-    /// The braking barriers the plan keeps, with their multipliers (docs/REPLANNER.md §7).
-    pub barriers: Barriers,
+    /// The braking barriers the plan keeps, with their multipliers (docs/REPLANNER.md §7);
+    /// boxed, as they are most of the problem's size (on the heap once, at construction).
+    pub barriers: Box<Barriers>,
 }
 
 impl HorizonProblem {
@@ -110,7 +111,7 @@ impl HorizonProblem {
             wall_counts: [0; MAX_HORIZON + 1],
             band: None,
             weights,
-            barriers: Barriers::default(),
+            barriers: Box::default(),
         }
     }
 

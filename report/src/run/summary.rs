@@ -15,7 +15,7 @@ enum Format {
 }
 
 /// Rows of the table: label, JSON pointers of the values (joined by " / "), format.
-const ROWS: [(&str, &[&str], Format); 41] = [
+const ROWS: [(&str, &[&str], Format); 42] = [
     ("scenario", &["/scenario"], Format::Plain),
     ("seed", &["/seed"], Format::Count),
     ("clock", &["/clock"], Format::Plain),
@@ -81,6 +81,7 @@ const ROWS: [(&str, &[&str], Format); 41] = [
         Format::Count,
     ),
     ("safety interventions", &["/safety_interventions"], Format::Count),
+    ("control steps", &["/control_steps"], Format::Count),
     (
         "safety per 1000 steps",
         &["/safety_interventions_per_1000_steps"],
@@ -197,6 +198,7 @@ pub fn summary_table(summary: &Value) -> String {
             .collect();
         let mut text = values.join(" / ");
         if let Format::Number(_, unit) = format
+            && !unit.is_empty()
             && values.iter().any(|v| v != MISSING)
         {
             let _ = write!(text, " {unit}");

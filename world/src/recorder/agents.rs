@@ -141,6 +141,6 @@ mod tests {
             Some("4,B,17,,true,0,0,0,0,0,0,0.00,0.00,4.123,,0,0,0,0,0,0,,0,0,0,0.00,0")
         );
         assert_eq!(lines.next(), None);
-        assert_eq!(AGENTS_HEADER.split(',').count(), 25);
+        assert_eq!(AGENTS_HEADER.split(',').count(), 27);
     }
 }
