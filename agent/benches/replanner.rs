@@ -73,17 +73,16 @@ fn problem(horizon: u32, count: usize) -> (Scenario, HorizonProblem) {
 }
 
 /// Solves `pr` once from `start` through the barriers' loop and prints how it ended.
-fn print_exit<S: Solver>(label: &str, which: &str, pr: &HorizonProblem, start: &[f64], solver: &mut S) {
-    let s = scenario(pr.horizon as u32);
-    let limits = agent::replanner::SolveLimits {
-        max_iterations: s.replanner.max_iterations,
-        time_budget: std::time::Duration::from_secs_f64(s.replanner.time_budget_ms / 1000.0),
-        input_set: agent::replanner::input_set_for(&s),
-        tolerance: 1e-4,
-    };
+fn print_exit<S: Solver>(
+    (label, which): (&str, &str),
+    pr: &HorizonProblem,
+    start: &[f64],
+    solver: &mut S,
+    limits: &agent::replanner::SolveLimits,
+) {
     let mut p = pr.clone();
     let mut u = start.to_vec();
-    match solve_constrained(solver, &mut p, &mut u, &limits, &mut Rollout::default()) {
+    match solve_constrained(solver, &mut p, &mut u, limits, &mut Rollout::default()) {
         Ok(r) => eprintln!(
             "{label} {which}: {} iterations ({} outer), cost {:.3}, barrier violation {:.4} m, exit {:?}",
             r.iterations, r.outer_iterations, r.cost, r.violation_m, r.exit
@@ -123,8 +122,15 @@ fn bench_solvers(c: &mut Criterion) {
             let mut scratch = Rollout::default();
             for (start, name) in [(&vec![0.0; n], "cold"), (&warm, "warm")] {
                 // The exits the runs report: one solve of each, printed.
-                print_exit(&label, &format!("projected_gradient_{name}"), &pr, start, &mut pg);
-                print_exit(&label, &format!("panoc_{name}"), &pr, start, &mut panoc);
+                let pg_name = format!("projected_gradient_{name}");
+                print_exit((&label, &pg_name), &pr, start, &mut pg, &limits);
+                print_exit(
+                    (&label, &format!("panoc_{name}")),
+                    &pr,
+                    start,
+                    &mut panoc,
+                    &limits,
+                );
                 group.bench_with_input(
                     BenchmarkId::new(format!("projected_gradient_{name}"), &label),
                     &pr,

@@ -10,7 +10,11 @@ use common::{flyer, map, open_air, polyline_reference, scenario};
 
 /// Records the problem vehicle 0 solves at every replan of a head-on encounter.
 fn recorded_problems(alley: bool) -> Vec<HorizonProblem> {
-    let s = scenario();
+    // Flown and compared on V itself (Eq. 3–8), the paper's penalties: the barriers' outer
+    // loop changes the cost between its inner solves, so no recorded state of it is a fixed
+    // target for both solvers.
+    let mut s = scenario();
+    s.replanner.constraints = config::scenario::PlanConstraints::Penalties;
     let m = if alley { map(&s) } else { open_air(&s) };
     let speed = s.vehicles.cruise_speed_mps;
     let (a, b) = if alley {
@@ -34,11 +38,7 @@ fn recorded_problems(alley: bool) -> Vec<HorizonProblem> {
             let out = f.vehicle.step(t, dt, &f.reference, &m, band).expect("step");
             if f.vehicle.id == 0 && out.solve.is_some() && f.vehicle.replanner().problem().neighbour_count > 0
             {
-                // Compared on V itself (Eq. 3–8): the barriers' outer loop changes the cost
-                // between its inner solves, so a recorded multiplier state is no fixed target.
-                let mut p = f.vehicle.replanner().problem().clone();
-                p.barriers.enabled = false;
-                problems.push(p);
+                problems.push(f.vehicle.replanner().problem().clone());
             }
         }
     }
@@ -89,13 +89,7 @@ fn both_solvers_reach_the_same_cost_within_1_percent_on_recorded_problems() {
                 println!(
                     "  distinct local minima? PG from PANOC's answer {back1:.2e}, PANOC from PG's {back2:.2e}"
                 );
-                // Either two local minima, or the projected gradient stopped short of PANOC's on
-                // a stiff alley problem (5 000 iterations): then PANOC's answer holds when the
-                // projected gradient restarts from it, and PANOC from the other answer only
-                // descends.
-                let split = back1 < 0.01 && back2 < 0.01;
-                let pg_short = c2 < c1 && back1 < 0.01 && pr.cost(&from_pg) <= c1;
-                assert!(split || pg_short, "not a local-minimum split");
+                assert!(back1 < 0.01 && back2 < 0.01, "not a local-minimum split");
                 local_splits += 1;
             } else {
                 worst = worst.max(rel);

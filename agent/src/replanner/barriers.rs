@@ -320,15 +320,6 @@ impl Barriers {
         (residual, violation)
     }
 
-    /// Largest violation max(0, −g) over `states[0..=n]` (m).
-    pub fn violation(&self, states: &[TranslationalState]) -> f64 {
-        let mut worst: f64 = 0.0;
-        for k in 1..states.len() {
-            self.for_each_constraint(k, &states[k - 1], &states[k], |g, _| worst = worst.max(-g));
-        }
-        worst
-    }
-
     /// Moves the multipliers `shift` steps earlier (the warm start of the next solve), zeroing
     /// the tail, and restarts the penalty.
     pub fn shift(&mut self, shift: usize, horizon: usize) {
@@ -372,6 +363,29 @@ mod tests {
         assert!((ground().value(&state(10.0, 1.0), 0.4) - 9.1).abs() < 1e-12);
     }
 
+    /// Asserts that (`gp`, `gv`) is the gradient of `h` at `x` by central differences.
+    fn assert_gradient(
+        h: impl Fn(&TranslationalState) -> f64,
+        x: &TranslationalState,
+        (gp, gv): (Vector3<f64>, Vector3<f64>),
+    ) {
+        let step = 1e-6;
+        for i in 0..3 {
+            for (which, analytic) in [("p", gp[i]), ("v", gv[i])] {
+                let (mut xp, mut xm) = (*x, *x);
+                let (up, down) = if which == "p" {
+                    (&mut xp.position_m[i], &mut xm.position_m[i])
+                } else {
+                    (&mut xp.velocity_mps[i], &mut xm.velocity_mps[i])
+                };
+                *up += step;
+                *down -= step;
+                let fd = (h(&xp) - h(&xm)) / (2.0 * step);
+                assert!((fd - analytic).abs() < 1e-6, "{which}{i}: {fd} vs {analytic}");
+            }
+        }
+    }
+
     #[test]
     fn the_barrier_gradient_matches_finite_differences() {
         let b = Barrier {
@@ -382,22 +396,7 @@ mod tests {
             position_m: Vector3::new(1.0, 2.0, 3.0),
             velocity_mps: Vector3::new(-2.0, 1.0, -1.5),
         };
-        let (gp, gv) = b.gradient(&x, 0.4);
-        let h = 1e-6;
-        for i in 0..3 {
-            let mut xp = x;
-            xp.position_m[i] += h;
-            let mut xm = x;
-            xm.position_m[i] -= h;
-            let fd = (b.value(&xp, 0.4) - b.value(&xm, 0.4)) / (2.0 * h);
-            assert!((fd - gp[i]).abs() < 1e-6, "p{i}: {fd} vs {}", gp[i]);
-            let mut xp = x;
-            xp.velocity_mps[i] += h;
-            let mut xm = x;
-            xm.velocity_mps[i] -= h;
-            let fd = (b.value(&xp, 0.4) - b.value(&xm, 0.4)) / (2.0 * h);
-            assert!((fd - gv[i]).abs() < 1e-6, "v{i}: {fd} vs {}", gv[i]);
-        }
+        assert_gradient(|x| b.value(x, 0.4), &x, b.gradient(&x, 0.4));
     }
 
     #[test]
@@ -416,22 +415,7 @@ mod tests {
             position_m: Vector3::new(0.0, 0.0, 4.2),
             velocity_mps: Vector3::new(4.0, 1.0, 0.1),
         };
-        let (gp, gv) = b.gradient(&x, 1, 0.4);
-        let h = 1e-6;
-        for i in 0..3 {
-            let mut xp = x;
-            xp.position_m[i] += h;
-            let mut xm = x;
-            xm.position_m[i] -= h;
-            let fd = (b.value(&xp, 1, 0.4) - b.value(&xm, 1, 0.4)) / (2.0 * h);
-            assert!((fd - gp[i]).abs() < 1e-6, "p{i}: {fd} vs {}", gp[i]);
-            let mut xp = x;
-            xp.velocity_mps[i] += h;
-            let mut xm = x;
-            xm.velocity_mps[i] -= h;
-            let fd = (b.value(&xp, 1, 0.4) - b.value(&xm, 1, 0.4)) / (2.0 * h);
-            assert!((fd - gv[i]).abs() < 1e-6, "v{i}: {fd} vs {}", gv[i]);
-        }
+        assert_gradient(|x| b.value(x, 1, 0.4), &x, b.gradient(&x, 1, 0.4));
     }
 
     #[test]

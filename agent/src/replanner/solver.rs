@@ -204,6 +204,7 @@ pub fn solve_constrained<S: Solver>(
     let mut iterations = 0;
     let mut outer = 0;
     let mut last_residual = f64::INFINITY;
+    let mut violation_m;
     let exit = loop {
         let inner_limits = SolveLimits {
             max_iterations: limits.max_iterations - iterations,
@@ -215,7 +216,8 @@ pub fn solve_constrained<S: Solver>(
         outer += 1;
         problem.rollout(&u[..n], scratch);
         let h = problem.horizon;
-        let (residual, _) = problem.barriers.update(&scratch.states[..=h]);
+        let (residual, violation) = problem.barriers.update(&scratch.states[..=h]);
+        violation_m = violation;
         match inner.exit {
             SolveExit::TimeBudget => break SolveExit::TimeBudget,
             SolveExit::Converged if residual <= BARRIER_TOLERANCE_M => break SolveExit::Converged,
@@ -236,7 +238,7 @@ pub fn solve_constrained<S: Solver>(
     Ok(SolveReport {
         iterations,
         outer_iterations: outer,
-        violation_m: problem.barriers.violation(&scratch.states[..=problem.horizon]),
+        violation_m,
         solve_time_s: start.elapsed().as_secs_f64(),
         cost: problem.objective(&u[..n]),
         exit,
