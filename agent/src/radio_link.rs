@@ -7,9 +7,9 @@
 
 use config::Scenario;
 use config::scenario::RadioSpec;
-use config::transport::{Pub, Sub, Transport, TransportError};
 use config::wire::VehicleState;
 use nalgebra::Vector3;
+use plumbing::transport::{Pub, Sub, Transport, TransportError};
 
 use crate::message_check::{MessageCheck, Rejection, WALL_FUTURE_TICKS};
 use crate::radio::{Admission, BurstLoss, ImpairedInbox, RadioError, RadioImpairments, radio_cell};

@@ -7,9 +7,9 @@ use std::path::Path;
 use agent::radio_link::RadioLink;
 use config::ipc::{LOCKSTEP_RADIO_BUFFER, RunLimits, remove_run_files};
 use config::scenario::{ClockMode, Scenario};
-use config::transport::Transport;
 use config::wire::VehicleState;
 use nalgebra::Vector3;
+use plumbing::transport::Transport;
 
 /// Removes a test run's shared memory and root when the test ends, passed or not.
 struct RemoveOnDrop(String, String);

@@ -4,20 +4,19 @@
 
 pub mod cells;
 pub mod corridors;
+pub mod events;
 pub mod ipc;
 pub mod layout;
 pub mod load;
 pub mod map;
 pub mod obstacles;
-pub mod open_files;
-pub mod process_watch;
+pub mod plan;
 pub mod reference;
 pub mod replanner_choices;
 pub mod scenario;
 pub mod scenario_defaults;
 pub mod services;
 pub mod summary;
-pub mod transport;
 mod validate;
 pub mod wire;
 pub mod world_lines;

@@ -4,7 +4,7 @@
 //! as a [`HostCommand::Start`]: the daemon opens the run's iceoryx2 domain on this machine (its
 //! pid, the run's id and the host's name, so two daemons on one machine never share a file), starts its
 //! bridge, then the vehicles' processes, each with a liveliness token of its own that goes
-//! when the process ends (a pidfd says so, `config::process_watch`). It kills and restarts
+//! when the process ends (a pidfd says so, `plumbing::process_watch`). It kills and restarts
 //! vehicles when the launcher asks, and when the world ends (or the world's token goes: the
 //! launcher died or the link was cut) it lets the vehicles stop, ends what did not, removes the
 //! domain's shared memory and reports every process's exit. Vehicles die with the daemon
@@ -18,8 +18,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use config::ipc::{RunLimits, is_valid_run_id, leftover_run_files, remove_run_files, run_root};
-use config::process_watch::ProcessWatch;
 use config::scenario::ClockMode;
+use plumbing::process_watch::ProcessWatch;
 use zenoh::Wait;
 use zenoh::handlers::FifoChannel;
 use zenoh::liveliness::LivelinessToken;
@@ -254,8 +254,8 @@ impl HostRun {
             run,
             limits: RunLimits::for_world(order.agents as usize, order.cell_capacity as usize, clock),
         };
-        let needed = config::open_files::files_needed(order.agents as usize);
-        config::open_files::ensure_open_files(needed)?;
+        let needed = plumbing::open_files::files_needed(order.agents as usize);
+        plumbing::open_files::ensure_open_files(needed)?;
         let world = session
             .liveliness()
             .declare_subscriber(world_token_key(&order.run))

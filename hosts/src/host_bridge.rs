@@ -20,11 +20,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use config::transport::{
-    BlobPub, Listen, Notify, Pub, Sub, Transport, TransportError, send_blob, wait_for_event,
-};
 use config::wire::{ClockTick, ObstacleReport, Uplink, VehicleState};
 use iceoryx2::port::update_connections::UpdateConnections;
+use plumbing::transport::{
+    BlobPub, Listen, Notify, Pub, Sub, Transport, TransportError, send_blob, wait_for_event,
+};
 use zenoh::Wait;
 use zenoh::handlers::FifoChannel;
 use zenoh::qos::CongestionControl;

@@ -21,10 +21,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::Duration;
 
-use config::transport::{
+use config::wire::{ClockTick, Departure, DepartureReason, ObstacleReport, Uplink};
+use plumbing::transport::{
     BlobSub, Listen, Notify, Pub, Sub, Transport, TransportError, receive_latest_blob, wait_for_event,
 };
-use config::wire::{ClockTick, Departure, DepartureReason, ObstacleReport, Uplink};
 use zenoh::Wait;
 use zenoh::handlers::FifoChannel;
 use zenoh::qos::CongestionControl;

@@ -84,7 +84,7 @@ pub struct LinkSecurity {
 }
 
 impl LinkSecurity {
-    /// The files of host `name` in a directory made by `scripts/make_certs.sh`.
+    /// The files of host `name` in a directory made by `scripts/study/make_certs.sh`.
     pub fn in_dir(dir: &Path, name: &str) -> Result<LinkSecurity, String> {
         let s = LinkSecurity {
             ca: dir.join("ca.pem"),
@@ -94,7 +94,7 @@ impl LinkSecurity {
         for file in [&s.ca, &s.certificate, &s.key] {
             if !file.is_file() {
                 return Err(format!(
-                    "{}: no such file (make the run's certificates with scripts/make_certs.sh, docs/SCALING.md)",
+                    "{}: no such file (make the run's certificates with scripts/study/make_certs.sh, docs/SCALING.md)",
                     file.display()
                 ));
             }

@@ -234,7 +234,7 @@ pub fn kill_agent(id: u32, run: Option<&str>) -> Result<String, String> {
     let (run, root) = find_live_run(run)?;
     let config = config::ipc::run_config(&run, &root, config::ipc::RunLimits::for_agents(1))
         .map_err(|e| e.to_string())?;
-    let nodes = config::transport::list_agent_nodes(&config, false).map_err(|e| e.to_string())?;
+    let nodes = plumbing::transport::list_agent_nodes(&config, false).map_err(|e| e.to_string())?;
     let node = nodes
         .iter()
         .find(|n| n.id == id && n.alive)

@@ -17,7 +17,7 @@ pub struct HostFlags {
     /// Where to listen: tcp/127.0.0.1:PORT on loopback, quic/ADDRESS:PORT between machines.
     #[arg(long, value_name = "ENDPOINT")]
     pub listen: String,
-    /// The run's certificates (ca.pem, NAME.pem, NAME.key; scripts/make_certs.sh): QUIC (TLS 1.3)
+    /// The run's certificates (ca.pem, NAME.pem, NAME.key; scripts/study/make_certs.sh): QUIC (TLS 1.3)
     /// with mutual authentication, and only peers of this CA.
     #[arg(long, value_name = "DIR")]
     pub certs: Option<PathBuf>,

@@ -43,16 +43,8 @@ impl CliError {
 /// Writes `bytes` to `path` through a temporary file and a rename, so a reader never sees
 /// half a file.
 pub fn write_file(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
-    let tmp = path.with_extension(format!(
-        "{}.tmp",
-        path.extension().and_then(|e| e.to_str()).unwrap_or("out")
-    ));
-    std::fs::write(&tmp, bytes)
-        .and_then(|()| std::fs::rename(&tmp, path))
-        .map_err(|e| {
-            let _ = std::fs::remove_file(&tmp);
-            CliError::bad_input(format!("{}: cannot write: {e}", path.display()))
-        })
+    plumbing::files::write_atomic(path, bytes)
+        .map_err(|e| CliError::bad_input(format!("{}: cannot write: {e}", path.display())))
 }
 
 /// Loads and checks a scenario file; a bad one is a bad-input error.

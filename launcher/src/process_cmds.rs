@@ -193,7 +193,7 @@ fn clean_up_orphaned_run(run: &str, root: &str) {
     let deadline = std::time::Instant::now() + Duration::from_secs(3);
     if let Ok(config) = config::ipc::run_config(run, root, config::ipc::RunLimits::for_agents(1)) {
         while std::time::Instant::now() < deadline {
-            let nodes = config::transport::list_agent_nodes(&config, true).unwrap_or_default();
+            let nodes = plumbing::transport::list_agent_nodes(&config, true).unwrap_or_default();
             if nodes.iter().all(|n| !n.alive) {
                 break;
             }

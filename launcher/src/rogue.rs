@@ -11,8 +11,8 @@
 use std::time::{Duration, Instant};
 
 use config::Scenario;
-use config::transport::{Pub, Sub, Transport, receive_latest_blob};
 use config::wire::{ClockCommand, ClockTick, REJECTION_KINDS, REJECTION_REASONS, VehicleState};
+use plumbing::transport::{Pub, Sub, Transport, receive_latest_blob};
 
 use crate::outcome::CliError;
 
@@ -43,7 +43,7 @@ struct Target {
 pub fn run(flags: &RogueFlags) -> Result<(), CliError> {
     check_flags(flags)?;
     let (run, root) = find_run(flags.run.as_deref())?;
-    let failed = |e: config::transport::TransportError| CliError {
+    let failed = |e: plumbing::transport::TransportError| CliError {
         message: format!("run {run}: {e}"),
         code: 1,
     };
@@ -117,7 +117,7 @@ fn find_run(named: Option<&str>) -> Result<(String, String), CliError> {
 fn open_targets(
     transport: &Transport,
     scenario: &Scenario,
-) -> Result<Vec<Target>, config::transport::TransportError> {
+) -> Result<Vec<Target>, plumbing::transport::TransportError> {
     let names = transport.names();
     let side_m = scenario.radio.sensing_range_m;
     let (min_m, max_m) = (scenario.map.min_m, scenario.map.max_m);

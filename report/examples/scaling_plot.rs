@@ -1,4 +1,4 @@
-//! Draws the scaling plot of `scripts/scaling.sh`: each figure of its CSV relative to its value
+//! Draws the scaling plot of `scripts/study/scaling.sh`: each figure of its CSV relative to its value
 //! at the smallest swarm, against the number of agents (log-2 axis).
 //!
 //! `cargo run --release -p report --example scaling_plot -- scaling.csv scaling.svg`

@@ -4,8 +4,8 @@
 use config::ReferencePath;
 use config::Scenario;
 use config::map::Map;
+use config::plan::MissionPlan;
 use config::scenario::AltitudeBand;
-use world::planner::MissionPlan;
 
 use crate::svg::{Svg, View, count, fit_scale, scale_bar_m};
 

@@ -5,8 +5,8 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use config::transport::{TransportError, wait_for_event};
 use config::wire::ClockCommand;
+use plumbing::transport::{TransportError, wait_for_event};
 
 use super::{AgentExit, AgentRunError, FlyingAgent};
 

@@ -4,11 +4,11 @@
 
 use config::Orders;
 use config::scenario::ClockMode;
-use config::transport::{Transport, TransportError, receive_latest_blob};
 use config::wire::{
     PredictionSample, ReplanRequest, SOLVE_EXIT_KINDS, StepReport, TelemetrySample, Uplink, VehicleMode,
 };
 use nalgebra::Vector3;
+use plumbing::transport::{Transport, TransportError, receive_latest_blob};
 
 use super::link::{Brief, Ports, decode, send};
 use super::{AgentArgs, AgentRunError};

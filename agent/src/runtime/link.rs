@@ -4,11 +4,11 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use config::transport::{
-    BlobSub, Listen, Notify, Pub, Sub, Transport, TransportError, receive_latest_blob, wait_for_event,
-};
 use config::wire::{Assignment, ClockTick, ObstacleReport, Uplink};
 use config::{Map, Orders, ReferencePath, Scenario};
+use plumbing::transport::{
+    BlobSub, Listen, Notify, Pub, Sub, Transport, TransportError, receive_latest_blob, wait_for_event,
+};
 
 use super::{AgentArgs, AgentRunError};
 

@@ -14,7 +14,7 @@ use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
 use config::scenario::ClockMode;
-use config::transport::{Transport, TransportError};
+use plumbing::transport::{Transport, TransportError};
 
 use crate::radio_link::RadioLinkError;
 pub use flying::FlyingAgent;

@@ -72,7 +72,7 @@ pub struct RunFlags {
     #[arg(long, value_delimiter = ',', value_name = "NAME=ENDPOINT")]
     pub hosts: Vec<String>,
     /// The run's certificates for TLS between hosts (ca.pem, launcher.pem, launcher.key;
-    /// scripts/make_certs.sh). Without them, hosts must be on loopback.
+    /// scripts/study/make_certs.sh). Without them, hosts must be on loopback.
     #[arg(long, value_name = "DIR")]
     pub certs: Option<PathBuf>,
     /// Scenario overrides.
@@ -114,8 +114,8 @@ pub fn run(flags: &RunFlags) -> Result<u8, CliError> {
     };
     clean_and_say_schedule(&kills);
     // The world holds about 30 files open a vehicle; every process inherits what is set here.
-    let needed = config::open_files::files_needed(agents.agents as usize);
-    config::open_files::ensure_open_files(needed).map_err(|message| CliError { message, code: 1 })?;
+    let needed = plumbing::open_files::files_needed(agents.agents as usize);
+    plumbing::open_files::ensure_open_files(needed).map_err(|message| CliError { message, code: 1 })?;
     let mut remote = multi_host::connect(&flags.hosts, flags.certs.as_deref(), &scenario, &agents.run)?;
     let remote_ids = remote
         .as_ref()
@@ -341,11 +341,10 @@ fn exit_code(interrupted: bool, world_status: Option<ExitStatus>) -> Result<u8, 
     }
 }
 
-/// `top_view.svg` and `separation.svg` from the run's files and its (deterministic) plan.
+/// The run's pictures, drawn from the files the world wrote (`plan.json`, `flight.csv`,
+/// `events.csv`): nothing is planned again.
 fn write_pictures(out: &Path, scenario: &config::Scenario) -> Result<(), String> {
-    let map = config::Map::from_spec(&scenario.map);
-    let plan = world::planner::plan_scenario(scenario, &map).map_err(|e| e.to_string())?;
-    report::render_report(out, scenario, &plan)
+    report::render_report(out, scenario)
         .map(|_| ())
         .map_err(|e| e.to_string())
 }

@@ -87,18 +87,10 @@ impl SweepError {
 
 /// Writes `bytes` to `path` through a temporary file and a rename.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SweepError> {
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = PathBuf::from(tmp);
-    std::fs::write(&tmp, bytes)
-        .and_then(|()| std::fs::rename(&tmp, path))
-        .map_err(|source| {
-            let _ = std::fs::remove_file(&tmp);
-            SweepError::Io {
-                path: path.to_path_buf(),
-                source,
-            }
-        })
+    plumbing::files::write_atomic(path, bytes).map_err(|source| SweepError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
 /// Flags of `swarm sweep`; every list is comma-separated.

@@ -1,11 +1,8 @@
-//! The mob on the top view: the corridor mouths of the planned references, and where each
+//! The mob on the top view: the corridor mouths of the planned references (from `plan.json`), and where each
 //! push-away, entry-order inversion and stop-and-go of `events.csv` happened.
 
-use config::Scenario;
-use config::map::Map;
-use world::events::EventKind;
-use world::mob::{MobMeter, MobSettings};
-use world::planner::MissionPlan;
+use config::events::EventKind;
+use config::plan::Mouth;
 
 use super::log::{EventRow, FlightLog};
 use crate::svg::{Svg, View};
@@ -60,19 +57,8 @@ pub const MOB_LEGEND: [(&str, &str); 4] = [
 ];
 
 /// The marks of one run.
-pub fn mob_marks(
-    scenario: &Scenario,
-    map: &Map,
-    plan: &MissionPlan,
-    log: &FlightLog,
-    events: &[EventRow],
-) -> Vec<MobMark> {
-    let mut meter = MobMeter::new(scenario.vehicles.count as usize, MobSettings::default());
-    for v in &plan.vehicles {
-        meter.set_reference(v.id, &v.reference, 0.0, map);
-    }
-    let mut marks: Vec<MobMark> = meter
-        .mouths()
+pub fn mob_marks(mouths: &[Mouth], log: &FlightLog, events: &[EventRow]) -> Vec<MobMark> {
+    let mut marks: Vec<MobMark> = mouths
         .iter()
         .map(|m| MobMark {
             kind: MobMarkKind::Mouth,

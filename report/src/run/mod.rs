@@ -1,4 +1,5 @@
-//! The run report: pictures drawn from a run's output directory (`flight.csv`, `events.csv`)
+//! The run report: pictures drawn from a run's output directory (`plan.json`, `flight.csv`,
+//! `events.csv`)
 //! and a terminal table of its `summary.json`.
 //!
 //! - `top_view.svg`: the map with planned and flown paths, start and end positions, designated
@@ -18,8 +19,8 @@ mod top_view_layout;
 use std::path::{Path, PathBuf};
 
 use config::Scenario;
+use config::plan::{PLAN_FILE, PlanFile};
 use thiserror::Error;
-use world::planner::MissionPlan;
 
 pub use log::{EventRow, FlightLog, Tick, parse_events, read_events};
 pub use separation::{SeparationCurve, closest_approach, separation_curve, separation_svg};
@@ -52,6 +53,9 @@ pub enum ReportError {
         /// What is wrong with it.
         reason: String,
     },
+    /// `plan.json` is missing or not a plan.
+    #[error(transparent)]
+    Plan(#[from] config::plan::PlanFileError),
 }
 
 impl ReportError {
@@ -75,13 +79,10 @@ pub struct ReportFiles {
     pub snapshots: PathBuf,
 }
 
-/// Reads `flight.csv` and `events.csv` from `out_dir` and writes `top_view.svg`,
+/// Reads `plan.json`, `flight.csv` and `events.csv` from `out_dir` and writes `top_view.svg`,
 /// `separation.svg` and `snapshots.svg` beside them.
-pub fn render_report(
-    out_dir: &Path,
-    scenario: &Scenario,
-    plan: &MissionPlan,
-) -> Result<ReportFiles, ReportError> {
+pub fn render_report(out_dir: &Path, scenario: &Scenario) -> Result<ReportFiles, ReportError> {
+    let plan = &PlanFile::read(&out_dir.join(PLAN_FILE))?;
     let log = FlightLog::read(&out_dir.join("flight.csv"))?;
     let events = read_events(&out_dir.join("events.csv"))?;
     let map = config::Map::from_spec(&scenario.map);
@@ -106,16 +107,8 @@ pub fn render_report(
 /// Writes `text` to `path` through a temporary file and a rename, so a reader never sees
 /// half a picture.
 fn write_atomic(path: &Path, text: &str) -> Result<(), ReportError> {
-    let mut tmp = path.as_os_str().to_os_string();
-    tmp.push(".tmp");
-    let tmp = PathBuf::from(tmp);
-    std::fs::write(&tmp, text)
-        .and_then(|()| std::fs::rename(&tmp, path))
-        .map_err(|source| {
-            let _ = std::fs::remove_file(&tmp);
-            ReportError::Io {
-                path: path.to_path_buf(),
-                source,
-            }
-        })
+    plumbing::files::write_atomic(path, text).map_err(|source| ReportError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
 }

@@ -1,7 +1,7 @@
 //! The smallest distance between vehicles over time, and its picture.
 
 use config::Scenario;
-use world::events::EventKind;
+use config::events::EventKind;
 
 use super::log::{EventRow, FlightLog};
 use crate::chart::{LineChart, ReferenceLine, Series};

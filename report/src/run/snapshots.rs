@@ -4,9 +4,9 @@
 //! the seconds before, and the mob's marks so far.
 
 use config::Scenario;
+use config::events::EventKind;
 use config::map::Map;
-use world::events::EventKind;
-use world::planner::MissionPlan;
+use config::plan::{MissionPlan, PlanFile};
 
 use super::log::{EventRow, FlightLog};
 use super::mob_marks::{MobMarkKind, draw_mob_marks, mob_marks};
@@ -84,7 +84,7 @@ pub fn snapshot_times(
 pub fn snapshots_svg(
     scenario: &Scenario,
     map: &Map,
-    plan: &MissionPlan,
+    plan: &PlanFile,
     log: &FlightLog,
     events: &[EventRow],
 ) -> String {
@@ -103,8 +103,8 @@ pub fn snapshots_svg(
         ),
         "font-size=\"16\" font-weight=\"bold\"",
     );
-    let marks = mob_marks(scenario, map, plan, log, events);
-    for (k, (time_s, what)) in snapshot_times(scenario, plan, log, events)
+    let marks = mob_marks(&plan.mouths, log, events);
+    for (k, (time_s, what)) in snapshot_times(scenario, &plan.plan, log, events)
         .into_iter()
         .enumerate()
     {
@@ -184,7 +184,30 @@ mod tests {
             .join("../config/scenarios/fort_benning.toml");
         let scenario = config::load_scenario(&file).expect("scenario");
         let map = Map::from_spec(&scenario.map);
-        let plan = world::planner::plan_scenario(&scenario, &map).expect("plan");
+        // One team that splits at 10 s; the snapshots read nothing else of the plan.
+        let path = config::ReferencePath {
+            start_time_s: 0.0,
+            step_s: 0.1,
+            positions_m: vec![[-100.0, 100.0, 4.0]],
+            velocities_mps: vec![[5.0, 0.0, 0.0]],
+        };
+        let team = config::plan::TeamPlan {
+            team: 0,
+            name: "A".into(),
+            common: path,
+            waypoints_m: Vec::new(),
+            split_time_s: 10.0,
+            split_speed_mps: 5.0,
+        };
+        let plan = PlanFile {
+            plan: MissionPlan {
+                teams: vec![team],
+                vehicles: Vec::new(),
+                expanded_nodes: 0,
+                tested_nodes: 0,
+            },
+            mouths: Vec::new(),
+        };
         // One vehicle flying east along y = 100 from x = −100 at 5 m/s for 60 s.
         let ticks: Vec<Tick> = (0..=600)
             .map(|k| {
@@ -209,7 +232,7 @@ mod tests {
             value_m: Some(1.0),
             detail: String::new(),
         };
-        let times = snapshot_times(&scenario, &plan, &log, &[arrival_row()]);
+        let times = snapshot_times(&scenario, &plan.plan, &log, &[arrival_row()]);
         assert!(times.windows(2).all(|w| w[0].0 <= w[1].0), "{times:?}");
         assert_eq!((times[0].0, times[5].0), (0.0, 50.0));
         let svg = snapshots_svg(&scenario, &map, &plan, &log, &[arrival_row()]);

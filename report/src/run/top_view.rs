@@ -4,9 +4,9 @@
 //! paths, start and end positions, designated cells, collisions and conflicts.
 
 use config::Scenario;
+use config::events::EventKind;
 use config::map::Map;
-use world::events::EventKind;
-use world::planner::MissionPlan;
+use config::plan::{MissionPlan, PlanFile};
 
 use super::log::{EventRow, FlightLog};
 use super::mob_marks::{MOB_LEGEND, MobMark, draw_mob_marks, mob_marks};
@@ -369,17 +369,17 @@ fn event_lines(events: &[EventRow]) -> Vec<String> {
 pub fn top_view_svg(
     scenario: &Scenario,
     map: &Map,
-    plan: &MissionPlan,
+    plan: &PlanFile,
     log: &FlightLog,
     events: &[EventRow],
 ) -> String {
     let layout = Layout::of(scenario, map);
     let incidents = incidents(scenario, log, events);
-    let mob = mob_marks(scenario, map, plan, log, events);
+    let mob = mob_marks(&plan.mouths, log, events);
     let run = Run {
         scenario,
         map,
-        plan,
+        plan: &plan.plan,
         log,
         incidents: &incidents,
         mob: &mob,

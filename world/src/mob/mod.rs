@@ -58,13 +58,7 @@ impl Default for MobSettings {
 }
 
 /// One corridor mouth of the run.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Mouth {
-    /// Where the first reference that enters it does (m).
-    pub at_m: [f64; 3],
-    /// The corridor's width there (m).
-    pub width_m: f64,
-}
+pub use config::plan::Mouth;
 
 /// One vehicle's way through one mouth.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -404,6 +398,17 @@ fn time_lost_s(c: &Crossing, end_s: f64) -> f64 {
         return 0.0;
     };
     ((end_s - approach_s) - (c.planned_s - c.planned_approach_s)).max(0.0)
+}
+
+/// The plan file of `plan`: the plan and its corridor mouths as the meter finds them at the
+/// start of a run (what the world writes to `plan.json`).
+pub fn plan_file(plan: config::plan::MissionPlan, map: &Map) -> config::plan::PlanFile {
+    let mut meter = MobMeter::new(plan.vehicles.len(), MobSettings::default());
+    for v in &plan.vehicles {
+        meter.set_reference(v.id, &v.reference, 0.0, map);
+    }
+    let mouths = meter.mouths().to_vec();
+    config::plan::PlanFile { plan, mouths }
 }
 
 /// Logs one mob event at `time_s`; the mouth is named by its position.

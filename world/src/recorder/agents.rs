@@ -109,9 +109,7 @@ pub fn agent_table(rows: &[AgentRow]) -> String {
 /// Writes `agents.csv` for `rows` into `dir`.
 pub fn write_agent_table(dir: &Path, rows: &[AgentRow]) -> Result<(), RecorderError> {
     let path = dir.join("agents.csv");
-    let tmp = dir.join("agents.csv.tmp");
-    std::fs::write(&tmp, agent_table(rows))
-        .and_then(|()| std::fs::rename(&tmp, &path))
+    plumbing::files::write_atomic(&path, agent_table(rows))
         .map_err(|source| RecorderError::Io { path, source })
 }
 

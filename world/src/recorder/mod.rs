@@ -444,15 +444,22 @@ impl FlightRecorder {
 /// Writes `dir/summary.json` through a temporary file and a rename; returns its path.
 pub fn write_summary(dir: &Path, summary: &RunSummary) -> Result<PathBuf, RecorderError> {
     let path = dir.join("summary.json");
-    let tmp = dir.join("summary.json.tmp");
     let mut text = serde_json::to_string_pretty(summary)?;
     text.push('\n');
-    let io = |source, p: &Path| RecorderError::Io {
-        path: p.to_path_buf(),
+    plumbing::files::write_atomic(&path, text).map_err(|source| RecorderError::Io {
+        path: path.clone(),
         source,
-    };
-    std::fs::write(&tmp, text).map_err(|e| io(e, &tmp))?;
-    std::fs::rename(&tmp, &path).map_err(|e| io(e, &path))?;
+    })?;
+    Ok(path)
+}
+
+/// Writes `dir/plan.json`, the plan the vehicles were briefed with; returns its path.
+pub fn write_plan(dir: &Path, plan: &config::plan::PlanFile) -> Result<PathBuf, RecorderError> {
+    let path = dir.join(config::plan::PLAN_FILE);
+    plumbing::files::write_atomic(&path, plan.to_json()).map_err(|source| RecorderError::Io {
+        path: path.clone(),
+        source,
+    })?;
     Ok(path)
 }
 

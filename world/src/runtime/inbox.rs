@@ -5,11 +5,11 @@
 //! buffer until the world reaches the tick it was sent at; messages of one kind come out in
 //! the order they arrived.
 
-use config::transport::{Sub, TransportError};
 use config::wire::{
     LOCKSTEP_WINDOW_MAX_TICKS, ObstacleReport, PredictionSample, ReplanRequest, StepReport, TelemetrySample,
     Uplink, UplinkKind,
 };
+use plumbing::transport::{Sub, TransportError};
 use std::time::Instant;
 
 use super::AgentStatus;
@@ -115,7 +115,7 @@ impl Inbox {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use config::transport::Transport;
+    use plumbing::transport::Transport;
 
     /// Takes every message of tick `tick` or earlier out of `ahead`.
     fn due<T: Copy>(ahead: &mut Ahead<T>, tick: u64, tick_of: impl Fn(&T) -> u64) -> Vec<T> {

@@ -5,14 +5,14 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use config::scenario::ClockMode;
-use config::transport::{
-    BlobPub, Listen, Notify, Pub, Sub, Transport, TransportError, send_blob, wait_for_event,
-};
 use config::wire::{
     Assignment, ClockCommand, ClockTick, ObstacleReport, ReplanRequest, StepReport, TelemetrySample,
 };
 use config::{Map, OrdersRef, ReferencePath, Scenario};
 use iceoryx2::port::update_connections::UpdateConnections;
+use plumbing::transport::{
+    BlobPub, Listen, Notify, Pub, Sub, Transport, TransportError, send_blob, wait_for_event,
+};
 
 use crate::events::{EventKind, EventLog};
 use crate::mission::{Mission, SurvivorState};
@@ -358,6 +358,8 @@ impl<'a> World<'a> {
         }
         heartbeat.beat()?;
         let recorder = FlightRecorder::create(&args.out_dir)?;
+        let mouths = mob.mouths().to_vec();
+        crate::recorder::write_plan(&args.out_dir, &config::plan::PlanFile { plan, mouths })?;
         let mcap = if args.mcap {
             let live = args.live.as_deref();
             heartbeat.beat()?;

@@ -2,9 +2,9 @@
 //! ([`ProcessWatch`]), and, in a run across hosts, the departures the world's relay reports for
 //! the vehicles of other hosts (their Zenoh liveliness tokens gone, docs/SCALING.md).
 
-use config::process_watch::ProcessWatch;
-use config::transport::{Sub, Transport, TransportError};
 use config::wire::Departure;
+use plumbing::process_watch::ProcessWatch;
+use plumbing::transport::{Sub, Transport, TransportError};
 
 /// The watch over every vehicle of the run, local or remote.
 pub(super) struct VehicleWatch {

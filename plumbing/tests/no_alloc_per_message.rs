@@ -4,8 +4,8 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
-use config::transport::Transport;
 use config::wire::VehicleState;
+use plumbing::transport::Transport;
 
 /// The system allocator, counting the allocations made by the thread that enabled counting.
 struct CountingAllocator;

@@ -11,7 +11,7 @@ use std::io::{BufRead, BufReader, Read};
 use std::process::{Command, Stdio};
 
 use config::ipc::RunLimits;
-use config::transport::Transport;
+use plumbing::transport::Transport;
 
 const CHILD_ENV: &str = "URBAN_SWARM_DEAD_PUBLISHER_RUN";
 const ROOT_ENV: &str = "URBAN_SWARM_DEAD_PUBLISHER_ROOT";

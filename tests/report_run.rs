@@ -4,20 +4,21 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 use config::Scenario;
+use config::plan::PlanFile;
 use config::wire::TelemetrySample;
 use report::run::{FlightLog, ReportError, render_report, separation_curve, summary_table};
-use world::planner::{MissionPlan, plan_scenario};
-use world::recorder::{FLIGHT_HEADER, FlightRecorder, RunSummary};
+use world::planner::plan_scenario;
+use world::recorder::{FLIGHT_HEADER, FlightRecorder, RunSummary, write_plan};
 use world::referee::{Referee, RefereeSettings};
 
-fn fort_benning() -> &'static (Scenario, MissionPlan) {
-    static PLANNED: OnceLock<(Scenario, MissionPlan)> = OnceLock::new();
+fn fort_benning() -> &'static (Scenario, PlanFile) {
+    static PLANNED: OnceLock<(Scenario, PlanFile)> = OnceLock::new();
     PLANNED.get_or_init(|| {
         let file = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../config/scenarios/fort_benning.toml");
         let scenario = config::load_scenario(&file).expect("scenario loads");
         let map = config::Map::from_spec(&scenario.map);
         let plan = plan_scenario(&scenario, &map).expect("plans");
-        (scenario, plan)
+        (scenario, world::mob::plan_file(plan, &map))
     })
 }
 
@@ -132,7 +133,8 @@ fn render_report_writes_well_formed_svgs_with_one_marker_per_event() {
     let dir = fresh_dir("markers");
     tiny_run(&dir);
     let (scenario, plan) = fort_benning();
-    let files = render_report(&dir, scenario, plan).expect("renders");
+    write_plan(&dir, plan).expect("plan written");
+    let files = render_report(&dir, scenario).expect("renders");
     assert_eq!(files.top_view, dir.join("top_view.svg"));
     let top = std::fs::read_to_string(&files.top_view).expect("top view");
     let sep = std::fs::read_to_string(&files.separation).expect("separation");
@@ -156,7 +158,8 @@ fn conflict_marker_sits_at_the_pair_midpoint_at_closest_approach() {
     let dir = fresh_dir("midpoint");
     tiny_run(&dir);
     let (scenario, plan) = fort_benning();
-    let files = render_report(&dir, scenario, plan).expect("renders");
+    write_plan(&dir, plan).expect("plan written");
+    let files = render_report(&dir, scenario).expect("renders");
     let top = std::fs::read_to_string(&files.top_view).expect("top view");
     // The 0–4 conflict from 0.04 s is closest at 0.06 s: midpoint (3.75, 0). Panel (a) maps
     // x −260..220, y −20..220 at 2.6 px/m from (60, 56) px.
@@ -175,12 +178,13 @@ fn rendering_the_same_run_twice_gives_the_same_bytes() {
     let dir = fresh_dir("deterministic");
     tiny_run(&dir);
     let (scenario, plan) = fort_benning();
-    let files = render_report(&dir, scenario, plan).expect("renders");
+    write_plan(&dir, plan).expect("plan written");
+    let files = render_report(&dir, scenario).expect("renders");
     let first = (
         std::fs::read(&files.top_view).expect("top view"),
         std::fs::read(&files.separation).expect("separation"),
     );
-    render_report(&dir, scenario, plan).expect("renders again");
+    render_report(&dir, scenario).expect("renders again");
     assert!(std::fs::read(&files.top_view).expect("top view") == first.0);
     assert!(std::fs::read(&files.separation).expect("separation") == first.1);
     let _ = std::fs::remove_dir_all(&dir);
@@ -190,8 +194,24 @@ fn rendering_the_same_run_twice_gives_the_same_bytes() {
 fn missing_flight_csv_is_an_io_error_naming_the_file() {
     let dir = fresh_dir("missing");
     let (scenario, plan) = fort_benning();
-    let err = render_report(&dir, scenario, plan).expect_err("no flight.csv");
+    write_plan(&dir, plan).expect("plan written");
+    let err = render_report(&dir, scenario).expect_err("no flight.csv");
     assert!(matches!(err, ReportError::Io { ref path, .. } if path.ends_with("flight.csv")));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_run_without_its_plan_is_refused_naming_plan_json() {
+    let dir = fresh_dir("no-plan");
+    tiny_run(&dir);
+    let (scenario, _) = fort_benning();
+    let err = render_report(&dir, scenario)
+        .expect_err("no plan.json")
+        .to_string();
+    assert!(
+        err.starts_with(&format!("{}: cannot read", dir.join("plan.json").display())),
+        "{err}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -326,6 +346,7 @@ fn summary_table_prints_every_key_of_a_run_summary() {
 /// with a small wobble. The referee judges it, so events.csv and summary.json are real.
 fn reference_flight(dir: &Path) {
     let (scenario, plan) = fort_benning();
+    let plan = &plan.plan;
     let map = config::Map::from_spec(&scenario.map);
     let mut recorder = FlightRecorder::create(dir).expect("recorder");
     let mut referee = Referee::new(scenario, &map, RefereeSettings::default());
@@ -396,7 +417,8 @@ fn fort_benning_reference_flight_renders_sixteen_tracks_in_both_panels() {
     std::fs::create_dir_all(&dir).expect("dir");
     reference_flight(&dir);
     let (scenario, plan) = fort_benning();
-    let files = render_report(&dir, scenario, plan).expect("renders");
+    write_plan(&dir, plan).expect("plan written");
+    let files = render_report(&dir, scenario).expect("renders");
     let top = std::fs::read_to_string(&files.top_view).expect("top view");
     assert_well_formed(&top);
     assert_eq!(panel_a(&top).matches("class=\"end-marker\"").count(), 16);

@@ -34,7 +34,7 @@ impl std::fmt::Display for PortKind {
 pub enum TransportError {
     /// The run's iceoryx2 configuration could not be built.
     #[error("iceoryx2: run configuration: {0}")]
-    Config(#[from] crate::ipc::RunConfigError),
+    Config(#[from] config::ipc::RunConfigError),
     /// The node could not be created.
     #[error("iceoryx2: node '{name}': {source}")]
     Node {

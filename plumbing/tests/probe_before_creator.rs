@@ -2,8 +2,8 @@
 //! reads the brief to learn the swarm size) must not create the brief before the world does:
 //! a service keeps the limits of its creator, and the world could not open it.
 
-use config::transport::{Transport, receive_latest_blob, send_blob};
 use iceoryx2::port::update_connections::UpdateConnections;
+use plumbing::transport::{Transport, receive_latest_blob, send_blob};
 
 /// Removes a run's shared memory and root when dropped, so a failed assertion leaves nothing.
 struct RemoveRunOnDrop(String, String);

@@ -4,7 +4,7 @@
 //!
 //!   cargo run --release -p config --example port_memory -- [AGENTS...] [--cell-capacity D] [--wall]
 //!
-//! Sized for lockstep (what `scripts/scaling.sh` flies), or for wall mode with `--wall`.
+//! Sized for lockstep (what `scripts/study/scaling.sh` flies), or for wall mode with `--wall`.
 //!
 //! No other process joins, so what it prints is what iceoryx2 reserves for the ports a
 //! service allows, before any connection (docs/PERFORMANCE.md, "Memory per agent").
@@ -14,7 +14,7 @@ mod counting;
 
 use config::ipc::{RunLimits, remove_run_files};
 use config::scenario::ClockMode;
-use config::transport::Transport;
+use plumbing::transport::Transport;
 
 #[global_allocator]
 static ALLOCATOR: counting::Counting = counting::Counting;

@@ -5,10 +5,11 @@
 
 use std::collections::BTreeMap;
 
+use config::plan::MissionPlan;
 use config::{Map, Scenario};
 use report::run::{FlightLog, Tick, separation_curve, separation_svg, snapshots, top_view_svg};
 use report::svg::{BOLD_WIDEN, CHAR_WIDTH_EM};
-use world::planner::{MissionPlan, plan_scenario};
+use world::planner::plan_scenario;
 
 /// A 50 m yard: one shed, four vehicles in one team.
 const YARD: &str = r#"
@@ -165,8 +166,8 @@ fn assert_fits(name: &str, picture: &str, svg: &str, foreign: bool) {
 fn check_pictures(name: &str, scenario: &Scenario, foreign: bool) {
     config::check_scenario(scenario, std::path::Path::new(name)).expect("a valid scenario");
     let map = Map::from_spec(&scenario.map);
-    let plan = plan_scenario(scenario, &map).expect("planned");
-    let log = flown_as_planned(&plan);
+    let plan = world::mob::plan_file(plan_scenario(scenario, &map).expect("planned"), &map);
+    let log = flown_as_planned(&plan.plan);
     assert_fits(
         name,
         "map.svg",

@@ -1,7 +1,7 @@
 //! One-way IPC latency publisher → subscriber across two processes, as ping-pong round trip / 2.
 //!
 //! Two measurements, taken the same way on the same machine:
-//! - `transport`: our `VehicleState` (152 bytes: state, intent, next corridor mouth) through `config::transport::Transport` ports of
+//! - `transport`: our `VehicleState` (152 bytes: state, intent, next corridor mouth) through `plumbing::transport::Transport` ports of
 //!   kind `Radio`, sent with `send_copy` and read with `receive()` exactly as the agents do;
 //! - `raw`: iceoryx2's floor, a raw publish-subscribe of a 48-byte `#[repr(C)]` payload with
 //!   iceoryx2's default service settings (only prefix and root changed, to isolate the run).
@@ -15,11 +15,11 @@ use std::process::{Child, Command};
 use std::time::{Duration, Instant};
 
 use config::ipc::remove_run_files;
-use config::transport::{Pub, Sub, Transport};
 use config::wire::VehicleState;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
+use plumbing::transport::{Pub, Sub, Transport};
 
 const PEER_ENV: &str = "IPC_LATENCY_PEER";
 const RUN_ENV: &str = "IPC_LATENCY_RUN";

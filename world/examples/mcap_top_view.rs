@@ -3,7 +3,7 @@
 //! read back with the `mcap` crate. It proves the recording's content where no viewer can be
 //! installed; it is not a viewer's screenshot.
 //!
-//! `cargo run --release -p report --example mcap_top_view -- RUN_DIR OUT.svg`
+//! `cargo run --release -p world --example mcap_top_view -- RUN_DIR OUT.svg`
 
 use std::collections::BTreeMap;
 use std::fmt::Write;

@@ -17,11 +17,11 @@ use iceoryx2::port::subscriber::{Subscriber, SubscriberCreateError};
 use iceoryx2::prelude::*;
 use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
 
-use crate::ipc::{RunLimits, run_config};
+use config::ipc::{RunLimits, run_config};
 mod error;
 
-use crate::services::{BlobTopic, EventTopic, Fanout, ServiceNames, Topic};
-pub use crate::services::{ServiceKind, ServiceSettings};
+use config::services::{BlobTopic, EventTopic, Fanout, ServiceNames, Topic};
+pub use config::services::{ServiceKind, ServiceSettings};
 use error::Described;
 pub use error::{PortKind, TransportError, TransportSource};
 
