@@ -1,23 +1,18 @@
 //! Collecting what the agents sent for a tick: their step reports (the lockstep barrier) and
 //! telemetry, in lockstep and in wall mode.
 
-use super::*;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use plumbing::transport::wait_for_event;
+
+use super::{World, WorldError};
 
 /// How long a lockstep tick may take before the world looks for dead agents, and how often it
 /// looks at least while it waits.
 const LIVENESS_EVERY: Duration = Duration::from_millis(20);
 
 impl World<'_> {
-    /// Takes every step report that has arrived of tick `tick` or earlier, holding later ones.
-    pub(super) fn drain_reports(&mut self, tick: u64) -> Result<(), WorldError> {
-        self.inbox.pump(&mut self.agents)?;
-        let (agents, solve_ms) = (&mut self.agents, &mut self.solve_ms);
-        self.inbox
-            .reports
-            .release(tick, |r| r.tick, |r| take_report(&r, agents, solve_ms));
-        Ok(())
-    }
-
     /// Waits until every live agent reported `tick`; dead or silent agents are lost.
     pub(super) fn collect_lockstep(
         &mut self,
@@ -29,9 +24,8 @@ impl World<'_> {
         let mut last_check = Instant::now();
         let mut check_every = LIVENESS_EVERY;
         loop {
-            self.drain_reports(tick)?;
-            let done = self.agents.iter().all(|a| a.lost || a.reported_tick >= tick);
-            if done || stop.load(Ordering::Relaxed) {
+            self.fleet.drain_reports(&mut self.inbox, tick)?;
+            if self.fleet.all_reported(tick) || stop.load(Ordering::Relaxed) {
                 break;
             }
             // A healthy tick takes well under a millisecond; only a slow one pays for a look.
@@ -47,7 +41,7 @@ impl World<'_> {
             wait_for_event(&self.ports.report_event, Duration::from_millis(10))?;
         }
         // Each report carries its tick's telemetry, so all of this tick's is here.
-        take_telemetry(&mut self.inbox, &mut self.agents, tick, &mut self.samples)?;
+        self.fleet.take_telemetry(&mut self.inbox, tick)?;
         Ok(())
     }
 
@@ -68,9 +62,9 @@ impl World<'_> {
                     .min(Duration::from_millis(5)),
             )?;
             // A vehicle on its own clock may be a tick ahead: its report waits for that tick.
-            self.drain_reports(tick)?;
+            self.fleet.drain_reports(&mut self.inbox, tick)?;
         }
-        take_telemetry(&mut self.inbox, &mut self.agents, tick, &mut self.samples)?;
+        self.fleet.take_telemetry(&mut self.inbox, tick)?;
         if tick.is_multiple_of(5) {
             self.check_liveness(start_s, None)?;
         }

@@ -1,9 +1,87 @@
 //! Faults: scheduled kills and restarts, losing a vehicle, and telling a dead or silent agent
 //! from a slow one.
 
-use super::*;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use config::wire::Assignment;
+use config::world_lines::WorldLine;
+use plumbing::transport::wait_for_event;
+
+use super::ports::Heartbeat;
+use super::{AgentOrder, World, WorldArgs, WorldError};
+use crate::events::EventKind;
+
+/// The scheduled kills and restarts, each in time order with how far the run has got.
+pub(super) struct FaultSchedule {
+    kills: DueOrders,
+    restarts: DueOrders,
+}
+
+impl FaultSchedule {
+    pub(super) fn new(args: &WorldArgs) -> FaultSchedule {
+        FaultSchedule {
+            kills: DueOrders::new(&args.kills),
+            restarts: DueOrders::new(&args.restarts),
+        }
+    }
+}
+
+/// Orders sorted by time, taken one by one as they fall due.
+struct DueOrders {
+    orders: Vec<AgentOrder>,
+    next: usize,
+}
+
+impl FaultSchedule {
+    /// Whether a kill or restart falls due at or before `time_s`.
+    pub(super) fn due_by(&self, time_s: f64) -> bool {
+        self.kills.due_by(time_s) || self.restarts.due_by(time_s)
+    }
+}
+
+impl DueOrders {
+    fn new(orders: &[AgentOrder]) -> DueOrders {
+        let mut orders = orders.to_vec();
+        orders.sort_by(|a, b| a.at_s.total_cmp(&b.at_s));
+        DueOrders { orders, next: 0 }
+    }
+
+    /// The next order due at or before `time_s`, if any.
+    fn due(&mut self, time_s: f64) -> Option<AgentOrder> {
+        let order = *self.orders.get(self.next).filter(|o| o.at_s <= time_s + 1e-9)?;
+        self.next += 1;
+        Some(order)
+    }
+
+    /// Whether an order falls due at or before `time_s`.
+    fn due_by(&self, time_s: f64) -> bool {
+        self.orders
+            .get(self.next)
+            .is_some_and(|o| o.at_s <= time_s + 1e-9)
+    }
+}
 
 impl World<'_> {
+    /// Kills and restarts due at or before `start_s` happen now, and the tick waits until each
+    /// is done (the loss detected, the replacement joined), so a lockstep run with faults stays
+    /// deterministic.
+    pub(super) fn apply_faults(
+        &mut self,
+        faults: &mut FaultSchedule,
+        start_s: f64,
+        request: &mut impl FnMut(WorldLine),
+        stop: &AtomicBool,
+    ) -> Result<(), WorldError> {
+        while let Some(order) = faults.kills.due(start_s) {
+            self.kill(order.id, start_s, request)?;
+        }
+        while let Some(order) = faults.restarts.due(start_s) {
+            self.restart(order.id, start_s, request, stop)?;
+        }
+        Ok(())
+    }
+
     /// Asks the launcher to kill agent `id` and waits until iceoryx2 sees its node dead.
     pub(super) fn kill(
         &mut self,
@@ -11,17 +89,18 @@ impl World<'_> {
         time_s: f64,
         request: &mut impl FnMut(WorldLine),
     ) -> Result<(), WorldError> {
-        if self.agents.get(id as usize).is_none_or(|a| a.lost) {
+        if !self.fleet.is_live(id) {
             return Ok(());
         }
-        self.events
+        self.judge
+            .events
             .note(time_s, EventKind::Kill, id, None, "scheduled kill (SIGKILL)");
         let asked = Instant::now();
         request(WorldLine::Kill { id });
         let deadline = asked + self.args.silence_timeout;
         loop {
-            let dead = if self.watch.is_remote(id) {
-                self.watch.has_departed(id)?
+            let dead = if self.fleet.watch.is_remote(id) {
+                self.fleet.watch.has_departed(id)?
             } else {
                 self.transport
                     .agent_nodes(true)?
@@ -29,7 +108,7 @@ impl World<'_> {
                     .any(|n| n.id == id && !n.alive)
             };
             if dead || Instant::now() > deadline {
-                let how = match (dead, self.watch.is_remote(id)) {
+                let how = match (dead, self.fleet.watch.is_remote(id)) {
                     (true, false) => "dead node detected",
                     (true, true) => "its host reported its process ended",
                     (false, _) => "silent past the timeout",
@@ -55,8 +134,8 @@ impl World<'_> {
         stop: &AtomicBool,
     ) -> Result<(), WorldError> {
         let s = &self.args.scenario;
-        if self.agents.get(id as usize).is_none_or(|a| !a.lost) {
-            self.events.note(
+        if self.fleet.is_live(id) {
+            self.judge.events.note(
                 time_s,
                 EventKind::Restart,
                 id,
@@ -66,9 +145,9 @@ impl World<'_> {
             return Ok(());
         }
         let start = s.start_state(id);
-        let rejoined = self.mission.rejoin(
+        let rejoined = self.routes.mission.rejoin(
             s,
-            &mut self.planner,
+            &mut self.routes.planner,
             id,
             start.position_m,
             start.velocity_mps,
@@ -77,7 +156,7 @@ impl World<'_> {
         let (assignment, plan) = match rejoined {
             Ok(Some(found)) => found,
             Ok(None) => {
-                self.events.note(
+                self.judge.events.note(
                     time_s,
                     EventKind::Restart,
                     id,
@@ -87,7 +166,7 @@ impl World<'_> {
                 return Ok(());
             }
             Err(e) => {
-                self.events.note(
+                self.judge.events.note(
                     time_s,
                     EventKind::Restart,
                     id,
@@ -99,13 +178,13 @@ impl World<'_> {
         };
         self.send_plan(id, plan.reference)?;
         // A new mission leg: every obstacle may block it again.
-        self.obstacles.mark_replanned(id, None);
+        self.sensing.tracker.mark_replanned(id, None);
         self.send_assignment(id, &assignment)?;
         request(WorldLine::Restart { id });
         let asked = Instant::now();
         if !self.wait_for_replacement(id, stop)? {
-            self.agents[id as usize].lost = true;
-            self.events.note(
+            self.fleet.agents[id as usize].lost = true;
+            self.judge.events.note(
                 time_s,
                 EventKind::Restart,
                 id,
@@ -120,16 +199,13 @@ impl World<'_> {
             asked.elapsed().as_secs_f64() * 1e3,
             a.cell
         );
-        self.mob.revive(id);
-        if self.referee.revive(id, a.target_m) {
-            self.events.note(time_s, EventKind::Restart, id, None, &detail);
-        }
+        self.judge.revive(id, a.target_m, time_s, &detail);
         Ok(())
     }
 
     /// Sends vehicle `id` its new assignment, with the reference path it has.
     fn send_assignment(&mut self, id: u32, a: &crate::mission::CellAssignment) -> Result<(), WorldError> {
-        let Some(Some(reference)) = self.plans.get(id as usize) else {
+        let Some(reference) = self.routes.reference(id) else {
             return Ok(());
         };
         let new = Assignment {
@@ -150,23 +226,23 @@ impl World<'_> {
     fn wait_for_replacement(&mut self, id: u32, stop: &AtomicBool) -> Result<bool, WorldError> {
         let asked = Instant::now();
         let mut heartbeat = Heartbeat::open(&self.transport)?;
-        self.agents[id as usize] = AgentStatus::default();
-        while !self.agents[id as usize].joined {
+        self.fleet.reset(id);
+        while !self.fleet.agents[id as usize].joined {
             if stop.load(Ordering::Relaxed) || asked.elapsed() > self.args.join_timeout {
                 return Ok(false);
             }
             heartbeat.beat()?;
             self.ports.welcome_late_joiners()?;
-            self.inbox.pump(&mut self.agents)?;
-            let (agents, solve_ms) = (&mut self.agents, &mut self.solve_ms);
+            self.inbox.pump(&mut self.fleet.agents)?;
+            let fleet = &mut self.fleet;
             self.inbox.reports.release(
                 u64::MAX,
                 |r| r.tick,
                 |r| {
                     if r.id == id && r.tick == 0 {
-                        agents[id as usize].joined = true;
+                        fleet.agents[id as usize].joined = true;
                     }
-                    take_report(&r, agents, solve_ms);
+                    fleet.take_report(&r);
                 },
             );
             wait_for_event(&self.ports.report_event, Duration::from_millis(10))?;
@@ -177,7 +253,7 @@ impl World<'_> {
     /// Declares `id` lost: the referee stops judging it, and its cell goes to a survivor of its
     /// team by cell priority, with a fresh plan from where that survivor is.
     pub(super) fn lose(&mut self, id: u32, time_s: f64, detail: &str) -> Result<(), WorldError> {
-        let Some(agent) = self.agents.get_mut(id as usize) else {
+        let Some(agent) = self.fleet.agents.get_mut(id as usize) else {
             return Ok(());
         };
         if agent.lost {
@@ -185,44 +261,33 @@ impl World<'_> {
         }
         agent.lost = true;
         // A lost vehicle's process may still end later: that is no news.
-        self.watch.forget(id);
+        self.fleet.watch.forget(id);
         tracing::warn!(vehicle = id, "lost: {detail}");
-        self.mob.mark_lost(id);
-        if self.referee.mark_lost(id) {
-            self.events.note(time_s, EventKind::Lost, id, None, detail);
-        }
-        let survivors: Vec<SurvivorState> = self
-            .last_sample
-            .iter()
-            .zip(&self.agents)
-            .filter_map(|(s, a)| s.filter(|_| !a.lost))
-            .map(|s| SurvivorState {
-                id: s.id,
-                position_m: s.position_m,
-                velocity_mps: s.velocity_mps,
-            })
-            .collect();
-        match self
+        self.judge.lose(id, time_s, detail);
+        let survivors = self.fleet.survivors();
+        let routes = &mut self.routes;
+        match routes
             .mission
-            .on_vehicle_lost(&mut self.planner, id, &survivors, time_s)
+            .on_vehicle_lost(&mut routes.planner, id, &survivors, time_s)
         {
             Ok(Some(r)) => {
                 self.send_plan(r.vehicle, r.plan.reference)?;
-                self.obstacles.mark_replanned(r.vehicle, None);
+                self.sensing.tracker.mark_replanned(r.vehicle, None);
                 let a = &r.assignment;
                 self.send_assignment(r.vehicle, a)?;
-                self.referee.set_target(r.vehicle, a.target_m);
+                self.judge.referee.set_target(r.vehicle, a.target_m);
                 let note = format!(
                     "takes over cell {} of lost vehicle {id}; leaves cell {}",
                     r.to_cell, r.from_cell
                 );
-                self.events
+                self.judge
+                    .events
                     .note(time_s, EventKind::Reassignment, r.vehicle, Some(id), &note);
             }
             Ok(None) => {}
             Err(e) => {
                 tracing::warn!(vehicle = id, "no survivor could be replanned to its cell: {e}");
-                self.events.note(
+                self.judge.events.note(
                     time_s,
                     EventKind::Reassignment,
                     id,
@@ -246,10 +311,10 @@ impl World<'_> {
         time_s: f64,
         asked_at: Option<Instant>,
     ) -> Result<(), WorldError> {
-        let dead = self.dead_agents()?;
+        let dead = self.fleet.dead_agents(&self.transport)?;
         let timeout = self.args.silence_timeout;
-        for i in 0..self.agents.len() {
-            let (lost, last_heard) = (self.agents[i].lost, self.agents[i].last_heard);
+        for i in 0..self.fleet.len() {
+            let (lost, last_heard) = (self.fleet.agents[i].lost, self.fleet.agents[i].last_heard);
             if lost {
                 continue;
             }
@@ -259,7 +324,7 @@ impl World<'_> {
             };
             let silent_ms = since.map_or(0.0, |t| t.elapsed().as_secs_f64() * 1e3);
             if dead.contains(&(i as u32)) {
-                let how = if self.watch.is_remote(i as u32) {
+                let how = if self.fleet.watch.is_remote(i as u32) {
                     "its host reported it gone"
                 } else {
                     "dead node detected"
@@ -279,31 +344,22 @@ impl World<'_> {
         }
         Ok(())
     }
+}
 
-    /// The vehicles whose node iceoryx2 sees dead, and those of other hosts reported gone. The node list is read, and dead nodes cleaned
-    /// up, only when a watched process has ended or a live vehicle's process is not watched
-    /// yet (before its first look, after a restart, or where the kernel has no pidfds).
-    fn dead_agents(&mut self) -> Result<Vec<u32>, WorldError> {
-        // Vehicles of other hosts: their host saw them go, and the relay said so.
-        let mut dead = self.watch.take_departed()?;
-        let unwatched = self
-            .agents
-            .iter()
-            .enumerate()
-            .any(|(id, a)| !a.lost && !self.watch.is_watched(id as u32));
-        if !unwatched && !self.watch.any_local_ended() {
-            return Ok(dead);
-        }
-        let nodes = self.transport.agent_nodes(true)?;
-        for n in &nodes {
-            if !n.alive {
-                // Its watch, if any, is dropped when the caller loses it.
-                dead.push(n.id);
-            } else if self.agents.get(n.id as usize).is_some_and(|a| !a.lost) && !self.watch.is_watched(n.id)
-            {
-                self.watch.watch(n.id, n.pid);
-            }
-        }
-        Ok(dead)
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn orders_fall_due_in_time_order_whatever_order_they_were_given_in() {
+        let order = |id, at_s| AgentOrder { id, at_s };
+        let mut due = DueOrders::new(&[order(7, 25.0), order(3, 20.0), order(5, 20.0)]);
+        assert!(!due.due_by(19.99) && due.due(19.99).is_none());
+        assert!(due.due_by(20.0));
+        assert_eq!(due.due(20.0).map(|o| o.id), Some(3), "ties keep their order");
+        assert_eq!(due.due(20.0).map(|o| o.id), Some(5));
+        assert_eq!(due.due(20.0), None);
+        assert_eq!(due.due(30.0).map(|o| o.id), Some(7));
+        assert!(!due.due_by(1e9), "each order once");
     }
 }

@@ -12,7 +12,7 @@ use config::wire::{
 use plumbing::transport::{Sub, TransportError};
 use std::time::Instant;
 
-use super::AgentStatus;
+use super::fleet::AgentStatus;
 
 /// Messages of one kind that arrived for a tick the world has not taken yet, in arrival order.
 pub(super) struct Ahead<T> {

@@ -1,8 +1,37 @@
-//! The world's iceoryx2 ports: opening them, the join handshake, and reading what the agents
-//! send each tick.
+//! The world's iceoryx2 ports: what it sends on (the brief, each vehicle's orders, the clock,
+//! each vehicle's sensor), opening them, and the join handshake.
 
-use super::*;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
 use config::ipc::JOIN_HEARTBEAT;
+use config::wire::{Assignment, ClockCommand, ClockTick, ObstacleReport};
+use config::{Map, OrdersRef, ReferencePath, Scenario};
+use iceoryx2::port::update_connections::UpdateConnections;
+use plumbing::transport::{
+    BlobPub, Listen, Notify, Pub, Sub, Transport, TransportError, send_blob, wait_for_event,
+};
+
+use super::fleet::AgentStatus;
+use super::inbox::Inbox;
+use super::{WorldArgs, WorldError};
+use crate::planner::{MissionPlan, plan_scenario};
+
+/// The ports the world sends on, and the event it waits on for the vehicles' reports.
+pub(super) struct Ports {
+    brief: BlobPub,
+    /// Each vehicle's orders, by id.
+    orders: Vec<BlobPub>,
+    /// The assignment and reference version last sent to each vehicle, by id (the reference
+    /// itself is in the world's routes).
+    orders_sent: Vec<(Assignment, u64)>,
+    clock: Pub<ClockTick>,
+    clock_event: Notify,
+    /// Notified by every vehicle's report.
+    pub(super) report_event: Listen,
+    /// Each vehicle's simulated obstacle sensor.
+    pub(super) sensors: Vec<Pub<ObstacleReport>>,
+}
 
 /// Tells the agents that the world is alive while it is busy before the clock starts
 /// (planning, opening every vehicle's services, waiting for the swarm): it notifies the clock
@@ -30,6 +59,71 @@ impl Heartbeat {
                 .notify()
                 .map_err(|e| TransportError::notify("clock event", e))?;
         }
+        Ok(())
+    }
+}
+
+impl Ports {
+    /// Delivers history (the brief, the orders) to agents that joined since the last call.
+    pub(super) fn welcome_late_joiners(&self) -> Result<(), TransportError> {
+        self.brief
+            .update_connections()
+            .map_err(|e| TransportError::connect("brief", e))?;
+        for p in &self.orders {
+            p.update_connections()
+                .map_err(|e| TransportError::connect("orders", e))?;
+        }
+        Ok(())
+    }
+
+    /// Changes vehicle `id`'s assignment or reference version with `change` and sends its
+    /// orders, with `reference` as the path.
+    pub(super) fn send_orders(
+        &mut self,
+        id: u32,
+        reference: &ReferencePath,
+        change: impl FnOnce(&mut Assignment, &mut u64),
+    ) -> Result<(), WorldError> {
+        let (Some((assignment, plan_version)), Some(publisher)) = (
+            self.orders_sent.get_mut(id as usize),
+            self.orders.get(id as usize),
+        ) else {
+            return Ok(());
+        };
+        change(assignment, plan_version);
+        let orders = OrdersRef {
+            assignment,
+            plan_version: *plan_version,
+            reference,
+        };
+        let bytes = erased::Json::to_json(&orders).map_err(|reason| WorldError::Encode {
+            what: "orders",
+            reason,
+        })?;
+        send_blob(publisher, &bytes)?;
+        Ok(())
+    }
+
+    /// Issues ticks `tick` to `until` (one tick when equal) and wakes the agents.
+    pub(super) fn tick(
+        &self,
+        tick: u64,
+        until: u64,
+        time_s: f64,
+        command: ClockCommand,
+    ) -> Result<(), TransportError> {
+        self.clock
+            .send_copy(ClockTick {
+                tick,
+                until,
+                time_s,
+                command: command as u32,
+                reserved: 0,
+            })
+            .map_err(|e| TransportError::send("clock tick", e))?;
+        self.clock_event
+            .notify()
+            .map_err(|e| TransportError::notify("clock event", e))?;
         Ok(())
     }
 }
@@ -175,39 +269,6 @@ pub(super) fn wait_for_agents(
         }
         wait_for_event(&ports.report_event, Duration::from_millis(10))?;
     }
-}
-
-pub(super) fn take_report(r: &StepReport, agents: &mut [AgentStatus], solve_ms: &mut Vec<f64>) {
-    if let Some(a) = agents.get_mut(r.id as usize) {
-        a.last_report = Some(*r);
-        a.last_heard = Some(Instant::now());
-        if r.solve_time_ns > 0 {
-            solve_ms.push(r.solve_time_ns as f64 / 1e6);
-        }
-    }
-}
-
-/// Takes into `samples` each vehicle's newest telemetry of tick `tick` or earlier; later ones
-/// wait in the inbox for their tick.
-pub(super) fn take_telemetry(
-    inbox: &mut Inbox,
-    agents: &mut [AgentStatus],
-    tick: u64,
-    samples: &mut [Option<TelemetrySample>],
-) -> Result<(), TransportError> {
-    inbox.pump(agents)?;
-    inbox.telemetry.release(
-        tick,
-        |t| t.tick,
-        |t| {
-            if let Some(slot) = samples.get_mut(t.id as usize)
-                && slot.is_none_or(|old| t.tick >= old.tick)
-            {
-                *slot = Some(t);
-            }
-        },
-    );
-    Ok(())
 }
 
 /// Plans the mission on a thread of its own, notifying the clock event every

@@ -1,7 +1,19 @@
 //! Recording each tick, and the end of a run: summary statistics, `summary.json`, `agents.csv`
 //! and the end of `flight.mcap`.
 
-use super::*;
+use std::time::Instant;
+
+use config::Scenario;
+use config::wire::TelemetrySample;
+use config::world_lines::Progress;
+
+use super::fleet::AgentStatus;
+use super::{World, WorldError, WorldOutcome};
+use crate::events::EventKind;
+use crate::mission::Mission;
+use crate::mob::MobMeter;
+use crate::recorder::{AgentRow, RunSummary, write_agent_table};
+use crate::referee::Referee;
 
 impl World<'_> {
     /// Writes the tick's samples and the log's new events (CSV and MCAP) and records arrivals.
@@ -11,75 +23,69 @@ impl World<'_> {
         time_s: f64,
         tick_samples: &[TelemetrySample],
     ) -> Result<(), WorldError> {
-        for sample in tick_samples {
-            self.recorder.record_sample(sample)?;
-            if let Some(a) = self.agents.get_mut(sample.id as usize) {
-                a.control_steps += 1;
-            }
-        }
+        self.fleet.count_steps(tick_samples);
         let mut recorded = Ok(());
-        let mcap = &mut self.mcap;
-        self.inbox.pump(&mut self.agents)?;
+        let recorders = &mut self.recorders;
+        self.inbox.pump(&mut self.fleet.agents)?;
         self.inbox.predictions.release(
             tick,
             |p| p.tick,
             |p| {
-                if recorded.is_ok()
-                    && let Some(m) = mcap.as_mut()
-                {
-                    recorded = m.record_prediction(&p);
+                if recorded.is_ok() {
+                    recorded = recorders.record_prediction(&p);
                 }
             },
         );
         recorded?;
-        if let Some(m) = &mut self.mcap {
-            m.record_tick(time_s, tick_samples, self.referee.tick_min_separation())?;
-            m.record_obstacles(tick, time_s, self.obstacles.truth(time_s))?;
-        }
-        for event in self.events.unwritten() {
-            self.recorder.record_event(event)?;
-            if let Some(m) = &mut self.mcap {
-                m.record_event(event)?;
-            }
-            if event.kind == EventKind::Arrival {
-                self.mission.record_arrival(event.vehicle);
-            }
+        let closest = self.judge.referee.tick_min_separation();
+        let truth = self.sensing.tracker.truth(time_s);
+        self.recorders
+            .record_tick(tick, time_s, tick_samples, closest, truth)?;
+        let events = self.judge.events.unwritten();
+        self.recorders.record_events(events)?;
+        for event in events.iter().filter(|e| e.kind == EventKind::Arrival) {
+            self.routes.mission.record_arrival(event.vehicle);
         }
         Ok(())
     }
 
     pub(super) fn finish(
-        mut self,
+        self,
         wall_start: Instant,
         sim_s: f64,
         interrupted: bool,
         progress: &mut impl FnMut(&Progress),
     ) -> Result<WorldOutcome, WorldError> {
-        let s = &self.args.scenario;
-        let referee_summary = self.referee.summary();
-        let cells_covered = self.mission.cells_covered().len() as u32;
+        let World {
+            args,
+            mut fleet,
+            mut judge,
+            mut recorders,
+            routes,
+            sensing,
+            clock,
+            ..
+        } = self;
+        let s = &args.scenario;
+        let referee_summary = judge.referee.summary();
+        let cells_covered = routes.mission.cells_covered().len() as u32;
         let mut summary = RunSummary::new(s, &referee_summary, cells_covered);
-        summary.mpc_solve_ms = percentiles(&mut self.solve_ms);
-        summary.messages = message_counts(&self.agents);
-        summary.deadline_misses = self
-            .agents
-            .iter()
-            .filter_map(|a| a.last_report)
-            .map(|r| r.deadline_misses as u64)
-            .sum();
+        summary.mpc_solve_ms = fleet.solve_times();
+        summary.messages = fleet.message_counts();
+        summary.deadline_misses = fleet.reports().map(|r| r.deadline_misses as u64).sum();
         summary.sim_s = sim_s;
-        summary.clock_windows = self.windows;
-        summary.join_s = self.join_s;
+        summary.clock_windows = clock.windows;
+        summary.join_s = clock.join_s;
         summary.wall_s = wall_start.elapsed().as_secs_f64();
         summary.interrupted = interrupted;
-        summary.replans = self.obstacles.replans;
-        summary.mob = self.mob.summary();
-        summary.loop_late_ms = loop_lateness(&self.agents);
-        for r in self.agents.iter().filter_map(|a| a.last_report) {
+        summary.replans = sensing.tracker.replans;
+        summary.mob = judge.mob.summary();
+        summary.loop_late_ms = fleet.loop_lateness();
+        for r in fleet.reports() {
             summary.mpc_solves.add(&r.solve_exits);
             summary.safety_interventions += u64::from(r.safety_interventions);
         }
-        summary.control_steps = self.agents.iter().map(|a| a.control_steps).sum();
+        summary.control_steps = fleet.control_steps();
         summary.safety_interventions_per_1000_steps =
             crate::recorder::per_thousand(summary.safety_interventions, summary.control_steps);
         progress(&Progress {
@@ -89,19 +95,11 @@ impl World<'_> {
             lost: referee_summary.lost,
             min_separation_m: referee_summary.min_separation_m,
         });
-        self.events.extend(self.referee.new_events());
-        for event in self.events.unwritten() {
-            self.recorder.record_event(event)?;
-            if let Some(m) = &mut self.mcap {
-                m.record_event(event)?;
-            }
-        }
-        let rows = agent_rows(s, &self.agents, &self.referee, &self.mission, &self.mob);
-        write_agent_table(&self.args.out_dir, &rows).map_err(WorldError::Recorder)?;
-        self.recorder.finish(&summary)?;
-        if let Some(m) = self.mcap.take() {
-            m.finish(&summary)?;
-        }
+        judge.conclude();
+        recorders.record_events(judge.events.unwritten())?;
+        let rows = agent_rows(s, &fleet.agents, &judge.referee, &routes.mission, &judge.mob);
+        write_agent_table(&args.out_dir, &rows).map_err(WorldError::Recorder)?;
+        recorders.finish(&summary)?;
         // A mission in which every vehicle was lost has not succeeded, even though every
         // survivor (none) arrived.
         let success = !interrupted
@@ -144,39 +142,4 @@ fn agent_rows<'a>(
             }
         })
         .collect()
-}
-
-pub(super) fn percentiles(values: &mut [f64]) -> SolveTimes {
-    if values.is_empty() {
-        return SolveTimes::default();
-    }
-    values.sort_by(f64::total_cmp);
-    let at = |q: f64| values[((values.len() - 1) as f64 * q).round() as usize];
-    SolveTimes {
-        p50: at(0.5),
-        p99: at(0.99),
-        max: values[values.len() - 1],
-    }
-}
-
-pub(super) fn message_counts(agents: &[AgentStatus]) -> MessageCounts {
-    let mut m = MessageCounts::default();
-    for r in agents.iter().filter_map(|a| a.last_report) {
-        m.sent += r.messages_sent as u64;
-        m.received += r.messages_received as u64;
-        m.out_of_range += r.messages_out_of_range as u64;
-        m.lost += r.messages_lost as u64;
-        m.rejected.add(&r.messages_rejected);
-    }
-    m
-}
-/// The worst agent's 99th-percentile and maximum step-start lateness (wall mode), in ms.
-pub(super) fn loop_lateness(agents: &[AgentStatus]) -> crate::recorder::LoopLateness {
-    let reports = agents.iter().filter_map(|a| a.last_report);
-    let mut l = crate::recorder::LoopLateness::default();
-    for r in reports {
-        l.p99 = l.p99.max(f64::from(r.loop_late_p99_us) / 1e3);
-        l.max = l.max.max(f64::from(r.loop_late_max_us) / 1e3);
-    }
-    l
 }

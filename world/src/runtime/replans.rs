@@ -1,23 +1,31 @@
 //! What the world does with the vehicles' sensing and requests: runs their obstacle sensors,
 //! takes shared obstacles into its map, and replans blocked, stuck and reassigned vehicles.
 
-use super::*;
+use config::ReferencePath;
+use config::wire::ObstacleReport;
+use plumbing::transport::TransportError;
+
+use super::sensing::Intake;
+use super::{World, WorldError};
+use crate::events::EventKind;
+use crate::obstacles::{ReplanCause, parked_solid};
+use crate::planner::{LegRequest, plan_leg};
 
 impl World<'_> {
     /// Runs every live vehicle's sensor on the ground truth at `time_s` (the start of tick
     /// `tick`) and sends each its detections; a vehicle's first detection of an obstacle is an
     /// event. Returns how many detections it sent.
     pub(super) fn sense(&mut self, tick: u64, time_s: f64) -> Result<usize, WorldError> {
-        if self.obstacles.is_empty() {
+        if self.sensing.tracker.is_empty() {
             return Ok(0);
         }
-        let agents = &self.agents;
+        let agents = &self.fleet.agents;
         // A buffer kept across ticks: detections are sent every tick, allocations are not.
-        let mut found = std::mem::take(&mut self.detections);
-        self.obstacles.detect(
+        let mut found = std::mem::take(&mut self.sensing.detections);
+        self.sensing.tracker.detect(
             tick,
             time_s,
-            &self.last_sample,
+            &self.fleet.last_sample,
             |v| !agents[v].lost,
             |d| found.push(d),
         );
@@ -30,8 +38,8 @@ impl World<'_> {
             }
             if first {
                 let what = config::obstacles::kind_of(report.kind).map_or("?", kind_name);
-                let detail = format!("sensed {} ({what})", self.obstacles.name(report.track));
-                self.events.note_distance(
+                let detail = format!("sensed {} ({what})", self.sensing.tracker.name(report.track));
+                self.judge.events.note_distance(
                     time_s,
                     EventKind::Detection,
                     v,
@@ -41,7 +49,7 @@ impl World<'_> {
                 );
             }
         }
-        self.detections = found;
+        self.sensing.detections = found;
         Ok(sent)
     }
 
@@ -51,8 +59,8 @@ impl World<'_> {
     pub(super) fn take_obstacle_reports(&mut self, tick: u64, time_s: f64) -> Result<(), WorldError> {
         let s = &self.args.scenario;
         let clearance_m = s.vehicles.radius_m + config::layout::PATH_BLOCK_MARGIN_M;
-        let mut reports = std::mem::take(&mut self.reports_in);
-        self.inbox.pump(&mut self.agents)?;
+        let mut reports = std::mem::take(&mut self.sensing.intake);
+        self.inbox.pump(&mut self.fleet.agents)?;
         self.inbox
             .obstacle_reports
             .release(tick, |r| r.tick, |r| reports.push(Intake::Obstacle(r)));
@@ -64,7 +72,7 @@ impl World<'_> {
         for intake in reports.drain(..) {
             let r = match intake {
                 Intake::Stuck(q) => {
-                    if !self.agents.get(q.vehicle as usize).is_none_or(|a| a.lost) {
+                    if self.fleet.is_live(q.vehicle) {
                         self.replan_around(
                             q.vehicle,
                             None,
@@ -80,18 +88,17 @@ impl World<'_> {
             if s.sensing.share {
                 self.relay(&r)?;
             }
-            let agents = &self.agents;
-            let referee = &self.referee;
-            let outcome = self.obstacles.take_report(
+            let (fleet, judge) = (&self.fleet, &self.judge);
+            let outcome = self.sensing.tracker.take_report(
                 &r,
-                &self.plans,
-                |v| !agents[v].lost && referee.arrival_time_s(v as u32).is_none(),
+                self.routes.plans(),
+                |v| fleet.is_live(v as u32) && !judge.arrived(v as u32),
                 time_s,
                 clearance_m,
             );
-            let name = self.obstacles.name(r.track).to_string();
+            let name = self.sensing.tracker.name(r.track).to_string();
             if outcome.newly_mapped {
-                self.events.note(
+                self.judge.events.note(
                     time_s,
                     EventKind::Shared,
                     r.observer,
@@ -103,7 +110,7 @@ impl World<'_> {
                 self.replan_around(v, Some(r.track), &format!("around {name}"), cause, time_s)?;
             }
         }
-        self.reports_in = reports;
+        self.sensing.intake = reports;
         Ok(())
     }
 
@@ -113,8 +120,8 @@ impl World<'_> {
     fn relay(&self, r: &ObstacleReport) -> Result<(), WorldError> {
         let reach_m = self.args.scenario.radio.sensing_range_m + RELAY_MARGIN_M;
         let observer = nalgebra::Vector3::from(r.observer_m);
-        for (v, a) in self.agents.iter().enumerate() {
-            let here = self.samples[v].or(self.last_sample[v]);
+        for (v, a) in self.fleet.agents.iter().enumerate() {
+            let here = self.fleet.latest(v);
             let near =
                 here.is_some_and(|x| (nalgebra::Vector3::from(x.position_m) - observer).norm() <= reach_m);
             if v as u32 != r.observer && !a.lost && near {
@@ -138,19 +145,19 @@ impl World<'_> {
     ) -> Result<(), WorldError> {
         let s = &self.args.scenario;
         let (Some(sample), Some(cell)) = (
-            self.last_sample.get(v as usize).copied().flatten(),
-            self.mission.assignment(v).map(|a| a.cell),
+            self.fleet.last_sample.get(v as usize).copied().flatten(),
+            self.routes.mission.assignment(v).map(|a| a.cell),
         ) else {
             return Ok(());
         };
         if track.is_some() {
-            self.obstacles.mark_replanned(v, track);
+            self.sensing.tracker.mark_replanned(v, track);
         }
         let why = match cause {
             ReplanCause::Asked => "asked by the vehicle".to_string(),
             ReplanCause::Shared { by } => format!("shared by vehicle {by}"),
         };
-        let map = self.obstacles.planning_map(s, v);
+        let map = self.sensing.tracker.planning_map(s, v);
         let request = LegRequest {
             vehicle: v,
             cell,
@@ -165,7 +172,14 @@ impl World<'_> {
             (ReplanCause::Asked, None) => {
                 let parked = self.parked_vehicles(v);
                 (!parked.is_empty())
-                    .then(|| plan_leg(s, &self.obstacles.planning_map_with(s, v, &parked), &request).ok())
+                    .then(|| {
+                        plan_leg(
+                            s,
+                            &self.sensing.tracker.planning_map_with(s, v, &parked),
+                            &request,
+                        )
+                        .ok()
+                    })
                     .flatten()
             }
             _ => None,
@@ -173,8 +187,8 @@ impl World<'_> {
         match around_parked.map_or_else(|| plan_leg(s, &map, &request), Ok) {
             Ok(plan) => {
                 self.send_plan(v, plan.reference)?;
-                self.obstacles.replans += 1;
-                self.events.note(
+                self.sensing.tracker.replans += 1;
+                self.judge.events.note(
                     time_s,
                     EventKind::Replan,
                     v,
@@ -182,7 +196,7 @@ impl World<'_> {
                     &format!("new plan to cell {cell} {name} ({why})"),
                 );
             }
-            Err(e) => self.events.note(
+            Err(e) => self.judge.events.note(
                 time_s,
                 EventKind::Replan,
                 v,
@@ -197,9 +211,9 @@ impl World<'_> {
     /// keeps clear of: a square of its diameter from the ground to its top.
     pub(super) fn parked_vehicles(&self, v: u32) -> Vec<config::scenario::BuildingSpec> {
         let r = self.args.scenario.vehicles.radius_m;
-        (0..self.agents.len() as u32)
-            .filter(|&u| u != v && !self.agents[u as usize].lost && self.referee.arrival_time_s(u).is_some())
-            .filter_map(|u| self.last_sample[u as usize].map(|sample| (u, sample)))
+        (0..self.fleet.len() as u32)
+            .filter(|&u| u != v && self.fleet.is_live(u) && self.judge.arrived(u))
+            .filter_map(|u| self.fleet.last_sample[u as usize].map(|sample| (u, sample)))
             .map(|(u, sample)| parked_solid(u, sample.position_m, r))
             .collect()
     }
@@ -208,11 +222,8 @@ impl World<'_> {
     pub(super) fn send_plan(&mut self, id: u32, reference: ReferencePath) -> Result<(), WorldError> {
         self.ports
             .send_orders(id, &reference, |_, plan_version| *plan_version += 1)?;
-        self.mob
-            .set_reference(id, &reference, reference.start_time_s, self.map);
-        if let Some(slot) = self.plans.get_mut(id as usize) {
-            *slot = Some(reference);
-        }
+        self.judge.follow(id, &reference, self.routes.map);
+        self.routes.set(id, reference);
         Ok(())
     }
 }

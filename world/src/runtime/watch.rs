@@ -30,17 +30,25 @@ impl VehicleWatch {
                 *r = true;
             }
         }
-        let departures = if remote.is_empty() {
-            None
-        } else {
-            Some(transport.subscriber(&transport.names().departures())?)
-        };
+        if remote.is_empty() {
+            return Ok(VehicleWatch::local_only(vehicles));
+        }
         Ok(VehicleWatch {
             local: ProcessWatch::new(vehicles),
             remote: is_remote,
-            departures,
+            departures: Some(transport.subscriber(&transport.names().departures())?),
             departed: Vec::new(),
         })
+    }
+
+    /// A watch over `vehicles` ids, all on this host.
+    pub(super) fn local_only(vehicles: usize) -> VehicleWatch {
+        VehicleWatch {
+            local: ProcessWatch::new(vehicles),
+            remote: vec![false; vehicles],
+            departures: None,
+            departed: Vec::new(),
+        }
     }
 
     /// Whether vehicle `id` flies on another host.
