@@ -330,12 +330,15 @@ fn a_host_without_the_runs_certificate_cannot_join() {
 }
 
 fn make_certs(dir: &Path, names: &[&str]) {
-    let status = Command::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../scripts/make_certs.sh"))
-        .arg(dir)
-        .args(names)
-        .stdout(Stdio::null())
-        .status()
-        .expect("make_certs.sh");
+    let status = Command::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../scripts/study/make_certs.sh"
+    ))
+    .arg(dir)
+    .args(names)
+    .stdout(Stdio::null())
+    .status()
+    .expect("make_certs.sh");
     assert!(status.success());
 }
 

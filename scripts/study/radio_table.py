@@ -1,0 +1,63 @@
+#!/usr/bin/env python3
+"""The radio study's table of docs/REPLANNER.md §7 from a `swarm sweep`'s sweep.csv: one row per
+broadcast period (latencies, losses and seeds pooled), and a total row.
+
+    python3 scripts/study/radio_table.py OUT/sweep.csv LABEL
+"""
+import csv
+import sys
+from collections import OrderedDict
+
+
+def check_args(least, most=None):
+    """Prints the docstring and exits: 0 on -h/--help, 2 on a wrong number of arguments."""
+    args = sys.argv[1:]
+    if args[:1] in (["-h"], ["--help"]):
+        print(__doc__.strip())
+        sys.exit(0)
+    if len(args) < least or (most is not None and len(args) > most):
+        print(__doc__.strip(), file=sys.stderr)
+        sys.exit(2)
+
+
+def num(x):
+    try:
+        return float(x)
+    except (TypeError, ValueError):
+        return None
+
+
+def row(label, rows):
+    total = lambda k: sum(int(num(r[k]) or 0) for r in rows)
+    low = lambda k: min((num(r[k]) for r in rows if num(r[k]) is not None), default=None)
+    hit = sum(1 for r in rows
+              if total_of(r, ("vehicle_collisions", "building_collisions", "ground_collisions")) > 0)
+    steps = total("control_steps")
+    solves = sum(total(f"mpc_solves_{k}") for k in ("converged", "iteration_cap", "time_budget", "stalled"))
+    fmt = lambda v: "—" if v is None else f"{v:.2f} m"
+    per_k = f"{1000 * total('safety_interventions') / steps:.1f}" if steps else "—"
+    conv = f"{100 * total('mpc_solves_converged') / solves:.0f} %" if solves else "—"
+    return (f"| {label} | {len(rows)} | {hit} ({100 * hit / len(rows):.0f} %) "
+            f"| {total('vehicle_collisions')} / {total('building_collisions')} / {total('ground_collisions')} "
+            f"| {total('arrived')} of {total('agents')} | {fmt(low('min_separation_m'))} "
+            f"| {fmt(low('min_building_clearance_m'))} | {fmt(low('min_altitude_m'))} | {per_k} | {conv} |")
+
+
+def total_of(r, keys):
+    return sum(int(num(r[k]) or 0) for k in keys)
+
+
+def main():
+    check_args(2, 2)
+    path, label = sys.argv[1], sys.argv[2]
+    groups = OrderedDict()
+    rows = list(csv.DictReader(open(path)))
+    for r in sorted(rows, key=lambda r: int(r["broadcast_ms"])):
+        groups.setdefault(r["broadcast_ms"], []).append(r)
+    for b, rs in groups.items():
+        print(row(f"{label}, {b} ms", rs))
+    print(row(f"{label}, all", rows))
+
+
+if __name__ == "__main__":
+    main()

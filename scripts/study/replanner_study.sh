@@ -1,0 +1,70 @@
+#!/usr/bin/env bash
+# The replanner's acceptance sets (docs/REPLANNER.md §7), each flown with the safety filter on
+# and off: the default mission with 10 perturbed starts, 20 generated hard towns of 16 and the
+# antipodal crossings of 16 and 32. One row per run in OUT/runs.csv; the table by
+# scripts/study/replanner_table.py OUT/runs.csv.
+# SCENARIO_OVERRIDE_SED, if given, is a sed expression applied to every scenario file before it
+# is flown (an ablation, e.g. 's/^solver = .*/solver = "projected_gradient"/'). To fly another
+# build ("before"), name it with SWARM.
+set -euo pipefail
+usage="usage: [SWARM=target/release/swarm] scripts/study/replanner_study.sh OUT [SCENARIO_OVERRIDE_SED]"
+case ${1:-} in -h | --help) echo "$usage"; exit 0 ;; esac
+if [ $# -lt 1 ] || [ $# -gt 2 ]; then echo "$usage" >&2; exit 2; fi
+here=$(cd "$(dirname "$0")/../.." && pwd)
+swarm=${SWARM:-$here/target/release/swarm}
+out=$1
+override=${2:-}
+mkdir -p "$out"
+csv=$out/runs.csv
+echo "set,case,safety,exit,arrived,agents,vehicle_collisions,building_collisions,ground_collisions,min_separation_m,min_building_clearance_m,min_altitude_m,mission_time_s,safety_interventions,control_steps,converged,iteration_cap,time_budget,stalled,solve_p99_ms" > "$csv"
+
+# Writes the scenario $1 to $2 with the override applied.
+prepare() {
+  if [ -n "$override" ]; then sed -e "$override" "$1" > "$2"; else cp "$1" "$2"; fi
+}
+
+# Flies one run: set, case, scenario, then extra `swarm run` flags.
+fly() {
+  local set=$1 case=$2 scenario=$3
+  shift 3
+  for safety in on off; do
+    local dir=$out/$set-$case-$safety
+    local code=0
+    "$swarm" run --scenario "$scenario" --out "$dir" --quiet --force --no-mcap --safety "$safety" "$@" \
+      > "$dir.log" 2>&1 || code=$?
+    python3 - "$dir" "$set" "$case" "$safety" "$code" >> "$csv" <<'PY'
+import json, sys
+d, set_, case, safety, code = sys.argv[1:]
+try:
+    j = json.load(open(d + "/summary.json"))
+except (OSError, ValueError):
+    print(f"{set_},{case},{safety},{code}" + "," * 16)
+    sys.exit()
+g = lambda k: "" if j.get(k) is None else j.get(k)
+s = j.get("mpc_solves", {})
+p99 = (j.get("mpc_solve_ms") or {}).get("p99", "")
+print(",".join(str(x) for x in [set_, case, safety, code, g("arrived"), g("agents"),
+    g("vehicle_collisions"), g("building_collisions"), g("ground_collisions"),
+    g("min_separation_m"), g("min_building_clearance_m"), g("min_altitude_m"),
+    g("mission_time_s"), g("safety_interventions"), g("control_steps"),
+    s.get("converged", ""), s.get("iteration_cap", ""), s.get("time_budget", ""),
+    s.get("stalled", ""), p99]))
+PY
+    tail -1 "$csv"
+  done
+}
+
+prepare "$here/config/scenarios/fort_benning.toml" "$out/default.toml"
+for seed in $(seq 1 10); do
+  fly default "$seed" "$out/default.toml" --seed "$seed" --start-jitter-m 2 --speed-jitter-mps 1
+done
+for seed in $(seq 1 20); do
+  "$swarm" scenario generate --agents 16 --seed "$seed" --street-m 8 --alleys --towers --irregular \
+    --corner-entry --out "$out/town_$seed.gen.toml" > /dev/null
+  prepare "$out/town_$seed.gen.toml" "$out/town_$seed.toml"
+  fly hard_town "$seed" "$out/town_$seed.toml"
+done
+for n in 16 32; do
+  prepare "$here/tests/scenarios/antipodal_$n.toml" "$out/antipodal_$n.toml"
+  fly antipodal "$n" "$out/antipodal_$n.toml"
+done
