@@ -28,7 +28,7 @@ fn a_scheduled_kill_is_detected_at_once_and_its_cell_goes_to_a_team_mate() {
         .expect("the loss is recorded");
     assert!(lost.starts_with("8.0000,"), "lost at the kill's tick: {lost}");
     // The wall-clock detection delay is reported (how long it is depends on the machine's
-    // load, so it is not asserted: a loaded two-core CI machine measured 573 ms once).
+    // load, so it is not asserted).
     let ms: f64 = lost
         .split("detected ")
         .nth(1)

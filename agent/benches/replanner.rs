@@ -103,9 +103,9 @@ fn bench_solvers(c: &mut Criterion) {
                 input_set: agent::replanner::input_set_for(&s),
                 tolerance: 1e-4,
             };
-            let walls: usize = pr.wall_counts[..=pr.horizon].iter().sum();
+            let walls: usize = pr.walls.counts[..=pr.horizon].iter().sum();
             let per_step = walls as f64 / (pr.horizon + 1) as f64;
-            let label = format!("N{horizon}_nb{}_walls{per_step:.1}perstep", pr.neighbour_count);
+            let label = format!("N{horizon}_nb{}_walls{per_step:.1}perstep", pr.neighbours.count);
             let mut pg = ProjectedGradient::default();
             let mut panoc = Panoc::new(pr.horizon, 1e-4);
             // Warm start: the converged answer shifted by one step, as in the closed loop.

@@ -44,7 +44,7 @@ fn record(
             });
             f.vehicle.step(t, dt, &f.reference, m, band).expect("step");
             let pr = f.vehicle.replanner().problem();
-            if due && pr.neighbour_count > 0 {
+            if due && pr.neighbours.count > 0 {
                 let n = pr.decision_len();
                 out.push((pr.clone(), warm.unwrap_or_else(|| vec![0.0; n])));
             }

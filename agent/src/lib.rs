@@ -1,6 +1,7 @@
 //! One UAV of the swarm: the vehicle plant (a fifteen-state helicopter, or a point mass), the
-//! cascaded tracking controller, the model predictive replanner of Shim & Sastry (Eq. 3–8) and
-//! the neighbour table. A library; the process around it lives elsewhere.
+//! cascaded tracking controller, the model predictive replanner of Shim & Sastry (Eq. 3–8) with
+//! its safety filter, the neighbour table, the radio and the coordination among neighbours; and
+//! the agent process around them ([`runtime`]), which the launcher's `swarm agent` runs.
 //!
 //! # Using it
 //!
@@ -21,24 +22,32 @@
 //! # Ok(()) }
 //! ```
 //!
-//! Layers: [`plant`] (the [`Plant`] trait, [`HelicopterPlant`], [`PointMassPlant`]),
-//! [`controller`] ([`TrackingController`]), [`replanner`] (cost terms with their gradients,
-//! the costate gradient, the [`Solver`] trait with [`ProjectedGradient`] and [`Panoc`]),
-//! [`neighbours`] ([`NeighbourTable`]), and [`Vehicle`], which steps them together.
+//! # Modules
+//!
+//! - the vehicle: [`plant`] (the [`Plant`] trait, [`HelicopterPlant`], [`PointMassPlant`]),
+//!   [`controller`] ([`TrackingController`]), [`replanner`] (cost terms with their gradients,
+//!   the costate gradient, the barrier constraints, the [`Solver`] trait with
+//!   [`ProjectedGradient`] and [`Panoc`]), [`safety`] ([`SafetyFilter`]), and [`Vehicle`],
+//!   which steps them together;
+//! - what it knows of others: [`neighbours`] ([`NeighbourTable`]: Eq. 8, Kalman, shared
+//!   intent) and [`obstacles`] (its local obstacle map; `obstacles::intake`, what its sensor
+//!   and the radio deliver);
+//! - the radio: [`radio`] (the impairment model, `radio::link` over iceoryx2 cells,
+//!   `radio::message_check` for what a message may claim);
+//! - working together: [`coordination`] (`coordination::pacer`, the reference pacing;
+//!   `coordination::corridor_order`, who enters a corridor first), [`stuck`] (asking the world
+//!   for a plan);
+//! - the process: [`runtime`] (the agent's ports, clock and step), [`lateness`] (how late wall
+//!   steps start).
 
 pub mod controller;
 pub mod coordination;
-pub mod corridor_order;
 mod error;
 pub mod lateness;
-pub mod message_check;
 pub mod neighbours;
-pub mod obstacle_intake;
 pub mod obstacles;
-pub mod pacer;
 pub mod plant;
 pub mod radio;
-pub mod radio_link;
 pub mod replanner;
 pub mod runtime;
 pub mod safety;

@@ -14,7 +14,7 @@
 //!
 //! non-negative: the clearance left when the flown acceleration a_now goes on towards the
 //! surface for the reaction lag τ (the helicopter tilts back through level before it brakes;
-//! measured: 0.2 s from level flight, 0.4 s from a 3 m/s² acceleration) and the vehicle then
+//! docs/REPLANNER.md §6 gives the lag measured on the model) and the vehicle then
 //! stops at the braking acceleration a_b along n. With the command a acting on that state,
 //! the condition ḣ ≥ −α h reads, linear in a,
 //!

@@ -55,18 +55,18 @@ fn problem_strategy() -> impl Strategy<Value = (HorizonProblem, Vec<f64>)> {
                     },
                 );
             }
-            pr.neighbour_count = nbs.len();
+            pr.neighbours.count = nbs.len();
             for (k, ws) in walls.iter().enumerate() {
                 for (i, q) in ws.iter().enumerate() {
-                    pr.walls[k][i] = p0 + q;
+                    pr.walls.points[k][i] = p0 + q;
                     // A wall facing the start, so the contact term is active for some states.
-                    pr.wall_normals[k][i] = if q.norm() > 1e-3 {
+                    pr.walls.normals[k][i] = if q.norm() > 1e-3 {
                         -q.normalize()
                     } else {
                         Vector3::zeros()
                     };
                 }
-                pr.wall_counts[k] = ws.len();
+                pr.walls.counts[k] = ws.len();
             }
             pr.band = band.then_some((3.0, 5.0));
             let flat: Vec<f64> = u.iter().flat_map(|x| [x.x, x.y, x.z]).collect();

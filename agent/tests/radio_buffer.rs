@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use agent::radio_link::RadioLink;
+use agent::radio::link::RadioLink;
 use config::ipc::{LOCKSTEP_RADIO_BUFFER, RunLimits, remove_run_files};
 use config::scenario::{ClockMode, Scenario};
 use config::wire::VehicleState;
@@ -34,7 +34,7 @@ fn hovering(s: &Scenario, id: u32, tick: u64, p: Vector3<f64>) -> VehicleState {
 
 /// Vehicle 1 broadcasts `sent` times, one broadcast period apart, before vehicle 0 reads; returns
 /// vehicle 0's counters after it read everything.
-fn read_after(sent: u64, case: &str) -> agent::radio_link::RadioCounters {
+fn read_after(sent: u64, case: &str) -> agent::radio::link::RadioCounters {
     let s = scenario();
     let run = format!("radiobuf-{}-{case}", std::process::id());
     let root = format!("{}/urban-swarm-test-{run}/", std::env::temp_dir().display());

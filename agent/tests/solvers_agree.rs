@@ -36,7 +36,9 @@ fn recorded_problems(alley: bool) -> Vec<HorizonProblem> {
         }
         for f in flyers.iter_mut() {
             let out = f.vehicle.step(t, dt, &f.reference, &m, band).expect("step");
-            if f.vehicle.id == 0 && out.solve.is_some() && f.vehicle.replanner().problem().neighbour_count > 0
+            if f.vehicle.id == 0
+                && out.solve.is_some()
+                && f.vehicle.replanner().problem().neighbours.count > 0
             {
                 problems.push(f.vehicle.replanner().problem().clone());
             }

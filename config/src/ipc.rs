@@ -66,7 +66,7 @@ impl RunLimits {
     /// In lockstep every vehicle reads its radio cells at every tick and no one runs more than
     /// a window ahead, so a radio subscriber needs only [`LOCKSTEP_RADIO_BUFFER`] broadcasts of
     /// a sender, and a sender that leaves a cell has nothing unread there (it keeps the cell's
-    /// publisher until its next broadcast tick, `agent::radio_link`): only vehicles that die
+    /// publisher until its next broadcast tick, `agent::radio::link`): only vehicles that die
     /// and tools leave with samples unread. In wall mode a reader may fall behind, so both are
     /// sized for the worst: a second of broadcasts, and every publisher of the busiest cell
     /// leaving between two reads.
@@ -190,9 +190,9 @@ pub fn run_config(run: &str, root: &str, limits: RunLimits) -> Result<Config, Ru
     config.global.creation_timeout = Duration::from_secs(30);
     // iceoryx2 by default scans for dead nodes whenever a node is created or dropped (every
     // node of the run) and whenever a service opens (every node of that service): the first
-    // two made joining and stopping N agents cost N² node reads, the third was 14 % of an
-    // agent's CPU at 256 agents, as every radio-cell change opens services
-    // (docs/PERFORMANCE.md, "Dead-node scans"). The world removes a dead agent's resources
+    // two made joining and stopping N agents cost N² node reads, the third a large share of an
+    // agent's CPU in a large swarm, as every radio-cell change opens services
+    // (docs/PERFORMANCE.md, "Dead-node scans", has the figure). The world removes a dead agent's resources
     // when it sees the node dead (`Transport::agent_nodes(true)`: on a slow lockstep tick,
     // every 100 ms in wall mode, at every kill), a radio publisher recounts after a cleanup
     // before it calls a cell full (`Transport::counted_publisher`), a port refused for a full
@@ -227,8 +227,9 @@ pub fn run_config(run: &str, root: &str, limits: RunLimits) -> Result<Config, Ru
 ///
 /// iceoryx2 keeps its service, node and port-tag files under the root, and creates and syncs
 /// port tags whenever a port opens (a vehicle changing radio cell opens four). On a disk file
-/// system each sync waits for the journal: 2 600 of them in the default mission stalled the
-/// stepping agent, and with it the lockstep (docs/PERFORMANCE.md). In memory they cost nothing.
+/// system each sync waits for the journal: thousands of them in the default mission stalled the
+/// stepping agent, and with it the lockstep (docs/PERFORMANCE.md has the count). In memory they
+/// cost nothing.
 pub fn roots_dir() -> std::path::PathBuf {
     let shm = std::path::Path::new("/dev/shm");
     if shm.is_dir() {

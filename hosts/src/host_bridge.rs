@@ -74,7 +74,7 @@ fn port_error(e: TransportError) -> String {
 }
 
 /// Each remote sender's publisher on its current radio cell, and on the one before until its
-/// next broadcast (a vehicle's own rule, `agent::radio_link`): a subscriber that has not read
+/// next broadcast (a vehicle's own rule, `agent::radio::link`): a subscriber that has not read
 /// a state yet loses it when its publisher goes.
 #[derive(Default)]
 pub(crate) struct RadioRepublisher {

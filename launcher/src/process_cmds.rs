@@ -10,7 +10,7 @@ use std::time::Duration;
 use agent::runtime::{AgentArgs, AgentExit, run_agent};
 use clap::Args;
 use config::world_lines::WorldLine;
-use world::runtime::{AgentOrder, WorldArgs, WorldError, run_world};
+use world::runtime::{AgentOrder, FaultOrders, WorldArgs, WorldError, run_world};
 
 use crate::outcome::{CliError, EXIT_BAD_INPUT, EXIT_MISSION_FAILED};
 use crate::overrides::{Overrides, effective_scenario};
@@ -160,7 +160,7 @@ pub fn world(flags: &WorldFlags) -> Result<(), CliError> {
 
 /// The world's arguments: the scenario with the launcher's flags, the timeouts for its size.
 fn world_args(flags: &WorldFlags, scenario: config::Scenario) -> WorldArgs {
-    let timeouts = config::ipc::RunTimeouts::for_agents(scenario.vehicles.count as usize);
+    let count = scenario.vehicles.count as usize;
     let orders = |kills: &[crate::faults::Kill]| {
         kills
             .iter()
@@ -176,10 +176,11 @@ fn world_args(flags: &WorldFlags, scenario: config::Scenario) -> WorldArgs {
         root: flags.root.clone(),
         out_dir: flags.out.clone(),
         speed: flags.speed,
-        join_timeout: timeouts.join,
-        silence_timeout: timeouts.silence,
-        kills: orders(&flags.kill),
-        restarts: orders(&flags.restart),
+        timeouts: config::ipc::RunTimeouts::for_agents(count),
+        faults: FaultOrders {
+            kills: orders(&flags.kill),
+            restarts: orders(&flags.restart),
+        },
         mcap: !flags.no_mcap,
         live: flags.live.clone(),
         lookahead: flags.barrier == BarrierFlag::Window,
@@ -251,7 +252,7 @@ fn fly_agent(flags: &AgentFlags) -> Result<(), CliError> {
             // says why in one line from the first agent that found it (several may at once).
             let full = matches!(
                 e,
-                agent::runtime::AgentRunError::Radio(agent::radio_link::RadioLinkError::CellFull { .. })
+                agent::runtime::AgentRunError::Radio(agent::radio::link::RadioLinkError::CellFull { .. })
             );
             if !full {
                 return Err(CliError {

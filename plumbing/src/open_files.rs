@@ -1,16 +1,15 @@
 //! The open-file limit a run needs. iceoryx2 keeps a file open for every shared segment it maps
 //! and for every service's config, dynamic and port-tag files, so the world, which holds ports
-//! on every vehicle's services, needs about 17 open files a vehicle: 2 207 at 128 agents
-//! (docs/PERFORMANCE.md), and one more for the pidfd it watches the vehicle's process by
-//! (`process_watch`): past the usual soft limit of 1 024 at about 55 agents and past a hard
-//! limit of 20 000 at about 1 100.
+//! on every vehicle's services, keeps a number of open files that grows with the swarm, and one
+//! more a vehicle for the pidfd it watches the vehicle's process by (`process_watch`). The
+//! measured figures, and the swarm sizes at which the usual soft and hard limits are passed,
+//! are in docs/PERFORMANCE.md, "Open files"; the constants below leave room above them.
 
-/// Open files the world keeps per vehicle, with some room (17.2 measured at 128 agents, plus
-/// the pidfd).
+/// Open files the world keeps per vehicle: the measured figure with some room, plus the pidfd.
 pub const WORLD_FILES_PER_AGENT: u64 = 19;
 
 /// Open files the world keeps whatever the swarm's size, with room: libraries, logs, its own
-/// services (31 measured).
+/// services.
 pub const WORLD_FILES_BASE: u64 = 256;
 
 /// The open files a run of `agents` vehicles needs in its largest process, the world.

@@ -1,9 +1,9 @@
 //! Watching the vehicles' processes for their end without reading iceoryx2's node files.
 //!
 //! iceoryx2 tells a dead node from a live one by reading every node's files of the run
-//! (`Node::list`): about 60 ms of CPU at 512 agents, most of it parsing and formatting each
-//! node's configuration. The world used to pay for that every time a lockstep tick was slow,
-//! which from about 256 agents on is every tick. A pidfd (Linux 5.3 and later) becomes readable
+//! (`Node::list`), most of it parsing and formatting each node's configuration, at a cost that
+//! grows with the swarm (docs/PERFORMANCE.md, "The world's cost"). The world used to pay for
+//! that every time a lockstep tick was slow, which in a large swarm is every tick. A pidfd (Linux 5.3 and later) becomes readable
 //! when its process ends, zombie or reaped, and is never confused by a reused PID, so one `poll`
 //! over the swarm's pidfds says whether any vehicle has ended; only then does the world list
 //! the nodes, to learn which one and to clean up after it.

@@ -34,7 +34,7 @@ impl Default for RefereeSettings {
 }
 
 /// The referee's figures of a run so far.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RefereeSummary {
     /// Vehicles judged.
     pub agents: u32,
@@ -77,42 +77,65 @@ pub struct RefereeSummary {
 pub struct Referee {
     map: Map,
     settings: RefereeSettings,
+    limits: Limits,
+    /// Whether each vehicle was in the last tick judged, and where.
+    present: Vec<bool>,
+    positions: Vec<Vector3<f64>>,
+    lost: Vec<bool>,
+    pairs: Pairs,
+    contacts: Contacts,
+    tracks: Tracks,
+    last_time_s: f64,
+    /// What it judged, in order.
+    judged: EventLog,
+}
+
+/// The swarm's size and the distances the referee judges by (m).
+#[derive(Debug, Clone, Copy)]
+struct Limits {
     count: usize,
     collision_m: f64,
     radius_m: f64,
     sigma_min_m: f64,
     arrival_radius_m: f64,
-    targets: Vec<Option<Vector3<f64>>>,
-    present: Vec<bool>,
-    positions: Vec<Vector3<f64>>,
-    lost: Vec<bool>,
-    pair_collision: Vec<bool>,
-    pair_conflict: Vec<bool>,
-    pair_min_m: Vec<f64>,
-    building_contact: Vec<bool>,
-    ground_contact: Vec<bool>,
-    min_altitude_m: f64,
-    ground_collisions: u32,
-    /// Smallest clearance of each vehicle's centre to a building (m), negative inside.
-    vehicle_building_min_m: Vec<f64>,
-    arrival_s: Vec<Option<f64>>,
-    track_sum_m: Vec<f64>,
-    track_samples: Vec<u64>,
-    track_max_m: Vec<f64>,
+}
+
+/// Every pair of vehicles (index i × count + j, i < j): in contact, in conflict, closest
+/// distance; and the swarm's counts and closest pair.
+struct Pairs {
+    collision: Vec<bool>,
+    conflict: Vec<bool>,
+    min_m: Vec<f64>,
     vehicle_collisions: u32,
-    building_collisions: u32,
-    /// Whether vehicle v is touching obstacle o (v × MAX_OBSTACLES).
-    obstacle_contact: Vec<bool>,
-    obstacle_collisions: u32,
-    min_threat_clearance_m: f64,
     conflicts: u32,
     min_separation_m: f64,
     min_separation_pair: Option<(u32, u32)>,
     /// The smallest separation of the last tick judged, and its pair.
     tick_min_separation: Option<(f64, [u32; 2])>,
-    last_time_s: f64,
-    /// What it judged, in order.
-    judged: EventLog,
+}
+
+/// Each vehicle against the buildings, the ground and the unmapped obstacles.
+struct Contacts {
+    building: Vec<bool>,
+    ground: Vec<bool>,
+    min_altitude_m: f64,
+    ground_collisions: u32,
+    /// Smallest clearance of each vehicle's centre to a building (m), negative inside.
+    building_min_m: Vec<f64>,
+    building_collisions: u32,
+    /// Whether vehicle v is touching obstacle o (v × MAX_OBSTACLES).
+    obstacle: Vec<bool>,
+    obstacle_collisions: u32,
+    min_threat_clearance_m: f64,
+}
+
+/// Each vehicle's designated point, arrival and tracking error.
+struct Tracks {
+    targets: Vec<Option<Vector3<f64>>>,
+    arrival_s: Vec<Option<f64>>,
+    sum_m: Vec<f64>,
+    samples: Vec<u64>,
+    max_m: Vec<f64>,
 }
 
 impl Referee {
@@ -134,47 +157,54 @@ impl Referee {
         Referee {
             map: map.clone(),
             settings,
-            count: n,
-            collision_m: 2.0 * r,
-            radius_m: r,
-            sigma_min_m: scenario.replanner.sigma_min_m,
-            arrival_radius_m: scenario.mission.arrival_radius_m,
-            targets,
+            limits: Limits {
+                count: n,
+                collision_m: 2.0 * r,
+                radius_m: r,
+                sigma_min_m: scenario.replanner.sigma_min_m,
+                arrival_radius_m: scenario.mission.arrival_radius_m,
+            },
             present: vec![false; n],
             positions: vec![Vector3::zeros(); n],
             lost: vec![false; n],
-            pair_collision: vec![false; n * n],
-            pair_conflict: vec![false; n * n],
-            pair_min_m: vec![f64::INFINITY; n * n],
-            building_contact: vec![false; n],
-            ground_contact: vec![false; n],
-            min_altitude_m: f64::INFINITY,
-            ground_collisions: 0,
-            vehicle_building_min_m: vec![f64::INFINITY; n],
-            arrival_s: vec![None; n],
-            track_sum_m: vec![0.0; n],
-            track_samples: vec![0; n],
-            track_max_m: vec![0.0; n],
-            vehicle_collisions: 0,
-            building_collisions: 0,
-            obstacle_contact: vec![false; n * MAX_OBSTACLES],
-            obstacle_collisions: 0,
-            min_threat_clearance_m: f64::INFINITY,
-            conflicts: 0,
-            min_separation_m: f64::INFINITY,
-            min_separation_pair: None,
-            tick_min_separation: None,
+            pairs: Pairs {
+                collision: vec![false; n * n],
+                conflict: vec![false; n * n],
+                min_m: vec![f64::INFINITY; n * n],
+                vehicle_collisions: 0,
+                conflicts: 0,
+                min_separation_m: f64::INFINITY,
+                min_separation_pair: None,
+                tick_min_separation: None,
+            },
+            contacts: Contacts {
+                building: vec![false; n],
+                ground: vec![false; n],
+                min_altitude_m: f64::INFINITY,
+                ground_collisions: 0,
+                building_min_m: vec![f64::INFINITY; n],
+                building_collisions: 0,
+                obstacle: vec![false; n * MAX_OBSTACLES],
+                obstacle_collisions: 0,
+                min_threat_clearance_m: f64::INFINITY,
+            },
+            tracks: Tracks {
+                targets,
+                arrival_s: vec![None; n],
+                sum_m: vec![0.0; n],
+                samples: vec![0; n],
+                max_m: vec![0.0; n],
+            },
             last_time_s: 0.0,
-            // Room for a busy run's events, so ticks do not grow it early.
             judged: EventLog::new(),
         }
     }
 
     /// Sets vehicle `id`'s designated point (after a reassignment); its arrival is reset.
     pub fn set_target(&mut self, id: u32, target_m: [f64; 3]) {
-        if let Some(t) = self.targets.get_mut(id as usize) {
+        if let Some(t) = self.tracks.targets.get_mut(id as usize) {
             *t = Some(Vector3::from(target_m));
-            self.arrival_s[id as usize] = None;
+            self.tracks.arrival_s[id as usize] = None;
         }
     }
 
@@ -182,7 +212,7 @@ impl Referee {
     /// False when `id` was not lost.
     pub fn revive(&mut self, id: u32, target_m: [f64; 3]) -> bool {
         let i = id as usize;
-        if i < self.count && self.lost[i] {
+        if i < self.limits.count && self.lost[i] {
             self.lost[i] = false;
             self.present[i] = false;
             self.set_target(id, target_m);
@@ -203,16 +233,16 @@ impl Referee {
             if k >= MAX_OBSTACLES {
                 continue;
             }
-            for i in 0..self.count {
+            for i in 0..self.limits.count {
                 if !self.present[i] {
                     continue;
                 }
-                let clearance = solid.nearest_point(self.positions[i]).1 - self.radius_m;
-                self.min_threat_clearance_m = self.min_threat_clearance_m.min(clearance);
-                let contact = &mut self.obstacle_contact[i * MAX_OBSTACLES + k];
+                let clearance = solid.nearest_point(self.positions[i]).1 - self.limits.radius_m;
+                self.contacts.min_threat_clearance_m = self.contacts.min_threat_clearance_m.min(clearance);
+                let contact = &mut self.contacts.obstacle[i * MAX_OBSTACLES + k];
                 if !*contact && clearance < 0.0 {
                     *contact = true;
-                    self.obstacle_collisions += 1;
+                    self.contacts.obstacle_collisions += 1;
                     self.judged.record(
                         time_s,
                         EventKind::ObstacleCollision,
@@ -231,7 +261,7 @@ impl Referee {
     /// Vehicle `id` is lost: it is judged no more and need not arrive. False when it already was.
     pub fn mark_lost(&mut self, id: u32) -> bool {
         let i = id as usize;
-        if i < self.count && !self.lost[i] {
+        if i < self.limits.count && !self.lost[i] {
             self.lost[i] = true;
             return true;
         }
@@ -242,7 +272,7 @@ impl Referee {
     ///
     /// Samples with an unknown id or from a lost vehicle are ignored.
     pub fn observe_tick(&mut self, samples: &[TelemetrySample]) {
-        let n = self.count;
+        let n = self.limits.count;
         self.present.iter_mut().for_each(|p| *p = false);
         let mut time_s = self.last_time_s;
         for s in samples {
@@ -254,12 +284,12 @@ impl Referee {
             self.positions[i] = Vector3::from(s.position_m);
             time_s = s.time_s;
             let err = (Vector3::from(s.position_m) - Vector3::from(s.reference_m)).norm();
-            self.track_sum_m[i] += err;
-            self.track_samples[i] += 1;
-            self.track_max_m[i] = self.track_max_m[i].max(err);
+            self.tracks.sum_m[i] += err;
+            self.tracks.samples[i] += 1;
+            self.tracks.max_m[i] = self.tracks.max_m[i].max(err);
         }
         self.last_time_s = time_s;
-        self.tick_min_separation = None;
+        self.pairs.tick_min_separation = None;
         for i in 0..n {
             if self.present[i] {
                 self.judge_vehicle(i, time_s);
@@ -280,11 +310,11 @@ impl Referee {
     fn judge_vehicle(&mut self, i: usize, time_s: f64) {
         let p = self.positions[i];
         if let Some(c) = self.map.clearance(p, self.settings.building_search_m) {
-            let own = &mut self.vehicle_building_min_m[i];
+            let own = &mut self.contacts.building_min_m[i];
             *own = own.min(c.distance_m);
-            if !self.building_contact[i] && c.distance_m < self.radius_m {
-                self.building_contact[i] = true;
-                self.building_collisions += 1;
+            if !self.contacts.building[i] && c.distance_m < self.limits.radius_m {
+                self.contacts.building[i] = true;
+                self.contacts.building_collisions += 1;
                 let name = self.map.buildings[c.building].name.clone();
                 self.judged.record(
                     time_s,
@@ -294,18 +324,20 @@ impl Referee {
                     Some(c.distance_m),
                     &name,
                 );
-            } else if self.building_contact[i] && c.distance_m >= self.radius_m + self.settings.hysteresis_m {
-                self.building_contact[i] = false;
+            } else if self.contacts.building[i]
+                && c.distance_m >= self.limits.radius_m + self.settings.hysteresis_m
+            {
+                self.contacts.building[i] = false;
             }
         } else {
-            self.building_contact[i] = false;
+            self.contacts.building[i] = false;
         }
         // The ground is the map's floor: a sphere whose centre is lower than its radius has
         // struck it, whatever the state penalty of the replanner says.
-        self.min_altitude_m = self.min_altitude_m.min(p.z);
-        if !self.ground_contact[i] && p.z < self.radius_m {
-            self.ground_contact[i] = true;
-            self.ground_collisions += 1;
+        self.contacts.min_altitude_m = self.contacts.min_altitude_m.min(p.z);
+        if !self.contacts.ground[i] && p.z < self.limits.radius_m {
+            self.contacts.ground[i] = true;
+            self.contacts.ground_collisions += 1;
             self.judged.record(
                 time_s,
                 EventKind::GroundCollision,
@@ -314,13 +346,13 @@ impl Referee {
                 Some(p.z),
                 "ground",
             );
-        } else if self.ground_contact[i] && p.z >= self.radius_m + self.settings.hysteresis_m {
-            self.ground_contact[i] = false;
+        } else if self.contacts.ground[i] && p.z >= self.limits.radius_m + self.settings.hysteresis_m {
+            self.contacts.ground[i] = false;
         }
-        if let (None, Some(target)) = (self.arrival_s[i], self.targets[i]) {
+        if let (None, Some(target)) = (self.tracks.arrival_s[i], self.tracks.targets[i]) {
             let d = (p - target).norm();
-            if d <= self.arrival_radius_m {
-                self.arrival_s[i] = Some(time_s);
+            if d <= self.limits.arrival_radius_m {
+                self.tracks.arrival_s[i] = Some(time_s);
                 self.judged
                     .record(time_s, EventKind::Arrival, i as u32, None, Some(d), "");
             }
@@ -329,21 +361,21 @@ impl Referee {
 
     fn judge_pair(&mut self, i: usize, j: usize, time_s: f64) {
         let d = (self.positions[i] - self.positions[j]).norm();
-        let k = i * self.count + j;
-        if d < self.pair_min_m[k] {
-            self.pair_min_m[k] = d;
+        let k = i * self.limits.count + j;
+        if d < self.pairs.min_m[k] {
+            self.pairs.min_m[k] = d;
         }
-        if d < self.min_separation_m {
-            self.min_separation_m = d;
-            self.min_separation_pair = Some((i as u32, j as u32));
+        if d < self.pairs.min_separation_m {
+            self.pairs.min_separation_m = d;
+            self.pairs.min_separation_pair = Some((i as u32, j as u32));
         }
-        if self.tick_min_separation.is_none_or(|(m, _)| d < m) {
-            self.tick_min_separation = Some((d, [i as u32, j as u32]));
+        if self.pairs.tick_min_separation.is_none_or(|(m, _)| d < m) {
+            self.pairs.tick_min_separation = Some((d, [i as u32, j as u32]));
         }
         let h = self.settings.hysteresis_m;
-        if !self.pair_collision[k] && d < self.collision_m {
-            self.pair_collision[k] = true;
-            self.vehicle_collisions += 1;
+        if !self.pairs.collision[k] && d < self.limits.collision_m {
+            self.pairs.collision[k] = true;
+            self.pairs.vehicle_collisions += 1;
             self.judged.record(
                 time_s,
                 EventKind::VehicleCollision,
@@ -352,16 +384,16 @@ impl Referee {
                 Some(d),
                 "",
             );
-        } else if self.pair_collision[k] && d >= self.collision_m + h {
-            self.pair_collision[k] = false;
+        } else if self.pairs.collision[k] && d >= self.limits.collision_m + h {
+            self.pairs.collision[k] = false;
         }
-        if !self.pair_conflict[k] && d < self.sigma_min_m {
-            self.pair_conflict[k] = true;
-            self.conflicts += 1;
+        if !self.pairs.conflict[k] && d < self.limits.sigma_min_m {
+            self.pairs.conflict[k] = true;
+            self.pairs.conflicts += 1;
             self.judged
                 .record(time_s, EventKind::Conflict, i as u32, Some(j as u32), Some(d), "");
-        } else if self.pair_conflict[k] && d >= self.sigma_min_m + h {
-            self.pair_conflict[k] = false;
+        } else if self.pairs.conflict[k] && d >= self.limits.sigma_min_m + h {
+            self.pairs.conflict[k] = false;
         }
     }
 
@@ -378,22 +410,22 @@ impl Referee {
     /// The smallest centre distance between two live vehicles at the last tick judged (m), and
     /// the two; `None` with fewer than two.
     pub fn tick_min_separation(&self) -> Option<(f64, [u32; 2])> {
-        self.tick_min_separation
+        self.pairs.tick_min_separation
     }
 
     /// Smallest distance ever seen between vehicles `a` and `b` (m); infinite if never both.
     pub fn pair_min_separation_m(&self, a: u32, b: u32) -> f64 {
         let (i, j) = (a.min(b) as usize, a.max(b) as usize);
-        if j >= self.count || i == j {
+        if j >= self.limits.count || i == j {
             return f64::INFINITY;
         }
-        self.pair_min_m[i * self.count + j]
+        self.pairs.min_m[i * self.limits.count + j]
     }
 
     /// Smallest distance between vehicle `id` and any other vehicle (m); `None` if it was
     /// never seen beside another.
     pub fn vehicle_min_separation_m(&self, id: u32) -> Option<f64> {
-        let d = (0..self.count as u32)
+        let d = (0..self.limits.count as u32)
             .map(|other| self.pair_min_separation_m(id, other))
             .fold(f64::INFINITY, f64::min);
         d.is_finite().then_some(d)
@@ -402,50 +434,54 @@ impl Referee {
     /// Smallest clearance of vehicle `id`'s centre to a building (m; negative inside, so the
     /// depth of a contact is radius − this); `None` if it never came within the search range.
     pub fn vehicle_min_building_clearance_m(&self, id: u32) -> Option<f64> {
-        let d = *self.vehicle_building_min_m.get(id as usize)?;
+        let d = *self.contacts.building_min_m.get(id as usize)?;
         d.is_finite().then_some(d)
     }
 
     /// Time vehicle `id` first reached its designated point (s).
     pub fn arrival_time_s(&self, id: u32) -> Option<f64> {
-        self.arrival_s.get(id as usize).copied().flatten()
+        self.tracks.arrival_s.get(id as usize).copied().flatten()
     }
 
     /// Mean and max tracking error of vehicle `id` (m), if it was seen.
     pub fn tracking_error_m(&self, id: u32) -> Option<(f64, f64)> {
         let i = id as usize;
-        let n = *self.track_samples.get(i)?;
-        (n > 0).then(|| (self.track_sum_m[i] / n as f64, self.track_max_m[i]))
+        let n = *self.tracks.samples.get(i)?;
+        (n > 0).then(|| (self.tracks.sum_m[i] / n as f64, self.tracks.max_m[i]))
     }
 
     /// The figures so far.
     pub fn summary(&self) -> RefereeSummary {
-        let n = self.count;
+        let n = self.limits.count;
         let survivors = (0..n).filter(|&i| !self.lost[i]);
-        let all_arrived = survivors.clone().all(|i| self.arrival_s[i].is_some());
-        let last_arrival = survivors.filter_map(|i| self.arrival_s[i]).fold(0.0, f64::max);
-        let samples: u64 = self.track_samples.iter().sum();
+        let all_arrived = survivors.clone().all(|i| self.tracks.arrival_s[i].is_some());
+        let last_arrival = survivors
+            .filter_map(|i| self.tracks.arrival_s[i])
+            .fold(0.0, f64::max);
+        let samples: u64 = self.tracks.samples.iter().sum();
         RefereeSummary {
             agents: n as u32,
             // Vehicles lost after arriving no longer hold their cell: only survivors count.
             arrived: self
+                .tracks
                 .arrival_s
                 .iter()
                 .zip(&self.lost)
                 .filter(|(a, lost)| a.is_some() && !**lost)
                 .count() as u32,
             lost: self.lost.iter().filter(|&&l| l).count() as u32,
-            vehicle_collisions: self.vehicle_collisions,
-            building_collisions: self.building_collisions,
-            ground_collisions: self.ground_collisions,
-            min_altitude_m: self.min_altitude_m,
-            obstacle_collisions: self.obstacle_collisions,
-            min_threat_clearance_m: self.min_threat_clearance_m,
-            conflicts: self.conflicts,
-            min_separation_m: self.min_separation_m,
-            min_separation_pair: self.min_separation_pair,
+            vehicle_collisions: self.pairs.vehicle_collisions,
+            building_collisions: self.contacts.building_collisions,
+            ground_collisions: self.contacts.ground_collisions,
+            min_altitude_m: self.contacts.min_altitude_m,
+            obstacle_collisions: self.contacts.obstacle_collisions,
+            min_threat_clearance_m: self.contacts.min_threat_clearance_m,
+            conflicts: self.pairs.conflicts,
+            min_separation_m: self.pairs.min_separation_m,
+            min_separation_pair: self.pairs.min_separation_pair,
             min_building_clearance_m: self
-                .vehicle_building_min_m
+                .contacts
+                .building_min_m
                 .iter()
                 .copied()
                 .fold(f64::INFINITY, f64::min),
@@ -456,11 +492,11 @@ impl Referee {
             },
             all_arrived,
             tracking_error_mean_m: if samples > 0 {
-                self.track_sum_m.iter().sum::<f64>() / samples as f64
+                self.tracks.sum_m.iter().sum::<f64>() / samples as f64
             } else {
                 0.0
             },
-            tracking_error_max_m: self.track_max_m.iter().copied().fold(0.0, f64::max),
+            tracking_error_max_m: self.tracks.max_m.iter().copied().fold(0.0, f64::max),
         }
     }
 }

@@ -10,7 +10,7 @@ use config::wire::TelemetrySample;
 use world::referee::{Referee, RefereeSettings};
 
 /// Counts the allocations of the current thread: the test harness's own thread may allocate
-/// while the test runs (under CI's load it once did, 4 times), and that is not the referee.
+/// while the test runs (under load it can), and that is not the referee.
 struct CountingAllocator;
 
 thread_local! {

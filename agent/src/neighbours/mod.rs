@@ -296,9 +296,9 @@ impl NeighbourTable {
     /// Before the clock starts the swarm sits at its start and can exchange states for as long
     /// as it takes (retries beat loss, latency does not count), so a vehicle knows its
     /// neighbours from the first tick rather than from the first broadcast that gets through.
-    /// On a 640 ms radio with 200 ms latency and 30 % loss that first broadcast came 0.84 s
-    /// after the start at the earliest, and two vehicles converging on their team's reference
-    /// collided before either had heard of the other (docs/COMMUNICATION.md).
+    /// On a slow, lossy radio that first broadcast can come most of a second after the start,
+    /// and two vehicles converging on their team's reference collided before either had heard
+    /// of the other (docs/COMMUNICATION.md has the case).
     pub fn hear_launch_manifest(&mut self, s: &config::Scenario, id: u32) {
         let own = Vector3::from(s.start_state(id).position_m);
         for other in (0..s.vehicles.count).filter(|&j| j != id) {

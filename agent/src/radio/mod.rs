@@ -64,6 +64,8 @@ pub mod counter_hash;
 mod delay_queue;
 pub mod gilbert_elliott;
 mod impairments;
+pub mod link;
+pub mod message_check;
 mod model;
 
 use nalgebra::Vector3;

@@ -131,10 +131,13 @@ fn guard_planes(
             push(plane(Vector3::z(), lo));
             push(plane(-Vector3::z(), -hi));
         }
-        for j in 0..pr.wall_counts[k] {
-            let normal = pr.wall_normals[k][j];
+        for j in 0..pr.walls.counts[k] {
+            let normal = pr.walls.normals[k][j];
             if normal != Vector3::zeros() {
-                push(plane(normal, normal.dot(&pr.walls[k][j]) + spec.clearance_m));
+                push(plane(
+                    normal,
+                    normal.dot(&pr.walls.points[k][j]) + spec.clearance_m,
+                ));
             }
         }
         b.counts[k] = count;
@@ -153,8 +156,8 @@ fn guard_neighbours(pr: &mut HorizonProblem, spec: &BarrierSpec, set: &InputSet,
     let vertical_reach = spec.clearance_m + spec.radius_m + VERTICAL_OVERLAP_M;
     for k in 1..=n {
         let mut count = 0;
-        for j in 0..pr.neighbour_count {
-            let eta = |i: usize| pr.neighbour_tracks[j][i] - pr.neighbour_bias_m[j];
+        for j in 0..pr.neighbours.count {
+            let eta = |i: usize| pr.neighbours.tracks[j][i] - pr.neighbours.bias_m[j];
             if (rollout.states[k].position_m.z - eta(k).z).abs() >= vertical_reach {
                 continue;
             }
@@ -165,7 +168,7 @@ fn guard_neighbours(pr: &mut HorizonProblem, spec: &BarrierSpec, set: &InputSet,
                     (eta(i) - eta(i - 1)) / pr.dt_s
                 }
             };
-            let age = pr.neighbour_age_s[j];
+            let age = pr.neighbours.age_s[j];
             let coast = |i: usize| x0.position_m + x0.velocity_mps * (i as f64 * pr.dt_s);
             let mut nbar = NeighbourBarrier {
                 eta_m: [eta(k - 1), eta(k)],

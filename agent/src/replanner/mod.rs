@@ -246,9 +246,9 @@ impl Replanner {
                     nearest.insert(p, q, d);
                 }
             }
-            pr.walls[k] = nearest.points;
-            pr.wall_normals[k] = nearest.normals;
-            pr.wall_counts[k] = nearest.count;
+            pr.walls.points[k] = nearest.points;
+            pr.walls.normals[k] = nearest.normals;
+            pr.walls.counts[k] = nearest.count;
         }
         self.guard_barriers(band);
     }
@@ -434,8 +434,8 @@ fn select_neighbours(
             Vector3::zeros()
         };
         let bias = left * bias_m;
-        pr.neighbour_bias_m[j] = bias;
-        pr.neighbour_age_s[j] = nb.age_s(time_s).max(0.0);
+        pr.neighbours.bias_m[j] = bias;
+        pr.neighbours.age_s[j] = nb.age_s(time_s).max(0.0);
         if nb.has_intent() {
             // Where its plan says it will be at each step, not where its velocity would take it.
             pr.set_neighbour_track(j, |k| nb.predicted_position_m(time_s + k as f64 * dt) + bias);
@@ -449,7 +449,7 @@ fn select_neighbours(
             );
         }
     }
-    pr.neighbour_count = count;
+    pr.neighbours.count = count;
 }
 
 #[cfg(test)]

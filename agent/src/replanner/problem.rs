@@ -55,6 +55,32 @@ impl Default for Rollout {
     }
 }
 
+/// The neighbours of one solve, each a predicted track over the horizon.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NeighbourTracks {
+    /// Predicted position of each neighbour at steps 0..N (m): Eq. 8's line, or the path of
+    /// the neighbour's shared intent.
+    pub tracks: [[Vector3<f64>; MAX_HORIZON + 1]; MAX_PROBLEM_NEIGHBOURS],
+    /// How many entries of `tracks` are used.
+    pub count: usize,
+    /// The pass-right displacement added to each neighbour's track (m): the barriers keep
+    /// their distance from the neighbour itself.
+    pub bias_m: [Vector3<f64>; MAX_PROBLEM_NEIGHBOURS],
+    /// Age of each neighbour's last report at the solve's start (s).
+    pub age_s: [f64; MAX_PROBLEM_NEIGHBOURS],
+}
+
+/// Building surface points per step of one solve, fixed during the solve (m).
+#[derive(Debug, Clone, PartialEq)]
+pub struct WallPoints {
+    /// The points of each step 0..N (m).
+    pub points: [[Vector3<f64>; MAX_WALLS_PER_STEP]; MAX_HORIZON + 1],
+    /// Outward unit normal of the surface at each point (zero: no contact term).
+    pub normals: [[Vector3<f64>; MAX_WALLS_PER_STEP]; MAX_HORIZON + 1],
+    /// How many entries of `points[k]` are used.
+    pub counts: [usize; MAX_HORIZON + 1],
+}
+
 /// Everything one solve needs, in fixed-capacity arrays.
 #[derive(Debug, Clone, PartialEq)]
 pub struct HorizonProblem {
@@ -68,22 +94,10 @@ pub struct HorizonProblem {
     pub reference_position_m: [Vector3<f64>; MAX_HORIZON + 1],
     /// Reference velocity at each step 0..N (m/s).
     pub reference_velocity_mps: [Vector3<f64>; MAX_HORIZON + 1],
-    /// Predicted position of each neighbour tracked in this solve at steps 0..N (m): Eq. 8's
-    /// line, or the path of the neighbour's shared intent.
-    pub neighbour_tracks: [[Vector3<f64>; MAX_HORIZON + 1]; MAX_PROBLEM_NEIGHBOURS],
-    /// How many entries of `neighbour_tracks` are used.
-    pub neighbour_count: usize,
-    /// The pass-right displacement added to each neighbour's track (m): the barriers keep
-    /// their distance from the neighbour itself.
-    pub neighbour_bias_m: [Vector3<f64>; MAX_PROBLEM_NEIGHBOURS],
-    /// Age of each neighbour's last report at the solve's start (s).
-    pub neighbour_age_s: [f64; MAX_PROBLEM_NEIGHBOURS],
-    /// Building surface points per step, fixed during the solve (m).
-    pub walls: [[Vector3<f64>; MAX_WALLS_PER_STEP]; MAX_HORIZON + 1],
-    /// Outward unit normal of the surface at each wall point (zero: no contact term).
-    pub wall_normals: [[Vector3<f64>; MAX_WALLS_PER_STEP]; MAX_HORIZON + 1],
-    /// How many entries of `walls[k]` are used.
-    pub wall_counts: [usize; MAX_HORIZON + 1],
+    /// The neighbours tracked in this solve.
+    pub neighbours: NeighbourTracks,
+    /// Building surface points per step, fixed during the solve.
+    pub walls: WallPoints,
     /// Altitude band [lo, hi] when active (m).
     pub band: Option<(f64, f64)>,
     /// Weights and limits.
@@ -102,13 +116,17 @@ impl HorizonProblem {
             initial: TranslationalState::default(),
             reference_position_m: [Vector3::zeros(); MAX_HORIZON + 1],
             reference_velocity_mps: [Vector3::zeros(); MAX_HORIZON + 1],
-            neighbour_tracks: [[Vector3::zeros(); MAX_HORIZON + 1]; MAX_PROBLEM_NEIGHBOURS],
-            neighbour_count: 0,
-            neighbour_bias_m: [Vector3::zeros(); MAX_PROBLEM_NEIGHBOURS],
-            neighbour_age_s: [0.0; MAX_PROBLEM_NEIGHBOURS],
-            walls: [[Vector3::zeros(); MAX_WALLS_PER_STEP]; MAX_HORIZON + 1],
-            wall_normals: [[Vector3::zeros(); MAX_WALLS_PER_STEP]; MAX_HORIZON + 1],
-            wall_counts: [0; MAX_HORIZON + 1],
+            neighbours: NeighbourTracks {
+                tracks: [[Vector3::zeros(); MAX_HORIZON + 1]; MAX_PROBLEM_NEIGHBOURS],
+                count: 0,
+                bias_m: [Vector3::zeros(); MAX_PROBLEM_NEIGHBOURS],
+                age_s: [0.0; MAX_PROBLEM_NEIGHBOURS],
+            },
+            walls: WallPoints {
+                points: [[Vector3::zeros(); MAX_WALLS_PER_STEP]; MAX_HORIZON + 1],
+                normals: [[Vector3::zeros(); MAX_WALLS_PER_STEP]; MAX_HORIZON + 1],
+                counts: [0; MAX_HORIZON + 1],
+            },
             band: None,
             weights,
             barriers: Box::default(),
@@ -123,20 +141,20 @@ impl HorizonProblem {
     /// Predicted position of neighbour `j` at step `k`.
     #[inline]
     pub fn neighbour_at(&self, j: usize, k: usize) -> Vector3<f64> {
-        self.neighbour_tracks[j][k]
+        self.neighbours.tracks[j][k]
     }
 
     /// Sets neighbour `j`'s track to Eq. 8's constant-velocity line.
     pub fn set_neighbour(&mut self, j: usize, n: &NeighbourPrediction) {
         let dt = self.dt_s;
-        for (k, at) in self.neighbour_tracks[j][..=self.horizon].iter_mut().enumerate() {
+        for (k, at) in self.neighbours.tracks[j][..=self.horizon].iter_mut().enumerate() {
             *at = n.position_m + n.velocity_mps * (k as f64 * dt);
         }
     }
 
     /// Sets neighbour `j`'s track to `position_at(k)` at each step k.
     pub fn set_neighbour_track(&mut self, j: usize, position_at: impl Fn(usize) -> Vector3<f64>) {
-        for (k, at) in self.neighbour_tracks[j][..=self.horizon].iter_mut().enumerate() {
+        for (k, at) in self.neighbours.tracks[j][..=self.horizon].iter_mut().enumerate() {
             *at = position_at(k);
         }
     }
@@ -146,7 +164,7 @@ impl HorizonProblem {
         let w = &self.weights;
         let p = &x.position_m;
         let mut c = cost::state_penalty(p, &x.velocity_mps, self.band, w);
-        for j in 0..self.neighbour_count {
+        for j in 0..self.neighbours.count {
             c += cost::collision_penalty(
                 p,
                 &self.neighbour_at(j, k),
@@ -155,8 +173,8 @@ impl HorizonProblem {
                 w.vehicle_gate,
             );
         }
-        let m = self.wall_counts[k];
-        for (wall, normal) in self.walls[k][..m].iter().zip(&self.wall_normals[k][..m]) {
+        let m = self.walls.counts[k];
+        for (wall, normal) in self.walls.points[k][..m].iter().zip(&self.walls.normals[k][..m]) {
             c += cost::collision_penalty(p, wall, &w.wall_g, w.wall_epsilon, w.wall_gate);
             c += cost::contact_penalty(p, wall, normal, w);
         }
@@ -168,7 +186,7 @@ impl HorizonProblem {
         let w = &self.weights;
         let p = &x.position_m;
         let (mut gp, gv) = cost::state_penalty_gradient(p, &x.velocity_mps, self.band, w);
-        for j in 0..self.neighbour_count {
+        for j in 0..self.neighbours.count {
             gp += cost::collision_penalty_gradient(
                 p,
                 &self.neighbour_at(j, k),
@@ -177,8 +195,8 @@ impl HorizonProblem {
                 w.vehicle_gate,
             );
         }
-        let m = self.wall_counts[k];
-        for (wall, normal) in self.walls[k][..m].iter().zip(&self.wall_normals[k][..m]) {
+        let m = self.walls.counts[k];
+        for (wall, normal) in self.walls.points[k][..m].iter().zip(&self.walls.normals[k][..m]) {
             gp += cost::collision_penalty_gradient(p, wall, &w.wall_g, w.wall_epsilon, w.wall_gate);
             gp += cost::contact_penalty_gradient(p, wall, normal, w);
         }

@@ -59,7 +59,7 @@ impl FlyingAgent {
                     self.refresh_mission()?;
                     self.step(t)?;
                     last_tick = t;
-                    if self.asked {
+                    if self.requests.asked {
                         break;
                     }
                 }
@@ -109,7 +109,7 @@ impl FlyingAgent {
                 if tick.command == ClockCommand::Stop as u32 {
                     return Ok(Some(AgentExit::Stopped));
                 }
-                self.joined_late = tick.tick > 1;
+                self.cadence.joined_late = tick.tick > 1;
                 return Ok(None);
             }
             // The world starts the clock once the whole swarm has joined; until then it
@@ -129,7 +129,7 @@ impl FlyingAgent {
             return Ok(exit);
         }
         let start = Instant::now();
-        let tick_period = Duration::from_secs_f64(self.tick_s);
+        let tick_period = Duration::from_secs_f64(self.cadence.tick_s);
         let mut tick = 0u64;
         let mut last_heard = Instant::now();
         loop {
@@ -150,7 +150,8 @@ impl FlyingAgent {
             }
             // How late this step starts against its schedule: the loop's jitter.
             let scheduled = start + tick_period * (tick - 1) as u32;
-            self.lateness
+            self.health
+                .lateness
                 .record(Instant::now().saturating_duration_since(scheduled));
             self.refresh_mission()?;
             self.step(tick)?;
@@ -158,7 +159,7 @@ impl FlyingAgent {
             let deadline = start + tick_period * tick as u32;
             let now = Instant::now();
             if now > deadline {
-                self.deadline_misses += 1;
+                self.health.deadline_misses += 1;
             } else {
                 std::thread::sleep(deadline - now);
             }

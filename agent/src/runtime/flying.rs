@@ -14,8 +14,8 @@ use super::link::{Brief, Ports, decode, send};
 use super::{AgentArgs, AgentRunError};
 use crate::coordination::{self, Coordination};
 use crate::lateness::LatenessHistogram;
-use crate::obstacle_intake::ObstacleIntake;
-use crate::radio_link::RadioLink;
+use crate::obstacles::intake::ObstacleIntake;
+use crate::radio::link::RadioLink;
 use crate::stuck::StuckWatch;
 use crate::vehicle::Vehicle;
 use config::layout::TOWN_MARGIN_M;
@@ -28,24 +28,62 @@ pub struct FlyingAgent {
     brief: Brief,
     vehicle: Vehicle,
     radio: RadioLink,
-    pub(super) tick_s: f64,
-    broadcast_every: u64,
+    pub(super) cadence: Cadence,
     /// The team's altitude band, flown inside the town's extent.
+    airspace: Airspace,
+    /// What its step reports say of its timing and solves.
+    pub(super) health: StepHealth,
+    obstacles: ObstacleIntake,
+    /// What it asks the world for.
+    pub(super) requests: Requests,
+    /// Reference pacing, and coordination with neighbours when the scenario asks for it.
+    coordination: Coordination,
+}
+
+/// The clock as the vehicle keeps it.
+pub(super) struct Cadence {
+    /// Simulated time of a tick (s).
+    pub(super) tick_s: f64,
+    /// Ticks between two state broadcasts.
+    broadcast_every: u64,
+    /// Whether it joined a clock already running (a replacement), so missed the preflight.
+    pub(super) joined_late: bool,
+}
+
+/// Where the team's altitude band holds: inside the town's extent, with a margin.
+#[derive(Debug, Clone, Copy)]
+struct Airspace {
     band: Option<(f64, f64)>,
     town_min_m: [f64; 2],
     town_max_m: [f64; 2],
+}
+
+impl Airspace {
+    /// The team's altitude band at `p`: inside the town's extent only.
+    fn band_at(&self, p: Vector3<f64>) -> Option<(f64, f64)> {
+        let inside = p.x >= self.town_min_m[0]
+            && p.x <= self.town_max_m[0]
+            && p.y >= self.town_min_m[1]
+            && p.y <= self.town_max_m[1];
+        if inside { self.band } else { None }
+    }
+}
+
+/// What the vehicle's step reports say of its own timing and solves.
+#[derive(Default)]
+pub(super) struct StepHealth {
     pub(super) deadline_misses: u32,
     /// Wall mode: how late each step started against its schedule.
     pub(super) lateness: LatenessHistogram,
     /// Solves so far per [`config::wire::SOLVE_EXITS`].
     solve_exits: [u32; SOLVE_EXIT_KINDS],
-    obstacles: ObstacleIntake,
+}
+
+/// What the vehicle asks the world for.
+#[derive(Default)]
+pub(super) struct Requests {
     /// Whether it is stuck behind its reference (asks the world for a plan once per plan).
     stuck: StuckWatch,
-    /// Reference pacing, and coordination with neighbours when the scenario asks for it.
-    coordination: Coordination,
-    /// Whether it joined a clock already running (a replacement), so missed the preflight.
-    pub(super) joined_late: bool,
     /// Whether this step asked the world for something (a plan, or shared an obstacle):
     /// in a lockstep window the vehicle then waits for the world's answer before stepping on.
     pub(super) asked: bool,
@@ -80,24 +118,25 @@ impl FlyingAgent {
         );
         Ok(FlyingAgent {
             args: args.clone(),
-            tick_s: s.clock.tick_ms as f64 / 1000.0,
-            broadcast_every: s.broadcast_every_ticks(),
-            band,
-            town_min_m: [lo[0] - TOWN_MARGIN_M, lo[1] - TOWN_MARGIN_M],
-            town_max_m: [hi[0] + TOWN_MARGIN_M, hi[1] + TOWN_MARGIN_M],
+            cadence: Cadence {
+                tick_s: s.clock.tick_ms as f64 / 1000.0,
+                broadcast_every: s.broadcast_every_ticks(),
+                joined_late: false,
+            },
+            airspace: Airspace {
+                band,
+                town_min_m: [lo[0] - TOWN_MARGIN_M, lo[1] - TOWN_MARGIN_M],
+                town_max_m: [hi[0] + TOWN_MARGIN_M, hi[1] + TOWN_MARGIN_M],
+            },
             obstacles: ObstacleIntake::new(s, id),
             vehicle,
             radio,
             transport,
             ports,
             brief,
-            deadline_misses: 0,
-            lateness: Default::default(),
-            solve_exits: [0; SOLVE_EXIT_KINDS],
-            stuck: StuckWatch::default(),
+            health: StepHealth::default(),
+            requests: Requests::default(),
             coordination,
-            joined_late: false,
-            asked: false,
         })
     }
 
@@ -112,11 +151,7 @@ impl FlyingAgent {
 
     /// The team's altitude band at `p`: inside the town's extent only.
     fn band_here(&self, p: Vector3<f64>) -> Option<(f64, f64)> {
-        let inside = p.x >= self.town_min_m[0]
-            && p.x <= self.town_max_m[0]
-            && p.y >= self.town_min_m[1]
-            && p.y <= self.town_max_m[1];
-        if inside { self.band } else { None }
+        self.airspace.band_at(p)
     }
 
     /// Takes a newer plan or assignment from the world, if one was sent (a reallocation, a
@@ -135,7 +170,7 @@ impl FlyingAgent {
             self.brief.plan_version = orders.plan_version;
             // A new plan may be blocked again; it deserves its own request.
             self.vehicle.obstacles_mut().new_plan();
-            self.stuck.new_plan();
+            self.requests.stuck.new_plan();
             self.coordination.new_plan(
                 &self.brief.plan,
                 self.brief.plan.start_time_s,
@@ -151,7 +186,7 @@ impl FlyingAgent {
     /// only the global planner gets it out of (§II-C).
     fn watch_for_stuck(&mut self, tick: u64, time_s: f64, p: Vector3<f64>) -> Result<(), AgentRunError> {
         let (reference, _) = self.brief.plan.at(time_s);
-        if self.stuck.observe(time_s, p, Vector3::from(reference)) {
+        if self.requests.stuck.observe(time_s, p, Vector3::from(reference)) {
             tracing::info!(
                 id = self.id(),
                 "stuck behind the reference: asking the world for a new plan"
@@ -164,7 +199,7 @@ impl FlyingAgent {
                 reserved: 0,
             };
             send(&self.ports.uplink, Uplink::replan(ask), "replan request")?;
-            self.asked = true;
+            self.requests.asked = true;
         }
         Ok(())
     }
@@ -188,7 +223,7 @@ impl FlyingAgent {
                 }
             } else if let Some(share) = self.obstacles.sensed(set, *r, p0) {
                 send(&self.ports.uplink, Uplink::obstacle(share), "obstacle share")?;
-                self.asked = true;
+                self.requests.asked = true;
             }
         }
         self.obstacles.release_held(set, tick, p0);
@@ -197,7 +232,7 @@ impl FlyingAgent {
             .blocked_request(set, &self.brief.plan, t0_s, tick, p0)
         {
             send(&self.ports.uplink, Uplink::obstacle(ask), "replan request")?;
-            self.asked = true;
+            self.requests.asked = true;
         }
         Ok(())
     }
@@ -205,7 +240,7 @@ impl FlyingAgent {
     /// Hears the radio's states delivered at tick `tick` (and, at tick 1, the launch manifest).
     fn hear_neighbours(&mut self, tick: u64, p0: Vector3<f64>) {
         let table = self.vehicle.neighbours_mut();
-        if tick == 1 && !self.joined_late {
+        if tick == 1 && !self.cadence.joined_late {
             // Only a vehicle flying from the start hears the preflight exchange; a replacement
             // launched later learns of its neighbours by radio.
             table.hear_launch_manifest(&self.brief.scenario, self.args.id);
@@ -221,15 +256,15 @@ impl FlyingAgent {
     /// One tick: hear sensor and radio, step the vehicle to the end of tick `tick`, publish.
     pub fn step(&mut self, tick: u64) -> Result<(), AgentRunError> {
         let id = self.id();
-        self.asked = false;
-        let t0_s = (tick - 1) as f64 * self.tick_s;
+        self.requests.asked = false;
+        let t0_s = (tick - 1) as f64 * self.cadence.tick_s;
         let p0 = self.vehicle.position_m();
         self.take_obstacles(tick, p0, t0_s)?;
         self.hear_neighbours(tick, p0);
         self.coordination.pace(
             &mut self.brief.plan,
             t0_s,
-            self.tick_s,
+            self.cadence.tick_s,
             p0,
             self.vehicle.neighbours(),
         );
@@ -237,10 +272,10 @@ impl FlyingAgent {
         let interventions_before = self.vehicle.safety().interventions;
         let out = self
             .vehicle
-            .step(t0_s, self.tick_s, &self.brief.plan, &self.brief.map, band)
+            .step(t0_s, self.cadence.tick_s, &self.brief.plan, &self.brief.map, band)
             .map_err(|source| AgentRunError::Vehicle { id, source })?;
         if let Some(r) = out.solve {
-            self.solve_exits[r.exit.index()] += 1;
+            self.health.solve_exits[r.exit.index()] += 1;
             self.send_prediction(tick, t0_s, &r)?;
         }
         let target = Vector3::from(self.brief.assignment.target_m);
@@ -267,7 +302,7 @@ impl FlyingAgent {
             safety: u32::from(self.vehicle.safety().interventions != interventions_before),
             reserved: 0,
         };
-        if tick.is_multiple_of(self.broadcast_every) {
+        if tick.is_multiple_of(self.cadence.broadcast_every) {
             self.radio.follow(&self.transport, out.position_m, tick)?;
             let state = coordination::broadcast(
                 id,
@@ -299,7 +334,7 @@ impl FlyingAgent {
             count,
             iterations: r.iterations,
             exit: r.exit.index() as u32,
-            neighbours: self.vehicle.replanner().problem().neighbour_count as u32,
+            neighbours: self.vehicle.replanner().problem().neighbours.count as u32,
             reserved: 0,
         };
         send(&self.ports.uplink, Uplink::prediction(sample), "prediction")?;
@@ -316,7 +351,7 @@ impl FlyingAgent {
         if holds {
             flags |= config::wire::STEP_HOLDS_OBSTACLES;
         }
-        if self.asked {
+        if self.requests.asked {
             flags |= config::wire::STEP_ASKED;
         }
         flags
@@ -363,12 +398,12 @@ impl FlyingAgent {
             messages_sent: c.sent,
             messages_received: c.received,
             messages_out_of_range: c.out_of_range,
-            deadline_misses: self.deadline_misses,
+            deadline_misses: self.health.deadline_misses,
             messages_lost: c.lost,
             messages_rejected: c.rejected,
-            loop_late_p99_us: self.lateness.recent_p99_us().min(u64::from(u32::MAX)) as u32,
-            loop_late_max_us: self.lateness.max_us().min(u64::from(u32::MAX)) as u32,
-            solve_exits: self.solve_exits,
+            loop_late_p99_us: self.health.lateness.recent_p99_us().min(u64::from(u32::MAX)) as u32,
+            loop_late_max_us: self.health.lateness.max_us().min(u64::from(u32::MAX)) as u32,
+            solve_exits: self.health.solve_exits,
             safety_interventions: self.vehicle.safety().interventions,
             flags: self.step_flags(tick),
         };

@@ -16,7 +16,7 @@ use std::time::Duration;
 use config::scenario::ClockMode;
 use plumbing::transport::{Transport, TransportError};
 
-use crate::radio_link::RadioLinkError;
+use crate::radio::link::RadioLinkError;
 pub use flying::FlyingAgent;
 use link::{Ports, wait_for_brief};
 

@@ -56,8 +56,8 @@ struct GridIndex {
     columns: usize,
     rows: usize,
     /// Where each cell's ids start in `ids`, row-major, and one past the last cell's end: one
-    /// `u32` a cell, where a `Vec` a cell cost 24 bytes and an allocation (0.5 MB an agent on
-    /// the 1 024-agent scaling town's 14 400 cells).
+    /// `u32` a cell, where a `Vec` a cell cost 24 bytes and an allocation (docs/PERFORMANCE.md,
+    /// "Memory per agent").
     starts: Vec<u32>,
     /// Building ids of every cell, cell after cell, each cell's in building order.
     ids: Vec<u32>,

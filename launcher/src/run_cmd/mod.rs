@@ -113,7 +113,8 @@ pub fn run(flags: &RunFlags) -> Result<u8, CliError> {
         clock: scenario.clock.mode,
     };
     clean_and_say_schedule(&kills);
-    // The world holds about 30 files open a vehicle; every process inherits what is set here.
+    // The world holds open files for every vehicle (`WORLD_FILES_PER_AGENT`); every process
+    // inherits what is set here.
     let needed = plumbing::open_files::files_needed(agents.agents as usize);
     plumbing::open_files::ensure_open_files(needed).map_err(|message| CliError { message, code: 1 })?;
     let mut remote = multi_host::connect(&flags.hosts, flags.certs.as_deref(), &scenario, &agents.run)?;

@@ -1,9 +1,9 @@
 //! What the launcher tells the world process.
 
 use std::path::PathBuf;
-use std::time::Duration;
 
 use config::Scenario;
+use config::ipc::RunTimeouts;
 
 use super::AgentOrder;
 
@@ -20,14 +20,11 @@ pub struct WorldArgs {
     pub out_dir: PathBuf,
     /// Lockstep pacing: at most this many simulated seconds per wall second.
     pub speed: Option<f64>,
-    /// How long to wait with no agent joining before the join fails.
-    pub join_timeout: Duration,
-    /// How long a live agent may stay silent before it is declared lost.
-    pub silence_timeout: Duration,
-    /// Scheduled kills.
-    pub kills: Vec<AgentOrder>,
-    /// Scheduled restarts: a replacement vehicle from the start area.
-    pub restarts: Vec<AgentOrder>,
+    /// How long to wait with no agent joining before the join fails (`join`), and how long a
+    /// live agent may stay silent before it is declared lost (`silence`).
+    pub timeouts: RunTimeouts,
+    /// The kills and restarts to inject.
+    pub faults: FaultOrders,
     /// Whether to write `flight.mcap` beside the CSV logs.
     pub mcap: bool,
     /// Serve the recording's channels live to Foxglove on this address (needs `mcap`).
@@ -38,4 +35,13 @@ pub struct WorldArgs {
     /// Vehicles that fly on other hosts (a run across hosts, docs/SCALING.md): the world hears
     /// of their end from its relay's departures, not from this host's node list.
     pub remote_agents: Vec<u32>,
+}
+
+/// The faults a run injects, each at a simulated time.
+#[derive(Debug, Clone, Default)]
+pub struct FaultOrders {
+    /// Scheduled kills (SIGKILL).
+    pub kills: Vec<AgentOrder>,
+    /// Scheduled restarts: a replacement vehicle from the start area.
+    pub restarts: Vec<AgentOrder>,
 }

@@ -21,8 +21,8 @@ pub(super) struct FaultSchedule {
 impl FaultSchedule {
     pub(super) fn new(args: &WorldArgs) -> FaultSchedule {
         FaultSchedule {
-            kills: DueOrders::new(&args.kills),
-            restarts: DueOrders::new(&args.restarts),
+            kills: DueOrders::new(&args.faults.kills),
+            restarts: DueOrders::new(&args.faults.restarts),
         }
     }
 }
@@ -97,7 +97,7 @@ impl World<'_> {
             .note(time_s, EventKind::Kill, id, None, "scheduled kill (SIGKILL)");
         let asked = Instant::now();
         request(WorldLine::Kill { id });
-        let deadline = asked + self.args.silence_timeout;
+        let deadline = asked + self.args.timeouts.silence;
         loop {
             let dead = if self.fleet.watch.is_remote(id) {
                 self.fleet.watch.has_departed(id)?
@@ -228,7 +228,7 @@ impl World<'_> {
         let mut heartbeat = Heartbeat::open(&self.transport)?;
         self.fleet.reset(id);
         while !self.fleet.agents[id as usize].joined {
-            if stop.load(Ordering::Relaxed) || asked.elapsed() > self.args.join_timeout {
+            if stop.load(Ordering::Relaxed) || asked.elapsed() > self.args.timeouts.join {
                 return Ok(false);
             }
             heartbeat.beat()?;
@@ -312,7 +312,7 @@ impl World<'_> {
         asked_at: Option<Instant>,
     ) -> Result<(), WorldError> {
         let dead = self.fleet.dead_agents(&self.transport)?;
-        let timeout = self.args.silence_timeout;
+        let timeout = self.args.timeouts.silence;
         for i in 0..self.fleet.len() {
             let (lost, last_heard) = (self.fleet.agents[i].lost, self.fleet.agents[i].last_heard);
             if lost {

@@ -26,7 +26,7 @@ use plumbing::transport::{Transport, TransportError};
 use crate::planner::PlanError;
 use crate::recorder::{RecorderError, RunSummary};
 
-pub use args::WorldArgs;
+pub use args::{FaultOrders, WorldArgs};
 pub use config::world_lines::Progress;
 use config::world_lines::WorldLine;
 

@@ -255,7 +255,7 @@ pub(super) fn wait_for_agents(
             progress = Instant::now();
         }
         heartbeat.beat()?;
-        if progress.elapsed() > args.join_timeout {
+        if progress.elapsed() > args.timeouts.join {
             let missing = agents
                 .iter()
                 .enumerate()
@@ -264,7 +264,7 @@ pub(super) fn wait_for_agents(
                 .collect();
             return Err(WorldError::JoinTimeout {
                 missing,
-                seconds: args.join_timeout.as_secs_f64(),
+                seconds: args.timeouts.join.as_secs_f64(),
             });
         }
         wait_for_event(&ports.report_event, Duration::from_millis(10))?;

@@ -5,6 +5,8 @@
 //! obstacle enters this set only through a detection whose solid lies within the sensor's
 //! range of the vehicle, or through a neighbour's report heard within the radio range.
 
+pub mod intake;
+
 use config::ReferencePath;
 use config::obstacles::{Solid, kind_of, reported_solid};
 use config::scenario::ObstacleKind;

@@ -11,7 +11,7 @@ use config::wire::VehicleState;
 use nalgebra::Vector3;
 use plumbing::transport::{Pub, Sub, Transport, TransportError};
 
-use crate::message_check::{MessageCheck, Rejection, WALL_FUTURE_TICKS};
+use crate::radio::message_check::{MessageCheck, Rejection, WALL_FUTURE_TICKS};
 use crate::radio::{Admission, BurstLoss, ImpairedInbox, RadioError, RadioImpairments, radio_cell};
 
 /// Broadcasts held between arrival and delivery (in flight, or waiting out their latency).
@@ -121,14 +121,23 @@ struct CellSubscriber {
     port: Sub<VehicleState>,
 }
 
+/// The radio cells a vehicle publishes and listens in.
+#[derive(Debug, Clone, Copy)]
+struct CellSpec {
+    /// A cell's side (m).
+    side_m: f64,
+    /// How far a broadcast is heard (m).
+    range_m: f64,
+    /// The scenario's radio-cell density limit (vehicles).
+    capacity: usize,
+}
+
 /// One vehicle's radio: its publisher, its nine subscribers and the held-back messages.
 pub struct RadioLink {
     own_id: u32,
     check: MessageCheck,
-    side_m: f64,
-    range_m: f64,
-    /// The scenario's radio-cell density limit (vehicles).
-    capacity: usize,
+    /// The radio cells' size and limit.
+    cells: CellSpec,
     cell: (i32, i32),
     publisher: Pub<VehicleState>,
     /// The publisher of the cell left at the last broadcast tick, kept until the next one: a
@@ -190,9 +199,11 @@ impl RadioLink {
         Ok(RadioLink {
             own_id,
             check,
-            side_m,
-            range_m,
-            capacity,
+            cells: CellSpec {
+                side_m,
+                range_m,
+                capacity,
+            },
             cell,
             publisher,
             previous: None,
@@ -220,7 +231,7 @@ impl RadioLink {
     ) -> Result<(), RadioLinkError> {
         // Every neighbour has read what was sent before the last broadcast tick by now.
         self.previous = None;
-        let cell = radio_cell(position_m, self.side_m);
+        let cell = radio_cell(position_m, self.cells.side_m);
         if cell == self.cell {
             return Ok(());
         }
@@ -240,7 +251,7 @@ impl RadioLink {
                 });
             }
         }
-        let publisher = cell_publisher(transport, self.own_id, cell, self.capacity)?;
+        let publisher = cell_publisher(transport, self.own_id, cell, self.cells.capacity)?;
         self.previous = Some(std::mem::replace(&mut self.publisher, publisher));
         self.cell = cell;
         Ok(())
@@ -340,7 +351,7 @@ impl RadioLink {
         self.drain_into_inbox(now_tick);
         while let Some(state) = self.inbox.pop_due(now_tick) {
             let distance = (Vector3::from(state.position_m) - own_position_m).norm();
-            if distance > self.range_m {
+            if distance > self.cells.range_m {
                 self.counters.out_of_range += 1;
                 continue;
             }

@@ -3,15 +3,18 @@
 //! and the prioritised use of shared intent. The multi-process agent ([`crate::runtime`]) and
 //! the in-process tests run this same code each tick.
 
+pub mod corridor_order;
+pub mod pacer;
+
 use config::corridors::Rank;
 use config::scenario::ReplannerSpec;
 use config::wire::{INTENT_POINTS, NO_MOUTH, VehicleState};
 use config::{Map, ReferencePath};
 use nalgebra::Vector3;
 
-use crate::corridor_order::CorridorOrder;
+use crate::coordination::corridor_order::CorridorOrder;
+use crate::coordination::pacer::ReferencePacer;
 use crate::neighbours::NeighbourTable;
-use crate::pacer::ReferencePacer;
 use crate::replanner::cost::SIGMA_MIN_PLANNING_FACTOR;
 
 /// The fields of a broadcast the coordination fills in.
