@@ -78,7 +78,6 @@ pub struct Referee {
     map: Map,
     settings: RefereeSettings,
     limits: Limits,
-    /// Whether each vehicle was in the last tick judged, and where.
     present: Vec<bool>,
     positions: Vec<Vector3<f64>>,
     lost: Vec<bool>,
@@ -86,7 +85,6 @@ pub struct Referee {
     contacts: Contacts,
     tracks: Tracks,
     last_time_s: f64,
-    /// What it judged, in order.
     judged: EventLog,
 }
 
@@ -100,8 +98,7 @@ struct Limits {
     arrival_radius_m: f64,
 }
 
-/// Every pair of vehicles (index i × count + j, i < j): in contact, in conflict, closest
-/// distance; and the swarm's counts and closest pair.
+/// Every pair (i × count + j, i < j): contact, conflict, closest distance; counts, closest pair.
 struct Pairs {
     collision: Vec<bool>,
     conflict: Vec<bool>,
@@ -120,8 +117,7 @@ struct Contacts {
     ground: Vec<bool>,
     min_altitude_m: f64,
     ground_collisions: u32,
-    /// Smallest clearance of each vehicle's centre to a building (m), negative inside.
-    building_min_m: Vec<f64>,
+    building_min_m: Vec<f64>, // each centre's smallest building clearance (m), < 0 inside
     building_collisions: u32,
     /// Whether vehicle v is touching obstacle o (v × MAX_OBSTACLES).
     obstacle: Vec<bool>,

@@ -85,3 +85,45 @@ impl Recorders {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::events::{EventKind, EventLog};
+    use crate::referee::{Referee, RefereeSettings};
+
+    #[test]
+    fn a_tick_and_its_events_land_in_the_csv_files_and_the_summary_ends_them() {
+        let file = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("../config/scenarios/fort_benning.toml");
+        let s = config::load_scenario(&file).expect("scenario");
+        let map = Map::from_spec(&s.map);
+        let dir = std::env::temp_dir().join(format!("world-recorders-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut recorders = Recorders::create(&dir, false, None, &s, &map, &[]).expect("created");
+        let sample = |id| TelemetrySample {
+            id,
+            tick: 1,
+            ..TelemetrySample::default()
+        };
+        recorders
+            .record_tick(1, 0.02, &[sample(0), sample(1)], None, std::iter::empty())
+            .expect("tick");
+        recorders
+            .record_prediction(&PredictionSample::default())
+            .expect("no MCAP: nothing to write, no error");
+        let mut log = EventLog::new();
+        log.note(0.02, EventKind::Kill, 1, None, "scheduled kill (SIGKILL)");
+        recorders.record_events(log.unwritten()).expect("events");
+        let referee = Referee::new(&s, &map, RefereeSettings::default());
+        recorders
+            .finish(&RunSummary::new(&s, &referee.summary(), 0))
+            .expect("finished");
+        let lines = |f: &str| std::fs::read_to_string(dir.join(f)).expect(f).lines().count();
+        assert_eq!(lines("flight.csv"), 1 + 2, "a header and one row a sample");
+        assert_eq!(lines("events.csv"), 1 + 1);
+        assert!(dir.join("summary.json").is_file());
+        assert!(!dir.join("flight.mcap").exists(), "no MCAP asked for");
+        std::fs::remove_dir_all(&dir).expect("clean up");
+    }
+}
