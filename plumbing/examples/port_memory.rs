@@ -9,7 +9,8 @@
 //! No other process joins, so what it prints is what iceoryx2 reserves for the ports a
 //! service allows, before any connection (docs/PERFORMANCE.md, "Memory per agent").
 
-#[path = "common/counting.rs"]
+// The one counting allocator of the examples, beside config's brief_memory.
+#[path = "../../config/examples/common/counting.rs"]
 mod counting;
 
 use config::ipc::{RunLimits, remove_run_files};
