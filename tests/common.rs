@@ -218,3 +218,68 @@ pub fn wait_for_rows(path: &Path, rows: usize, limit: Duration) {
         std::thread::sleep(Duration::from_millis(50));
     }
 }
+
+/// The folder of the Foxglove checker (`tests/foxglove/check.mjs`).
+fn foxglove_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/foxglove")
+}
+
+/// Installs the checker's pinned packages (`npm ci`) unless they are there; once a process.
+fn foxglove_packages() {
+    static INSTALLED: std::sync::Mutex<bool> = std::sync::Mutex::new(false);
+    let mut done = INSTALLED.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = foxglove_dir();
+    if *done || dir.join("node_modules/.package-lock.json").exists() {
+        *done = true;
+        return;
+    }
+    let out = Command::new("npm")
+        .args(["ci", "--no-audit", "--no-fund", "--loglevel=error"])
+        .current_dir(&dir)
+        .output()
+        .expect("npm (Node.js 20 or later) is needed by the Foxglove conformance checks");
+    assert!(
+        out.status.success(),
+        "npm ci in {}: {}",
+        dir.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    *done = true;
+}
+
+/// Runs Foxglove's own packages on our outputs: `node check.mjs ARGS` (see the file). Returns
+/// its JSON summary with its exit code as `"exit"`.
+pub fn foxglove_check(args: &[&str]) -> serde_json::Value {
+    foxglove_packages();
+    let version = Command::new("node")
+        .arg("--version")
+        .output()
+        .expect("node (Node.js 20 or later) is needed by the Foxglove conformance checks");
+    let major: u32 = String::from_utf8_lossy(&version.stdout)
+        .trim()
+        .trim_start_matches('v')
+        .split('.')
+        .next()
+        .and_then(|m| m.parse().ok())
+        .unwrap_or(0);
+    let mut node = Command::new("node");
+    // Node 20 and 21 have the standard WebSocket client behind a flag; 22 has it by default.
+    if major < 22 {
+        node.arg("--experimental-websocket");
+    }
+    let out = node
+        .arg(foxglove_dir().join("check.mjs"))
+        .args(args)
+        .output()
+        .expect("run node");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let mut summary: serde_json::Value = serde_json::from_str(stdout.lines().next().unwrap_or(""))
+        .unwrap_or_else(|e| {
+            panic!(
+                "check.mjs {args:?} printed no summary ({e}): {stdout}{}",
+                String::from_utf8_lossy(&out.stderr)
+            )
+        });
+    summary["exit"] = out.status.code().into();
+    summary
+}

@@ -1,7 +1,9 @@
 //! `swarm run --live`: a WebSocket client speaking the Foxglove WebSocket protocol connects while
 //! the default mission flies, is advertised the channels, subscribes to every vehicle's pose,
-//! receives poses of all 16 vehicles and disconnects mid-run; the run completes, and its flight
-//! log is the same bytes as a run without `--live`.
+//! receives poses of all 16 vehicles and disconnects mid-run; a second viewer, Foxglove's own
+//! packages with the standard WebSocket client, validates every message it gets and has its
+//! close(1000) answered with 1000; the run completes, and its flight log is the same bytes as a
+//! run without `--live`.
 
 mod common;
 
@@ -70,6 +72,12 @@ fn a_foxglove_client_gets_every_pose_and_leaving_mid_run_changes_nothing() {
     let address = free_address();
     let out = OutDir::new("live");
     let mut run = LiveRun::start_with(DEFAULT, &out.0, &["--live", &address, "--speed", "4"]);
+    // A second viewer with Foxglove's packages and the standard WebSocket client: subscribes to
+    // everything, validates what it gets, then closes with 1000.
+    let url = format!("ws://{address}");
+    let foxglove = std::thread::spawn(move || {
+        common::foxglove_check(&["ws", &url, "--seconds", "4", "--connect-s", "30"])
+    });
     let mut socket = connect(&address, Duration::from_secs(30));
     let info = text(&mut socket);
     assert_eq!(info["op"], "serverInfo");
@@ -110,6 +118,15 @@ fn a_foxglove_client_gets_every_pose_and_leaving_mid_run_changes_nothing() {
         "disconnecting mid-run"
     );
     drop(socket);
+    let check = foxglove.join().expect("the Foxglove viewer");
+    assert_eq!(check["exit"], 0, "{check}");
+    assert_eq!(check["channels"], 55, "{check}");
+    assert!(check["messages"].as_u64() > Some(1000), "{check}");
+    assert_eq!(check["server_closed_first"], false, "{check}");
+    assert_eq!(
+        check["close_code"], 1000,
+        "our close(1000) is answered in kind: {check}"
+    );
     assert_eq!(run.wait(Duration::from_secs(120)), Some(0), "the run completes");
 
     let plain = OutDir::new("live-plain");

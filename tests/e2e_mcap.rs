@@ -61,6 +61,18 @@ fn summary_of(dir: &Path) -> serde_json::Value {
     serde_json::from_slice(&std::fs::read(dir.join("summary.json")).expect("summary.json")).expect("JSON")
 }
 
+/// Foxglove's own packages read `path` (tests/foxglove/check.mjs): every channel's schema is
+/// the published one and parses as Foxglove Studio parses it, and all `messages` validate.
+fn conforms_to_foxglove(path: &Path, messages: usize) {
+    let check = common::foxglove_check(&["mcap", path.to_str().expect("a UTF-8 path")]);
+    assert_eq!(check["exit"], 0, "{check}");
+    assert_eq!(check["failures"], 0, "{check}");
+    assert_eq!(check["runs"][0]["messages"], messages, "{check}");
+    // The checker rejects what Foxglove rejects, so its passing says something.
+    let selftest = common::foxglove_check(&["selftest"]);
+    assert_eq!(selftest["exit"], 0, "{selftest}");
+}
+
 fn nanoseconds(text: &str) -> u64 {
     (text.parse::<f64>().expect("a time") * 1e9).round() as u64
 }
@@ -201,6 +213,7 @@ fn the_default_missions_recording_reads_back_with_the_flight_log_and_the_events(
     assert_eq!(summary, on_disk);
     let toml = String::from_utf8(attached["scenario.toml"].clone()).expect("utf-8");
     assert!(toml.contains("[replanner]"), "the effective scenario is attached");
+    conforms_to_foxglove(&out.0.join("flight.mcap"), all.len());
 }
 
 #[test]
@@ -224,7 +237,9 @@ fn the_pop_up_threats_are_in_the_scene_while_they_exist() {
     let bytes = std::fs::read(out.0.join("flight.mcap")).expect("flight.mcap");
     let scenario = config::load_scenario(Path::new(popup)).expect("scenario");
     let mut seen = BTreeSet::new();
-    for (topic, _, v) in messages(&bytes) {
+    let all = messages(&bytes);
+    conforms_to_foxglove(&out.0.join("flight.mcap"), all.len());
+    for (topic, _, v) in all {
         if topic == "/scene/obstacles" {
             for e in v["entities"].as_array().expect("entities") {
                 seen.insert(e["id"].as_str().expect("id").to_string());

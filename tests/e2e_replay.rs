@@ -1,6 +1,7 @@
 //! `swarm replay RUN_DIR --live ADDR`: a recorded run served to a Foxglove WebSocket client,
-//! every pose of a vehicle in simulated-time order, and a clear error for a directory without a
-//! recording.
+//! every pose of a vehicle in simulated-time order; every recorded channel advertised (those
+//! without messages too) and every message valid by Foxglove's own packages; and a clear error
+//! for a directory without a recording.
 
 mod common;
 
@@ -82,6 +83,37 @@ fn a_recorded_run_replays_to_a_foxglove_client() {
         .filter(|l| l.split(',').nth(1) == Some("0"))
         .count();
     assert!(times.len() <= rows, "{} poses against {rows} rows", times.len());
+}
+
+#[test]
+fn a_replay_advertises_every_recorded_channel_and_validates_with_foxglove() {
+    let out = OutDir::new("replay-foxglove");
+    let r = swarm_run(FOUR, &out.0, &[]);
+    assert_eq!(r.status.code(), Some(0));
+    let bytes = std::fs::read(out.0.join("flight.mcap")).expect("flight.mcap");
+    let summary = mcap::Summary::read(&bytes).expect("MCAP").expect("a summary");
+    let mut recorded: Vec<String> = summary.channels.values().map(|c| c.topic.clone()).collect();
+    recorded.sort();
+    assert!(recorded.iter().any(|t| t == "/scene/obstacles"), "{recorded:?}");
+    let address = {
+        let l = TcpListener::bind("127.0.0.1:0").expect("a free port");
+        l.local_addr().expect("address").to_string()
+    };
+    let mut replay = Command::new(env!("CARGO_BIN_EXE_swarm"))
+        .args(["replay"])
+        .arg(&out.0)
+        .args(["--live", &address, "--speed", "2"])
+        .stdout(Stdio::null())
+        .spawn()
+        .expect("swarm replay");
+    let check = common::foxglove_check(&["ws", &format!("ws://{address}"), "--seconds", "2"]);
+    let _ = replay.kill();
+    let _ = replay.wait();
+    assert_eq!(check["exit"], 0, "{check}");
+    // Every channel the live run advertised (the recording's), those without messages too.
+    let advertised: Vec<String> = serde_json::from_value(check["topics"].clone()).expect("topics");
+    assert_eq!(advertised, recorded);
+    assert_eq!(check["close_code"], 1000, "{check}");
 }
 
 #[test]

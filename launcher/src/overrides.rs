@@ -67,20 +67,20 @@ pub struct Overrides {
     /// Seed of every random choice (default: the scenario's).
     #[arg(long, value_name = "S")]
     pub seed: Option<u64>,
-    /// Whether vehicles share sensed obstacles with neighbours and the world (default: the
-    /// scenario's `sensing.share`).
+    /// Whether vehicles share sensed obstacles with neighbours and the world: on, a
+    /// cooperative map; off, every vehicle for itself (default: the scenario's `sensing.share`).
     #[arg(long, value_enum)]
-    pub sharing: Option<SharingFlag>,
+    pub sharing: Option<OnOff>,
     /// Whether the safety filter acts (default: the scenario's `safety.enabled`; off only
     /// for ablations).
     #[arg(long, value_enum)]
-    pub safety: Option<SharingFlag>,
+    pub safety: Option<OnOff>,
     /// Coordination among neighbours: a vehicle paces its way to a corridor mouth so that it
-    /// enters a headway after the neighbours due there before it, and plans around the intents
-    /// of those ranked before it only (default: the scenario's `replanner.corridor_order`;
-    /// intents need `--predict intent`).
+    /// enters a headway after the neighbours due there before it (with any `--predict`); under
+    /// `--predict intent` it also plans around the intents of those ranked before it only
+    /// (default: the scenario's `replanner.corridor_order`).
     #[arg(long, value_enum)]
-    pub corridor_order: Option<SharingFlag>,
+    pub corridor_order: Option<OnOff>,
     /// Each vehicle starts up to this far from its formation slot, drawn from the seed (m;
     /// default: the scenario's `vehicles.formation.position_jitter_m`).
     #[arg(long, value_name = "M")]
@@ -91,12 +91,12 @@ pub struct Overrides {
     pub speed_jitter_mps: Option<f64>,
 }
 
-/// The values of an on/off flag (`--sharing`, `--safety`).
+/// The values of an on/off flag (`--sharing`, `--safety`, `--corridor-order`). The variants
+/// carry no doc comment on purpose: clap would print it as each value's help, and one text
+/// cannot describe three flags; each flag's own help says what on and off mean.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum SharingFlag {
-    /// Cooperative map: share what is sensed.
+pub enum OnOff {
     On,
-    /// Every vehicle for itself.
     Off,
 }
 
@@ -138,9 +138,9 @@ impl Overrides {
         if let Some(s) = self.seed {
             args.extend(["--seed".into(), s.to_string()]);
         }
-        let on_off = |f: SharingFlag| match f {
-            SharingFlag::On => "on".to_string(),
-            SharingFlag::Off => "off".to_string(),
+        let on_off = |f: OnOff| match f {
+            OnOff::On => "on".to_string(),
+            OnOff::Off => "off".to_string(),
         };
         if let Some(s) = self.sharing {
             args.extend(["--sharing".into(), on_off(s)]);
@@ -197,13 +197,13 @@ pub fn effective_scenario(path: &Path, overrides: &Overrides) -> Result<Scenario
         s.seed = seed;
     }
     if let Some(share) = overrides.sharing {
-        s.sensing.share = share == SharingFlag::On;
+        s.sensing.share = share == OnOff::On;
     }
     if let Some(safety) = overrides.safety {
-        s.safety.enabled = safety == SharingFlag::On;
+        s.safety.enabled = safety == OnOff::On;
     }
     if let Some(order) = overrides.corridor_order {
-        s.replanner.corridor_order = order == SharingFlag::On;
+        s.replanner.corridor_order = order == OnOff::On;
     }
     if let Some(v) = overrides.start_jitter_m {
         s.vehicles.formation.position_jitter_m = v;

@@ -206,11 +206,15 @@ fn draw_axes(svg: &mut Svg, view: &View, lo: [f64; 2], hi: [f64; 2]) {
         "x east (m)",
         "font-size=\"12\" text-anchor=\"middle\" fill=\"#444\"",
     );
+    // Along the axis, left of the tick labels: above the plot it would run into a panel's title.
     let (left, top) = view.px(x_lo, y_hi);
+    let (x, y) = (left - 42.0, top + view.len(y_hi - y_lo) / 2.0);
     svg.text(
-        (left - 44.0, top - 8.0),
+        (x, y),
         "y north (m)",
-        "font-size=\"12\" fill=\"#444\"",
+        &format!(
+            "font-size=\"12\" text-anchor=\"middle\" fill=\"#444\" transform=\"rotate(-90 {x:.1} {y:.1})\""
+        ),
     );
 }
 
@@ -442,8 +446,16 @@ pub fn scenario_svg(scenario: &Scenario) -> String {
             &[(sx, sy - 8.0), (sx + 8.0, sy), (sx, sy + 8.0), (sx - 8.0, sy)],
             &format!("fill=\"{colour}\" stroke=\"#222\""),
         );
+        // Teams that split at the same point stack their labels instead of overprinting.
+        let below = scenario.teams[..t]
+            .iter()
+            .filter(|o| {
+                let (ox, oy) = view.px(o.split_m[0], o.split_m[1]);
+                (ox - sx).abs() < 60.0 && (oy - sy).abs() < 14.0
+            })
+            .count();
         svg.text(
-            (sx, sy - 12.0),
+            (sx, sy - 12.0 - 14.0 * below as f64),
             &format!("split {} ({:.0} m)", team.name, team.split_m[2]),
             "font-size=\"11\" text-anchor=\"middle\"",
         );
@@ -483,4 +495,33 @@ pub fn scenario_svg(scenario: &Scenario) -> String {
         ],
     );
     canvas.svg.finish()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The y of the text that reads exactly `label` in `svg`.
+    fn text_y(svg: &str, label: &str) -> f64 {
+        let end = svg.find(&format!(">{label}</text>")).expect(label);
+        let start = svg[..end].rfind("<text").expect("a text element");
+        let y = &svg[start..end];
+        let y = &y[y.find(" y=\"").expect("y") + 4..];
+        y[..y.find('"').expect("quote")].parse().expect("a number")
+    }
+
+    #[test]
+    fn teams_splitting_at_one_point_stack_their_labels() {
+        let file = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("../config/scenarios/fort_benning.toml");
+        let mut scenario = config::load_scenario(&file).expect("scenario");
+        scenario.teams[1].split_m = scenario.teams[0].split_m;
+        let svg = scenario_svg(&scenario);
+        let label = |t: &config::scenario::TeamSpec| format!("split {} ({:.0} m)", t.name, t.split_m[2]);
+        let (a, b) = (
+            text_y(&svg, &label(&scenario.teams[0])),
+            text_y(&svg, &label(&scenario.teams[1])),
+        );
+        assert!((a - b).abs() >= 12.0, "labels at y {a} and {b} overprint");
+    }
 }

@@ -39,6 +39,11 @@ pub fn text_extent(at: (f64, f64), text: &str, style: &str) -> [f64; 4] {
         Some("end") => at.0 - width,
         _ => at.0,
     };
+    if style.contains("rotate(-90") {
+        // Turned a quarter left about `at`: the run is upward, the height leftward.
+        let (bottom, top) = (at.1 + (at.0 - left), at.1 - (left + width - at.0));
+        return [at.0 - size, top, at.0 + 0.3 * size, bottom];
+    }
     [left, at.1 - size, left + width, at.1 + 0.3 * size]
 }
 
@@ -137,8 +142,12 @@ impl Svg {
         let _ = writeln!(self.body, "<polygon points=\"{}\" {style}/>", points_attr(points));
     }
 
-    /// An open polyline through pixel points.
+    /// An open polyline through pixel points; fewer than two draw nothing (a line needs two,
+    /// and renderers warn about shorter ones).
     pub fn polyline(&mut self, points: &[(f64, f64)], style: &str) {
+        if points.len() < 2 {
+            return;
+        }
         let _ = writeln!(
             self.body,
             "<polyline points=\"{}\" fill=\"none\" {style}/>",
@@ -253,5 +262,19 @@ mod tests {
         assert_eq!(fit_scale(2.6, [50.0, 50.0], 480.0, 1600.0), 480.0 / 50.0);
         assert_eq!(scale_bar_m(2.6), 50.0);
         assert_eq!(scale_bar_m(0.32), 200.0);
+    }
+
+    #[test]
+    fn a_text_turned_upright_spans_the_height_and_a_lone_point_draws_no_line() {
+        let style = "font-size=\"10\" text-anchor=\"middle\" transform=\"rotate(-90 50 60)\"";
+        // Ten characters of 6.2 px, centred on y = 60; the glyphs' height lies left of x = 50.
+        assert_eq!(
+            text_extent((50.0, 60.0), &"y".repeat(10), style),
+            [40.0, 29.0, 53.0, 91.0]
+        );
+        let mut svg = Svg::new(10.0, 10.0);
+        svg.polyline(&[(1.0, 1.0)], "");
+        svg.polyline(&[], "");
+        assert!(!svg.finish().contains("<polyline"));
     }
 }

@@ -16,6 +16,8 @@ use std::time::Duration;
 
 use serde_json::json;
 use tungstenite::handshake::server::{ErrorResponse, Request, Response};
+use tungstenite::protocol::CloseFrame;
+use tungstenite::protocol::frame::coding::CloseCode;
 use tungstenite::{Message, WebSocket};
 
 /// The WebSocket subprotocol Foxglove speaks.
@@ -274,7 +276,10 @@ fn serve_client(
                     }
                 }
             }
-            Ok(Message::Close(_)) => return,
+            Ok(Message::Close(_)) => {
+                finish_closing(&mut ws);
+                return;
+            }
             Ok(_) => {}
             Err(tungstenite::Error::Io(e))
                 if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) => {}
@@ -297,13 +302,39 @@ fn serve_client(
                 }
                 Err(RecvTimeoutError::Timeout) => break,
                 Err(RecvTimeoutError::Disconnected) => {
-                    let _ = ws.close(None);
+                    close(&mut ws);
                     return;
                 }
             }
         }
     }
-    let _ = ws.close(None);
+    close(&mut ws);
+}
+
+/// Starts the closing handshake with a normal closure (1000) and completes it.
+fn close(ws: &mut WebSocket<TcpStream>) {
+    let frame = CloseFrame {
+        code: CloseCode::Normal,
+        reason: "the run ended".into(),
+    };
+    let _ = ws.close(Some(frame));
+    finish_closing(ws);
+}
+
+/// Completes a closing handshake (RFC 6455 §5.5.1): on a client's Close, tungstenite has queued
+/// the echo, which the flush sends; then reads until it reports the connection closed, so that
+/// a client gets its close code back rather than a dropped connection (1006).
+fn finish_closing(ws: &mut WebSocket<TcpStream>) {
+    let _ = ws.flush();
+    // Bounded: a client that never answers our Close is dropped after about a second.
+    for _ in 0..500 {
+        match ws.read() {
+            Ok(_) => {}
+            Err(tungstenite::Error::Io(e))
+                if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) => {}
+            Err(_) => return,
+        }
+    }
 }
 
 /// Applies a client's `subscribe` or `unsubscribe`; returns the new (channel, subscription)
@@ -378,5 +409,55 @@ mod tests {
         let taken = first.address().to_string();
         let e = LiveServer::start(&taken, Vec::new()).err().expect("in use");
         assert!(e.to_string().starts_with(&format!("--live {taken}: ")), "{e}");
+    }
+
+    /// Connects a standard client (tungstenite's) to `server` and reads the two greetings.
+    fn viewer(server: &LiveServer) -> WebSocket<tungstenite::stream::MaybeTlsStream<TcpStream>> {
+        use tungstenite::client::IntoClientRequest;
+        let mut request = format!("ws://{}", server.address())
+            .into_client_request()
+            .expect("a request");
+        request
+            .headers_mut()
+            .insert("Sec-WebSocket-Protocol", SUBPROTOCOL.parse().expect("header"));
+        let (mut ws, _) = tungstenite::connect(request).expect("the server accepts");
+        for op in ["serverInfo", "advertise"] {
+            let Message::Text(t) = ws.read().expect("a greeting") else {
+                panic!("text")
+            };
+            assert!(t.contains(op), "{t}");
+        }
+        ws
+    }
+
+    #[test]
+    fn a_ping_gets_its_pong_and_a_close_gets_the_same_code_back() {
+        let server = LiveServer::start("127.0.0.1:0", Vec::new()).expect("a free port");
+        let mut ws = viewer(&server);
+        ws.send(Message::Ping(b"still there?"[..].into())).expect("ping");
+        loop {
+            match ws.read().expect("the pong") {
+                Message::Pong(p) => {
+                    assert_eq!(&p[..], b"still there?");
+                    break;
+                }
+                other => assert!(other.is_text() || other.is_binary(), "{other:?}"),
+            }
+        }
+        ws.close(Some(CloseFrame {
+            code: CloseCode::Normal,
+            reason: "done".into(),
+        }))
+        .expect("close");
+        let echoed = loop {
+            match ws.read() {
+                Ok(Message::Close(frame)) => break frame,
+                Ok(_) => {}
+                Err(e) => panic!("the connection ended without a Close: {e}"),
+            }
+        };
+        assert_eq!(echoed.map(|f| f.code), Some(CloseCode::Normal));
+        // The handshake is complete: the library reports a clean close, not a dropped socket.
+        assert!(matches!(ws.read(), Err(tungstenite::Error::ConnectionClosed)));
     }
 }

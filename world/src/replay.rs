@@ -49,27 +49,39 @@ pub fn recording_path(dir: &Path) -> PathBuf {
     }
 }
 
-/// The channels of a recording, as the live view advertises them; messages that cannot be read
-/// (a file cut off by a hard kill) end the scan.
+/// The channels of a recording, as the live view advertises them: every channel record, with
+/// or without messages, so that a replay advertises what the live run did. Records that cannot
+/// be read (a file cut off by a hard kill) end the scan.
 fn channels(bytes: &[u8], path: &Path) -> Result<Vec<LiveChannel>, ReplayError> {
+    let records =
+        mcap::read::ChunkFlattener::new_with_options(bytes, mcap::read::Options::IgnoreEndMagic.into())
+            .map_err(|e| ReplayError::Read {
+                path: path.to_path_buf(),
+                reason: format!("not an MCAP recording: {e}"),
+            })?;
+    let mut schemas = BTreeMap::new();
     let mut found = BTreeMap::new();
-    for m in stream(bytes, path)? {
-        let Ok(m) = m else { break };
-        found.entry(m.channel.id).or_insert_with(|| LiveChannel {
-            id: u32::from(m.channel.id),
-            topic: m.channel.topic.clone(),
-            schema_name: m
-                .channel
-                .schema
-                .as_ref()
-                .map_or(String::new(), |s| s.name.clone()),
-            schema: m
-                .channel
-                .schema
-                .as_ref()
-                .map_or(String::new(), |s| String::from_utf8_lossy(&s.data).into_owned()),
-            latched: m.channel.topic.starts_with("/scene/"),
-        });
+    for record in records {
+        let Ok(record) = record else { break };
+        match record {
+            mcap::records::Record::Schema { header, data } => {
+                schemas.insert(
+                    header.id,
+                    (header.name, String::from_utf8_lossy(&data).into_owned()),
+                );
+            }
+            mcap::records::Record::Channel(c) => {
+                let (schema_name, schema) = schemas.get(&c.schema_id).cloned().unwrap_or_default();
+                found.entry(c.id).or_insert_with(|| LiveChannel {
+                    id: u32::from(c.id),
+                    latched: c.topic.starts_with("/scene/"),
+                    topic: c.topic,
+                    schema_name,
+                    schema,
+                });
+            }
+            _ => {}
+        }
     }
     Ok(found.into_values().collect())
 }

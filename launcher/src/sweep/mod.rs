@@ -148,11 +148,11 @@ pub struct SweepFlags {
     pub speed_jitter_mps: Option<f64>,
     /// The safety filter on or off in every run (default: the scenario's; off for ablations).
     #[arg(long, value_enum)]
-    pub safety: Option<crate::overrides::SharingFlag>,
-    /// Corridor coordination on or off in every run (default: the scenario's; needs
-    /// `--predict intent` to share plans).
+    pub safety: Option<crate::overrides::OnOff>,
+    /// Corridor coordination on or off in every run: holds at corridor mouths with any
+    /// prediction, and ranks shared intents under `--predict intent` (default: the scenario's).
     #[arg(long, value_enum)]
-    pub corridor_order: Option<crate::overrides::SharingFlag>,
+    pub corridor_order: Option<crate::overrides::OnOff>,
     /// Runs at once (default: half the cores, at least 1).
     #[arg(long, value_name = "J")]
     pub jobs: Option<usize>,

@@ -238,7 +238,8 @@ mod tests {
         let svg = snapshots_svg(&scenario, &map, &plan, &log, &[arrival_row()]);
         assert_eq!(svg.matches("(a) formation, t = 0.0 s").count(), 1);
         assert_eq!(svg.matches("(f) arrival, t = 50.0 s").count(), 1);
-        // One vehicle: one dot and one trail (a single point at the start) per panel.
+        // One vehicle: one dot per panel, and a trail in each panel but the first, where the
+        // vehicle has not moved yet (a line of one point draws nothing).
         assert_eq!(
             svg.matches("stroke=\"#222\" stroke-width=\"0.8\"").count(),
             6,
@@ -246,8 +247,8 @@ mod tests {
         );
         assert_eq!(
             svg.matches("stroke-opacity=\"0.8\"").count(),
-            6,
-            "a trail per panel"
+            5,
+            "a trail per panel after the first"
         );
     }
 }

@@ -1,5 +1,5 @@
-//! The Foxglove well-known message types the recording uses, JSON-encoded: their JSON Schemas
-//! (written here for the fields we send) and typed forms for the messages sent every tick.
+//! The Foxglove well-known message types the recording uses, JSON-encoded: their published JSON
+//! Schemas, our own types' schemas, and typed forms for the messages sent every tick.
 //! Foxglove recognises a channel by its schema's name (`foxglove.PoseInFrame`, …) and draws it
 //! with no plug-in; any other JSON channel can still be plotted field by field.
 
@@ -193,63 +193,23 @@ pub const LOG_WARNING: u8 = 3;
 /// Log levels of `foxglove.Log`.
 pub const LOG_ERROR: u8 = 4;
 
+/// The published schemas of the Foxglove types we record, as `@foxglove/schemas` ships them
+/// (world/schemas/foxglove/README.md): Foxglove recognises a channel by the schema's name and
+/// builds its message definitions from the schema, so ours must be theirs.
+pub mod published {
+    /// `foxglove.SceneUpdate`.
+    pub const SCENE_UPDATE: &str = include_str!("../../schemas/foxglove/SceneUpdate.json");
+    /// `foxglove.FrameTransforms`.
+    pub const FRAME_TRANSFORMS: &str = include_str!("../../schemas/foxglove/FrameTransforms.json");
+    /// `foxglove.PoseInFrame`.
+    pub const POSE_IN_FRAME: &str = include_str!("../../schemas/foxglove/PoseInFrame.json");
+    /// `foxglove.Log`.
+    pub const LOG: &str = include_str!("../../schemas/foxglove/Log.json");
+}
+
 const TIME: &str = r#"{"type":"object","properties":{"sec":{"type":"integer","minimum":0},"nsec":{"type":"integer","minimum":0,"maximum":999999999}}}"#;
 const VECTOR3: &str =
     r#"{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}}"#;
-const QUATERNION: &str = r#"{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"},"w":{"type":"number"}}}"#;
-const COLOR: &str = r#"{"type":"object","properties":{"r":{"type":"number"},"g":{"type":"number"},"b":{"type":"number"},"a":{"type":"number"}}}"#;
-
-fn pose() -> String {
-    format!(r#"{{"type":"object","properties":{{"position":{VECTOR3},"orientation":{QUATERNION}}}}}"#)
-}
-
-/// The JSON Schema of `foxglove.PoseInFrame`.
-pub fn pose_in_frame_schema() -> String {
-    format!(
-        r#"{{"title":"foxglove.PoseInFrame","type":"object","properties":{{"timestamp":{TIME},"frame_id":{{"type":"string"}},"pose":{}}}}}"#,
-        pose()
-    )
-}
-
-/// The JSON Schema of `foxglove.FrameTransforms`.
-pub fn frame_transforms_schema() -> String {
-    format!(
-        r#"{{"title":"foxglove.FrameTransforms","type":"object","properties":{{"transforms":{{"type":"array","items":{{"type":"object","properties":{{"timestamp":{TIME},"parent_frame_id":{{"type":"string"}},"child_frame_id":{{"type":"string"}},"translation":{VECTOR3},"rotation":{QUATERNION}}}}}}}}}}}"#
-    )
-}
-
-/// The JSON Schema of `foxglove.Log`.
-pub fn log_schema() -> String {
-    format!(
-        r#"{{"title":"foxglove.Log","type":"object","properties":{{"timestamp":{TIME},"level":{{"type":"integer","minimum":0,"maximum":5}},"message":{{"type":"string"}},"name":{{"type":"string"}},"file":{{"type":"string"}},"line":{{"type":"integer","minimum":0}}}}}}"#
-    )
-}
-
-/// The JSON Schema of `foxglove.SceneUpdate`, for the primitives the recording uses (cubes,
-/// spheres, line strips and loops, triangle lists, texts).
-pub fn scene_update_schema() -> String {
-    let pose = pose();
-    let points = format!(r#"{{"type":"array","items":{VECTOR3}}}"#);
-    let sized = |extra: &str| {
-        format!(
-            r#"{{"type":"array","items":{{"type":"object","properties":{{"pose":{pose},"size":{VECTOR3},"color":{COLOR}{extra}}}}}}}"#
-        )
-    };
-    let lines = format!(
-        r#"{{"type":"array","items":{{"type":"object","properties":{{"type":{{"type":"integer","description":"0 line strip, 1 line loop, 2 line list"}},"pose":{pose},"thickness":{{"type":"number"}},"scale_invariant":{{"type":"boolean"}},"points":{points},"color":{COLOR},"colors":{{"type":"array","items":{COLOR}}},"indices":{{"type":"array","items":{{"type":"integer"}}}}}}}}}}"#
-    );
-    let triangles = format!(
-        r#"{{"type":"array","items":{{"type":"object","properties":{{"pose":{pose},"points":{points},"color":{COLOR},"colors":{{"type":"array","items":{COLOR}}},"indices":{{"type":"array","items":{{"type":"integer"}}}}}}}}}}"#
-    );
-    let texts = format!(
-        r#"{{"type":"array","items":{{"type":"object","properties":{{"pose":{pose},"billboard":{{"type":"boolean"}},"font_size":{{"type":"number"}},"scale_invariant":{{"type":"boolean"}},"color":{COLOR},"text":{{"type":"string"}}}}}}}}"#
-    );
-    format!(
-        r#"{{"title":"foxglove.SceneUpdate","type":"object","properties":{{"deletions":{{"type":"array","items":{{"type":"object","properties":{{"timestamp":{TIME},"type":{{"type":"integer"}},"id":{{"type":"string"}}}}}}}},"entities":{{"type":"array","items":{{"type":"object","properties":{{"timestamp":{TIME},"frame_id":{{"type":"string"}},"id":{{"type":"string"}},"lifetime":{TIME},"frame_locked":{{"type":"boolean"}},"metadata":{{"type":"array"}},"cubes":{},"spheres":{},"lines":{lines},"triangles":{triangles},"texts":{texts}}}}}}}}}}}"#,
-        sized(""),
-        sized("")
-    )
-}
 
 /// The JSON Schema of our per-vehicle sample (`urban_swarm.VehicleSample`), for plots.
 pub fn vehicle_sample_schema() -> String {
@@ -328,10 +288,13 @@ mod tests {
     #[test]
     fn every_schema_is_json_with_its_title() {
         for (title, schema) in [
-            ("foxglove.PoseInFrame", pose_in_frame_schema()),
-            ("foxglove.FrameTransforms", frame_transforms_schema()),
-            ("foxglove.Log", log_schema()),
-            ("foxglove.SceneUpdate", scene_update_schema()),
+            ("foxglove.PoseInFrame", published::POSE_IN_FRAME.to_string()),
+            (
+                "foxglove.FrameTransforms",
+                published::FRAME_TRANSFORMS.to_string(),
+            ),
+            ("foxglove.Log", published::LOG.to_string()),
+            ("foxglove.SceneUpdate", published::SCENE_UPDATE.to_string()),
             ("urban_swarm.VehicleSample", vehicle_sample_schema()),
             ("urban_swarm.Solve", solve_schema()),
             ("urban_swarm.Separation", separation_schema()),

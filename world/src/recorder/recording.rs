@@ -121,21 +121,19 @@ fn open_channels(
         });
         Ok::<u16, mcap::McapError>(id)
     };
-    let scene = foxglove::scene_update_schema();
-    let map = channel(topics::MAP, "foxglove.SceneUpdate", &scene)?;
-    let vehicles = channel(topics::VEHICLES, "foxglove.SceneUpdate", &scene)?;
+    use foxglove::published;
+    let scene = published::SCENE_UPDATE;
+    let map = channel(topics::MAP, "foxglove.SceneUpdate", scene)?;
+    let vehicles = channel(topics::VEHICLES, "foxglove.SceneUpdate", scene)?;
     let tf = channel(
         topics::TF,
         "foxglove.FrameTransforms",
-        &foxglove::frame_transforms_schema(),
+        published::FRAME_TRANSFORMS,
     )?;
-    let events = channel(topics::EVENTS, "foxglove.Log", &foxglove::log_schema())?;
-    let (pose_schema, sample_schema) = (
-        foxglove::pose_in_frame_schema(),
-        foxglove::vehicle_sample_schema(),
-    );
-    let predictions = channel(topics::PREDICTIONS, "foxglove.SceneUpdate", &scene)?;
-    let obstacles = channel(topics::OBSTACLES, "foxglove.SceneUpdate", &scene)?;
+    let events = channel(topics::EVENTS, "foxglove.Log", published::LOG)?;
+    let (pose_schema, sample_schema) = (published::POSE_IN_FRAME, foxglove::vehicle_sample_schema());
+    let predictions = channel(topics::PREDICTIONS, "foxglove.SceneUpdate", scene)?;
+    let obstacles = channel(topics::OBSTACLES, "foxglove.SceneUpdate", scene)?;
     let separation = channel(
         topics::SEPARATION,
         "urban_swarm.Separation",
@@ -146,7 +144,7 @@ fn open_channels(
     let mut samples = Vec::with_capacity(n as usize);
     let mut solves = Vec::with_capacity(n as usize);
     for id in 0..n {
-        poses.push(channel(&pose_topic(id), "foxglove.PoseInFrame", &pose_schema)?);
+        poses.push(channel(&pose_topic(id), "foxglove.PoseInFrame", pose_schema)?);
         samples.push(channel(
             &sample_topic(id),
             "urban_swarm.VehicleSample",
@@ -401,7 +399,11 @@ impl McapRecorder {
             return Ok(());
         }
         let channel = self.channels.obstacles;
-        self.write_json(channel, time_s, &serde_json::json!({"entities": entities}))
+        self.write_json(
+            channel,
+            time_s,
+            &serde_json::json!({"deletions": [], "entities": entities}),
+        )
     }
 
     /// Records one event as a log message.

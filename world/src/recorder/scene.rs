@@ -29,6 +29,17 @@ fn identity_pose() -> serde_json::Value {
     json!({"position": point(0.0, 0.0, 0.0), "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}})
 }
 
+/// A `foxglove.LinePrimitive` (0 strip, 1 loop) of one colour, every required field set.
+fn line(
+    kind: u8,
+    thickness: f64,
+    points: Vec<serde_json::Value>,
+    color: serde_json::Value,
+) -> serde_json::Value {
+    json!({"type": kind, "pose": identity_pose(), "thickness": thickness, "scale_invariant": false,
+        "points": points, "color": color, "colors": [], "indices": []})
+}
+
 fn entity(id: &str, frame: &str, locked: bool) -> serde_json::Value {
     json!({
         "timestamp": {"sec": 0, "nsec": 0}, "frame_id": frame, "id": id,
@@ -53,10 +64,7 @@ pub(super) fn map_scene(s: &Scenario, map: &Map, references: &[Option<ReferenceP
             .iter()
             .map(|d| point(c[0] + d[0], c[1] + d[1], 0.05))
             .collect();
-        outlines.push(
-            json!({"type": 1, "pose": identity_pose(), "thickness": 0.1, "scale_invariant": false,
-            "points": square, "color": colour([0.5, 0.5, 0.5], 0.6)}),
-        );
+        outlines.push(line(1, 0.1, square, colour([0.5, 0.5, 0.5], 0.6)));
     }
     let mut designated = Vec::new();
     for (t, team) in s.teams.iter().enumerate() {
@@ -75,8 +83,7 @@ pub(super) fn map_scene(s: &Scenario, map: &Map, references: &[Option<ReferenceP
         .iter()
         .map(|c| point(c[0], c[1], 0.0))
         .collect();
-    bounds["lines"] = json!([{"type": 1, "pose": identity_pose(), "thickness": 0.3, "scale_invariant": false,
-        "points": corners, "color": colour([0.0, 0.0, 0.0], 0.8)}]);
+    bounds["lines"] = json!([line(1, 0.3, corners, colour([0.0, 0.0, 0.0], 0.8))]);
     entities.push(bounds);
     for (id, r) in references.iter().enumerate() {
         let Some(r) = r else { continue };
@@ -93,8 +100,7 @@ pub(super) fn map_scene(s: &Scenario, map: &Map, references: &[Option<ReferenceP
         if let Some(last) = r.positions_m.last() {
             pts.push(point(last[0], last[1], last[2]));
         }
-        e["lines"] = json!([{"type": 0, "pose": identity_pose(), "thickness": 0.2, "scale_invariant": false,
-            "points": pts, "color": colour(TEAM_RGB[team % TEAM_RGB.len()], 0.5)}]);
+        e["lines"] = json!([line(0, 0.2, pts, colour(TEAM_RGB[team % TEAM_RGB.len()], 0.5))]);
         entities.push(e);
     }
     json!({"deletions": [], "entities": entities})
@@ -122,10 +128,10 @@ fn building_entities(map: &Map) -> Vec<serde_json::Value> {
                 }
             }
         }
-        e["triangles"] = json!([{"pose": identity_pose(), "points": tris, "color": colour(grey, 0.9)}]);
+        e["triangles"] = json!([{"pose": identity_pose(), "points": tris, "color": colour(grey, 0.9),
+            "colors": [], "indices": []}]);
         let outline: Vec<_> = fp.iter().map(|p| point(p[0], p[1], b.height_m)).collect();
-        e["lines"] = json!([{"type": 1, "pose": identity_pose(), "thickness": 0.15, "scale_invariant": false,
-            "points": outline, "color": colour([0.25, 0.25, 0.3], 1.0)}]);
+        e["lines"] = json!([line(1, 0.15, outline, colour([0.25, 0.25, 0.3], 1.0))]);
         entities.push(e);
     }
     entities
@@ -157,11 +163,17 @@ pub(super) fn prediction_scene(p: &config::wire::PredictionSample, team: usize) 
         .iter()
         .map(|q| json!({"x": q[0], "y": q[1], "z": q[2]}))
         .collect();
-    // Only the fields that differ from the defaults: this is the recording's most frequent
-    // scene message (every solve of every vehicle).
-    json!({"entities": [{"timestamp": super::foxglove::Time::from_s(p.time_s), "frame_id": WORLD_FRAME,
-        "id": format!("prediction/{}", p.id), "lines": [{"type": 0, "pose": identity_pose(), "thickness": 0.25, "points": points,
-        "color": colour(TEAM_RGB[team % TEAM_RGB.len()], 1.0)}]}]})
+    // Every field Foxglove's schema requires, though most are empty: a viewer validating
+    // against the published schema drops a message that leaves one out.
+    let mut e = entity(&format!("prediction/{}", p.id), WORLD_FRAME, false);
+    e["timestamp"] = json!(super::foxglove::Time::from_s(p.time_s));
+    e["lines"] = json!([line(
+        0,
+        0.25,
+        points,
+        colour(TEAM_RGB[team % TEAM_RGB.len()], 1.0)
+    )]);
+    json!({"deletions": [], "entities": [e]})
 }
 
 /// Unmapped obstacle `k` where it is at `time_s`: a red box or cylinder living 0.25 s.
