@@ -59,7 +59,8 @@ pub enum ScenarioAction {
         #[arg(long)]
         out: PathBuf,
     },
-    /// Write a scenario around the building footprints of a GeoJSON file (docs/SCENARIO.md).
+    /// Write a scenario around the building footprints of a GeoJSON or OpenStreetMap file
+    /// (docs/SCENARIO.md).
     Import(ImportFlags),
 }
 
@@ -67,8 +68,17 @@ pub enum ScenarioAction {
 #[derive(Debug, clap::Args)]
 pub struct ImportFlags {
     /// The GeoJSON file: Polygon and MultiPolygon features in longitude and latitude (WGS 84).
+    #[arg(
+        long,
+        value_name = "FILE",
+        required_unless_present = "osm",
+        conflicts_with = "osm"
+    )]
+    geojson: Option<PathBuf>,
+    /// The OpenStreetMap file, `.osm` XML or `.osm.pbf`: closed ways and multipolygon relations
+    /// tagged `building`.
     #[arg(long, value_name = "FILE")]
-    geojson: PathBuf,
+    osm: Option<PathBuf>,
     /// Origin of the local east-north frame; the centre of the buildings by default.
     #[arg(long, value_name = "LAT,LON", value_parser = parse_origin, allow_hyphen_values = true)]
     origin: Option<[f64; 2]>,
@@ -174,7 +184,7 @@ const SHOWN_WARNINGS: usize = 10;
 
 /// `swarm scenario import`: one line per refusal naming the file, the feature and the reason.
 fn import(f: &ImportFlags) -> Result<(), CliError> {
-    use world::import::{ImportOptions, import_geojson, imported_toml};
+    use world::import::{ImportOptions, import_geojson, import_osm, imported_toml};
     let options = ImportOptions {
         origin_deg: f.origin,
         radius_m: f.radius_m,
@@ -187,20 +197,24 @@ fn import(f: &ImportFlags) -> Result<(), CliError> {
         name: f.name.clone(),
         ..ImportOptions::default()
     };
-    let imported = import_geojson(&f.geojson, &options)
-        .map_err(|e| CliError::bad_input(format!("{}: {e}", f.geojson.display())))?;
+    let (source, imported) = match (&f.geojson, &f.osm) {
+        (Some(file), _) => (file, import_geojson(file, &options)),
+        (None, Some(file)) => (file, import_osm(file, &options)),
+        (None, None) => return Err(CliError::bad_input("give --geojson FILE or --osm FILE")),
+    };
+    let imported = imported.map_err(|e| CliError::bad_input(format!("{}: {e}", source.display())))?;
     let r = &imported.report;
     for w in r.warnings.iter().take(SHOWN_WARNINGS) {
-        eprintln!("warning: {}: {w}", f.geojson.display());
+        eprintln!("warning: {}: {w}", source.display());
     }
     if r.warnings.len() > SHOWN_WARNINGS {
         eprintln!(
             "warning: {}: {} more like these (the scenario's header counts them)",
-            f.geojson.display(),
+            source.display(),
             r.warnings.len() - SHOWN_WARNINGS
         );
     }
-    let text = imported_toml(&imported, &f.geojson, &options)
+    let text = imported_toml(&imported, source, &options)
         .map_err(|e| CliError::bad_input(format!("{}: cannot serialise: {e}", f.out.display())))?;
     write_file(&f.out, text.as_bytes())?;
     let rp = &r.repairs;
@@ -208,7 +222,7 @@ fn import(f: &ImportFlags) -> Result<(), CliError> {
         "read {}: {} features, {} buildings kept as {} footprints ({} outside the area, {} not polygons); \
          repaired {} self-intersecting, thickened {}, dropped {} without area, {} courtyards kept open, {} cut at the edge; \
          projection error at most {:.3} m",
-        f.geojson.display(),
+        source.display(),
         r.features,
         r.buildings,
         r.footprints,

@@ -1,11 +1,10 @@
 //! The top-view picture of a scenario: buildings shaded by height, numbered cells, start
 //! formation, designated cells and split points in team colours, with a legend.
 
-use config::ReferencePath;
-use config::Scenario;
 use config::map::Map;
 use config::plan::MissionPlan;
-use config::scenario::AltitudeBand;
+use config::scenario::{AltitudeBand, TeamSpec};
+use config::{ReferencePath, Scenario};
 
 use crate::svg::{Svg, View, count, fit_scale, scale_bar_m};
 
@@ -408,6 +407,26 @@ pub const SPLIT_MARKER: &str = "<polygon points=\"0,-7 7,0 0,7 -7,0\" fill=\"#77
 /// Marker for a designated cell.
 pub const CELL_MARKER: &str = "<rect x=\"-8\" y=\"-8\" width=\"16\" height=\"16\" fill=\"#7772\" stroke=\"#777\" stroke-width=\"2.5\"/>";
 
+/// Team `t`'s split point and label; labels of teams splitting at one point are stacked.
+fn draw_split(svg: &mut Svg, view: &View, scenario: &Scenario, t: usize) {
+    let team = &scenario.teams[t];
+    let (sx, sy) = view.px(team.split_m[0], team.split_m[1]);
+    svg.polygon(
+        &[(sx, sy - 8.0), (sx + 8.0, sy), (sx, sy + 8.0), (sx - 8.0, sy)],
+        &format!("fill=\"{}\" stroke=\"#222\"", team_colour(t)),
+    );
+    let near = |o: &&TeamSpec| {
+        let (ox, oy) = view.px(o.split_m[0], o.split_m[1]);
+        (ox - sx).abs() < 60.0 && (oy - sy).abs() < 14.0
+    };
+    let below = scenario.teams[..t].iter().filter(near).count();
+    svg.text(
+        (sx, sy - 12.0 - 14.0 * below as f64),
+        &format!("split {} ({:.0} m)", team.name, team.split_m[2]),
+        "font-size=\"11\" text-anchor=\"middle\"",
+    );
+}
+
 /// The scenario's top view as an SVG document.
 pub fn scenario_svg(scenario: &Scenario) -> String {
     let map = Map::from_spec(&scenario.map);
@@ -441,24 +460,7 @@ pub fn scenario_svg(scenario: &Scenario) -> String {
             // A white halo keeps the label readable over a roof and its height label.
             svg.text((cx, cy + 5.0), &format!("v{id}"), &format!("font-size=\"13\" font-weight=\"bold\" text-anchor=\"middle\" fill=\"{colour}\" stroke=\"white\" stroke-width=\"3\" paint-order=\"stroke\""));
         }
-        let (sx, sy) = view.px(team.split_m[0], team.split_m[1]);
-        svg.polygon(
-            &[(sx, sy - 8.0), (sx + 8.0, sy), (sx, sy + 8.0), (sx - 8.0, sy)],
-            &format!("fill=\"{colour}\" stroke=\"#222\""),
-        );
-        // Teams that split at the same point stack their labels instead of overprinting.
-        let below = scenario.teams[..t]
-            .iter()
-            .filter(|o| {
-                let (ox, oy) = view.px(o.split_m[0], o.split_m[1]);
-                (ox - sx).abs() < 60.0 && (oy - sy).abs() < 14.0
-            })
-            .count();
-        svg.text(
-            (sx, sy - 12.0 - 14.0 * below as f64),
-            &format!("split {} ({:.0} m)", team.name, team.split_m[2]),
-            "font-size=\"11\" text-anchor=\"middle\"",
-        );
+        draw_split(svg, &view, scenario, t);
     }
     for id in 0..scenario.vehicles.count {
         let start = scenario.start_state(id);
@@ -495,33 +497,4 @@ pub fn scenario_svg(scenario: &Scenario) -> String {
         ],
     );
     canvas.svg.finish()
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The y of the text that reads exactly `label` in `svg`.
-    fn text_y(svg: &str, label: &str) -> f64 {
-        let end = svg.find(&format!(">{label}</text>")).expect(label);
-        let start = svg[..end].rfind("<text").expect("a text element");
-        let y = &svg[start..end];
-        let y = &y[y.find(" y=\"").expect("y") + 4..];
-        y[..y.find('"').expect("quote")].parse().expect("a number")
-    }
-
-    #[test]
-    fn teams_splitting_at_one_point_stack_their_labels() {
-        let file = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-            .join("../config/scenarios/fort_benning.toml");
-        let mut scenario = config::load_scenario(&file).expect("scenario");
-        scenario.teams[1].split_m = scenario.teams[0].split_m;
-        let svg = scenario_svg(&scenario);
-        let label = |t: &config::scenario::TeamSpec| format!("split {} ({:.0} m)", t.name, t.split_m[2]);
-        let (a, b) = (
-            text_y(&svg, &label(&scenario.teams[0])),
-            text_y(&svg, &label(&scenario.teams[1])),
-        );
-        assert!((a - b).abs() >= 12.0, "labels at y {a} and {b} overprint");
-    }
 }

@@ -17,9 +17,9 @@ pub enum HeightFrom {
 }
 
 /// Keys read as a height, in order.
-const HEIGHT_KEYS: [&str; 3] = ["height", "building:height", "render_height"];
+pub(super) const HEIGHT_KEYS: [&str; 3] = ["height", "building:height", "render_height"];
 /// Keys read as a number of storeys, in order.
-const LEVEL_KEYS: [&str; 3] = ["building:levels", "levels", "building_levels"];
+pub(super) const LEVEL_KEYS: [&str; 3] = ["building:levels", "levels", "building_levels"];
 /// Metres per foot.
 const FOOT_M: f64 = 0.3048;
 

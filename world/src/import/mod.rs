@@ -9,19 +9,21 @@
 mod footprint;
 mod height;
 mod layout;
+mod osm;
 mod read;
+mod written;
 
-use std::fmt::Write as _;
 use std::path::Path;
 
 use config::Scenario;
 use config::scenario::BuildingSpec;
 use geo::{BoundingRect, Coord, Rect};
-use serde::Serialize;
 
 pub use footprint::{Repairs, TangentPlane};
 pub use height::HeightFrom;
+pub use osm::OsmFormat;
 use read::{RawBuilding, read_buildings};
+pub use written::imported_toml;
 
 /// The most vertices one feature may have before simplification.
 pub const MAX_FEATURE_VERTICES: usize = 2_000_000;
@@ -86,6 +88,9 @@ pub enum ImportError {
     /// The file is JSON but not GeoJSON.
     #[error("not GeoJSON: {0}")]
     NotGeoJson(String),
+    /// The file is not OpenStreetMap XML or PBF, or is cut off.
+    #[error("not OpenStreetMap data: {0}")]
+    NotOsm(String),
     /// One feature is malformed.
     #[error("{label}: {reason}")]
     Feature {
@@ -153,9 +158,37 @@ pub struct Imported {
 
 /// Imports the GeoJSON file at `path`.
 pub fn import_geojson(path: &Path, options: &ImportOptions) -> Result<Imported, ImportError> {
+    import(
+        path,
+        options,
+        "none a Polygon or MultiPolygon",
+        |options, keep| {
+            let file = std::fs::File::open(path).map_err(|e| ImportError::Read(e.to_string()))?;
+            read_buildings(std::io::BufReader::with_capacity(1 << 16, file), options, keep)
+        },
+    )
+}
+
+/// Imports the OpenStreetMap file at `path`, `.osm` XML or `.osm.pbf` (told by its content).
+pub fn import_osm(path: &Path, options: &ImportOptions) -> Result<Imported, ImportError> {
+    let none_kept = "none a closed way or a multipolygon relation tagged building";
+    import(path, options, none_kept, |options, keep| {
+        osm::read_osm_buildings(path, options, keep)
+    })
+}
+
+/// A reader of a file's buildings: hands each to the keeper, returns what it saw.
+type ReadFile<'k> = &'k mut dyn FnMut(RawBuilding) -> Result<(), ImportError>;
+
+/// Imports what `read` reads from `path`: the same cut, repair, layout and checks whatever
+/// the file's format; `none_kept` says what no feature was when none is kept.
+fn import(
+    path: &Path,
+    options: &ImportOptions,
+    none_kept: &str,
+    read: impl FnOnce(&ImportOptions, ReadFile) -> Result<read::ReadCounts, ImportError>,
+) -> Result<Imported, ImportError> {
     check_options(options)?;
-    let file = std::fs::File::open(path).map_err(|e| ImportError::Read(e.to_string()))?;
-    let reader = std::io::BufReader::with_capacity(1 << 16, file);
     let mut keeper = Keeper {
         plane: options.origin_deg.map(|[lat, lon]| TangentPlane::new(lat, lon)),
         area: options
@@ -165,7 +198,7 @@ pub fn import_geojson(path: &Path, options: &ImportOptions) -> Result<Imported, 
         outside: 0,
         errors: (0.0, 0.0),
     };
-    let counts = read_buildings(reader, options, &mut |raw| keeper.keep(raw))?;
+    let counts = read(options, &mut |raw| keeper.keep(raw))?;
     let Keeper {
         plane,
         area,
@@ -174,15 +207,7 @@ pub fn import_geojson(path: &Path, options: &ImportOptions) -> Result<Imported, 
         mut errors,
     } = keeper;
     if kept.is_empty() {
-        let within = if outside > 0 {
-            format!(" within the area ({outside} outside it)")
-        } else {
-            String::new()
-        };
-        return Err(ImportError::NoBuildings(format!(
-            "{} features, none a Polygon or MultiPolygon{within}",
-            counts.features
-        )));
+        return Err(nothing_kept(&counts, outside, none_kept));
     }
     let origin_deg = options.origin_deg.unwrap_or_else(|| centre_deg(&kept));
     let plane = plane.unwrap_or_else(|| TangentPlane::new(origin_deg[0], origin_deg[1]));
@@ -211,19 +236,40 @@ pub fn import_geojson(path: &Path, options: &ImportOptions) -> Result<Imported, 
             report.buildings
         )));
     }
-    let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("imported");
-    let name = options.name.clone().unwrap_or_else(|| {
-        format!(
-            "imported_{}",
-            stem.replace(|c: char| !c.is_ascii_alphanumeric(), "_")
-        )
-    });
+    let name = options.name.clone().unwrap_or_else(|| default_name(path));
     let (scenario, warnings) = layout::scenario_around(name, buildings, options.agents, options.seed)?;
     report.warnings.extend(warnings);
     config::check_scenario(&scenario, Path::new("the imported scenario")).map_err(refused)?;
     let map = config::Map::from_spec(&scenario.map);
     crate::planner::plan_scenario(&scenario, &map).map_err(|e| ImportError::Plan(e.to_string()))?;
     Ok(Imported { scenario, report })
+}
+
+/// The refusal when no building was kept: what the features were, and the first skipped.
+fn nothing_kept(counts: &read::ReadCounts, outside: usize, none_kept: &str) -> ImportError {
+    let within = if outside > 0 {
+        format!(" within the area ({outside} outside it)")
+    } else {
+        String::new()
+    };
+    let skipped = match &counts.first_skipped {
+        Some(first) => format!("; {} skipped, the first {first}", counts.not_polygons),
+        None => String::new(),
+    };
+    ImportError::NoBuildings(format!(
+        "{} features, {none_kept}{within}{skipped}",
+        counts.features
+    ))
+}
+
+/// "imported_" and the file's stem: `city.osm.pbf` is `city`, as `city.geojson` is.
+fn default_name(path: &Path) -> String {
+    let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("imported");
+    let stem = stem.strip_suffix(".osm").unwrap_or(stem);
+    format!(
+        "imported_{}",
+        stem.replace(|c: char| !c.is_ascii_alphanumeric(), "_")
+    )
 }
 
 /// What the reading keeps: every building (in degrees, the origin not yet known), or with a
@@ -414,79 +460,6 @@ fn footprints_of(
     }
     report.footprints = out.len();
     out
-}
-
-/// The parts of a scenario an imported file writes; the rest take their defaults.
-#[derive(Serialize)]
-struct ShortFile<'a> {
-    name: &'a str,
-    seed: u64,
-    mission: &'a config::scenario::MissionSpec,
-    cells: &'a config::scenario::CellGrid,
-    vehicles: &'a config::scenario::VehicleSpec,
-    teams: &'a [config::scenario::TeamSpec],
-    map: &'a config::scenario::MapSpec,
-}
-
-/// The imported scenario as a commented scenario file.
-pub fn imported_toml(
-    imported: &Imported,
-    source: &Path,
-    options: &ImportOptions,
-) -> Result<String, toml::ser::Error> {
-    let s = &imported.scenario;
-    let r = &imported.report;
-    let mut out = String::new();
-    let _ = writeln!(
-        out,
-        "# {}: imported by `swarm scenario import` from {}.",
-        s.name,
-        source.display()
-    );
-    if let Some(a) = &options.attribution {
-        let _ = writeln!(out, "# Data: {a}");
-    }
-    let _ = writeln!(
-        out,
-        "# Features read {}: not polygons {}, outside the area {}; buildings kept: {}, as footprints: {}.",
-        r.features, r.not_polygons, r.outside, r.buildings, r.footprints
-    );
-    let _ = writeln!(
-        out,
-        "# Heights: from height {}, from building:levels x {} m {}, default {} m {}, lowered to --max-height-m {}.",
-        r.heights[0], options.storey_m, r.heights[1], options.default_height_m, r.heights[2], r.capped
-    );
-    let rp = &r.repairs;
-    let _ = writeln!(
-        out,
-        "# Repairs: self-intersecting made valid {}, thin parts grown to {} m {}, without area dropped {}, courtyards kept open {}, cut at the area's edge {}.",
-        rp.self_intersecting, options.vehicle_radius_m, rp.thickened, rp.dropped, rp.holes, rp.clipped
-    );
-    let _ = writeln!(
-        out,
-        "# Frame: east-north-up on the WGS 84 tangent plane at {:.7}, {:.7} (lat, lon); over these buildings the plane's",
-        r.origin_deg[0], r.origin_deg[1]
-    );
-    let _ = writeln!(
-        out,
-        "# distances differ from geodesic ones by at most {:.3} m, and the ground falls at most {:.3} m below it.",
-        r.projection_error_m, r.plane_drop_m
-    );
-    out.push_str(
-        "# The vehicles start west of the buildings flying east; teams alternate below and above the roofs, their\n\
-         # cells drawn from each team's region among the cells its band can reach. [radio], [replanner], [clock] and\n\
-         # the rest take the project's defaults: `swarm scenario show` lists every value and its source.\n\n",
-    );
-    out.push_str(&toml::to_string(&ShortFile {
-        name: &s.name,
-        seed: s.seed,
-        mission: &s.mission,
-        cells: &s.cells,
-        vehicles: &s.vehicles,
-        teams: &s.teams,
-        map: &s.map,
-    })?);
-    Ok(out)
 }
 
 #[cfg(test)]

@@ -34,6 +34,9 @@ pub(super) struct ReadCounts {
     pub not_polygons: usize,
     /// Lines for the user: heights that could not be read, and what was used instead.
     pub warnings: Vec<String>,
+    /// The first building that could not be made and why (OpenStreetMap: an open way, a node
+    /// or member the file lacks), for the refusal when none can.
+    pub first_skipped: Option<String>,
 }
 
 /// Reads every feature of `reader` (a FeatureCollection, a Feature or a bare geometry) and hands
