@@ -268,7 +268,7 @@ fn malformed_scenarios_exit_2_with_one_line_naming_the_field() {
         (
             "above-roofs band inside the church",
             mutate("altitude_min_m = 20.0", "altitude_min_m = 10.0"),
-            "does not clear the roof of 'church'",
+            "does not clear the roof line (12 m",
         ),
         (
             "below-roofs band over every roof",

@@ -269,7 +269,7 @@ pub struct FormationSpec {
 pub enum AltitudeBand {
     /// Between the buildings, under the roof line.
     BelowRoofLine,
-    /// Over every roof.
+    /// Over the roof line ([`crate::Map::roof_line_m`]), going around the towers above it.
     AboveRoofs,
 }
 

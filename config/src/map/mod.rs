@@ -274,6 +274,43 @@ impl Map {
     pub fn tallest_roof_m(&self) -> f64 {
         self.buildings.iter().map(|b| b.height_m).fold(0.0, f64::max)
     }
+
+    /// The roof line (m): the lowest roof height that only towers rise above, buildings
+    /// covering at most [`TOWER_AREA_SHARE`] of the built footprint area between them. An
+    /// above-roofs band clears it and goes around the towers; 0 without buildings.
+    pub fn roof_line_m(&self) -> f64 {
+        let mut by_height: Vec<(f64, f64)> = self
+            .buildings
+            .iter()
+            .map(|b| (b.height_m, polygon_area_m2(&b.footprint_m)))
+            .collect();
+        by_height.sort_by(|a, b| b.0.total_cmp(&a.0));
+        let total_m2: f64 = by_height.iter().map(|b| b.1).sum();
+        let mut above_m2 = 0.0;
+        for (height_m, area_m2) in by_height {
+            if above_m2 + area_m2 > TOWER_AREA_SHARE * total_m2 {
+                return height_m;
+            }
+            above_m2 += area_m2;
+        }
+        0.0
+    }
+}
+
+/// The most of a map's built footprint area that towers, the buildings above its roof line,
+/// may cover between them ([`Map::roof_line_m`]).
+pub const TOWER_AREA_SHARE: f64 = 0.1;
+
+/// The area of a simple polygon (m², either winding).
+pub fn polygon_area_m2(points: &[[f64; 2]]) -> f64 {
+    let n = points.len();
+    let twice: f64 = (0..n)
+        .map(|i| {
+            let (a, b) = (points[i], points[(i + 1) % n]);
+            a[0] * b[1] - a[1] * b[0]
+        })
+        .sum();
+    twice.abs() / 2.0
 }
 
 impl GridIndex {

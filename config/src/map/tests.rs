@@ -136,3 +136,44 @@ fn clockwise_polygon_is_normalised_and_l_shape_contains_correctly() {
     assert!(b.footprint_contains(Vector2::new(5.0, 15.0)));
     assert!(!b.footprint_contains(Vector2::new(15.0, 15.0)));
 }
+
+#[test]
+fn the_roof_line_leaves_out_a_lone_tower_but_not_a_tall_district() {
+    // Twenty 20 m blocks of 12 to 20 m and one 80 m tower of the same size: the tower is under
+    // a tenth of the built area, so the roof line is the tallest block.
+    let mut buildings: Vec<BuildingSpec> = (0..20)
+        .map(|k| {
+            let c = [30.0 * (k % 5) as f64 + 15.0, 30.0 * (k / 5) as f64 + 15.0];
+            box_spec(
+                &format!("block {k}"),
+                c,
+                [20.0, 20.0],
+                12.0 + (k % 5) as f64 * 2.0,
+            )
+        })
+        .collect();
+    buildings.push(box_spec("tower", [200.0, 100.0], [20.0, 20.0], 80.0));
+    let spec = MapSpec {
+        min_m: [0.0, 0.0, 0.0],
+        max_m: [300.0, 300.0, 120.0],
+        buildings,
+    };
+    let map = Map::from_spec(&spec);
+    assert_eq!(map.tallest_roof_m(), 80.0);
+    assert_eq!(map.roof_line_m(), 20.0);
+    // Half the area at 80 m is a district, not a tower: the line is at its roofs.
+    let mut tall = spec.clone();
+    for b in tall.buildings.iter_mut().take(10) {
+        b.height_m = 80.0;
+    }
+    assert_eq!(Map::from_spec(&tall).roof_line_m(), 80.0);
+    assert_eq!(
+        Map::from_spec(&MapSpec {
+            buildings: Vec::new(),
+            ..spec
+        })
+        .roof_line_m(),
+        0.0
+    );
+    assert!((polygon_area_m2(&[[0.0, 0.0], [4.0, 0.0], [4.0, 3.0]]) - 6.0).abs() < 1e-12);
+}

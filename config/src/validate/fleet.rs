@@ -262,17 +262,15 @@ fn check_team_band(s: &Scenario, map: &Map, t: usize, team: &TeamSpec) -> Check 
     }
     match team.band {
         AltitudeBand::AboveRoofs => {
-            // Over the roofs means over every roof: a band below one would fly into it.
-            let tallest_building = map
-                .buildings
-                .iter()
-                .max_by(|a, b| a.height_m.total_cmp(&b.height_m));
-            if let Some(b) = tallest_building.filter(|b| team.altitude_min_m < b.height_m + radius) {
+            // Over the roofs means over the roof line; the towers above it (at most a tenth of
+            // the built area) stand in the band like walls, and the planner goes around them.
+            let roof_line_m = map.roof_line_m();
+            if !map.buildings.is_empty() && team.altitude_min_m < roof_line_m + radius {
                 return fail(
                     field("altitude_min_m"),
                     format!(
-                        "{} m of an above_roofs band does not clear the roof of '{}' ({} m) by the vehicle radius {radius} m",
-                        team.altitude_min_m, b.name, b.height_m
+                        "{} m of an above_roofs band does not clear the roof line ({roof_line_m} m, the roofs of all but the towers) by the vehicle radius {radius} m",
+                        team.altitude_min_m
                     ),
                 );
             }

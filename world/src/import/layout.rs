@@ -30,8 +30,9 @@ pub(super) fn scenario_around(
     let (lo, hi) = extent(&buildings);
     let tallest = buildings.iter().max_by(|a, b| a.height_m.total_cmp(&b.height_m));
     let tallest_m = tallest.map_or(0.0, |b| b.height_m);
-    let above = (tallest_m + ABOVE_ROOFS_BAND_M.0, tallest_m + ABOVE_ROOFS_BAND_M.1);
-    let ceiling_m = (above.1 + CEILING_HEADROOM_M).max(LOW_TOWN_CEILING_M);
+    // The ceiling stays over the bands as high as the tallest roof would put them, so that a
+    // map holds its towers; the above-roofs bands fly over the roof line and around the towers.
+    let ceiling_m = (tallest_m + ABOVE_ROOFS_BAND_M.1 + CEILING_HEADROOM_M).max(LOW_TOWN_CEILING_M);
     if let Some(b) = tallest.filter(|_| ceiling_m > MAX_CEILING_M) {
         return Err(ImportError::Layout(format!(
             "building '{}' is {} m tall: the bands over it would need a map {ceiling_m} m high, at most {MAX_CEILING_M} m; cap the roofs with --max-height-m",
@@ -50,6 +51,11 @@ pub(super) fn scenario_around(
     let (formation, map) = formation_and_map(agents, (lo, cells_hi), ceiling_m, buildings);
     let mut scenario = scenario_of(name, seed, map, cells, formation, Vec::new());
     scenario.vehicles.count = agents;
+    let roof_line_m = Map::from_spec(&scenario.map).roof_line_m();
+    let above = (
+        roof_line_m + ABOVE_ROOFS_BAND_M.0,
+        roof_line_m + ABOVE_ROOFS_BAND_M.1,
+    );
     // The map's size is the validator's to judge before any grid is built over it.
     config::check_scenario(
         &scenario_for_check(&scenario, above),
@@ -64,7 +70,7 @@ pub(super) fn scenario_around(
         &scenario.cells,
         &map,
         agents,
-        tallest_m,
+        roof_line_m,
         clearance_m,
         seed,
         &mut warnings,
@@ -167,7 +173,7 @@ fn teams(
     cells: &CellGrid,
     map: &Map,
     agents: u32,
-    tallest_m: f64,
+    roof_line_m: f64,
     clearance_m: f64,
     seed: u64,
     warnings: &mut Vec<String>,
@@ -175,7 +181,7 @@ fn teams(
     let count = agents.div_ceil(TEAM_SIZE);
     let size = |t: u32| agents / count + u32::from(t < agents % count);
     let cruise = |t: u32| {
-        let (_, lo, hi) = team_band(t, tallest_m);
+        let (_, lo, hi) = team_band(t, roof_line_m);
         (lo + hi) / 2.0
     };
     // Teams 0, 4, … and 2, 6, … fly the two bands below the roofs.
@@ -199,7 +205,7 @@ fn teams(
     for t in 0..count {
         let members: Vec<u32> = (next_id..next_id + size(t)).collect();
         next_id += size(t);
-        let (band, altitude_min_m, altitude_max_m) = band_of(t, below_ok, tallest_m);
+        let (band, altitude_min_m, altitude_max_m) = band_of(t, below_ok, roof_line_m);
         let reach = match (band, t % 4) {
             (AltitudeBand::AboveRoofs, _) => &reach_above,
             (_, 0) => &reach_low,
@@ -242,10 +248,10 @@ fn teams(
     Ok(teams)
 }
 
-/// Team `t`'s band and altitudes as in a generated town, or above the roofs for every team
-/// when no street below them is wide enough.
-fn band_of(t: u32, below_ok: bool, tallest_m: f64) -> (AltitudeBand, f64, f64) {
-    team_band(if below_ok { t } else { 1 }, tallest_m)
+/// Team `t`'s band and altitudes as in a generated town, over the roof line rather than the
+/// tallest roof, or above the roofs for every team when no street below them is wide enough.
+fn band_of(t: u32, below_ok: bool, roof_line_m: f64) -> (AltitudeBand, f64, f64) {
+    team_band(if below_ok { t } else { 1 }, roof_line_m)
 }
 
 /// `count` cells drawn from the reachable ones not yet taken, from the team's region first;

@@ -104,3 +104,69 @@ fn a_square_cut_around_an_origin_keeps_only_what_is_inside() {
         }
     }
 }
+
+/// A district of 6 × 6 blocks of 12 to 20 m, 20 m wide on a 40 m pitch, one of them an 80 m
+/// tower in the middle.
+fn district_with_a_tower_geojson() -> String {
+    let (lat0, lon0): (f64, f64) = (49.46, 11.15);
+    let lon_per_m = DEG_PER_M / lat0.to_radians().cos();
+    let mut features = Vec::new();
+    for i in 0..6 {
+        for j in 0..6 {
+            let (x, y) = (i as f64 * 40.0, j as f64 * 40.0);
+            let p = |dx: f64, dy: f64| {
+                format!(
+                    "[{}, {}]",
+                    lon0 + (x + dx) * lon_per_m,
+                    lat0 + (y + dy) * DEG_PER_M
+                )
+            };
+            let ring = [(0.0, 0.0), (20.0, 0.0), (20.0, 20.0), (0.0, 20.0), (0.0, 0.0)]
+                .map(|(dx, dy)| p(dx, dy))
+                .join(", ");
+            let height_m = if (i, j) == (3, 2) {
+                80.0
+            } else {
+                12.0 + ((i + 2 * j) % 5) as f64 * 2.0
+            };
+            features.push(format!(
+                r#"{{"type": "Feature", "properties": {{"height": {height_m}}}, "geometry": {{"type": "Polygon", "coordinates": [[{ring}]]}}}}"#
+            ));
+        }
+    }
+    format!(
+        r#"{{"type": "FeatureCollection", "features": [{}]}}"#,
+        features.join(",\n")
+    )
+}
+
+#[test]
+fn above_roof_teams_fly_over_the_roof_line_and_around_a_lone_tower() {
+    let path = write("tower.geojson", &district_with_a_tower_geojson());
+    let imported = import_geojson(&path, &ImportOptions::default()).expect("imports");
+    let s = &imported.scenario;
+    let map = config::Map::from_spec(&s.map);
+    assert_eq!((map.tallest_roof_m(), map.roof_line_m()), (80.0, 20.0));
+    let above: Vec<_> = s
+        .teams
+        .iter()
+        .filter(|t| t.band == config::scenario::AltitudeBand::AboveRoofs)
+        .collect();
+    assert!(!above.is_empty());
+    for t in &above {
+        assert!(
+            t.altitude_min_m > 20.0 && t.altitude_max_m < 30.0,
+            "team {}: {t:?}",
+            t.name
+        );
+    }
+    // The planned references of those teams stay below 30 m, so they pass the tower by its side.
+    let plan = crate::planner::plan_scenario(s, &map).expect("plans");
+    for v in &plan.vehicles {
+        let team = &s.teams[v.team];
+        if team.band == config::scenario::AltitudeBand::AboveRoofs {
+            let top_m = v.reference.positions_m.iter().map(|p| p[2]).fold(0.0, f64::max);
+            assert!(top_m < 30.0, "vehicle of team {} climbs to {top_m} m", team.name);
+        }
+    }
+}
