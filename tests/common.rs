@@ -283,3 +283,32 @@ pub fn foxglove_check(args: &[&str]) -> serde_json::Value {
     summary["exit"] = out.status.code().into();
     summary
 }
+
+/// `swarm scenario check` accepts `scenario`, and `swarm run` flies it (no recording) with all
+/// 16 vehicles arriving and no collision with another vehicle, a building or the ground.
+pub fn checks_and_flies_clean(scenario: &Path, tag: &str) {
+    let path = scenario.to_str().expect("a UTF-8 path");
+    let check = Command::new(env!("CARGO_BIN_EXE_swarm"))
+        .args(["scenario", "check", path])
+        .output()
+        .expect("swarm scenario check");
+    assert_eq!(
+        check.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&check.stderr)
+    );
+    let run_dir = OutDir::new(tag);
+    let run = swarm_run(path, &run_dir.0, &["--no-mcap"]);
+    assert_eq!(
+        run.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let s = summary(&run_dir.0);
+    assert_eq!(s["arrived"], 16, "{s}");
+    for key in ["vehicle_collisions", "building_collisions", "ground_collisions"] {
+        assert_eq!(s[key], 0, "{key}: {s}");
+    }
+}

@@ -13,22 +13,28 @@ use common::{FOUR, OutDir, swarm_run};
 use tungstenite::Message;
 use tungstenite::client::IntoClientRequest;
 
+/// `swarm replay DIR --live ADDR --speed SPEED` on a free port; the process and the address.
+fn start_replay(dir: &std::path::Path, speed: &str) -> (std::process::Child, String) {
+    let address = {
+        let l = TcpListener::bind("127.0.0.1:0").expect("a free port");
+        l.local_addr().expect("address").to_string()
+    };
+    let replay = Command::new(env!("CARGO_BIN_EXE_swarm"))
+        .args(["replay"])
+        .arg(dir)
+        .args(["--live", &address, "--speed", speed])
+        .stdout(Stdio::null())
+        .spawn()
+        .expect("swarm replay");
+    (replay, address)
+}
+
 #[test]
 fn a_recorded_run_replays_to_a_foxglove_client() {
     let out = OutDir::new("replay");
     let r = swarm_run(FOUR, &out.0, &[]);
     assert_eq!(r.status.code(), Some(0));
-    let address = {
-        let l = TcpListener::bind("127.0.0.1:0").expect("a free port");
-        l.local_addr().expect("address").to_string()
-    };
-    let mut replay = Command::new(env!("CARGO_BIN_EXE_swarm"))
-        .args(["replay"])
-        .arg(&out.0)
-        .args(["--live", &address, "--speed", "20"])
-        .stdout(Stdio::null())
-        .spawn()
-        .expect("swarm replay");
+    let (mut replay, address) = start_replay(&out.0, "20");
     let deadline = Instant::now() + Duration::from_secs(20);
     let mut socket = loop {
         let mut request = format!("ws://{address}").into_client_request().expect("request");
@@ -95,17 +101,7 @@ fn a_replay_advertises_every_recorded_channel_and_validates_with_foxglove() {
     let mut recorded: Vec<String> = summary.channels.values().map(|c| c.topic.clone()).collect();
     recorded.sort();
     assert!(recorded.iter().any(|t| t == "/scene/obstacles"), "{recorded:?}");
-    let address = {
-        let l = TcpListener::bind("127.0.0.1:0").expect("a free port");
-        l.local_addr().expect("address").to_string()
-    };
-    let mut replay = Command::new(env!("CARGO_BIN_EXE_swarm"))
-        .args(["replay"])
-        .arg(&out.0)
-        .args(["--live", &address, "--speed", "2"])
-        .stdout(Stdio::null())
-        .spawn()
-        .expect("swarm replay");
+    let (mut replay, address) = start_replay(&out.0, "2");
     let check = common::foxglove_check(&["ws", &format!("ws://{address}"), "--seconds", "2"]);
     let _ = replay.kill();
     let _ = replay.wait();

@@ -10,7 +10,7 @@ use std::process::{Command, Output};
 
 #[path = "common.rs"]
 mod common;
-use common::{OutDir, summary};
+use common::OutDir;
 
 const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
 
@@ -69,26 +69,7 @@ fn the_shipped_example_imports_to_the_shipped_scenario_and_flies() {
         written_text == shipped_text,
         "the shipped scenario is not the import's output (remake it with the command in data/berlin_potsdamer_platz/README.md): {first_difference:?}"
     );
-    let check = swarm(&["scenario", "check", shipped.to_str().expect("utf-8")]);
-    assert_eq!(
-        check.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&check.stderr)
-    );
-    let run_dir = OutDir::new("import-berlin-run");
-    let run = common::swarm_run(shipped.to_str().expect("utf-8"), &run_dir.0, &["--no-mcap"]);
-    assert_eq!(
-        run.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
-    let s = summary(&run_dir.0);
-    assert_eq!(s["arrived"], 16, "{s}");
-    for key in ["vehicle_collisions", "building_collisions", "ground_collisions"] {
-        assert_eq!(s[key], 0, "{key}: {s}");
-    }
+    common::checks_and_flies_clean(&shipped, "import-berlin-run");
 }
 
 /// Degrees of latitude per metre, about.

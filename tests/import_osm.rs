@@ -9,7 +9,7 @@ use std::process::{Command, Output};
 
 #[path = "common.rs"]
 mod common;
-use common::{OutDir, summary};
+use common::OutDir;
 
 const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
 const DATA: &str = "data/nuremberg_laufamholz";
@@ -88,26 +88,7 @@ fn a_real_extract_as_xml_and_pbf_gives_the_geojson_buildings_and_flies() {
         "{xml_area} against {geo_area}"
     );
 
-    let check = swarm(&["scenario", "check", xml.to_str().expect("utf-8")]);
-    assert_eq!(
-        check.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&check.stderr)
-    );
-    let run_dir = OutDir::new("import-osm-run");
-    let run = common::swarm_run(xml.to_str().expect("utf-8"), &run_dir.0, &["--no-mcap"]);
-    assert_eq!(
-        run.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
-    let s = summary(&run_dir.0);
-    assert_eq!(s["arrived"], 16, "{s}");
-    for key in ["vehicle_collisions", "building_collisions", "ground_collisions"] {
-        assert_eq!(s[key], 0, "{key}: {s}");
-    }
+    common::checks_and_flies_clean(&xml, "import-osm-run");
 }
 
 /// Nodes of a 20 m square near Nuremberg and a building way round them, inside `<osm>`.
