@@ -225,7 +225,8 @@ fn foxglove_dir() -> PathBuf {
 }
 
 /// Installs the checker's pinned packages (`npm ci`) unless they are there; once a process.
-fn foxglove_packages() {
+/// A test that races a run calls it first, so that the install does not eat the run's time.
+pub fn foxglove_packages() {
     static INSTALLED: std::sync::Mutex<bool> = std::sync::Mutex::new(false);
     let mut done = INSTALLED.lock().unwrap_or_else(|e| e.into_inner());
     let dir = foxglove_dir();

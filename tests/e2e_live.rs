@@ -71,6 +71,7 @@ fn text(socket: &mut Socket) -> serde_json::Value {
 fn a_foxglove_client_gets_every_pose_and_leaving_mid_run_changes_nothing() {
     let address = free_address();
     let out = OutDir::new("live");
+    common::foxglove_packages();
     let mut run = LiveRun::start_with(DEFAULT, &out.0, &["--live", &address, "--speed", "4"]);
     // A second viewer with Foxglove's packages and the standard WebSocket client: subscribes to
     // everything, validates what it gets, then closes with 1000.
@@ -128,6 +129,24 @@ fn a_foxglove_client_gets_every_pose_and_leaving_mid_run_changes_nothing() {
         "our close(1000) is answered in kind: {check}"
     );
     assert_eq!(run.wait(Duration::from_secs(120)), Some(0), "the run completes");
+
+    // A replay of this run advertises what the live run did, channel for channel.
+    let replay_address = free_address();
+    let mut replay = std::process::Command::new(env!("CARGO_BIN_EXE_swarm"))
+        .arg("replay")
+        .arg(&out.0)
+        .args(["--live", &replay_address, "--speed", "20"])
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .expect("swarm replay");
+    let replayed = common::foxglove_check(&["ws", &format!("ws://{replay_address}"), "--seconds", "1"]);
+    let _ = replay.kill();
+    let _ = replay.wait();
+    assert_eq!(replayed["exit"], 0, "{replayed}");
+    assert_eq!(
+        replayed["topics"], check["topics"],
+        "live and replay advertise the same channels"
+    );
 
     let plain = OutDir::new("live-plain");
     let r = swarm_run(DEFAULT, &plain.0, &[]);

@@ -109,6 +109,10 @@ fn a_replay_advertises_every_recorded_channel_and_validates_with_foxglove() {
     // Every channel the live run advertised (the recording's), those without messages too.
     let advertised: Vec<String> = serde_json::from_value(check["topics"].clone()).expect("topics");
     assert_eq!(advertised, recorded);
+    assert!(
+        check["messages"].as_u64() > Some(100),
+        "messages were checked: {check}"
+    );
     assert_eq!(check["close_code"], 1000, "{check}");
 }
 

@@ -108,6 +108,11 @@ fn corpus() -> Vec<(&'static str, Vec<u8>, &'static str)> {
     for b in &mut corrupt_pbf[2000..2400] {
         *b ^= 0x5a;
     }
+    let header_len = u32::from_be_bytes(real_pbf[..4].try_into().expect("4 bytes")) as usize;
+    let mut huge_header = vec![0xff, 0xff, 0xff, 0xff];
+    huge_header.extend_from_slice(&real_pbf[4..64]);
+    let mut garbage_after = real_pbf.clone();
+    garbage_after.extend(std::iter::repeat_n(0x7e, 100));
     let way = r#"<way id="10"><nd ref="1"/><nd ref="2"/><nd ref="3"/><nd ref="4"/><nd ref="1"/><tag k="building" v="yes"/></way>"#;
     vec![
         ("empty.osm", Vec::new(), "an empty file"),
@@ -126,6 +131,17 @@ fn corpus() -> Vec<(&'static str, Vec<u8>, &'static str)> {
             "not a readable OSM PBF file",
         ),
         ("corrupt.osm.pbf", corrupt_pbf, "not a readable OSM PBF file"),
+        ("huge-header.osm.pbf", huge_header, "not a readable OSM PBF file"),
+        (
+            "garbage-after.osm.pbf",
+            garbage_after,
+            "not a readable OSM PBF file",
+        ),
+        (
+            "blob-cut.osm.pbf",
+            real_pbf[..4 + header_len + 8].to_vec(),
+            "not a readable OSM PBF file",
+        ),
         (
             "mismatched.osm",
             osm("<way id=\"3\"></node>"),
@@ -178,9 +194,30 @@ fn corpus() -> Vec<(&'static str, Vec<u8>, &'static str)> {
             osm(&format!(
                 "{SQUARE}<way id=\"10\"><tag k=\"name\" v=\"A &bogus; B\"/></way>"
             )),
-            "not OpenStreetMap data",
+            "way/10: attribute v cannot be read",
         ),
     ]
+}
+
+#[test]
+fn a_file_that_cannot_be_read_again_is_refused_in_one_line() {
+    let dir = scratch("import-osm-device");
+    let out_file = dir.0.join("device.toml");
+    let out = swarm(&[
+        "scenario",
+        "import",
+        "--osm",
+        "/dev/null",
+        "--out",
+        out_file.to_str().expect("utf-8"),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.contains("/dev/null") && stderr.contains("not a regular file"),
+        "{stderr}"
+    );
 }
 
 #[test]

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Writes the buildings of an OpenStreetMap file as GeoJSON with libosmium's area assembler
 (pyosmium), the converter `osmium export` is built on: the independent reading that
-`swarm scenario import --osm` is compared with (tests/import_cli.rs, docs/SCENARIO.md).
+`swarm scenario import --osm` is compared with (tests/import_osm.rs, docs/SCENARIO.md).
 
 usage: python3 scripts/dev/osm_to_geojson.py IN.osm[.pbf] OUT.geojson
 needs: pip install osmium   (pyosmium 4; wheels bundle libosmium)

@@ -40,7 +40,8 @@ class Tally {
 
 /**
  * Turns a JSON Schema into message definitions by the rules Foxglove Studio applies to a
- * `jsonschema` channel, and throws where Studio would: every object needs `"type": "object"`
+ * `jsonschema` channel (its `parseJsonSchema`, re-implemented here from reading it: the package
+ * that holds it is not published), and throws where Studio would: every object needs `"type": "object"`
  * and `properties`; a field is a boolean, number, integer, string (plain or base64), object,
  * numeric `oneOf` enumeration, or an array whose `items` has one of those scalar types or is an
  * object. Returns the number of definitions it made.
@@ -58,8 +59,8 @@ export function studioParse(schema, path) {
     for (const [name, field] of Object.entries(s.properties)) {
       const here = `${at}.${name}`;
       if (Array.isArray(field.oneOf)) {
-        if (!field.oneOf.every((alt) => typeof alt.const === "number" && typeof alt.title === "string")) {
-          throw new Error(`${here}: oneOf alternatives must be titled numbers`);
+        if (!field.oneOf.every((alt) => typeof alt.const === "number")) {
+          throw new Error(`${here}: oneOf alternatives must have number values`);
         }
         continue;
       }
@@ -327,8 +328,16 @@ function selftest() {
   channels.message(1, new TextEncoder().encode(JSON.stringify({ entities: [] })));
   channels.add(2, "/own", "foxglove.SceneUpdate", JSON.stringify({ title: "x", type: "object", properties: {} }));
   rejected.push(...tally.first);
-  const expected = 4;
-  return { mode: "selftest", rejected, failures: rejected.length === expected ? 0 : 1, first_failures: rejected.length === expected ? [] : [`expected ${expected} rejections`] };
+  // Each fault must be rejected for its own reason, not any four.
+  const expected = [
+    "t.metadata: an array without \"items\"",
+    "t.n: unsupported type",
+    "/scene: / must have required property 'deletions'",
+    "/own: the embedded foxglove.SceneUpdate is not the one @foxglove/schemas publishes",
+  ];
+  const missing = expected.filter((e) => !rejected.some((r) => r.includes(e)));
+  const ok = missing.length === 0 && rejected.length === expected.length;
+  return { mode: "selftest", rejected, failures: ok ? 0 : 1, first_failures: ok ? [] : [`not rejected as expected: ${JSON.stringify(missing)}`] };
 }
 
 function usage() {

@@ -35,7 +35,7 @@ pub(super) fn scenario_around(
     let ceiling_m = (tallest_m + ABOVE_ROOFS_BAND_M.1 + CEILING_HEADROOM_M).max(LOW_TOWN_CEILING_M);
     if let Some(b) = tallest.filter(|_| ceiling_m > MAX_CEILING_M) {
         return Err(ImportError::Layout(format!(
-            "building '{}' is {} m tall: the bands over it would need a map {ceiling_m} m high, at most {MAX_CEILING_M} m; cap the roofs with --max-height-m",
+            "building '{}' is {} m tall: a map holding it under its ceiling would be {ceiling_m} m high, at most {MAX_CEILING_M} m; cap the roofs with --max-height-m",
             b.name, b.height_m
         )));
     }

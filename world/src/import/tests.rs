@@ -160,13 +160,30 @@ fn above_roof_teams_fly_over_the_roof_line_and_around_a_lone_tower() {
             t.name
         );
     }
-    // The planned references of those teams stay below 30 m, so they pass the tower by its side.
+    // The planned references of those teams stay below 30 m, and one passes the tower by its
+    // side, closer than a street's width: it goes around, not over.
     let plan = crate::planner::plan_scenario(s, &map).expect("plans");
+    let tower = map
+        .buildings
+        .iter()
+        .find(|b| b.height_m == 80.0)
+        .expect("the tower");
+    let (lo, hi) = (tower.bbox_min_m, tower.bbox_max_m);
+    let mut closest_m = f64::INFINITY;
     for v in &plan.vehicles {
         let team = &s.teams[v.team];
         if team.band == config::scenario::AltitudeBand::AboveRoofs {
             let top_m = v.reference.positions_m.iter().map(|p| p[2]).fold(0.0, f64::max);
             assert!(top_m < 30.0, "vehicle of team {} climbs to {top_m} m", team.name);
+            for p in &v.reference.positions_m {
+                let dx = (lo[0] - p[0]).max(p[0] - hi[0]).max(0.0);
+                let dy = (lo[1] - p[1]).max(p[1] - hi[1]).max(0.0);
+                closest_m = closest_m.min(dx.hypot(dy));
+            }
         }
     }
+    assert!(
+        closest_m < 10.0,
+        "no above-roofs path passes the tower: {closest_m} m at the closest"
+    );
 }

@@ -5,8 +5,10 @@
 //!
 //! The file is read three times, each pass keeping only what the buildings need: the relations
 //! (which ways they are made of), then the ways (which nodes), then the nodes (where they are).
-//! Memory is bounded by the buildings' nodes, 16 bytes each, not by the file; the elements are
-//! streamed by `quick-xml` and `osmpbf`.
+//! Memory is bounded by the buildings of the whole file, not by the rest of it: 16 bytes a node,
+//! 8 a way's reference, about 300 bytes a house. The cut to a square (`--radius-m`) comes after
+//! the reading, so it does not lower that. The elements are streamed by `quick-xml` and
+//! `osmpbf`.
 
 mod pbf;
 mod xml;
@@ -14,7 +16,7 @@ mod xml;
 use std::io::{BufReader, Read};
 use std::path::Path;
 
-use geo::{Coord, Intersects, LineString, Polygon};
+use geo::{Area, Coord, Intersects, LineString, Polygon};
 use geojson::{JsonObject, JsonValue};
 
 use super::height::{HEIGHT_KEYS, LEVEL_KEYS, feature_height};
@@ -36,6 +38,14 @@ impl OsmFormat {
     pub fn of(path: &Path) -> Result<OsmFormat, ImportError> {
         let mut head = [0u8; 64];
         let mut file = std::fs::File::open(path).map_err(|e| ImportError::Read(e.to_string()))?;
+        // Three passes need a file to read again: a pipe would be empty after the first.
+        let regular = file.metadata().map(|m| m.is_file());
+        if !regular.map_err(|e| ImportError::Read(e.to_string()))? {
+            return Err(ImportError::Read(
+                "not a regular file: the import reads it three times, so save the data to a file first"
+                    .into(),
+            ));
+        }
         let mut n = 0;
         while n < head.len() {
             match file.read(&mut head[n..]) {
@@ -115,11 +125,15 @@ struct Collector {
     /// Their nodes, by the index of their id in `member_ids`.
     member_refs: Vec<Option<Vec<i64>>>,
     ways: Vec<WayBuilding>,
-    /// Nodes any building needs, sorted, and where each is (1e-7 degrees; `None`: not seen).
+    /// Nodes any building needs, sorted, and where each is (1e-7 degrees; [`NOT_SEEN`] until
+    /// the node pass finds it): 16 bytes a node.
     node_ids: Vec<i64>,
-    node_at: Vec<Option<[i32; 2]>>,
+    node_at: Vec<[i32; 2]>,
     counts: ReadCounts,
 }
+
+/// The place of a node the file has not shown (no latitude is this far south).
+const NOT_SEEN: [i32; 2] = [i32::MIN, i32::MIN];
 
 /// Whether a `building` tag makes a building: any value but `no`.
 fn is_building(tags: &[(String, String)]) -> bool {
@@ -165,7 +179,7 @@ impl Collector {
             }
             (Pass::Nodes, Element::Node { id, lat_e7, lon_e7 }) => {
                 if let Ok(k) = self.node_ids.binary_search(&id) {
-                    self.node_at[k] = Some([lat_e7, lon_e7]);
+                    self.node_at[k] = [lat_e7, lon_e7];
                 }
             }
             _ => {}
@@ -196,13 +210,16 @@ impl Collector {
             .collect();
         self.node_ids.sort_unstable();
         self.node_ids.dedup();
-        self.node_at = vec![None; self.node_ids.len()];
+        self.node_at = vec![NOT_SEEN; self.node_ids.len()];
     }
 
     /// Where node `id` is, longitude and latitude (degrees).
     fn coord(&self, id: i64) -> Option<Coord<f64>> {
         let k = self.node_ids.binary_search(&id).ok()?;
-        let [lat, lon] = self.node_at[k]?;
+        let [lat, lon] = self.node_at[k];
+        if [lat, lon] == NOT_SEEN {
+            return None;
+        }
         Some(Coord {
             x: f64::from(lon) * 1e-7,
             y: f64::from(lat) * 1e-7,
@@ -305,17 +322,33 @@ impl Collector {
         }
         for ring in join_rings(&inner)? {
             let ring = line(ring)?;
-            let Some(&first) = ring.0.first() else { continue };
-            // An inner ring outside every outer one is a tagging error; it holds nothing.
-            let point = geo::Point::from(first);
-            if let Some(p) = polygons
+            // The innermost outer ring holding every vertex of this one (on its edge too: rings
+            // may touch at a vertex); an outer ring may stand in another's courtyard.
+            let area = Polygon::new(ring.clone(), Vec::new()).unsigned_area();
+            let holder = polygons
                 .iter_mut()
-                .find(|p| Polygon::new(p.exterior().clone(), Vec::new()).intersects(&point))
-            {
+                .filter(|p| {
+                    let outer = Polygon::new(p.exterior().clone(), Vec::new());
+                    outer.unsigned_area() > area && ring.0.iter().all(|c| outer.intersects(c))
+                })
+                .min_by(|a, b| a.exterior_area().total_cmp(&b.exterior_area()));
+            // An inner ring outside every outer one is a tagging error; it holds nothing.
+            if let Some(p) = holder {
                 p.interiors_push(ring);
             }
         }
         Ok(polygons)
+    }
+}
+
+/// The area a polygon's outer ring encloses (its holes not taken away).
+trait ExteriorArea {
+    fn exterior_area(&self) -> f64;
+}
+
+impl ExteriorArea for Polygon<f64> {
+    fn exterior_area(&self) -> f64 {
+        Polygon::new(self.exterior().clone(), Vec::new()).unsigned_area()
     }
 }
 

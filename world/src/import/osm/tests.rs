@@ -100,3 +100,47 @@ fn broken_buildings_are_skipped_and_broken_files_refused() {
         assert!(e.contains(says), "{bad}: {e}");
     }
 }
+
+#[test]
+fn an_inner_ring_goes_to_the_innermost_outer_ring_around_it() {
+    // A block with a courtyard, and in the courtyard a second block with its own courtyard.
+    let square = |first: i64, lo: f64, hi: f64| {
+        let corners = [(lo, lo), (lo, hi), (hi, hi), (hi, lo)];
+        let mut text = String::new();
+        for (k, (lat, lon)) in corners.iter().enumerate() {
+            text.push_str(&format!(
+                "<node id=\"{}\" lat=\"{lat}\" lon=\"{lon}\"/>",
+                first + k as i64
+            ));
+        }
+        let refs: String = [0, 1, 2, 3, 0]
+            .iter()
+            .map(|k| format!("<nd ref=\"{}\"/>", first + k))
+            .collect();
+        (text, format!("<way id=\"{first}\">{refs}</way>"))
+    };
+    let rings = [
+        (100, 0.0, 0.001),
+        (200, 0.0002, 0.0008),
+        (300, 0.0003, 0.0007),
+        (400, 0.0004, 0.0006),
+    ]
+    .map(|(first, lo, hi)| square(first, lo, hi));
+    let nodes: String = rings.iter().map(|r| r.0.clone()).collect();
+    let ways: String = rings.iter().map(|r| r.1.clone()).collect();
+    let xml = format!(
+        r#"<osm>{nodes}{ways}<relation id="9"><member type="way" ref="400" role="inner"/>
+          <member type="way" ref="100" role="outer"/><member type="way" ref="300" role="outer"/>
+          <member type="way" ref="200" role="inner"/><tag k="type" v="multipolygon"/><tag k="building" v="yes"/></relation></osm>"#
+    );
+    let (kept, _) = xml_buildings(&xml).expect("read");
+    let polygons = &kept[0].polygons;
+    assert_eq!(polygons.len(), 2);
+    for p in polygons {
+        assert_eq!(
+            p.interiors().len(),
+            1,
+            "each block holds its own courtyard: {p:?}"
+        );
+    }
+}

@@ -60,9 +60,10 @@ impl Open {
         self.refs.clear();
         self.ways.clear();
         self.tags.clear();
-        self.gone = attribute(e, "action", at)?.as_deref() == Some("delete")
-            || attribute(e, "visible", at)?.as_deref() == Some("false");
-        if kind == Kind::Node {
+        self.gone = attribute(e, "action", &label, at)?.as_deref() == Some("delete")
+            || attribute(e, "visible", &label, at)?.as_deref() == Some("false");
+        // A deleted node of a history file or an editor's file may have no place.
+        if kind == Kind::Node && !self.gone {
             self.lat_e7 = degrees_e7(e, "lat", 90.0, &label, at)?;
             self.lon_e7 = degrees_e7(e, "lon", 180.0, &label, at)?;
         }
@@ -75,13 +76,14 @@ impl Open {
         let label = || format!("{}/{}", kind.name(), self.id);
         match (kind, name) {
             (Kind::Way, "nd") => self.refs.push(number(e, "ref", &label(), at)?),
-            (Kind::Relation, "member") if attribute(e, "type", at)?.as_deref() == Some("way") => {
+            (Kind::Relation, "member") if attribute(e, "type", &label(), at)?.as_deref() == Some("way") => {
                 let way = number(e, "ref", &label(), at)?;
-                let inner = attribute(e, "role", at)?.as_deref() == Some("inner");
+                let inner = attribute(e, "role", &label(), at)?.as_deref() == Some("inner");
                 self.ways.push((way, inner));
             }
             (_, "tag") => {
-                if let (Some(k), Some(v)) = (attribute(e, "k", at)?, attribute(e, "v", at)?) {
+                let (k, v) = (attribute(e, "k", &label(), at)?, attribute(e, "v", &label(), at)?);
+                if let (Some(k), Some(v)) = (k, v) {
                     self.tags.push((k, v));
                 }
             }
@@ -128,20 +130,24 @@ impl Open {
 }
 
 /// The text of attribute `name` of `e`, if it has one.
-fn attribute(e: &BytesStart, name: &str, at: u64) -> Result<Option<String>, ImportError> {
+fn attribute(e: &BytesStart, name: &str, label: &str, at: u64) -> Result<Option<String>, ImportError> {
+    let fail = |err: &dyn std::fmt::Display| ImportError::Feature {
+        label: label.to_string(),
+        reason: format!("attribute {name} cannot be read: {err} (byte {at})"),
+    };
     match e.try_get_attribute(name) {
         Ok(Some(a)) => a
             .normalized_value(quick_xml::XmlVersion::Implicit1_0)
             .map(|v| Some(v.into_owned()))
-            .map_err(|err| ImportError::NotOsm(format!("byte {at}: {err}"))),
+            .map_err(|err| fail(&err)),
         Ok(None) => Ok(None),
-        Err(err) => Err(ImportError::NotOsm(format!("byte {at}: {err}"))),
+        Err(err) => Err(fail(&err)),
     }
 }
 
 /// Attribute `name` of `e`, which it must have, as a number.
 fn number<T: std::str::FromStr>(e: &BytesStart, name: &str, label: &str, at: u64) -> Result<T, ImportError> {
-    let text = attribute(e, name, at)?.ok_or_else(|| ImportError::Feature {
+    let text = attribute(e, name, label, at)?.ok_or_else(|| ImportError::Feature {
         label: label.to_string(),
         reason: format!("no {name} attribute (byte {at})"),
     })?;
