@@ -9,6 +9,18 @@ use std::time::{Duration, Instant};
 /// The four-UAV test scenario.
 pub const FOUR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/scenarios/four_uavs.toml");
 
+/// The repository's root.
+pub const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+
+/// `swarm ARGS` run from the repository's root, to its end.
+pub fn swarm_at_root(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_swarm"))
+        .current_dir(ROOT)
+        .args(args)
+        .output()
+        .expect("run swarm")
+}
+
 /// A directory of this test process under the temp dir, removed on drop.
 pub struct OutDir(pub PathBuf);
 
@@ -19,6 +31,13 @@ impl OutDir {
         let _ = std::fs::remove_dir_all(&dir);
         OutDir(dir)
     }
+}
+
+/// A fresh directory named by `tag`, made now and removed on drop.
+pub fn scratch(tag: &str) -> OutDir {
+    let dir = OutDir::new(tag);
+    std::fs::create_dir_all(&dir.0).expect("scratch dir");
+    dir
 }
 
 impl Drop for OutDir {

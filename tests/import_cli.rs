@@ -6,34 +6,16 @@
 use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::Path;
-use std::process::{Command, Output};
 
 #[path = "common.rs"]
 mod common;
-use common::OutDir;
-
-const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
-
-fn swarm(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_swarm"))
-        .current_dir(ROOT)
-        .args(args)
-        .output()
-        .expect("run swarm")
-}
-
-/// A fresh directory of this test process, removed on drop.
-fn scratch(tag: &str) -> OutDir {
-    let dir = OutDir::new(tag);
-    std::fs::create_dir_all(&dir.0).expect("scratch dir");
-    dir
-}
+use common::{ROOT, scratch, swarm_at_root};
 
 #[test]
 fn the_shipped_example_imports_to_the_shipped_scenario_and_flies() {
     let scratch = scratch("import-berlin");
     let written = scratch.0.join("berlin.toml");
-    let out = swarm(&[
+    let out = swarm_at_root(&[
         "scenario",
         "import",
         "--geojson",
@@ -372,7 +354,7 @@ fn assert_case(dir: &Path, c: &Case) {
     let mut args = vec!["scenario", "import", "--geojson", input_s, "--agents", "4"];
     args.extend(&c.args);
     args.extend(["--out", out_file.to_str().expect("utf-8")]);
-    let out = swarm(&args);
+    let out = swarm_at_root(&args);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!stderr.contains("panicked"), "{}: panicked: {stderr}", c.name);
     match c.want {
@@ -384,7 +366,7 @@ fn assert_case(dir: &Path, c: &Case) {
                 "{}: want '{header}' in the header:\n{text}",
                 c.name
             );
-            let check = swarm(&["scenario", "check", out_file.to_str().expect("utf-8")]);
+            let check = swarm_at_root(&["scenario", "check", out_file.to_str().expect("utf-8")]);
             assert_eq!(
                 check.status.code(),
                 Some(0),
@@ -441,14 +423,14 @@ fn malformed_and_awkward_geojson_gives_a_scenario_or_one_clear_line() {
     let big_s = big.to_str().expect("utf-8");
     let out_file = scratch.0.join("big.toml");
     let out_s = out_file.to_str().expect("utf-8");
-    let refused = swarm(&["scenario", "import", "--geojson", big_s, "--out", out_s]);
+    let refused = swarm_at_root(&["scenario", "import", "--geojson", big_s, "--out", out_s]);
     let stderr = String::from_utf8_lossy(&refused.stderr);
     assert_eq!(refused.status.code(), Some(2), "{stderr}");
     assert!(
         stderr.contains("more than 20000 buildings") && stderr.lines().count() == 1,
         "{stderr}"
     );
-    let cut = swarm(&[
+    let cut = swarm_at_root(&[
         "scenario",
         "import",
         "--geojson",

@@ -5,33 +5,17 @@
 //! exit 2, never a panic.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 #[path = "common.rs"]
 mod common;
-use common::OutDir;
+use common::{ROOT, scratch, swarm_at_root};
 
-const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
 const DATA: &str = "data/nuremberg_laufamholz";
-
-fn swarm(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_swarm"))
-        .current_dir(ROOT)
-        .args(args)
-        .output()
-        .expect("run swarm")
-}
-
-fn scratch(tag: &str) -> OutDir {
-    let dir = OutDir::new(tag);
-    std::fs::create_dir_all(&dir.0).expect("scratch dir");
-    dir
-}
 
 /// Imports `input` (`--osm` or `--geojson`) into `out`; the scenario's buildings and their
 /// total footprint area (m²).
 fn import(flag: &str, input: &str, out: &Path) -> (usize, f64) {
-    let r = swarm(&[
+    let r = swarm_at_root(&[
         "scenario",
         "import",
         flag,
@@ -50,16 +34,7 @@ fn import(flag: &str, input: &str, out: &Path) -> (usize, f64) {
         .map
         .buildings
         .iter()
-        .map(|b| {
-            let p = b.footprint_m.as_ref().expect("a footprint");
-            let twice: f64 = (0..p.len())
-                .map(|i| {
-                    let (a, c) = (p[i], p[(i + 1) % p.len()]);
-                    a[0] * c[1] - a[1] * c[0]
-                })
-                .sum();
-            twice.abs() / 2.0
-        })
+        .map(|b| config::map::polygon_area_m2(b.footprint_m.as_ref().expect("a footprint")))
         .sum();
     (s.map.buildings.len(), area)
 }
@@ -203,7 +178,7 @@ fn corpus() -> Vec<(&'static str, Vec<u8>, &'static str)> {
 fn a_file_that_cannot_be_read_again_is_refused_in_one_line() {
     let dir = scratch("import-osm-device");
     let out_file = dir.0.join("device.toml");
-    let out = swarm(&[
+    let out = swarm_at_root(&[
         "scenario",
         "import",
         "--osm",
@@ -230,7 +205,7 @@ fn malformed_and_truncated_osm_files_are_refused_in_one_line() {
         std::fs::write(&input, &bytes).expect("write case");
         let out_file = dir.0.join(format!("{name}.toml"));
         let input_s = input.to_str().expect("utf-8");
-        let out = swarm(&[
+        let out = swarm_at_root(&[
             "scenario",
             "import",
             "--osm",

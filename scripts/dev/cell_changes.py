@@ -6,19 +6,12 @@ than 5 s before (what keeping a left cell's ports open for a while could save).
 """
 import math
 import sys
+import os
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from usage import check_args  # noqa: E402  (scripts/usage.py)
 
 
-def check_args(least, most=None):
-    """Prints the docstring and exits: 0 on -h/--help, 2 on a wrong number of arguments."""
-    args = sys.argv[1:]
-    if args[:1] in (["-h"], ["--help"]):
-        print(__doc__.strip())
-        sys.exit(0)
-    if len(args) < least or (most is not None and len(args) > most):
-        print(__doc__.strip(), file=sys.stderr)
-        sys.exit(2)
-
-check_args(1, 2)
+check_args(__doc__, 1, 2)
 run, side = sys.argv[1], float(sys.argv[2]) if len(sys.argv) > 2 else 30.0
 last, recent = {}, {}
 changes = returns = 0

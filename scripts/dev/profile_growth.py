@@ -12,17 +12,10 @@ import collections
 import re
 import subprocess
 import sys
+import os
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from usage import check_args  # noqa: E402  (scripts/usage.py)
 
-
-def check_args(least, most=None):
-    """Prints the docstring and exits: 0 on -h/--help, 2 on a wrong number of arguments."""
-    args = sys.argv[1:]
-    if args[:1] in (["-h"], ["--help"]):
-        print(__doc__.strip())
-        sys.exit(0)
-    if len(args) < least or (most is not None and len(args) > most):
-        print(__doc__.strip(), file=sys.stderr)
-        sys.exit(2)
 
 GROUPS = [
     ("replanner", "replanner"), ("plant", "plant"), ("Receiver", "iceoryx2 receive"),
@@ -55,7 +48,7 @@ def group(symbol):
     return "kernel" if symbol[:1].islower() and "::" not in symbol else "other"
 
 
-check_args(4, 4)
+check_args(__doc__, 4, 4)
 small, big = load(sys.argv[1]), load(sys.argv[3])
 ns, nb = float(sys.argv[2]), float(sys.argv[4])
 gs, gb = collections.Counter(), collections.Counter()

@@ -12,17 +12,9 @@ Usage: scripts/dev/steal_watch.py OUT.csv [PERIOD_S]   (default 0.1)
 import os
 import sys
 import time
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from usage import check_args  # noqa: E402  (scripts/usage.py)
 
-
-def check_args(least, most=None):
-    """Prints the docstring and exits: 0 on -h/--help, 2 on a wrong number of arguments."""
-    args = sys.argv[1:]
-    if args[:1] in (["-h"], ["--help"]):
-        print(__doc__.strip())
-        sys.exit(0)
-    if len(args) < least or (most is not None and len(args) > most):
-        print(__doc__.strip(), file=sys.stderr)
-        sys.exit(2)
 
 TICK_MS = 1000.0 / os.sysconf("SC_CLK_TCK")
 
@@ -33,7 +25,7 @@ def steal_ticks():
 
 
 def main():
-    check_args(1, 2)
+    check_args(__doc__, 1, 2)
     period_s = float(sys.argv[2]) if len(sys.argv) > 2 else 0.1
     with open(sys.argv[1], "w", buffering=1) as out:
         out.write("t_s,late_ms,steal_ms\n")

@@ -13,19 +13,11 @@ time, smallest separation, and messages and bytes on the radio per run (152 byte
 import csv
 import statistics
 import sys
+import os
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from usage import check_args  # noqa: E402  (scripts/usage.py)
 
 STATE_BYTES = 152
-
-
-def check_args(least, most=None):
-    """Prints the docstring and exits: 0 on -h/--help, 2 on a wrong number of arguments."""
-    args = sys.argv[1:]
-    if args[:1] in (["-h"], ["--help"]):
-        print(__doc__.strip())
-        sys.exit(0)
-    if len(args) < least or (most is not None and len(args) > most):
-        print(__doc__.strip(), file=sys.stderr)
-        sys.exit(2)
 
 
 def rows(path):
@@ -33,7 +25,7 @@ def rows(path):
 
 
 def main():
-    check_args(1)
+    check_args(__doc__, 1)
     groups = {}
     rank = {}
     for arg in sys.argv[1:]:

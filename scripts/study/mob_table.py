@@ -11,17 +11,9 @@ the mob and the mission time of every run (dots) with the median (bar) of each v
 import csv
 import statistics
 import sys
-
-
-def check_args(least, most=None):
-    """Prints the docstring and exits: 0 on -h/--help, 2 on a wrong number of arguments."""
-    args = sys.argv[1:]
-    if args[:1] in (["-h"], ["--help"]):
-        print(__doc__.strip())
-        sys.exit(0)
-    if len(args) < least or (most is not None and len(args) > most):
-        print(__doc__.strip(), file=sys.stderr)
-        sys.exit(2)
+import os
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from usage import check_args  # noqa: E402  (scripts/usage.py)
 
 
 def load(path):
@@ -33,7 +25,7 @@ def num(r, k):
 
 
 def main():
-    check_args(2)
+    check_args(__doc__, 2)
     out_svg = sys.argv[1]
     variants = [a.split("=", 1) for a in sys.argv[2:]]
     data = {name: load(path) for name, path in variants}

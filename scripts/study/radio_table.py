@@ -7,17 +7,9 @@ broadcast period (latencies, losses and seeds pooled), and a total row.
 import csv
 import sys
 from collections import OrderedDict
-
-
-def check_args(least, most=None):
-    """Prints the docstring and exits: 0 on -h/--help, 2 on a wrong number of arguments."""
-    args = sys.argv[1:]
-    if args[:1] in (["-h"], ["--help"]):
-        print(__doc__.strip())
-        sys.exit(0)
-    if len(args) < least or (most is not None and len(args) > most):
-        print(__doc__.strip(), file=sys.stderr)
-        sys.exit(2)
+import os
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from usage import check_args  # noqa: E402  (scripts/usage.py)
 
 
 def num(x):
@@ -48,7 +40,7 @@ def total_of(r, keys):
 
 
 def main():
-    check_args(2, 2)
+    check_args(__doc__, 2, 2)
     path, label = sys.argv[1], sys.argv[2]
     groups = OrderedDict()
     rows = list(csv.DictReader(open(path)))

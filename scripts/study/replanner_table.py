@@ -9,17 +9,9 @@ import json
 import os
 import sys
 from collections import OrderedDict
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from usage import check_args  # noqa: E402  (scripts/usage.py)
 
-
-def check_args(least, most=None):
-    """Prints the docstring and exits: 0 on -h/--help, 2 on a wrong number of arguments."""
-    args = sys.argv[1:]
-    if args[:1] in (["-h"], ["--help"]):
-        print(__doc__.strip())
-        sys.exit(0)
-    if len(args) < least or (most is not None and len(args) > most):
-        print(__doc__.strip(), file=sys.stderr)
-        sys.exit(2)
 
 # Control step of every scenario these sets fly (s): for runs of a binary older than the
 # `control_steps` key, steps are counted as agents × sim_s / tick from their summary.json.
@@ -34,7 +26,7 @@ def num(x):
 
 
 def main():
-    check_args(1, 2)
+    check_args(__doc__, 1, 2)
     path = sys.argv[1]
     label = sys.argv[2] if len(sys.argv) > 2 else ""
     groups = OrderedDict()
