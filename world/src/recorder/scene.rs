@@ -4,7 +4,9 @@
 use config::{Map, ReferencePath, Scenario};
 use serde_json::json;
 
-use super::foxglove::Quaternion;
+use serde::Serialize;
+
+use super::foxglove::{Pose, Quaternion, Vector3};
 use super::recording::{WORLD_FRAME, vehicle_frame};
 
 /// Team colours as RGB in 0..1 (the run pictures' palette).
@@ -157,23 +159,120 @@ pub(super) fn vehicle_scene(s: &Scenario) -> serde_json::Value {
 }
 
 /// Vehicle `p.id`'s predicted trajectory at a solve as a line strip in its team's colour; the
-/// entity id is the vehicle's, so each solve replaces the last.
-pub(super) fn prediction_scene(p: &config::wire::PredictionSample, team: usize) -> serde_json::Value {
-    let points: Vec<_> = p.points_m[..(p.count as usize).min(p.points_m.len())]
-        .iter()
-        .map(|q| json!({"x": q[0], "y": q[1], "z": q[2]}))
-        .collect();
-    // Every field Foxglove's schema requires, though most are empty: a viewer validating
-    // against the published schema drops a message that leaves one out.
-    let mut e = entity(&format!("prediction/{}", p.id), WORLD_FRAME, false);
-    e["timestamp"] = json!(super::foxglove::Time::from_s(p.time_s));
-    e["lines"] = json!([line(
-        0,
-        0.25,
-        points,
-        colour(TEAM_RGB[team % TEAM_RGB.len()], 1.0)
-    )]);
-    json!({"deletions": [], "entities": [e]})
+/// entity id is the vehicle's, so each solve replaces the last. The recording's most frequent
+/// scene message (every solve of every vehicle), so it is serialised as it is written, with no
+/// JSON tree built, and carries every field Foxglove's schema requires, most of them empty: a
+/// viewer validating against the published schema drops a message that leaves one out.
+pub(super) fn prediction_scene(p: &config::wire::PredictionSample, team: usize) -> PredictionUpdate<'_> {
+    let [r, g, b] = TEAM_RGB[team % TEAM_RGB.len()].map(|c| c as f32);
+    let timestamp = super::foxglove::Time::from_s(p.time_s);
+    PredictionUpdate {
+        deletions: NONE,
+        entities: [PredictionEntity {
+            timestamp,
+            frame_id: WORLD_FRAME,
+            id: PredictionId(p.id),
+            lifetime: super::foxglove::Time { sec: 0, nsec: 0 },
+            frame_locked: false,
+            metadata: NONE,
+            arrows: NONE,
+            cubes: NONE,
+            spheres: NONE,
+            cylinders: NONE,
+            lines: [LineStrip {
+                kind: 0,
+                pose: Pose {
+                    position: Vector3 {
+                        x: 0.0,
+                        y: 0.0,
+                        z: 0.0,
+                    },
+                    orientation: Quaternion::IDENTITY,
+                },
+                thickness: 0.25,
+                scale_invariant: false,
+                points: Points(&p.points_m[..(p.count as usize).min(p.points_m.len())]),
+                color: Rgba { r, g, b, a: 1.0 },
+                colors: NONE,
+                indices: NONE,
+            }],
+            triangles: NONE,
+            texts: NONE,
+            models: NONE,
+        }],
+    }
+}
+
+/// An empty list of a message (serialises as `[]`).
+const NONE: [u8; 0] = [];
+
+/// `foxglove.SceneUpdate` of one prediction.
+#[derive(Debug, Serialize)]
+pub(super) struct PredictionUpdate<'a> {
+    deletions: [u8; 0],
+    entities: [PredictionEntity<'a>; 1],
+}
+
+/// The `foxglove.SceneEntity` of one prediction.
+#[derive(Debug, Serialize)]
+struct PredictionEntity<'a> {
+    timestamp: super::foxglove::Time,
+    frame_id: &'a str,
+    id: PredictionId,
+    lifetime: super::foxglove::Time,
+    frame_locked: bool,
+    metadata: [u8; 0],
+    arrows: [u8; 0],
+    cubes: [u8; 0],
+    spheres: [u8; 0],
+    cylinders: [u8; 0],
+    lines: [LineStrip<'a>; 1],
+    triangles: [u8; 0],
+    texts: [u8; 0],
+    models: [u8; 0],
+}
+
+/// `prediction/<vehicle id>`, written as it is serialised.
+#[derive(Debug)]
+struct PredictionId(u32);
+
+impl Serialize for PredictionId {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.collect_str(&format_args!("prediction/{}", self.0))
+    }
+}
+
+/// A `foxglove.LinePrimitive` of one colour.
+#[derive(Debug, Serialize)]
+struct LineStrip<'a> {
+    #[serde(rename = "type")]
+    kind: u8,
+    pose: Pose,
+    thickness: f32,
+    scale_invariant: bool,
+    points: Points<'a>,
+    color: Rgba,
+    colors: [u8; 0],
+    indices: [u8; 0],
+}
+
+/// A `foxglove.Color`.
+#[derive(Debug, Serialize)]
+struct Rgba {
+    r: f32,
+    g: f32,
+    b: f32,
+    a: f32,
+}
+
+/// Points as `foxglove.Point3` objects, serialised from the sample's own array.
+#[derive(Debug)]
+struct Points<'a>(&'a [[f32; 3]]);
+
+impl Serialize for Points<'_> {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.collect_seq(self.0.iter().map(|&[x, y, z]| Vector3 { x, y, z }))
+    }
 }
 
 /// Unmapped obstacle `k` where it is at `time_s`: a red box or cylinder living 0.25 s.
