@@ -64,6 +64,7 @@ fn problem(horizon: u32, count: usize) -> (Scenario, HorizonProblem) {
         0.0,
         Vector3::new(101.0, 110.0, 4.0),
         Vector3::new(0.0, speed, 0.0),
+        Vector3::zeros(),
         &reference,
         &map,
         Some((3.0, 5.0)),

@@ -204,6 +204,17 @@ impl SafetyFilter {
         Some((h, n, vn))
     }
 
+    /// The acceleration flown at `time_s` with the measured velocity `v`: the change of
+    /// velocity since the last filtered control step (zero after a gap or at the start).
+    pub fn flown_acceleration(&self, time_s: f64, v: Vector3<f64>) -> Vector3<f64> {
+        match self.last_velocity {
+            Some((t, v_last)) if time_s > t && time_s - t <= MAX_VELOCITY_GAP_S => {
+                (v - v_last) / (time_s - t)
+            }
+            _ => Vector3::zeros(),
+        }
+    }
+
     /// Adds the half-space of one surface point, keeping the most demanding ones.
     fn guard(
         &mut self,
@@ -281,19 +292,14 @@ impl SafetyFilter {
         obstacles: &ObstacleSet,
         neighbours: &NeighbourTable,
     ) -> Vector3<f64> {
+        let a_now = self.flown_acceleration(time_s, v);
+        // Kept when off too: the replanner reads the flown acceleration from here.
+        self.last_velocity = Some((time_s, v));
         if !self.enabled {
             return desired_mps2;
         }
         self.surfaces.count = 0;
         self.vehicles.count = 0;
-        // The flown acceleration, from the measured velocity of the last control step.
-        let a_now = match self.last_velocity {
-            Some((t, v_last)) if time_s > t && time_s - t <= MAX_VELOCITY_GAP_S => {
-                (v - v_last) / (time_s - t)
-            }
-            _ => Vector3::zeros(),
-        };
-        self.last_velocity = Some((time_s, v));
         let reach = self.reach_m(v.norm() + self.params.lag_s * a_now.norm());
         map.for_each_surface_within(p, reach, |s| self.guard(&p, &v, &a_now, &s.point_m, s.distance_m));
         // The ground is a surface too (the map's floor, z = 0): a crowd must not press a

@@ -222,9 +222,10 @@ impl Vehicle {
         self.neighbours.expire(time_s);
         let (p, v) = (self.plant.position_m(), self.plant.velocity_mps());
         let solve = if self.replanner.due(time_s) {
+            let flown = self.safety.flown_acceleration(time_s, v);
             Some(
                 self.replanner
-                    .replan(time_s, p, v, reference, map, band, &self.neighbours)?,
+                    .replan(time_s, p, v, flown, reference, map, band, &self.neighbours)?,
             )
         } else {
             None

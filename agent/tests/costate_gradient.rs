@@ -2,6 +2,7 @@
 
 mod common;
 
+use agent::replanner::barriers::{Barrier, NeighbourBarrier};
 use agent::replanner::{
     CostWeights, Gate, HorizonProblem, MAX_PROBLEM_NEIGHBOURS, MAX_WALLS_PER_STEP, NeighbourPrediction,
     Rollout, TranslationalState,
@@ -28,8 +29,9 @@ fn problem_strategy() -> impl Strategy<Value = (HorizonProblem, Vec<f64>)> {
         any::<bool>(),
         any::<bool>(),
         vec3(-3.0..3.0),
+        any::<bool>(),
     )
-        .prop_map(move |(p0, v0, u, nbs, walls, band, gated, drift)| {
+        .prop_map(move |(p0, v0, u, nbs, walls, band, gated, drift, barriers)| {
             let s = common::scenario();
             let mut w = CostWeights::from_spec(&s.replanner, &s.vehicles);
             if gated {
@@ -69,9 +71,63 @@ fn problem_strategy() -> impl Strategy<Value = (HorizonProblem, Vec<f64>)> {
                 pr.walls.counts[k] = ws.len();
             }
             pr.band = band.then_some((3.0, 5.0));
+            if barriers {
+                guard_everything(&mut pr, drift);
+            }
             let flat: Vec<f64> = u.iter().flat_map(|x| [x.x, x.y, x.z]).collect();
             (pr, flat)
         })
+}
+
+/// Barrier constraints on every step, all active: the ground and each wall as planes that
+/// count the flown acceleration, the band's floor without it, each neighbour's cylinder, with
+/// multipliers; the acceleration flown at the start is `flown`.
+fn guard_everything(pr: &mut HorizonProblem, flown: Vector3<f64>) {
+    let b = &mut pr.barriers;
+    b.enabled = true;
+    b.lag_s = 0.4;
+    b.flown_accel_mps2 = flown;
+    b.penalty = 100.0;
+    for k in 1..=pr.horizon {
+        let mut count = 0;
+        let mut plane = |normal: Vector3<f64>, offset_m: f64, counts_acceleration: bool| {
+            b.planes[k][count] = Barrier {
+                normal,
+                offset_m,
+                braking_mps2: 3.0,
+                keep: 0.95,
+                counts_acceleration,
+                lead_s2: if counts_acceleration { 0.04 } else { 0.0 },
+            };
+            // Large enough that every constraint is active for most plans.
+            b.multipliers[k][count] = 50.0 + k as f64;
+            count += 1;
+        };
+        plane(Vector3::z(), 1.3, true);
+        plane(Vector3::z(), 3.0, false);
+        for j in 0..pr.walls.counts[k] {
+            let n = pr.walls.normals[k][j];
+            if n != Vector3::zeros() {
+                plane(n, n.dot(&pr.walls.points[k][j]) + 1.3, true);
+            }
+        }
+        b.counts[k] = count;
+        for j in 0..pr.neighbours.count {
+            let eta = |i: usize| pr.neighbours.tracks[j][i];
+            b.neighbours[k][j] = NeighbourBarrier {
+                eta_m: [eta(k - 1), eta(k)],
+                velocity_mps: [pr.neighbours.velocity_mps[j]; 2],
+                coast_m: [pr.initial.position_m; 2],
+                coast_velocity_mps: pr.initial.velocity_mps,
+                distance_m: 2.3,
+                closing_bias_mps: 0.1,
+                braking_mps2: 6.0,
+                keep: 0.95,
+            };
+            b.neighbour_multipliers[k][j] = 20.0;
+        }
+        b.neighbour_counts[k] = pr.neighbours.count;
+    }
 }
 
 proptest! {

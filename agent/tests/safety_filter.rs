@@ -27,6 +27,7 @@ fn worst_unflyable_input_mps2(input_set: InputSetKind) -> f64 {
             0.0,
             Vector3::new(0.0, 0.0, 10.0),
             v,
+            Vector3::zeros(),
             &reference,
             &m,
             None,

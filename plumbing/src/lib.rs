@@ -6,8 +6,10 @@
 //! - [`process_watch`]: a pidfd per vehicle process, so the world sees a process end without
 //!   listing iceoryx2's node files;
 //! - [`open_files`]: the open-file limit a run of N vehicles needs, and raising it;
-//! - [`files`]: writing a file whole or not at all (a temporary file and a rename).
+//! - [`files`]: writing a file whole or not at all (a temporary file and a rename);
+//! - [`cpu_time`]: the calling thread's CPU time, for costs measured apart from waiting.
 
+pub mod cpu_time;
 pub mod files;
 pub mod open_files;
 pub mod process_watch;

@@ -5,15 +5,24 @@
 # scripts/study/replanner_table.py OUT/runs.csv.
 # SCENARIO_OVERRIDE_SED, if given, is a sed expression applied to every scenario file before it
 # is flown (an ablation, e.g. 's/^solver = .*/solver = "projected_gradient"/'). To fly another
-# build ("before"), name it with SWARM.
+# build ("before"), name it with SWARM. SETS (default "default hard_town antipodal") and FILTER
+# (default "on off") fly a part of it.
 set -euo pipefail
-usage="usage: [SWARM=target/release/swarm] scripts/study/replanner_study.sh OUT [SCENARIO_OVERRIDE_SED]"
+usage="usage: [SWARM=target/release/swarm] [SETS=\"default hard_town antipodal\"] [FILTER=\"on off\"] scripts/study/replanner_study.sh OUT [SCENARIO_OVERRIDE_SED]"
 case ${1:-} in -h | --help) echo "$usage"; exit 0 ;; esac
 if [ $# -lt 1 ] || [ $# -gt 2 ]; then echo "$usage" >&2; exit 2; fi
 here=$(cd "$(dirname "$0")/../.." && pwd)
 swarm=${SWARM:-$here/target/release/swarm}
 out=$1
 override=${2:-}
+sets=${SETS:-default hard_town antipodal}
+filters=${FILTER:-on off}
+for s in $sets; do
+  case $s in default | hard_town | antipodal) ;; *) echo "SETS: unknown set '$s' (default, hard_town, antipodal)" >&2; exit 2 ;; esac
+done
+for f in $filters; do
+  case $f in on | off) ;; *) echo "FILTER: '$f' is neither on nor off" >&2; exit 2 ;; esac
+done
 mkdir -p "$out"
 csv=$out/runs.csv
 echo "set,case,safety,exit,arrived,agents,vehicle_collisions,building_collisions,ground_collisions,min_separation_m,min_building_clearance_m,min_altitude_m,mission_time_s,safety_interventions,control_steps,converged,iteration_cap,time_budget,stalled,solve_p99_ms" > "$csv"
@@ -27,7 +36,7 @@ prepare() {
 fly() {
   local set=$1 case=$2 scenario=$3
   shift 3
-  for safety in on off; do
+  for safety in $filters; do
     local dir=$out/$set-$case-$safety
     local code=0
     "$swarm" run --scenario "$scenario" --out "$dir" --quiet --force --no-mcap --safety "$safety" "$@" \
@@ -54,17 +63,24 @@ PY
   done
 }
 
-prepare "$here/config/scenarios/fort_benning.toml" "$out/default.toml"
-for seed in $(seq 1 10); do
-  fly default "$seed" "$out/default.toml" --seed "$seed" --start-jitter-m 2 --speed-jitter-mps 1
-done
-for seed in $(seq 1 20); do
-  "$swarm" scenario generate --agents 16 --seed "$seed" --street-m 8 --alleys --towers --irregular \
-    --corner-entry --out "$out/town_$seed.gen.toml" > /dev/null
-  prepare "$out/town_$seed.gen.toml" "$out/town_$seed.toml"
-  fly hard_town "$seed" "$out/town_$seed.toml"
-done
-for n in 16 32; do
-  prepare "$here/tests/scenarios/antipodal_$n.toml" "$out/antipodal_$n.toml"
-  fly antipodal "$n" "$out/antipodal_$n.toml"
-done
+wanted() { case " $sets " in *" $1 "*) return 0 ;; *) return 1 ;; esac; }
+if wanted default; then
+  prepare "$here/config/scenarios/fort_benning.toml" "$out/default.toml"
+  for seed in $(seq 1 10); do
+    fly default "$seed" "$out/default.toml" --seed "$seed" --start-jitter-m 2 --speed-jitter-mps 1
+  done
+fi
+if wanted hard_town; then
+  for seed in $(seq 1 20); do
+    "$swarm" scenario generate --agents 16 --seed "$seed" --street-m 8 --alleys --towers --irregular \
+      --corner-entry --out "$out/town_$seed.gen.toml" > /dev/null
+    prepare "$out/town_$seed.gen.toml" "$out/town_$seed.toml"
+    fly hard_town "$seed" "$out/town_$seed.toml"
+  done
+fi
+if wanted antipodal; then
+  for n in 16 32; do
+    prepare "$here/tests/scenarios/antipodal_$n.toml" "$out/antipodal_$n.toml"
+    fly antipodal "$n" "$out/antipodal_$n.toml"
+  done
+fi

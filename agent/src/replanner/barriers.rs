@@ -5,15 +5,21 @@
 //! points) is a plane with outward normal n and the filter's barrier
 //!
 //! ```text
-//! h(x) = n·p − c + τ v_n − max(0, −v_n)² / (2 a_b),   v_n = n·v,
+//! h(x, a) = n·p − c + τ v_n + ½ τ² a_t − max(0, −v_n')² / (2 a_b),
+//! v_n = n·v,  a_t = min(0, n·a),  v_n' = v_n + τ a_t,
 //! ```
 //!
-//! the clearance left after the reaction lag τ and a stop at the braking acceleration a_b
-//! (`agent/src/safety.rs`, without the flown-acceleration term the plan does not have). The
-//! plan keeps the discrete-time control barrier condition of each plane of step k,
+//! the clearance left when the acceleration a flown on arriving at x goes on towards the
+//! surface for the reaction lag τ and the vehicle then stops at the braking acceleration a_b
+//! (`agent/src/safety.rs`). On arriving at x_k the vehicle flies u_{k−1}, the input of the
+//! step that led there (at x_0: the acceleration measured by the filter), so a plan that
+//! accelerates towards a wall pays for the lag as the filter will. The ground and the walls
+//! count a (the filter guards them); the band's planes, which only the plan keeps, do not.
+//! min(0, ·) is smoothed from below, so the plan's h never exceeds the filter's. The plan
+//! keeps the discrete-time control barrier condition of each plane of step k,
 //!
 //! ```text
-//! g_k = h(x_k) − (1 − α Δt) h(x_{k−1}) ≥ 0,
+//! g_k = h(x_k, u_{k−1}) − (1 − α Δt) h(x_{k−1}, u_{k−2}) ≥ 0,
 //! ```
 //!
 //! the filter's ḣ ≥ −α h over one prediction step: a plan that keeps it asks the filter for
@@ -25,7 +31,7 @@
 
 use nalgebra::Vector3;
 
-use super::model::{MAX_HORIZON, TranslationalState};
+use super::model::{self, MAX_HORIZON, TranslationalState};
 use super::problem::{MAX_PROBLEM_NEIGHBOURS, MAX_WALLS_PER_STEP};
 
 /// Vertical gap beyond the collision distance and margin inside which a neighbour's cylinder is
@@ -47,29 +53,83 @@ pub struct Barrier {
     pub braking_mps2: f64,
     /// 1 − α Δt, or 1 for a plane the measured state violates.
     pub keep: f64,
+    /// Whether the flown acceleration counts (the filter's surfaces) or not (the band).
+    pub counts_acceleration: bool,
+    /// τ Δt (s²): the filter's rate of h moves the lagged point at v + τ a_t, so over a step
+    /// its condition asks τ Δt a_t more than the change of h (zero for the band).
+    pub lead_s2: f64,
 }
 
+/// Width of the smoothing of min(0, n·a) (m/s²): below the filter's value by at most half of it.
+const TOWARD_SMOOTHING_MPS2: f64 = 0.2;
+
+/// A smooth lower bound of min(0, x) and its slope.
+#[inline]
+fn toward(x: f64) -> (f64, f64) {
+    let root = (x * x + TOWARD_SMOOTHING_MPS2 * TOWARD_SMOOTHING_MPS2).sqrt();
+    (0.5 * (x - root), 0.5 * (1.0 - x / root))
+}
+
+/// A state with the acceleration flown on arriving at it: one node of the barrier chain.
+#[derive(Debug, Clone, Copy)]
+pub struct Node<'a> {
+    /// The state.
+    pub x: &'a TranslationalState,
+    /// The acceleration flown on arriving at it (m/s²).
+    pub accel_mps2: Vector3<f64>,
+}
+
+/// ∂h/∂p, ∂h/∂v and ∂h/∂a of one barrier at one node.
+pub type NodeGradient = (Vector3<f64>, Vector3<f64>, Vector3<f64>);
+
 impl Barrier {
-    /// h(x) of this plane with reaction lag `lag_s`.
+    /// n·a as the barrier counts it (smoothed min(0, ·)) with its slope, or nothing.
     #[inline]
-    pub fn value(&self, x: &TranslationalState, lag_s: f64) -> f64 {
-        let vn = self.normal.dot(&x.velocity_mps);
-        let closing = (-vn).max(0.0);
-        self.normal.dot(&x.position_m) - self.offset_m + lag_s * vn
+    fn toward(&self, a: &Vector3<f64>) -> (f64, f64) {
+        if self.counts_acceleration {
+            toward(self.normal.dot(a))
+        } else {
+            (0.0, 0.0)
+        }
+    }
+
+    /// h(x, a) of this plane with reaction lag `lag_s`.
+    #[inline]
+    pub fn value(&self, node: Node<'_>, lag_s: f64) -> f64 {
+        let (a_t, _) = self.toward(&node.accel_mps2);
+        let vn = self.normal.dot(&node.x.velocity_mps);
+        let closing = (-(vn + lag_s * a_t)).max(0.0);
+        self.normal.dot(&node.x.position_m) - self.offset_m + lag_s * vn + 0.5 * lag_s * lag_s * a_t
             - closing * closing / (2.0 * self.braking_mps2)
     }
 
-    /// ∂h/∂p and ∂h/∂v.
+    /// ∂h/∂p, ∂h/∂v and ∂h/∂a.
     #[inline]
-    pub fn gradient(&self, x: &TranslationalState, lag_s: f64) -> (Vector3<f64>, Vector3<f64>) {
-        let closing = (-self.normal.dot(&x.velocity_mps)).max(0.0);
-        (self.normal, self.normal * (lag_s + closing / self.braking_mps2))
+    pub fn gradient(&self, node: Node<'_>, lag_s: f64) -> NodeGradient {
+        let (a_t, slope) = self.toward(&node.accel_mps2);
+        let vn = self.normal.dot(&node.x.velocity_mps);
+        let closing = (-(vn + lag_s * a_t)).max(0.0);
+        let dh_da_t = 0.5 * lag_s * lag_s + lag_s * closing / self.braking_mps2;
+        (
+            self.normal,
+            self.normal * (lag_s + closing / self.braking_mps2),
+            self.normal * (dh_da_t * slope),
+        )
     }
 
-    /// g_k of this plane for the states of steps k − 1 and k.
+    /// g_k of this plane for the nodes of steps k − 1 and k.
     #[inline]
-    pub fn constraint(&self, before: &TranslationalState, at: &TranslationalState, lag_s: f64) -> f64 {
-        self.value(at, lag_s) - self.keep * self.value(before, lag_s)
+    pub fn constraint(&self, before: Node<'_>, at: Node<'_>, lag_s: f64) -> f64 {
+        let (a_t, _) = self.toward(&at.accel_mps2);
+        self.value(at, lag_s) - self.keep * self.value(before, lag_s) + self.lead_s2 * a_t
+    }
+
+    /// ∂g_k/∂ of the node of step k (∂/∂ of step k − 1 is −keep × [`Self::gradient`]).
+    #[inline]
+    pub fn constraint_gradient_at(&self, at: Node<'_>, lag_s: f64) -> NodeGradient {
+        let (gp, gv, ga) = self.gradient(at, lag_s);
+        let (_, slope) = self.toward(&at.accel_mps2);
+        (gp, gv, ga + self.normal * (self.lead_s2 * slope))
     }
 }
 
@@ -190,6 +250,8 @@ pub struct Barriers {
     pub neighbour_multipliers: [[f64; MAX_PROBLEM_NEIGHBOURS]; MAX_HORIZON + 1],
     /// Penalty ρ.
     pub penalty: f64,
+    /// The acceleration flown at the solve's start, measured by the safety filter (m/s²).
+    pub flown_accel_mps2: Vector3<f64>,
 }
 
 impl Default for Barriers {
@@ -204,6 +266,7 @@ impl Default for Barriers {
             neighbour_counts: [0; MAX_HORIZON + 1],
             neighbour_multipliers: [[0.0; MAX_PROBLEM_NEIGHBOURS]; MAX_HORIZON + 1],
             penalty: INITIAL_PENALTY,
+            flown_accel_mps2: Vector3::zeros(),
         }
     }
 }
@@ -214,27 +277,35 @@ impl Barriers {
         self.enabled && (self.counts.iter().any(|&c| c > 0) || self.neighbour_counts.iter().any(|&c| c > 0))
     }
 
+    /// Node k of the states `states` planned with the inputs `u`: x_k with u_{k−1}, or with the
+    /// measured acceleration at k = 0.
+    #[inline]
+    pub fn node<'a>(&self, states: &'a [TranslationalState], u: &[f64], k: usize) -> Node<'a> {
+        Node {
+            x: &states[k],
+            accel_mps2: if k == 0 {
+                self.flown_accel_mps2
+            } else {
+                model::input_at(u, k - 1)
+            },
+        }
+    }
+
     /// Every constraint value g of step k with its multiplier, planes first.
     #[inline]
-    fn for_each_constraint(
-        &self,
-        k: usize,
-        before: &TranslationalState,
-        at: &TranslationalState,
-        mut visit: impl FnMut(f64, f64),
-    ) {
+    fn for_each_constraint(&self, k: usize, before: Node<'_>, at: Node<'_>, mut visit: impl FnMut(f64, f64)) {
         for (b, &mu) in self.planes[k][..self.counts[k]].iter().zip(&self.multipliers[k]) {
             visit(b.constraint(before, at, self.lag_s), mu);
         }
         let m = self.neighbour_counts[k];
         for (b, &mu) in self.neighbours[k][..m].iter().zip(&self.neighbour_multipliers[k]) {
-            visit(b.constraint(before, at, self.lag_s), mu);
+            visit(b.constraint(before.x, at.x, self.lag_s), mu);
         }
     }
 
-    /// The augmented Lagrangian term of step k given the states of steps k − 1 and k.
+    /// The augmented Lagrangian term of step k given the nodes of steps k − 1 and k.
     #[inline]
-    pub fn augmented(&self, k: usize, before: &TranslationalState, at: &TranslationalState) -> f64 {
+    pub fn augmented(&self, k: usize, before: Node<'_>, at: Node<'_>) -> f64 {
         let rho = self.penalty;
         let mut total = 0.0;
         self.for_each_constraint(k, before, at, |g, mu| {
@@ -244,29 +315,28 @@ impl Barriers {
         total
     }
 
-    /// Adds the gradient of the augmented term of step k to the state gradients (∂/∂p,
-    /// ∂/∂v) of steps k − 1 (`before`) and k (`at`).
+    /// Adds the gradient of the augmented term of step k to the node gradients (∂/∂p, ∂/∂v,
+    /// ∂/∂a) of steps k − 1 (`before`) and k (`at`).
     pub fn add_gradient(
         &self,
         k: usize,
-        before: &TranslationalState,
-        at: &TranslationalState,
-        grad_before: &mut (Vector3<f64>, Vector3<f64>),
-        grad_at: &mut (Vector3<f64>, Vector3<f64>),
+        before: Node<'_>,
+        at: Node<'_>,
+        grad_before: &mut NodeGradient,
+        grad_at: &mut NodeGradient,
     ) {
         let rho = self.penalty;
         // d/dg of a term is −ρ max(0, μ/ρ − g); g = h(at) − keep h(before).
-        let mut add = |g: f64,
-                       mu: f64,
-                       keep: f64,
-                       at_grad: (Vector3<f64>, Vector3<f64>),
-                       before_grad: (Vector3<f64>, Vector3<f64>)| {
+        let mut add = |g: f64, mu: f64, keep: f64, at_grad: NodeGradient, before_grad: NodeGradient| {
             let slope = -rho * (mu / rho - g).max(0.0);
             grad_at.0 += at_grad.0 * slope;
             grad_at.1 += at_grad.1 * slope;
+            grad_at.2 += at_grad.2 * slope;
             grad_before.0 -= before_grad.0 * (slope * keep);
             grad_before.1 -= before_grad.1 * (slope * keep);
+            grad_before.2 -= before_grad.2 * (slope * keep);
         };
+        let no_accel = |(p, v): (Vector3<f64>, Vector3<f64>)| (p, v, Vector3::zeros());
         for (b, &mu) in self.planes[k][..self.counts[k]].iter().zip(&self.multipliers[k]) {
             let g = b.constraint(before, at, self.lag_s);
             if g < mu / rho {
@@ -274,30 +344,30 @@ impl Barriers {
                     g,
                     mu,
                     b.keep,
-                    b.gradient(at, self.lag_s),
+                    b.constraint_gradient_at(at, self.lag_s),
                     b.gradient(before, self.lag_s),
                 );
             }
         }
         let m = self.neighbour_counts[k];
         for (b, &mu) in self.neighbours[k][..m].iter().zip(&self.neighbour_multipliers[k]) {
-            let g = b.constraint(before, at, self.lag_s);
+            let g = b.constraint(before.x, at.x, self.lag_s);
             if g < mu / rho {
                 add(
                     g,
                     mu,
                     b.keep,
-                    b.gradient(at, 1, self.lag_s),
-                    b.gradient(before, 0, self.lag_s),
+                    no_accel(b.gradient(at.x, 1, self.lag_s)),
+                    no_accel(b.gradient(before.x, 0, self.lag_s)),
                 );
             }
         }
     }
 
-    /// The residual of the states `states[0..=n]` under the current multipliers,
-    /// max |min(g, μ/ρ)| (zero: feasible and complementary), then the multiplier update
-    /// μ ← max(0, μ − ρ g). Returns the residual and the largest violation max(0, −g) (m).
-    pub fn update(&mut self, states: &[TranslationalState]) -> (f64, f64) {
+    /// The residual of the states `states[0..=n]` planned with the inputs `u` under the current
+    /// multipliers, max |min(g, μ/ρ)| (zero: feasible and complementary), then the multiplier
+    /// update μ ← max(0, μ − ρ g). Returns the residual and the largest violation max(0, −g) (m).
+    pub fn update(&mut self, states: &[TranslationalState], u: &[f64]) -> (f64, f64) {
         let rho = self.penalty;
         let mut residual: f64 = 0.0;
         let mut violation: f64 = 0.0;
@@ -307,13 +377,13 @@ impl Barriers {
             *mu = (*mu - rho * g).clamp(0.0, MAX_MULTIPLIER);
         };
         for k in 1..states.len() {
-            let (before, at) = (&states[k - 1], &states[k]);
+            let (before, at) = (self.node(states, u, k - 1), self.node(states, u, k));
             for j in 0..self.counts[k] {
                 let g = self.planes[k][j].constraint(before, at, self.lag_s);
                 settle(g, &mut self.multipliers[k][j]);
             }
             for j in 0..self.neighbour_counts[k] {
-                let g = self.neighbours[k][j].constraint(before, at, self.lag_s);
+                let g = self.neighbours[k][j].constraint(before.x, at.x, self.lag_s);
                 settle(g, &mut self.neighbour_multipliers[k][j]);
             }
         }
@@ -338,6 +408,10 @@ impl Barriers {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::neighbours::NeighbourTable;
+    use crate::obstacles::ObstacleSet;
+    use crate::replanner::InputSet;
+    use crate::safety::{SafetyFilter, SafetyParams};
 
     fn state(z: f64, vz: f64) -> TranslationalState {
         TranslationalState {
@@ -346,42 +420,96 @@ mod tests {
         }
     }
 
+    fn node(x: &TranslationalState, accel_mps2: Vector3<f64>) -> Node<'_> {
+        Node { x, accel_mps2 }
+    }
+
     fn ground() -> Barrier {
         Barrier {
             normal: Vector3::z(),
             offset_m: 1.3,
             braking_mps2: 1.5,
             keep: 0.9,
+            counts_acceleration: false,
+            lead_s2: 0.0,
         }
+    }
+
+    fn filter() -> SafetyFilter {
+        SafetyFilter::new(
+            SafetyParams::from_spec(1.0, &config::scenario::SafetySpec::default()),
+            InputSet::disk(4.5, 4.0),
+        )
     }
 
     #[test]
     fn the_barrier_is_the_clearance_left_after_a_stop() {
+        let still = Vector3::zeros();
         // 10 m up, descending at 3 m/s, lag 0.4 s: 10 − 1.3 − 1.2 − 9/3 = 4.5 m.
-        assert!((ground().value(&state(10.0, -3.0), 0.4) - 4.5).abs() < 1e-12);
+        assert!((ground().value(node(&state(10.0, -3.0), still), 0.4) - 4.5).abs() < 1e-12);
         // Climbing: no stopping distance, the lag's travel counts up.
-        assert!((ground().value(&state(10.0, 1.0), 0.4) - 9.1).abs() < 1e-12);
+        assert!((ground().value(node(&state(10.0, 1.0), still), 0.4) - 9.1).abs() < 1e-12);
     }
 
-    /// Asserts that (`gp`, `gv`) is the gradient of `h` at `x` by central differences.
+    #[test]
+    fn the_plans_barrier_is_the_filters_and_never_above_it() {
+        let f = filter();
+        let b = Barrier {
+            offset_m: f.params.radius_m + f.params.margin_m,
+            braking_mps2: f.braking_mps2(&Vector3::z()),
+            counts_acceleration: true,
+            ..ground()
+        };
+        let mut closest: f64 = f64::INFINITY;
+        for z in [1.5, 4.0, 12.0] {
+            for vz in [-6.0, -2.0, 0.0, 1.5] {
+                for az in [-3.0, -1.0, -0.1, 0.0, 0.5, 2.0] {
+                    let x = state(z, vz);
+                    let a = Vector3::new(0.7, -0.2, az);
+                    let p = x.position_m;
+                    let (want, _, _) = f
+                        .barrier(&p, &x.velocity_mps, &a, &Vector3::new(p.x, p.y, 0.0), z)
+                        .unwrap();
+                    let got = b.value(node(&x, a), f.params.lag_s);
+                    assert!(
+                        got <= want + 1e-12,
+                        "z {z} vz {vz} az {az}: plan {got} > filter {want}"
+                    );
+                    closest = closest.min(want - got);
+                    assert!(
+                        want - got < 0.1,
+                        "z {z} vz {vz} az {az}: plan {got}, filter {want}"
+                    );
+                }
+            }
+        }
+        assert!(
+            closest < 1e-3,
+            "the smoothing should vanish away from a = 0: {closest}"
+        );
+    }
+
+    /// Asserts that `analytic` is the gradient of `h` over (p, v, a) at `x`, `a` by central
+    /// differences.
     fn assert_gradient(
-        h: impl Fn(&TranslationalState) -> f64,
+        h: impl Fn(&TranslationalState, &Vector3<f64>) -> f64,
         x: &TranslationalState,
-        (gp, gv): (Vector3<f64>, Vector3<f64>),
+        a: &Vector3<f64>,
+        analytic: NodeGradient,
     ) {
         let step = 1e-6;
         for i in 0..3 {
-            for (which, analytic) in [("p", gp[i]), ("v", gv[i])] {
-                let (mut xp, mut xm) = (*x, *x);
-                let (up, down) = if which == "p" {
-                    (&mut xp.position_m[i], &mut xm.position_m[i])
-                } else {
-                    (&mut xp.velocity_mps[i], &mut xm.velocity_mps[i])
+            for (which, want) in [("p", analytic.0[i]), ("v", analytic.1[i]), ("a", analytic.2[i])] {
+                let (mut xp, mut xm, mut ap, mut am) = (*x, *x, *a, *a);
+                let (up, down) = match which {
+                    "p" => (&mut xp.position_m[i], &mut xm.position_m[i]),
+                    "v" => (&mut xp.velocity_mps[i], &mut xm.velocity_mps[i]),
+                    _ => (&mut ap[i], &mut am[i]),
                 };
                 *up += step;
                 *down -= step;
-                let fd = (h(&xp) - h(&xm)) / (2.0 * step);
-                assert!((fd - analytic).abs() < 1e-6, "{which}{i}: {fd} vs {analytic}");
+                let fd = (h(&xp, &ap) - h(&xm, &am)) / (2.0 * step);
+                assert!((fd - want).abs() < 1e-6, "{which}{i}: {fd} vs {want}");
             }
         }
     }
@@ -390,13 +518,31 @@ mod tests {
     fn the_barrier_gradient_matches_finite_differences() {
         let b = Barrier {
             normal: Vector3::new(0.6, 0.0, 0.8),
+            counts_acceleration: true,
+            lead_s2: 0.04,
             ..ground()
         };
         let x = TranslationalState {
             position_m: Vector3::new(1.0, 2.0, 3.0),
             velocity_mps: Vector3::new(-2.0, 1.0, -1.5),
         };
-        assert_gradient(|x| b.value(x, 0.4), &x, b.gradient(&x, 0.4));
+        for a in [
+            Vector3::new(-1.0, 0.5, -0.4),
+            Vector3::new(0.02, 0.0, -0.05),
+            Vector3::new(2.0, 0.0, 1.0),
+        ] {
+            assert_gradient(
+                |x, a| b.value(node(x, *a), 0.4),
+                &x,
+                &a,
+                b.gradient(node(&x, a), 0.4),
+            );
+            let before = state(3.5, -1.0);
+            let g = |x: &TranslationalState, a: &Vector3<f64>| {
+                b.constraint(node(&before, Vector3::zeros()), node(x, *a), 0.4)
+            };
+            assert_gradient(g, &x, &a, b.constraint_gradient_at(node(&x, a), 0.4));
+        }
     }
 
     #[test]
@@ -415,7 +561,94 @@ mod tests {
             position_m: Vector3::new(0.0, 0.0, 4.2),
             velocity_mps: Vector3::new(4.0, 1.0, 0.1),
         };
-        assert_gradient(|x| b.value(x, 1, 0.4), &x, b.gradient(&x, 1, 0.4));
+        let (gp, gv) = b.gradient(&x, 1, 0.4);
+        assert_gradient(
+            |x, _| b.value(x, 1, 0.4),
+            &x,
+            &Vector3::zeros(),
+            (gp, gv, Vector3::zeros()),
+        );
+    }
+
+    /// Descends from rest at `z_m` with dt `dt_s`, each step the fastest-falling vertical input in
+    /// [−3, 3] m/s² that keeps the ground plane `b`'s g ≥ 0 (a plan on the boundary), through
+    /// the safety filter; returns the filter's interventions and the lowest altitude.
+    fn descend_on_the_barrier(b: &Barrier, z_m: f64, dt_s: f64) -> (u32, f64) {
+        let mut f = filter();
+        let map = config::Map::from_spec(&config::scenario::MapSpec {
+            min_m: [-50.0, -50.0, 0.0],
+            max_m: [50.0, 50.0, 30.0],
+            buildings: vec![],
+        });
+        let lag = f.params.lag_s;
+        let (mut x, mut flown) = (state(z_m, 0.0), Vector3::zeros());
+        let mut lowest = x.position_m.z;
+        for k in 0..300 {
+            let g = |u: f64| {
+                let a = Vector3::new(0.0, 0.0, u);
+                let next = model::step(&x, &a, dt_s);
+                b.constraint(node(&x, flown), node(&next, a), lag)
+            };
+            let (mut lo, mut hi) = (-3.0, 3.0);
+            if g(lo) < 0.0 {
+                for _ in 0..60 {
+                    let mid = 0.5 * (lo + hi);
+                    if g(mid) >= 0.0 { hi = mid } else { lo = mid }
+                }
+                lo = hi;
+            }
+            let u = Vector3::new(0.0, 0.0, lo);
+            let out = f.filter(
+                x.position_m,
+                x.velocity_mps,
+                u,
+                k as f64 * dt_s,
+                &map,
+                &ObstacleSet::default(),
+                &NeighbourTable::default(),
+            );
+            assert!(out == u || f.interventions > 0);
+            x = model::step(&x, &u, dt_s);
+            flown = u;
+            lowest = lowest.min(x.position_m.z);
+        }
+        (f.interventions, lowest)
+    }
+
+    #[test]
+    fn a_plan_on_the_ground_barrier_asks_the_filter_for_nothing() {
+        let f = filter();
+        let dt_s = 0.05;
+        let clearance = f.params.radius_m + f.params.margin_m;
+        let planned = Barrier {
+            offset_m: clearance,
+            braking_mps2: f.braking_mps2(&Vector3::z()),
+            keep: 1.0 - 0.5 * f.params.rate_ps * dt_s,
+            counts_acceleration: true,
+            lead_s2: f.params.lag_s * dt_s,
+            ..ground()
+        };
+        // Without the flown acceleration the same descents are ones the filter must correct.
+        let blind = Barrier {
+            counts_acceleration: false,
+            lead_s2: 0.0,
+            ..planned
+        };
+        let mut corrected = 0;
+        for z_m in [2.0, 3.0, 5.0, 12.0] {
+            let (interventions, lowest) = descend_on_the_barrier(&planned, z_m, dt_s);
+            assert_eq!(
+                interventions, 0,
+                "from {z_m} m the filter acted on a plan that kept its barrier"
+            );
+            assert!(
+                lowest < clearance + 0.5 && lowest >= clearance,
+                "from {z_m} m: lowest {lowest} m"
+            );
+            let (blind_interventions, _) = descend_on_the_barrier(&blind, z_m, dt_s);
+            corrected += blind_interventions;
+        }
+        assert!(corrected > 0);
     }
 
     #[test]
@@ -427,17 +660,18 @@ mod tests {
         };
         set.planes[1][0] = ground();
         set.counts[1] = 1;
+        let u = [0.0; 3];
         // Falling towards the ground: g < 0.
         let states = [state(3.0, -3.0), state(2.7, -3.0)];
-        let (residual, violation) = set.update(&states);
+        let (residual, violation) = set.update(&states, &u);
         assert!(violation > 0.0 && residual > 0.0);
         assert!(set.multipliers[1][0] > 0.0);
         // Hovering high: g > 0, the multiplier falls back to zero.
         let states = [state(20.0, 0.0), state(20.0, 0.0)];
         for _ in 0..10 {
-            set.update(&states);
+            set.update(&states, &u);
         }
         assert_eq!(set.multipliers[1][0], 0.0);
-        assert_eq!(set.update(&states), (0.0, 0.0));
+        assert_eq!(set.update(&states, &u), (0.0, 0.0));
     }
 }

@@ -6,8 +6,8 @@ use config::Scenario;
 use config::scenario::PlanConstraints;
 use nalgebra::Vector3;
 
-use super::barriers::{Barrier, MAX_BARRIERS_PER_STEP, NeighbourBarrier, VERTICAL_OVERLAP_M};
-use super::{HorizonProblem, InputSet, Replanner, Rollout};
+use super::barriers::{Barrier, MAX_BARRIERS_PER_STEP, NeighbourBarrier, Node, VERTICAL_OVERLAP_M};
+use super::{HorizonProblem, InputSet, Replanner, Rollout, model};
 use crate::controller::ControllerGains;
 
 /// Share of the filter's class-K rate α the plan's barriers may use: the plan approaches a
@@ -71,7 +71,8 @@ impl Replanner {
         pr.barriers.enabled = true;
         pr.barriers.lag_s = spec.lag_s;
         let set = &self.limits.input_set;
-        guard_planes(pr, &spec, set, &self.plan.rollout, band);
+        let warm = &self.warm[..3 * pr.horizon];
+        guard_planes(pr, &spec, set, &self.plan.rollout, warm, band);
         guard_neighbours(pr, &spec, set, &self.plan.rollout);
     }
 }
@@ -83,26 +84,49 @@ fn decay(spec: &BarrierSpec, dt_s: f64) -> f64 {
 
 /// The planes of every step: the ground, the band (when active) and the walls found for that
 /// step, each with the filter's braking and the class-K rate, or α = 0 where the measured
-/// state already violates it.
+/// state (with the acceleration flown now) already violates it. `warm` are the inputs of
+/// `rollout`.
 fn guard_planes(
     pr: &mut HorizonProblem,
     spec: &BarrierSpec,
     set: &InputSet,
     rollout: &Rollout,
+    warm: &[f64],
     band: Option<(f64, f64)>,
 ) {
     let n = pr.horizon;
-    let decay = decay(spec, pr.dt_s);
+    let dt_s = pr.dt_s;
+    let decay = decay(spec, dt_s);
     let x0 = pr.initial;
+    let flown = pr.barriers.flown_accel_mps2;
     let b = &mut pr.barriers;
-    let plane = |normal: Vector3<f64>, offset_m: f64| {
+    let now = Node {
+        x: &x0,
+        accel_mps2: flown,
+    };
+    // Node k of the warm start.
+    let warm_node = |k: usize| Node {
+        x: &rollout.states[k],
+        accel_mps2: if k == 0 {
+            flown
+        } else {
+            model::input_at(warm, k - 1)
+        },
+    };
+    let plane = |normal: Vector3<f64>, offset_m: f64, counts_acceleration: bool| {
         let mut p = Barrier {
             normal,
             offset_m,
             braking_mps2: spec.braking_mps2(set, &normal),
             keep: decay,
+            counts_acceleration,
+            lead_s2: if counts_acceleration {
+                spec.lag_s * dt_s
+            } else {
+                0.0
+            },
         };
-        if p.value(&x0, spec.lag_s) < 0.0 {
+        if p.value(now, spec.lag_s) < 0.0 {
             p.keep = 1.0;
         }
         p
@@ -118,18 +142,18 @@ fn guard_planes(
         // A plane whose barrier along the warm start stays above the reach is slack in
         // any plan near it: leaving it out changes nothing but the solve time.
         let near = |p: &Barrier| {
-            p.value(&rollout.states[k - 1], spec.lag_s) < BARRIER_REACH_M
-                || p.value(&rollout.states[k], spec.lag_s) < BARRIER_REACH_M
+            p.value(warm_node(k - 1), spec.lag_s) < BARRIER_REACH_M
+                || p.value(warm_node(k), spec.lag_s) < BARRIER_REACH_M
         };
         let mut push = |p: Barrier| {
             if near(&p) {
                 push(p);
             }
         };
-        push(plane(Vector3::z(), spec.clearance_m));
+        push(plane(Vector3::z(), spec.clearance_m, true));
         if let Some((lo, hi)) = band {
-            push(plane(Vector3::z(), lo));
-            push(plane(-Vector3::z(), -hi));
+            push(plane(Vector3::z(), lo, false));
+            push(plane(-Vector3::z(), -hi, false));
         }
         for j in 0..pr.walls.counts[k] {
             let normal = pr.walls.normals[k][j];
@@ -137,6 +161,7 @@ fn guard_planes(
                 push(plane(
                     normal,
                     normal.dot(&pr.walls.points[k][j]) + spec.clearance_m,
+                    true,
                 ));
             }
         }
@@ -145,7 +170,10 @@ fn guard_planes(
 }
 
 /// The neighbours' cylinders of every step (the filter's), where the warm start is within
-/// its vertical reach, against each neighbour's own track (without the pass-right bias).
+/// its vertical reach, against each neighbour as the filter predicts it: from its position
+/// now (its track's first point, without the pass-right bias) at its reported velocity. A
+/// track that bends away (a shared intent) would let the plan close in faster than the
+/// filter, which does not know the bend, allows.
 fn guard_neighbours(pr: &mut HorizonProblem, spec: &BarrierSpec, set: &InputSet, rollout: &Rollout) {
     let n = pr.horizon;
     let decay = decay(spec, pr.dt_s);
@@ -157,22 +185,17 @@ fn guard_neighbours(pr: &mut HorizonProblem, spec: &BarrierSpec, set: &InputSet,
     for k in 1..=n {
         let mut count = 0;
         for j in 0..pr.neighbours.count {
-            let eta = |i: usize| pr.neighbours.tracks[j][i] - pr.neighbours.bias_m[j];
+            let w = pr.neighbours.velocity_mps[j];
+            let start = pr.neighbours.tracks[j][0] - pr.neighbours.bias_m[j];
+            let eta = |i: usize| start + w * (i as f64 * pr.dt_s);
             if (rollout.states[k].position_m.z - eta(k).z).abs() >= vertical_reach {
                 continue;
             }
-            let velocity = |i: usize| {
-                if i < n {
-                    (eta(i + 1) - eta(i)) / pr.dt_s
-                } else {
-                    (eta(i) - eta(i - 1)) / pr.dt_s
-                }
-            };
             let age = pr.neighbours.age_s[j];
             let coast = |i: usize| x0.position_m + x0.velocity_mps * (i as f64 * pr.dt_s);
             let mut nbar = NeighbourBarrier {
                 eta_m: [eta(k - 1), eta(k)],
-                velocity_mps: [velocity(k - 1), velocity(k)],
+                velocity_mps: [w; 2],
                 coast_m: [coast(k - 1), coast(k)],
                 coast_velocity_mps: x0.velocity_mps,
                 distance_m: spec.clearance_m + spec.radius_m + 0.5 * a_max * age * age,
@@ -182,7 +205,6 @@ fn guard_neighbours(pr: &mut HorizonProblem, spec: &BarrierSpec, set: &InputSet,
             };
             let now = NeighbourBarrier {
                 eta_m: [eta(0); 2],
-                velocity_mps: [velocity(0); 2],
                 coast_m: [x0.position_m; 2],
                 ..nbar
             };

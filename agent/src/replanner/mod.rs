@@ -179,13 +179,15 @@ impl Replanner {
         &self.problem
     }
 
-    /// Fills the problem for a solve at `time_s` from the measured state (no solve).
+    /// Fills the problem for a solve at `time_s` from the measured state and the acceleration
+    /// flown now (no solve).
     #[allow(clippy::too_many_arguments)]
     pub fn prepare(
         &mut self,
         time_s: f64,
         position_m: Vector3<f64>,
         velocity_mps: Vector3<f64>,
+        flown_accel_mps2: Vector3<f64>,
         reference: &ReferencePath,
         map: &Map,
         band: Option<(f64, f64)>,
@@ -199,6 +201,7 @@ impl Replanner {
             velocity_mps,
         };
         pr.band = band;
+        pr.barriers.flown_accel_mps2 = flown_accel_mps2;
         for k in 0..=n {
             let (p, v) = reference.at(time_s + k as f64 * dt);
             pr.reference_position_m[k] = Vector3::from(p);
@@ -260,12 +263,22 @@ impl Replanner {
         time_s: f64,
         position_m: Vector3<f64>,
         velocity_mps: Vector3<f64>,
+        flown_accel_mps2: Vector3<f64>,
         reference: &ReferencePath,
         map: &Map,
         band: Option<(f64, f64)>,
         neighbours: &NeighbourTable,
     ) -> Result<SolveReport, AgentError> {
-        self.prepare(time_s, position_m, velocity_mps, reference, map, band, neighbours);
+        self.prepare(
+            time_s,
+            position_m,
+            velocity_mps,
+            flown_accel_mps2,
+            reference,
+            map,
+            band,
+            neighbours,
+        );
         self.solve_prepared(time_s)
     }
 
@@ -439,6 +452,7 @@ fn select_neighbours(
         if nb.has_intent() {
             // Where its plan says it will be at each step, not where its velocity would take it.
             pr.set_neighbour_track(j, |k| nb.predicted_position_m(time_s + k as f64 * dt) + bias);
+            pr.neighbours.velocity_mps[j] = nb.velocity_mps;
         } else {
             pr.set_neighbour(
                 j,

@@ -16,7 +16,7 @@
 
 use nalgebra::Vector3;
 
-use super::barriers::Barriers;
+use super::barriers::{Barriers, NodeGradient};
 use super::cost::{self, CostWeights};
 use super::model::{self, MAX_HORIZON, TranslationalState};
 
@@ -42,15 +42,15 @@ pub struct NeighbourPrediction {
 pub struct Rollout {
     /// States x_0..x_N.
     pub states: [TranslationalState; MAX_HORIZON + 1],
-    /// Scratch of the gradient: ∂/∂p and ∂/∂v of the barrier terms at each state.
-    barrier_gradient: [(Vector3<f64>, Vector3<f64>); MAX_HORIZON + 1],
+    /// Scratch of the gradient: ∂/∂p, ∂/∂v and ∂/∂a of the barrier terms at each node.
+    barrier_gradient: [NodeGradient; MAX_HORIZON + 1],
 }
 
 impl Default for Rollout {
     fn default() -> Rollout {
         Rollout {
             states: [TranslationalState::default(); MAX_HORIZON + 1],
-            barrier_gradient: [(Vector3::zeros(), Vector3::zeros()); MAX_HORIZON + 1],
+            barrier_gradient: [(Vector3::zeros(), Vector3::zeros(), Vector3::zeros()); MAX_HORIZON + 1],
         }
     }
 }
@@ -68,6 +68,10 @@ pub struct NeighbourTracks {
     pub bias_m: [Vector3<f64>; MAX_PROBLEM_NEIGHBOURS],
     /// Age of each neighbour's last report at the solve's start (s).
     pub age_s: [f64; MAX_PROBLEM_NEIGHBOURS],
+    /// Each neighbour's velocity as the safety filter takes it (its report's, m/s): the
+    /// barriers extrapolate the neighbour from its position now at this velocity, as the
+    /// filter does, whatever its track.
+    pub velocity_mps: [Vector3<f64>; MAX_PROBLEM_NEIGHBOURS],
 }
 
 /// Building surface points per step of one solve, fixed during the solve (m).
@@ -121,6 +125,7 @@ impl HorizonProblem {
                 count: 0,
                 bias_m: [Vector3::zeros(); MAX_PROBLEM_NEIGHBOURS],
                 age_s: [0.0; MAX_PROBLEM_NEIGHBOURS],
+                velocity_mps: [Vector3::zeros(); MAX_PROBLEM_NEIGHBOURS],
             },
             walls: WallPoints {
                 points: [[Vector3::zeros(); MAX_WALLS_PER_STEP]; MAX_HORIZON + 1],
@@ -147,16 +152,20 @@ impl HorizonProblem {
     /// Sets neighbour `j`'s track to Eq. 8's constant-velocity line.
     pub fn set_neighbour(&mut self, j: usize, n: &NeighbourPrediction) {
         let dt = self.dt_s;
+        self.neighbours.velocity_mps[j] = n.velocity_mps;
         for (k, at) in self.neighbours.tracks[j][..=self.horizon].iter_mut().enumerate() {
             *at = n.position_m + n.velocity_mps * (k as f64 * dt);
         }
     }
 
-    /// Sets neighbour `j`'s track to `position_at(k)` at each step k.
+    /// Sets neighbour `j`'s track to `position_at(k)` at each step k, and its velocity to the
+    /// track's first leg.
     pub fn set_neighbour_track(&mut self, j: usize, position_at: impl Fn(usize) -> Vector3<f64>) {
         for (k, at) in self.neighbours.tracks[j][..=self.horizon].iter_mut().enumerate() {
             *at = position_at(k);
         }
+        let track = &self.neighbours.tracks[j];
+        self.neighbours.velocity_mps[j] = (track[1] - track[0]) / self.dt_s;
     }
 
     /// S(x) + Σ P(x, η) at step k: the state-dependent terms shared by L and F.
@@ -235,10 +244,16 @@ impl HorizonProblem {
         let w = &self.weights;
         let mut x = self.initial;
         let mut before = x;
+        // The accelerations flown on arriving at x_{k−1} and x_k (the barriers' nodes).
+        let mut accel_before = self.barriers.flown_accel_mps2;
+        let mut accel_at = accel_before;
         let mut total = 0.0;
         for k in 0..=self.horizon {
             if with_barriers && k > 0 {
-                total += self.barriers.augmented(k, &before, &x);
+                let node = |x, accel_mps2| super::barriers::Node { x, accel_mps2 };
+                total += self
+                    .barriers
+                    .augmented(k, node(&before, accel_before), node(&x, accel_at));
             }
             total += self.tracking_weight(k)
                 * cost::tracking(
@@ -253,6 +268,7 @@ impl HorizonProblem {
                 let uk = model::input_at(u, k);
                 total += cost::effort(&uk, w);
                 before = x;
+                (accel_before, accel_at) = (accel_at, uk);
                 x = model::step(&x, &uk, self.dt_s);
             }
         }
@@ -272,22 +288,23 @@ impl HorizonProblem {
         self.rollout(u, rollout);
         let w = &self.weights;
         let n = self.horizon;
-        rollout.barrier_gradient[..=n].fill((Vector3::zeros(), Vector3::zeros()));
+        rollout.barrier_gradient[..=n].fill((Vector3::zeros(), Vector3::zeros(), Vector3::zeros()));
         if self.barriers.enabled {
             let Rollout {
                 states,
                 barrier_gradient,
             } = rollout;
+            let b = &self.barriers;
             for k in 1..=n {
                 let (lo, hi) = barrier_gradient.split_at_mut(k);
-                self.barriers
-                    .add_gradient(k, &states[k - 1], &states[k], &mut lo[k - 1], &mut hi[0]);
+                let (before, at) = (b.node(states, u, k - 1), b.node(states, u, k));
+                b.add_gradient(k, before, at, &mut lo[k - 1], &mut hi[0]);
             }
         }
         let rollout = &*rollout;
         let state_gradient = |k: usize| -> (Vector3<f64>, Vector3<f64>) {
             let x = &rollout.states[k];
-            let (bp, bv) = rollout.barrier_gradient[k];
+            let (bp, bv, _) = rollout.barrier_gradient[k];
             let (tp, tv) = cost::tracking_gradient(
                 &x.position_m,
                 &x.velocity_mps,
@@ -303,7 +320,10 @@ impl HorizonProblem {
         let (mut lp, mut lv) = state_gradient(n);
         for k in (0..n).rev() {
             let uk = model::input_at(u, k);
-            let du = cost::effort_gradient(&uk, w) + model::input_sensitivity(&lp, &lv, self.dt_s);
+            // u_k is also the acceleration the barriers count on arriving at x_{k+1}.
+            let du = cost::effort_gradient(&uk, w)
+                + model::input_sensitivity(&lp, &lv, self.dt_s)
+                + rollout.barrier_gradient[k + 1].2;
             gradient[3 * k] = du.x;
             gradient[3 * k + 1] = du.y;
             gradient[3 * k + 2] = du.z;

@@ -216,7 +216,7 @@ pub fn solve_constrained<S: Solver>(
         outer += 1;
         problem.rollout(&u[..n], scratch);
         let h = problem.horizon;
-        let (residual, violation) = problem.barriers.update(&scratch.states[..=h]);
+        let (residual, violation) = problem.barriers.update(&scratch.states[..=h], &u[..n]);
         violation_m = violation;
         match inner.exit {
             SolveExit::TimeBudget => break SolveExit::TimeBudget,
