@@ -239,6 +239,11 @@ fn default_mission_flies_seventeen_processes_with_teams_split_by_altitude() {
     assert_eq!(s["arrived"], 16);
     assert_eq!(s["vehicle_collisions"], 0);
     assert_eq!(s["building_collisions"], 0);
+    // Each solve's CPU time crosses from the vehicles to the summary beside its wall time.
+    for times in ["mpc_solve_ms", "mpc_solve_cpu_ms"] {
+        let p50 = s[times]["p50"].as_f64().unwrap_or(0.0);
+        assert!(p50 > 0.0, "{times}: {}", s[times]);
+    }
 
     // Inside the village (x, y in 0..200 m): A and C below the roofs, B above them.
     let scenario = config::load_scenario(Path::new(DEFAULT)).expect("scenario");

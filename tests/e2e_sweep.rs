@@ -13,7 +13,7 @@ use common::OutDir;
 const FOUR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/scenarios/four_uavs.toml");
 
 /// Columns measured on the wall clock (replanner solve times, join and run time).
-const WALL_TIME_COLUMNS: [&str; 5] = config::summary::WALL_TIME_KEYS;
+const WALL_TIME_COLUMNS: [&str; 8] = config::summary::WALL_TIME_KEYS;
 
 fn swarm_sweep(out: &Path, extra: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_swarm"))

@@ -252,6 +252,11 @@ fn sample_summary() -> serde_json::Value {
             p99: 2.52,
             max: 4.93,
         },
+        mpc_solve_cpu_ms: world::recorder::SolveTimes {
+            p50: 0.41,
+            p99: 1.02,
+            max: 2.5,
+        },
         messages: world::recorder::MessageCounts {
             sent: 60_000,
             received: 51_234,
@@ -314,6 +319,7 @@ fn summary_table_prints_every_key_of_a_run_summary() {
         "mob stop-and-go             0",
         "tracking error mean / max   0.42 / 3.81 m",
         "MPC solve p50 / p99 / max   0.71 / 2.52 / 4.93 ms",
+        "MPC CPU p50 / p99 / max     0.41 / 1.02 / 2.50 ms",
         "MPC converged / capped      900 / 80",
         "MPC out of time / stalled   3 / 17",
         "safety interventions        42",
@@ -337,8 +343,8 @@ fn summary_table_prints_every_key_of_a_run_summary() {
             "missing '{row}' in\n{table}"
         );
     }
-    // Every key was known, so no row beyond the 42 figures and the speed-up.
-    assert_eq!(table.lines().count(), 1 + 43, "{table}");
+    // Every key was known, so no row beyond the 43 figures and the speed-up.
+    assert_eq!(table.lines().count(), 1 + 44, "{table}");
 }
 
 /// A flight that follows the plan: each vehicle keeps its formation slot around its team's

@@ -8,7 +8,7 @@
 pub const HOSTS_KEY: &str = "hosts";
 
 /// Every key of `summary.json`, flattened with `_`, in report order.
-pub const SUMMARY_KEYS: [&str; 58] = [
+pub const SUMMARY_KEYS: [&str; 61] = [
     "scenario",
     "seed",
     "clock",
@@ -40,6 +40,9 @@ pub const SUMMARY_KEYS: [&str; 58] = [
     "mpc_solve_ms_p50",
     "mpc_solve_ms_p99",
     "mpc_solve_ms_max",
+    "mpc_solve_cpu_ms_p50",
+    "mpc_solve_cpu_ms_p99",
+    "mpc_solve_cpu_ms_max",
     "mpc_solves_converged",
     "mpc_solves_iteration_cap",
     "mpc_solves_time_budget",
@@ -69,12 +72,15 @@ pub const SUMMARY_KEYS: [&str; 58] = [
     "interrupted",
 ];
 
-/// The keys measured on the wall clock: the only ones that differ between two lockstep runs
-/// of the same scenario and seed.
-pub const WALL_TIME_KEYS: [&str; 5] = [
+/// The keys measured on a clock (the wall's, or a thread's CPU time): the only ones that
+/// differ between two lockstep runs of the same scenario and seed.
+pub const WALL_TIME_KEYS: [&str; 8] = [
     "mpc_solve_ms_p50",
     "mpc_solve_ms_p99",
     "mpc_solve_ms_max",
+    "mpc_solve_cpu_ms_p50",
+    "mpc_solve_cpu_ms_p99",
+    "mpc_solve_cpu_ms_max",
     "join_s",
     "wall_s",
 ];

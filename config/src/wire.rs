@@ -218,12 +218,15 @@ pub const SOLVE_EXIT_KINDS: usize = 4;
 /// An agent's report after one step: the lockstep barrier and the run's statistics.
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
 #[repr(C)]
-#[type_name("urban_swarm::StepReport@5")]
+#[type_name("urban_swarm::StepReport@6")]
 pub struct StepReport {
     /// The tick this step completed.
     pub tick: u64,
     /// Wall time of the last replanner solve (ns); 0 when no solve ran this step.
     pub solve_time_ns: u64,
+    /// CPU time the vehicle's thread spent in that solve (ns): its cost apart from waiting
+    /// for a core; 0 when no solve ran this step.
+    pub solve_cpu_ns: u64,
     /// Reporting vehicle id.
     pub id: u32,
     /// Solver iterations of the last solve.
@@ -380,7 +383,7 @@ impl UplinkKind {
 /// (docs/PERFORMANCE.md, "Open files").
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
 #[repr(C)]
-#[type_name("urban_swarm::Uplink@2")]
+#[type_name("urban_swarm::Uplink@3")]
 pub struct Uplink {
     /// A [`UplinkKind`] value.
     pub kind: u32,

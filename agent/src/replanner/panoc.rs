@@ -92,6 +92,7 @@ impl Solver for Panoc {
             outer_iterations: 1,
             violation_m: 0.0,
             solve_time_s: start.elapsed().as_secs_f64(),
+            solve_cpu_s: 0.0,
             cost: status.cost_value(),
             exit,
         })

@@ -58,6 +58,8 @@ pub struct SolveReport {
     pub violation_m: f64,
     /// Wall time of the solve (s).
     pub solve_time_s: f64,
+    /// CPU time of the solving thread in the solve (s); 0 where the solver does not measure it.
+    pub solve_cpu_s: f64,
     /// Cost V at the returned inputs.
     pub cost: f64,
     /// Why it stopped.
@@ -168,6 +170,7 @@ impl Solver for ProjectedGradient {
             outer_iterations: 1,
             violation_m: 0.0,
             solve_time_s: start.elapsed().as_secs_f64(),
+            solve_cpu_s: 0.0,
             cost,
             exit,
         })
@@ -188,7 +191,7 @@ const SUFFICIENT_DECREASE: f64 = 0.25;
 /// solves of the augmented cost by `solver`, each followed by the multiplier update, until the
 /// inner solve converged and the barrier residual is within [`BARRIER_TOLERANCE_M`]. The
 /// iteration cap and the time budget bound all inner iterations together. Without barriers it
-/// is one plain solve.
+/// is one plain solve. The report carries the solve's CPU time.
 pub fn solve_constrained<S: Solver>(
     solver: &mut S,
     problem: &mut HorizonProblem,
@@ -196,8 +199,13 @@ pub fn solve_constrained<S: Solver>(
     limits: &SolveLimits,
     scratch: &mut Rollout,
 ) -> Result<SolveReport, AgentError> {
+    let cpu_start_s = plumbing::cpu_time::thread_cpu_s();
     if !problem.barriers.any() {
-        return solver.solve(problem, u, limits);
+        let report = solver.solve(problem, u, limits)?;
+        return Ok(SolveReport {
+            solve_cpu_s: plumbing::cpu_time::thread_cpu_s() - cpu_start_s,
+            ..report
+        });
     }
     let start = Instant::now();
     let n = problem.decision_len();
@@ -240,6 +248,7 @@ pub fn solve_constrained<S: Solver>(
         outer_iterations: outer,
         violation_m,
         solve_time_s: start.elapsed().as_secs_f64(),
+        solve_cpu_s: plumbing::cpu_time::thread_cpu_s() - cpu_start_s,
         cost: problem.objective(&u[..n]),
         exit,
     })

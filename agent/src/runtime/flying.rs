@@ -386,13 +386,18 @@ impl FlyingAgent {
         truth: Option<TelemetrySample>,
     ) -> Result<(), AgentRunError> {
         let c = self.radio.counters;
-        let (solve_time_ns, iterations) = match solve {
-            Some(r) => (((r.solve_time_s * 1e9) as u64).max(1), r.iterations),
-            None => (0, 0),
+        let (solve_time_ns, solve_cpu_ns, iterations) = match solve {
+            Some(r) => (
+                ((r.solve_time_s * 1e9) as u64).max(1),
+                (r.solve_cpu_s * 1e9) as u64,
+                r.iterations,
+            ),
+            None => (0, 0, 0),
         };
         let report = StepReport {
             tick,
             solve_time_ns,
+            solve_cpu_ns,
             id: self.id(),
             iterations,
             messages_sent: c.sent,

@@ -15,7 +15,7 @@ enum Format {
 }
 
 /// Rows of the table: label, JSON pointers of the values (joined by " / "), format.
-const ROWS: [(&str, &[&str], Format); 42] = [
+const ROWS: [(&str, &[&str], Format); 43] = [
     ("scenario", &["/scenario"], Format::Plain),
     ("seed", &["/seed"], Format::Count),
     ("clock", &["/clock"], Format::Plain),
@@ -68,6 +68,15 @@ const ROWS: [(&str, &[&str], Format); 42] = [
     (
         "MPC solve p50 / p99 / max",
         &["/mpc_solve_ms/p50", "/mpc_solve_ms/p99", "/mpc_solve_ms/max"],
+        Format::Number(2, "ms"),
+    ),
+    (
+        "MPC CPU p50 / p99 / max",
+        &[
+            "/mpc_solve_cpu_ms/p50",
+            "/mpc_solve_cpu_ms/p99",
+            "/mpc_solve_cpu_ms/max",
+        ],
         Format::Number(2, "ms"),
     ),
     (

@@ -53,6 +53,7 @@ pub fn agent_table(rows: &[AgentRow]) -> String {
         let r = row.report.unwrap_or(StepReport {
             tick: 0,
             solve_time_ns: 0,
+            solve_cpu_ns: 0,
             id: row.id,
             iterations: 0,
             messages_sent: 0,

@@ -209,8 +209,10 @@ pub struct RunSummary {
     pub tracking_error_mean_m: f64,
     /// Largest distance from the reference (m).
     pub tracking_error_max_m: f64,
-    /// Replanner solve times.
+    /// Replanner solve times (wall clock: with 16 vehicles on 2 cores, mostly waiting).
     pub mpc_solve_ms: SolveTimes,
+    /// Replanner solve times in CPU time of the vehicle's thread: what a solve costs.
+    pub mpc_solve_cpu_ms: SolveTimes,
     /// Replanner solves by how they stopped.
     pub mpc_solves: SolveExits,
     /// Control steps at which a safety filter changed the commanded acceleration, all vehicles.
@@ -272,6 +274,7 @@ impl RunSummary {
             tracking_error_mean_m: referee.tracking_error_mean_m,
             tracking_error_max_m: referee.tracking_error_max_m,
             mpc_solve_ms: SolveTimes::default(),
+            mpc_solve_cpu_ms: SolveTimes::default(),
             mpc_solves: SolveExits::default(),
             safety_interventions: 0,
             control_steps: 0,

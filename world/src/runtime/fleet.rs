@@ -36,6 +36,8 @@ pub(super) struct Fleet {
     samples: Vec<Option<TelemetrySample>>,
     /// Every solve time reported (ms), for the summary's percentiles.
     solve_ms: Vec<f64>,
+    /// CPU time of every solve reported (ms).
+    solve_cpu_ms: Vec<f64>,
     /// A pidfd per local vehicle process, polled before anything reads the node list, and the
     /// departures of the vehicles of other hosts.
     pub(super) watch: VehicleWatch,
@@ -49,6 +51,7 @@ impl Fleet {
             last_sample: vec![None; n],
             samples: vec![None; n],
             solve_ms: Vec::with_capacity(n * 2048),
+            solve_cpu_ms: Vec::with_capacity(n * 2048),
             watch,
         }
     }
@@ -94,6 +97,7 @@ impl Fleet {
             a.last_heard = Some(Instant::now());
             if r.solve_time_ns > 0 {
                 self.solve_ms.push(r.solve_time_ns as f64 / 1e6);
+                self.solve_cpu_ms.push(r.solve_cpu_ns as f64 / 1e6);
             }
         }
     }
@@ -198,6 +202,11 @@ impl Fleet {
         percentiles(&mut self.solve_ms)
     }
 
+    /// The p50, p99 and maximum of every solve's CPU time reported.
+    pub(super) fn solve_cpu_times(&mut self) -> SolveTimes {
+        percentiles(&mut self.solve_cpu_ms)
+    }
+
     /// The radio counters of every vehicle's last report, added up.
     pub(super) fn message_counts(&self) -> MessageCounts {
         let mut m = MessageCounts::default();
@@ -256,6 +265,7 @@ mod tests {
             last_sample: vec![None; n],
             samples: vec![None; n],
             solve_ms: Vec::new(),
+            solve_cpu_ms: Vec::new(),
             watch: VehicleWatch::local_only(n),
         }
     }
@@ -311,6 +321,7 @@ mod tests {
                 id: 1,
                 tick: k,
                 solve_time_ns: ns,
+                solve_cpu_ns: ns / 2,
                 messages_sent: 10,
                 ..StepReport::default()
             });
@@ -319,6 +330,12 @@ mod tests {
         assert_eq!(f.agents[1].last_report.map(|r| r.tick), Some(3));
         let t = f.solve_times();
         assert_eq!((t.p50, t.max), (2.0, 2.0), "a step without a solve adds no time");
+        let cpu = f.solve_cpu_times();
+        assert_eq!(
+            (cpu.p50, cpu.max),
+            (1.0, 1.0),
+            "CPU times are kept apart from wall times"
+        );
         assert_eq!(
             f.message_counts().sent,
             10,
