@@ -116,7 +116,7 @@ fn guard_everything(pr: &mut HorizonProblem, flown: Vector3<f64>) {
             let eta = |i: usize| pr.neighbours.tracks[j][i];
             b.neighbours[k][j] = NeighbourBarrier {
                 eta_m: [eta(k - 1), eta(k)],
-                velocity_mps: [pr.neighbours.velocity_mps[j]; 2],
+                velocity_mps: [(eta(k) - eta(k - 1)) / pr.dt_s; 2],
                 coast_m: [pr.initial.position_m; 2],
                 coast_velocity_mps: pr.initial.velocity_mps,
                 distance_m: 2.3,

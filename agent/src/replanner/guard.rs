@@ -170,10 +170,12 @@ fn guard_planes(
 }
 
 /// The neighbours' cylinders of every step (the filter's), where the warm start is within
-/// its vertical reach, against each neighbour as the filter predicts it: from its position
-/// now (its track's first point, without the pass-right bias) at its reported velocity. A
-/// track that bends away (a shared intent) would let the plan close in faster than the
-/// filter, which does not know the bend, allows.
+/// its vertical reach, against each neighbour's own track (without the pass-right bias).
+///
+/// The track follows the neighbour's shared intent where it has one, which the filter (on
+/// Eq. 8 from the last report) does not know. Extrapolating at the reported velocity as the
+/// filter does was measured and not kept (docs/REPLANNER.md §7): over the acceptance sets it
+/// did no better, and without the filter two of 320 vehicles in the hard towns did not arrive.
 fn guard_neighbours(pr: &mut HorizonProblem, spec: &BarrierSpec, set: &InputSet, rollout: &Rollout) {
     let n = pr.horizon;
     let decay = decay(spec, pr.dt_s);
@@ -185,17 +187,22 @@ fn guard_neighbours(pr: &mut HorizonProblem, spec: &BarrierSpec, set: &InputSet,
     for k in 1..=n {
         let mut count = 0;
         for j in 0..pr.neighbours.count {
-            let w = pr.neighbours.velocity_mps[j];
-            let start = pr.neighbours.tracks[j][0] - pr.neighbours.bias_m[j];
-            let eta = |i: usize| start + w * (i as f64 * pr.dt_s);
+            let eta = |i: usize| pr.neighbours.tracks[j][i] - pr.neighbours.bias_m[j];
             if (rollout.states[k].position_m.z - eta(k).z).abs() >= vertical_reach {
                 continue;
             }
+            let velocity = |i: usize| {
+                if i < n {
+                    (eta(i + 1) - eta(i)) / pr.dt_s
+                } else {
+                    (eta(i) - eta(i - 1)) / pr.dt_s
+                }
+            };
             let age = pr.neighbours.age_s[j];
             let coast = |i: usize| x0.position_m + x0.velocity_mps * (i as f64 * pr.dt_s);
             let mut nbar = NeighbourBarrier {
                 eta_m: [eta(k - 1), eta(k)],
-                velocity_mps: [w; 2],
+                velocity_mps: [velocity(k - 1), velocity(k)],
                 coast_m: [coast(k - 1), coast(k)],
                 coast_velocity_mps: x0.velocity_mps,
                 distance_m: spec.clearance_m + spec.radius_m + 0.5 * a_max * age * age,
@@ -205,6 +212,7 @@ fn guard_neighbours(pr: &mut HorizonProblem, spec: &BarrierSpec, set: &InputSet,
             };
             let now = NeighbourBarrier {
                 eta_m: [eta(0); 2],
+                velocity_mps: [velocity(0); 2],
                 coast_m: [x0.position_m; 2],
                 ..nbar
             };

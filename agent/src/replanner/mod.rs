@@ -452,7 +452,6 @@ fn select_neighbours(
         if nb.has_intent() {
             // Where its plan says it will be at each step, not where its velocity would take it.
             pr.set_neighbour_track(j, |k| nb.predicted_position_m(time_s + k as f64 * dt) + bias);
-            pr.neighbours.velocity_mps[j] = nb.velocity_mps;
         } else {
             pr.set_neighbour(
                 j,

@@ -68,10 +68,6 @@ pub struct NeighbourTracks {
     pub bias_m: [Vector3<f64>; MAX_PROBLEM_NEIGHBOURS],
     /// Age of each neighbour's last report at the solve's start (s).
     pub age_s: [f64; MAX_PROBLEM_NEIGHBOURS],
-    /// Each neighbour's velocity as the safety filter takes it (its report's, m/s): the
-    /// barriers extrapolate the neighbour from its position now at this velocity, as the
-    /// filter does, whatever its track.
-    pub velocity_mps: [Vector3<f64>; MAX_PROBLEM_NEIGHBOURS],
 }
 
 /// Building surface points per step of one solve, fixed during the solve (m).
@@ -125,7 +121,6 @@ impl HorizonProblem {
                 count: 0,
                 bias_m: [Vector3::zeros(); MAX_PROBLEM_NEIGHBOURS],
                 age_s: [0.0; MAX_PROBLEM_NEIGHBOURS],
-                velocity_mps: [Vector3::zeros(); MAX_PROBLEM_NEIGHBOURS],
             },
             walls: WallPoints {
                 points: [[Vector3::zeros(); MAX_WALLS_PER_STEP]; MAX_HORIZON + 1],
@@ -152,20 +147,16 @@ impl HorizonProblem {
     /// Sets neighbour `j`'s track to Eq. 8's constant-velocity line.
     pub fn set_neighbour(&mut self, j: usize, n: &NeighbourPrediction) {
         let dt = self.dt_s;
-        self.neighbours.velocity_mps[j] = n.velocity_mps;
         for (k, at) in self.neighbours.tracks[j][..=self.horizon].iter_mut().enumerate() {
             *at = n.position_m + n.velocity_mps * (k as f64 * dt);
         }
     }
 
-    /// Sets neighbour `j`'s track to `position_at(k)` at each step k, and its velocity to the
-    /// track's first leg.
+    /// Sets neighbour `j`'s track to `position_at(k)` at each step k.
     pub fn set_neighbour_track(&mut self, j: usize, position_at: impl Fn(usize) -> Vector3<f64>) {
         for (k, at) in self.neighbours.tracks[j][..=self.horizon].iter_mut().enumerate() {
             *at = position_at(k);
         }
-        let track = &self.neighbours.tracks[j];
-        self.neighbours.velocity_mps[j] = (track[1] - track[0]) / self.dt_s;
     }
 
     /// S(x) + Σ P(x, η) at step k: the state-dependent terms shared by L and F.
