@@ -3,7 +3,10 @@
 
 mod common;
 
-use agent::replanner::{InputSet, input_set_for, model};
+use agent::obstacles::ObstacleSet;
+use agent::replanner::barriers::{Barrier, Node};
+use agent::replanner::{InputSet, TranslationalState, input_set_for, model};
+use agent::safety::{SafetyFilter, SafetyParams};
 use agent::{
     ControllerGains, HelicopterParams, HelicopterPlant, NeighbourTable, Plant, Replanner, TrackingController,
 };
@@ -160,4 +163,154 @@ fn a_leader_chased_into_a_wall_stays_out_only_with_the_safety_filter() {
         "the filter traded the wall for a collision"
     );
     assert!(interventions > 0);
+}
+
+// The plan's barriers against the filter they stand for (docs/REPLANNER.md §7).
+
+fn state(z: f64, vz: f64) -> TranslationalState {
+    TranslationalState {
+        position_m: Vector3::new(0.0, 0.0, z),
+        velocity_mps: Vector3::new(0.0, 0.0, vz),
+    }
+}
+
+fn node(x: &TranslationalState, accel_mps2: Vector3<f64>) -> Node<'_> {
+    Node { x, accel_mps2 }
+}
+
+fn ground() -> Barrier {
+    Barrier {
+        normal: Vector3::z(),
+        offset_m: 1.3,
+        braking_mps2: 1.5,
+        keep: 0.9,
+        counts_acceleration: false,
+        lead_s2: 0.0,
+    }
+}
+
+fn filter() -> SafetyFilter {
+    SafetyFilter::new(
+        SafetyParams::from_spec(1.0, &config::scenario::SafetySpec::default()),
+        InputSet::disk(4.5, 4.0),
+    )
+}
+
+#[test]
+fn the_plans_barrier_is_the_filters_and_never_above_it() {
+    let f = filter();
+    let b = Barrier {
+        offset_m: f.params.radius_m + f.params.margin_m,
+        braking_mps2: f.braking_mps2(&Vector3::z()),
+        counts_acceleration: true,
+        ..ground()
+    };
+    let mut closest: f64 = f64::INFINITY;
+    for z in [1.5, 4.0, 12.0] {
+        for vz in [-6.0, -2.0, 0.0, 1.5] {
+            for az in [-3.0, -1.0, -0.1, 0.0, 0.5, 2.0] {
+                let x = state(z, vz);
+                let a = Vector3::new(0.7, -0.2, az);
+                let p = x.position_m;
+                let (want, _, _) = f
+                    .barrier(&p, &x.velocity_mps, &a, &Vector3::new(p.x, p.y, 0.0), z)
+                    .unwrap();
+                let got = b.value(node(&x, a), f.params.lag_s);
+                assert!(
+                    got <= want + 1e-12,
+                    "z {z} vz {vz} az {az}: plan {got} > filter {want}"
+                );
+                closest = closest.min(want - got);
+                assert!(
+                    want - got < 0.1,
+                    "z {z} vz {vz} az {az}: plan {got}, filter {want}"
+                );
+            }
+        }
+    }
+    assert!(
+        closest < 1e-3,
+        "the smoothing should vanish away from a = 0: {closest}"
+    );
+}
+
+/// Descends from rest at `z_m` with dt `dt_s`, each step the fastest-falling vertical input in
+/// [−3, 3] m/s² that keeps the ground plane `b`'s g ≥ 0 (a plan on the boundary), through
+/// the safety filter; returns the filter's interventions and the lowest altitude.
+fn descend_on_the_barrier(b: &Barrier, z_m: f64, dt_s: f64) -> (u32, f64) {
+    let mut f = filter();
+    let map = config::Map::from_spec(&config::scenario::MapSpec {
+        min_m: [-50.0, -50.0, 0.0],
+        max_m: [50.0, 50.0, 30.0],
+        buildings: vec![],
+    });
+    let lag = f.params.lag_s;
+    let (mut x, mut flown) = (state(z_m, 0.0), Vector3::zeros());
+    let mut lowest = x.position_m.z;
+    for k in 0..300 {
+        let g = |u: f64| {
+            let a = Vector3::new(0.0, 0.0, u);
+            let next = model::step(&x, &a, dt_s);
+            b.constraint(node(&x, flown), node(&next, a), lag)
+        };
+        let (mut lo, mut hi) = (-3.0, 3.0);
+        if g(lo) < 0.0 {
+            for _ in 0..60 {
+                let mid = 0.5 * (lo + hi);
+                if g(mid) >= 0.0 { hi = mid } else { lo = mid }
+            }
+            lo = hi;
+        }
+        let u = Vector3::new(0.0, 0.0, lo);
+        let out = f.filter(
+            x.position_m,
+            x.velocity_mps,
+            u,
+            k as f64 * dt_s,
+            &map,
+            &ObstacleSet::default(),
+            &NeighbourTable::default(),
+        );
+        assert!(out == u || f.interventions > 0);
+        x = model::step(&x, &u, dt_s);
+        flown = u;
+        lowest = lowest.min(x.position_m.z);
+    }
+    (f.interventions, lowest)
+}
+
+#[test]
+fn a_plan_on_the_ground_barrier_asks_the_filter_for_nothing() {
+    let f = filter();
+    let dt_s = 0.05;
+    let clearance = f.params.radius_m + f.params.margin_m;
+    let planned = Barrier {
+        offset_m: clearance,
+        braking_mps2: f.braking_mps2(&Vector3::z()),
+        keep: 1.0 - 0.5 * f.params.rate_ps * dt_s,
+        counts_acceleration: true,
+        lead_s2: f.params.lag_s * dt_s,
+        ..ground()
+    };
+    // Without the flown acceleration the same descents are ones the filter must correct.
+    let blind = Barrier {
+        counts_acceleration: false,
+        lead_s2: 0.0,
+        ..planned
+    };
+    let mut corrected = 0;
+    for z_m in [2.0, 3.0, 5.0, 12.0] {
+        let (interventions, lowest) = descend_on_the_barrier(&planned, z_m, dt_s);
+        assert_eq!(
+            interventions, 0,
+            "from {z_m} m the filter acted on a plan that kept its barrier"
+        );
+        assert!(
+            lowest < clearance + 0.5 && lowest >= clearance,
+            "from {z_m} m: lowest {lowest} m"
+        );
+        let (blind_interventions, _) = descend_on_the_barrier(&blind, z_m, dt_s);
+        corrected += blind_interventions;
+    }
+    assert!(corrected > 0);
 }

@@ -114,22 +114,14 @@ fn guard_planes(
         },
     };
     let plane = |normal: Vector3<f64>, offset_m: f64, counts_acceleration: bool| {
-        let mut p = Barrier {
-            normal,
-            offset_m,
-            braking_mps2: spec.braking_mps2(set, &normal),
-            keep: decay,
+        plane_barrier(
+            spec,
+            set,
+            (normal, offset_m),
             counts_acceleration,
-            lead_s2: if counts_acceleration {
-                spec.lag_s * dt_s
-            } else {
-                0.0
-            },
-        };
-        if p.value(now, spec.lag_s) < 0.0 {
-            p.keep = 1.0;
-        }
-        p
+            (decay, dt_s),
+            now,
+        )
     };
     for k in 1..=n {
         let mut count = 0;
@@ -167,6 +159,35 @@ fn guard_planes(
         }
         b.counts[k] = count;
     }
+}
+
+/// One plane (`normal`, offset) with the filter's braking and the plan's `decay` over steps of
+/// `dt_s`, counting the flown acceleration or not, and α = 0 where the measured node `now`
+/// already violates it.
+fn plane_barrier(
+    spec: &BarrierSpec,
+    set: &InputSet,
+    (normal, offset_m): (Vector3<f64>, f64),
+    counts_acceleration: bool,
+    (decay, dt_s): (f64, f64),
+    now: Node<'_>,
+) -> Barrier {
+    let mut p = Barrier {
+        normal,
+        offset_m,
+        braking_mps2: spec.braking_mps2(set, &normal),
+        keep: decay,
+        counts_acceleration,
+        lead_s2: if counts_acceleration {
+            spec.lag_s * dt_s
+        } else {
+            0.0
+        },
+    };
+    if p.value(now, spec.lag_s) < 0.0 {
+        p.keep = 1.0;
+    }
+    p
 }
 
 /// The neighbours' cylinders of every step (the filter's), where the warm start is within

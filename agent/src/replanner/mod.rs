@@ -466,44 +466,4 @@ fn select_neighbours(
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn wall_normals_point_out_of_the_building_from_either_side() {
-        let mut walls = NearestWalls::default();
-        let surface = Vector3::new(30.0, 60.0, 4.0);
-        // West of a wall at x = 30: outward is −x.
-        walls.insert(Vector3::new(27.0, 60.0, 4.0), surface, 3.0);
-        // 1.5 m inside the same wall: the nearest point is the same, outward is still −x.
-        walls.insert(Vector3::new(31.5, 60.0, 4.0), surface, -1.5);
-        assert_eq!(walls.count, 2);
-        // Sorted by signed distance: the inside one first.
-        assert_eq!(walls.normals[0], Vector3::new(-1.0, 0.0, 0.0));
-        assert_eq!(walls.normals[1], Vector3::new(-1.0, 0.0, 0.0));
-        assert_eq!(walls.points[0], surface);
-    }
-
-    #[test]
-    fn a_point_on_the_surface_gets_no_contact_normal() {
-        let mut walls = NearestWalls::default();
-        let q = Vector3::new(1.0, 2.0, 3.0);
-        walls.insert(q, q, 0.0);
-        assert_eq!(walls.normals[0], Vector3::zeros());
-    }
-
-    #[test]
-    fn only_the_nearest_walls_are_kept_with_their_normals() {
-        let mut walls = NearestWalls::default();
-        let p = Vector3::zeros();
-        for i in (0..MAX_WALLS_PER_STEP + 3).rev() {
-            let d = 1.0 + i as f64;
-            walls.insert(p, Vector3::new(d, 0.0, 0.0), d);
-        }
-        assert_eq!(walls.count, MAX_WALLS_PER_STEP);
-        for i in 0..MAX_WALLS_PER_STEP {
-            assert_eq!(walls.dists[i], 1.0 + i as f64);
-            assert_eq!(walls.normals[i], Vector3::new(-1.0, 0.0, 0.0));
-        }
-    }
-}
+mod tests;
