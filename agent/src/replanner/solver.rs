@@ -199,15 +199,17 @@ pub fn solve_constrained<S: Solver>(
     limits: &SolveLimits,
     scratch: &mut Rollout,
 ) -> Result<SolveReport, AgentError> {
+    // Wall and CPU time over the same span, so the two figures of a solve compare.
     let cpu_start_s = plumbing::cpu_time::thread_cpu_s();
+    let start = Instant::now();
     if !problem.barriers.any() {
         let report = solver.solve(problem, u, limits)?;
         return Ok(SolveReport {
+            solve_time_s: start.elapsed().as_secs_f64(),
             solve_cpu_s: plumbing::cpu_time::thread_cpu_s() - cpu_start_s,
             ..report
         });
     }
-    let start = Instant::now();
     let n = problem.decision_len();
     let mut iterations = 0;
     let mut outer = 0;

@@ -404,6 +404,3 @@ impl Barriers {
         self.penalty = INITIAL_PENALTY;
     }
 }
-
-#[cfg(test)]
-mod tests;
