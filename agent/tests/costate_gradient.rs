@@ -2,7 +2,7 @@
 
 mod common;
 
-use agent::replanner::barriers::{Barrier, NeighbourBarrier};
+use agent::replanner::barriers::{Barrier, ConstraintValues, NeighbourBarrier};
 use agent::replanner::{
     CostWeights, Gate, HorizonProblem, MAX_PROBLEM_NEIGHBOURS, MAX_WALLS_PER_STEP, NeighbourPrediction,
     Rollout, TranslationalState,
@@ -154,6 +154,21 @@ proptest! {
                 (fd - g[i]).abs() <= 1e-5 * scale,
                 "component {i}: costate {} vs finite difference {fd} (scale {scale})", g[i]
             );
+        }
+    }
+
+    #[test]
+    fn the_recorded_constraint_values_give_the_same_cost_and_gradient_bit_for_bit((pr, u) in problem_strategy()) {
+        let n = pr.decision_len();
+        let mut values = ConstraintValues::default();
+        let recorded = pr.cost_recording(&u, &mut values);
+        prop_assert_eq!(recorded.to_bits(), pr.cost(&u).to_bits());
+        let (mut plain, mut reused) = (vec![0.0; n], vec![0.0; n]);
+        let mut rollout = Rollout::default();
+        pr.gradient_only(&u, &mut plain, &mut rollout);
+        pr.gradient_with(&u, &mut reused, &mut rollout, Some(&values));
+        for i in 0..n {
+            prop_assert_eq!(plain[i].to_bits(), reused[i].to_bits(), "component {}", i);
         }
     }
 }

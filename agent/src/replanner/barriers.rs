@@ -229,6 +229,26 @@ pub const PENALTY_GROWTH: f64 = 10.0;
 /// Largest multiplier (keeps an infeasible plane from running away).
 const MAX_MULTIPLIER: f64 = 1.0e6;
 
+/// The constraint values g of every step of a problem at one input sequence, kept by a cost
+/// evaluation so that the gradient at the same inputs (PANOC asks for both at every
+/// candidate) does not compute them again.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConstraintValues {
+    /// g of each plane of step k.
+    pub planes: [[f64; MAX_BARRIERS_PER_STEP]; MAX_HORIZON + 1],
+    /// g of each neighbour barrier of step k.
+    pub neighbours: [[f64; MAX_PROBLEM_NEIGHBOURS]; MAX_HORIZON + 1],
+}
+
+impl Default for ConstraintValues {
+    fn default() -> ConstraintValues {
+        ConstraintValues {
+            planes: [[0.0; MAX_BARRIERS_PER_STEP]; MAX_HORIZON + 1],
+            neighbours: [[0.0; MAX_PROBLEM_NEIGHBOURS]; MAX_HORIZON + 1],
+        }
+    }
+}
+
 /// The barrier constraints of one problem with their multipliers.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Barriers {
@@ -291,37 +311,54 @@ impl Barriers {
         }
     }
 
-    /// Every constraint value g of step k with its multiplier, planes first.
+    /// The augmented Lagrangian term of step k given the nodes of steps k − 1 and k; with
+    /// `record`, each constraint value g is kept there for the gradient at the same inputs.
     #[inline]
-    fn for_each_constraint(&self, k: usize, before: Node<'_>, at: Node<'_>, mut visit: impl FnMut(f64, f64)) {
-        for (b, &mu) in self.planes[k][..self.counts[k]].iter().zip(&self.multipliers[k]) {
-            visit(b.constraint(before, at, self.lag_s), mu);
+    pub fn augmented(
+        &self,
+        k: usize,
+        before: Node<'_>,
+        at: Node<'_>,
+        mut record: Option<&mut ConstraintValues>,
+    ) -> f64 {
+        let rho = self.penalty;
+        let term = |g: f64, mu: f64| {
+            let shifted = (mu / rho - g).max(0.0);
+            0.5 * rho * (shifted * shifted - (mu / rho) * (mu / rho))
+        };
+        let mut total = 0.0;
+        let planes = self.planes[k][..self.counts[k]].iter().zip(&self.multipliers[k]);
+        for (j, (b, &mu)) in planes.enumerate() {
+            let g = b.constraint(before, at, self.lag_s);
+            if let Some(r) = record.as_deref_mut() {
+                r.planes[k][j] = g;
+            }
+            total += term(g, mu);
         }
         let m = self.neighbour_counts[k];
-        for (b, &mu) in self.neighbours[k][..m].iter().zip(&self.neighbour_multipliers[k]) {
-            visit(b.constraint(before.x, at.x, self.lag_s), mu);
+        for (j, (b, &mu)) in self.neighbours[k][..m]
+            .iter()
+            .zip(&self.neighbour_multipliers[k])
+            .enumerate()
+        {
+            let g = b.constraint(before.x, at.x, self.lag_s);
+            if let Some(r) = record.as_deref_mut() {
+                r.neighbours[k][j] = g;
+            }
+            total += term(g, mu);
         }
-    }
-
-    /// The augmented Lagrangian term of step k given the nodes of steps k − 1 and k.
-    #[inline]
-    pub fn augmented(&self, k: usize, before: Node<'_>, at: Node<'_>) -> f64 {
-        let rho = self.penalty;
-        let mut total = 0.0;
-        self.for_each_constraint(k, before, at, |g, mu| {
-            let shifted = (mu / rho - g).max(0.0);
-            total += 0.5 * rho * (shifted * shifted - (mu / rho) * (mu / rho));
-        });
         total
     }
 
     /// Adds the gradient of the augmented term of step k to the node gradients (∂/∂p, ∂/∂v,
-    /// ∂/∂a) of steps k − 1 (`before`) and k (`at`).
+    /// ∂/∂a) of steps k − 1 (`before`) and k (`at`); `known` holds the constraint values at
+    /// these nodes where a cost evaluation at the same inputs recorded them.
     pub fn add_gradient(
         &self,
         k: usize,
         before: Node<'_>,
         at: Node<'_>,
+        known: Option<&ConstraintValues>,
         grad_before: &mut NodeGradient,
         grad_at: &mut NodeGradient,
     ) {
@@ -337,8 +374,9 @@ impl Barriers {
             grad_before.2 -= before_grad.2 * (slope * keep);
         };
         let no_accel = |(p, v): (Vector3<f64>, Vector3<f64>)| (p, v, Vector3::zeros());
-        for (b, &mu) in self.planes[k][..self.counts[k]].iter().zip(&self.multipliers[k]) {
-            let g = b.constraint(before, at, self.lag_s);
+        let planes = self.planes[k][..self.counts[k]].iter().zip(&self.multipliers[k]);
+        for (j, (b, &mu)) in planes.enumerate() {
+            let g = known.map_or_else(|| b.constraint(before, at, self.lag_s), |v| v.planes[k][j]);
             if g < mu / rho {
                 add(
                     g,
@@ -350,8 +388,15 @@ impl Barriers {
             }
         }
         let m = self.neighbour_counts[k];
-        for (b, &mu) in self.neighbours[k][..m].iter().zip(&self.neighbour_multipliers[k]) {
-            let g = b.constraint(before.x, at.x, self.lag_s);
+        for (j, (b, &mu)) in self.neighbours[k][..m]
+            .iter()
+            .zip(&self.neighbour_multipliers[k])
+            .enumerate()
+        {
+            let g = known.map_or_else(
+                || b.constraint(before.x, at.x, self.lag_s),
+                |v| v.neighbours[k][j],
+            );
             if g < mu / rho {
                 add(
                     g,

@@ -2,6 +2,10 @@
 //! projected gradient, on the same input set ([`InputSet`] implements OpEn's `Constraint`).
 //! The PANOC cache is built once per replanner.
 //!
+//! PANOC asks for the cost and then the gradient at every line-search candidate. The cost
+//! evaluation keeps the barriers' constraint values, and the gradient at the same inputs
+//! reuses them instead of computing them again (bit for bit the same gradient).
+//!
 //! One caveat measured, not hidden: optimization_engine 0.12's `PANOCEngine::init` builds a
 //! `LipschitzEstimator` that allocates one workspace `Vec` of 3N floats per solve. Our code
 //! allocates nothing per solve; that one allocation is inside the library.
@@ -13,7 +17,9 @@ use optimization_engine::core::ExitStatus;
 use optimization_engine::panoc::{PANOCCache, PANOCOptimizer};
 use optimization_engine::{Problem, SolverError};
 
+use super::barriers::ConstraintValues;
 use super::input_set::InputSet;
+use super::model::MAX_DECISION;
 use super::problem::{HorizonProblem, Rollout};
 use super::solver::{SolveExit, SolveLimits, SolveReport, Solver};
 use crate::error::AgentError;
@@ -21,11 +27,29 @@ use crate::error::AgentError;
 /// L-BFGS memory of the PANOC cache.
 const LBFGS_MEMORY: usize = 10;
 
+/// The constraint values of the last cost evaluation, with the inputs they belong to.
+struct LastCost {
+    /// The inputs, bit for bit.
+    u: [u64; MAX_DECISION],
+    /// Whether `u` and `values` belong to the current solve.
+    valid: bool,
+    values: ConstraintValues,
+}
+
+impl LastCost {
+    /// The values recorded at exactly `u`, if those are the last cost evaluation's.
+    fn at(&self, u: &[f64]) -> Option<&ConstraintValues> {
+        let same = self.valid && u.iter().zip(&self.u).all(|(x, &bits)| x.to_bits() == bits);
+        same.then_some(&self.values)
+    }
+}
+
 /// PANOC over the input set.
 pub struct Panoc {
     cache: PANOCCache,
     decision_len: usize,
     rollout: RefCell<Rollout>,
+    last_cost: RefCell<Box<LastCost>>,
 }
 
 impl std::fmt::Debug for Panoc {
@@ -44,6 +68,11 @@ impl Panoc {
             cache: PANOCCache::new(n, tolerance, LBFGS_MEMORY),
             decision_len: n,
             rollout: RefCell::new(Rollout::default()),
+            last_cost: RefCell::new(Box::new(LastCost {
+                u: [0; MAX_DECISION],
+                valid: false,
+                values: ConstraintValues::default(),
+            })),
         }
     }
 }
@@ -66,12 +95,21 @@ impl Solver for Panoc {
         let set: &InputSet = &limits.input_set;
         set.project_inputs(u);
         let rollout = &self.rollout;
+        let last_cost = &self.last_cost;
+        // The problem changes between solves (and its constraints between replans).
+        last_cost.borrow_mut().valid = false;
         let cost = |x: &[f64], c: &mut f64| -> Result<(), SolverError> {
-            *c = problem.cost(x);
+            let mut last = last_cost.borrow_mut();
+            *c = problem.cost_recording(x, &mut last.values);
+            for (bits, v) in last.u.iter_mut().zip(x) {
+                *bits = v.to_bits();
+            }
+            last.valid = true;
             Ok(())
         };
         let gradient = |x: &[f64], g: &mut [f64]| -> Result<(), SolverError> {
-            problem.gradient_only(x, g, &mut rollout.borrow_mut());
+            let last = last_cost.borrow();
+            problem.gradient_with(x, g, &mut rollout.borrow_mut(), last.at(x));
             Ok(())
         };
         let definition = Problem::new(set, gradient, cost);

@@ -16,7 +16,7 @@
 
 use nalgebra::Vector3;
 
-use super::barriers::{Barriers, NodeGradient};
+use super::barriers::{Barriers, ConstraintValues, NodeGradient};
 use super::cost::{self, CostWeights};
 use super::model::{self, MAX_HORIZON, TranslationalState};
 
@@ -223,15 +223,21 @@ impl HorizonProblem {
     /// V(u), Eq. 4, plus the augmented Lagrangian of the barriers when they are on: what the
     /// solvers minimise. Allocation-free, rolls out on the fly.
     pub fn cost(&self, u: &[f64]) -> f64 {
-        self.total(u, self.barriers.enabled)
+        self.total(u, self.barriers.enabled, None)
+    }
+
+    /// [`Self::cost`], keeping the barriers' constraint values in `values` for
+    /// [`Self::gradient_with`] at the same inputs. Bit for bit the same cost.
+    pub fn cost_recording(&self, u: &[f64], values: &mut ConstraintValues) -> f64 {
+        self.total(u, self.barriers.enabled, Some(values))
     }
 
     /// V(u) alone, Eq. 4: the plan's cost as reported.
     pub fn objective(&self, u: &[f64]) -> f64 {
-        self.total(u, false)
+        self.total(u, false, None)
     }
 
-    fn total(&self, u: &[f64], with_barriers: bool) -> f64 {
+    fn total(&self, u: &[f64], with_barriers: bool, mut record: Option<&mut ConstraintValues>) -> f64 {
         let w = &self.weights;
         let mut x = self.initial;
         let mut before = x;
@@ -242,9 +248,12 @@ impl HorizonProblem {
         for k in 0..=self.horizon {
             if with_barriers && k > 0 {
                 let node = |x, accel_mps2| super::barriers::Node { x, accel_mps2 };
-                total += self
-                    .barriers
-                    .augmented(k, node(&before, accel_before), node(&x, accel_at));
+                total += self.barriers.augmented(
+                    k,
+                    node(&before, accel_before),
+                    node(&x, accel_at),
+                    record.as_deref_mut(),
+                );
             }
             total += self.tracking_weight(k)
                 * cost::tracking(
@@ -276,6 +285,18 @@ impl HorizonProblem {
     /// (the line search's accepted point) or ask for it separately (PANOC), where computing it
     /// again was a third of the solve.
     pub fn gradient_only(&self, u: &[f64], gradient: &mut [f64], rollout: &mut Rollout) {
+        self.gradient_with(u, gradient, rollout, None);
+    }
+
+    /// [`Self::gradient_only`], with the constraint values `known` that
+    /// [`Self::cost_recording`] kept at the same `u` (bit for bit the same gradient).
+    pub fn gradient_with(
+        &self,
+        u: &[f64],
+        gradient: &mut [f64],
+        rollout: &mut Rollout,
+        known: Option<&ConstraintValues>,
+    ) {
         self.rollout(u, rollout);
         let w = &self.weights;
         let n = self.horizon;
@@ -289,7 +310,7 @@ impl HorizonProblem {
             for k in 1..=n {
                 let (lo, hi) = barrier_gradient.split_at_mut(k);
                 let (before, at) = (b.node(states, u, k - 1), b.node(states, u, k));
-                b.add_gradient(k, before, at, &mut lo[k - 1], &mut hi[0]);
+                b.add_gradient(k, before, at, known, &mut lo[k - 1], &mut hi[0]);
             }
         }
         let rollout = &*rollout;
