@@ -277,6 +277,11 @@ fn sample_summary() -> serde_json::Value {
         safety_interventions: 42,
         control_steps: 4200,
         safety_interventions_per_1000_steps: Some(10.0),
+        safety_causes: world::recorder::SafetyCauses {
+            surfaces: 30,
+            ground: 2,
+            neighbours: 15,
+        },
         deadline_misses: 9,
         loop_late_ms: world::recorder::LoopLateness { p99: 1.25, max: 7.5 },
         sim_s: 150.0,
@@ -325,6 +330,7 @@ fn summary_table_prints_every_key_of_a_run_summary() {
         "safety interventions        42",
         "control steps               4200",
         "safety per 1000 steps       10.0",
+        "safety walls/ground/nbrs    30 / 2 / 15",
         "messages sent / received    60000 / 51234",
         "messages out of range       8766",
         "messages lost               12",
@@ -343,8 +349,8 @@ fn summary_table_prints_every_key_of_a_run_summary() {
             "missing '{row}' in\n{table}"
         );
     }
-    // Every key was known, so no row beyond the 43 figures and the speed-up.
-    assert_eq!(table.lines().count(), 1 + 44, "{table}");
+    // Every key was known, so no row beyond the 44 figures and the speed-up.
+    assert_eq!(table.lines().count(), 1 + 45, "{table}");
 }
 
 /// A flight that follows the plan: each vehicle keeps its formation slot around its team's

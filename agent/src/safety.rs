@@ -38,6 +38,9 @@
 //! closing speed grows by a age.
 
 use config::Map;
+use config::summary::SAFETY_CAUSE_KINDS;
+#[cfg(doc)]
+use config::summary::SAFETY_CAUSES;
 use nalgebra::Vector3;
 
 use crate::neighbours::NeighbourTable;
@@ -86,7 +89,18 @@ impl SafetyParams {
 struct HalfSpace {
     normal: Vector3<f64>,
     bound_mps2: f64,
+    /// What it guards: an index of [`SAFETY_CAUSES`].
+    cause: usize,
 }
+
+/// [`SAFETY_CAUSES`] index of a building's or a sensed obstacle's barrier.
+pub const CAUSE_SURFACES: usize = 0;
+
+/// [`SAFETY_CAUSES`] index of the ground's barrier.
+pub const CAUSE_GROUND: usize = 1;
+
+/// [`SAFETY_CAUSES`] index of a neighbour's barrier.
+pub const CAUSE_NEIGHBOURS: usize = 2;
 
 /// The filter of one vehicle, with its intervention count.
 #[derive(Debug, Clone)]
@@ -99,7 +113,10 @@ pub struct SafetyFilter {
     pub enabled: bool,
     /// Control steps at which the filter changed the command.
     pub interventions: u32,
-    /// Barriers of buildings and obstacles.
+    /// Those steps by what the command would have broken, per [`SAFETY_CAUSES`] (a step counts
+    /// under every kind it broke).
+    pub causes: [u32; SAFETY_CAUSE_KINDS],
+    /// Barriers of buildings, the ground and obstacles.
     surfaces: Guarded,
     /// Barriers of neighbours.
     vehicles: Guarded,
@@ -150,6 +167,7 @@ impl SafetyFilter {
             deliverable,
             enabled: true,
             interventions: 0,
+            causes: [0; SAFETY_CAUSE_KINDS],
             surfaces: Guarded::default(),
             vehicles: Guarded::default(),
             last_velocity: None,
@@ -215,7 +233,9 @@ impl SafetyFilter {
         }
     }
 
-    /// Adds the half-space of one surface point, keeping the most demanding ones.
+    /// Adds the half-space of one surface point, keeping the most demanding ones; `cause`
+    /// says what the surface is ([`CAUSE_SURFACES`] or [`CAUSE_GROUND`]).
+    #[allow(clippy::too_many_arguments)]
     fn guard(
         &mut self,
         p: &Vector3<f64>,
@@ -223,6 +243,7 @@ impl SafetyFilter {
         a_now: &Vector3<f64>,
         q: &Vector3<f64>,
         dist_m: f64,
+        cause: usize,
     ) {
         let Some((h, n, vn)) = self.barrier(p, v, a_now, q, dist_m) else {
             return;
@@ -234,6 +255,7 @@ impl SafetyFilter {
         self.surfaces.push(HalfSpace {
             normal: n,
             bound_mps2: bound,
+            cause,
         });
     }
 
@@ -275,6 +297,7 @@ impl SafetyFilter {
         self.vehicles.push(HalfSpace {
             normal: n,
             bound_mps2: bound,
+            cause: CAUSE_NEIGHBOURS,
         });
     }
 
@@ -301,17 +324,19 @@ impl SafetyFilter {
         self.surfaces.count = 0;
         self.vehicles.count = 0;
         let reach = self.reach_m(v.norm() + self.params.lag_s * a_now.norm());
-        map.for_each_surface_within(p, reach, |s| self.guard(&p, &v, &a_now, &s.point_m, s.distance_m));
+        map.for_each_surface_within(p, reach, |s| {
+            self.guard(&p, &v, &a_now, &s.point_m, s.distance_m, CAUSE_SURFACES)
+        });
         // The ground is a surface too (the map's floor, z = 0): a crowd must not press a
         // vehicle into it either.
         if p.z <= reach {
-            self.guard(&p, &v, &a_now, &Vector3::new(p.x, p.y, 0.0), p.z);
+            self.guard(&p, &v, &a_now, &Vector3::new(p.x, p.y, 0.0), p.z, CAUSE_GROUND);
         }
         for o in obstacles.iter() {
             let (q, d) = o.solid_at(time_s).nearest_point(p);
             // Inside an obstacle its nearest point is p itself: no normal to push along.
             if d > 0.0 && d <= reach {
-                self.guard(&p, &v, &a_now, &q, d);
+                self.guard(&p, &v, &a_now, &q, d, CAUSE_SURFACES);
             }
         }
         for nb in neighbours.iter() {
@@ -324,11 +349,22 @@ impl SafetyFilter {
                 self.guard_neighbour(&p, &v, &q, &nb.velocity_mps, age);
             }
         }
-        let satisfied =
-            |a: &Vector3<f64>, hs: &[HalfSpace]| hs.iter().all(|h| h.normal.dot(a) >= h.bound_mps2 - 1e-9);
+        let holds = |a: &Vector3<f64>, h: &HalfSpace| h.normal.dot(a) >= h.bound_mps2 - 1e-9;
+        let satisfied = |a: &Vector3<f64>, hs: &[HalfSpace]| hs.iter().all(|h| holds(a, h));
         let (surfaces, vehicles) = (self.surfaces.as_slice(), self.vehicles.as_slice());
         if satisfied(&desired_mps2, surfaces) && satisfied(&desired_mps2, vehicles) {
             return desired_mps2;
+        }
+        let mut broken = [false; SAFETY_CAUSE_KINDS];
+        for h in surfaces
+            .iter()
+            .chain(vehicles)
+            .filter(|h| !holds(&desired_mps2, h))
+        {
+            broken[h.cause] = true;
+        }
+        for (count, _) in self.causes.iter_mut().zip(broken).filter(|(_, b)| *b) {
+            *count = count.saturating_add(1);
         }
         // Every barrier first, surfaces last in each round; then, if they conflict (a
         // neighbour pushing towards a wall), the surfaces alone: a building is never traded
@@ -362,135 +398,4 @@ impl SafetyFilter {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn filter() -> SafetyFilter {
-        SafetyFilter::new(
-            SafetyParams::from_spec(1.0, &config::scenario::SafetySpec::default()),
-            InputSet::disk(4.5, 4.0),
-        )
-    }
-
-    /// A 20 m tall block whose west wall is the plane x = 0.
-    fn block_east_of_x0() -> Map {
-        Map::from_spec(&config::scenario::MapSpec {
-            min_m: [-100.0, -50.0, 0.0],
-            max_m: [50.0, 50.0, 30.0],
-            buildings: vec![config::scenario::BuildingSpec {
-                name: "block".into(),
-                height_m: 20.0,
-                center_m: Some([20.0, 0.0]),
-                size_m: Some([40.0, 40.0]),
-                footprint_m: None,
-            }],
-        })
-    }
-
-    #[test]
-    fn far_from_a_wall_the_command_passes_bit_for_bit() {
-        let mut f = filter();
-        let map = block_east_of_x0();
-        let a = Vector3::new(1.0, 0.3, -0.2);
-        let out = f.filter(
-            Vector3::new(-30.0, 0.0, 4.0),
-            Vector3::new(2.0, 0.0, 0.0),
-            a,
-            0.0,
-            &map,
-            &ObstacleSet::default(),
-            &NeighbourTable::default(),
-        );
-        assert_eq!(out, a);
-        assert_eq!(f.interventions, 0);
-    }
-
-    /// Flies a double integrator at 10 m/s at the wall, commanded to keep accelerating into
-    /// it; returns the smallest clearance of its centre (m) and the filter.
-    fn chase_into_the_wall(enabled: bool) -> (f64, SafetyFilter) {
-        let mut f = filter();
-        f.enabled = enabled;
-        let map = block_east_of_x0();
-        let obstacles = ObstacleSet::default();
-        let mut p = Vector3::new(-40.0, 0.0, 4.0);
-        let mut v = Vector3::new(10.0, 0.0, 0.0);
-        let dt = 0.02;
-        let mut min_clearance = f64::INFINITY;
-        for k in 0..500 {
-            let a = f.filter(
-                p,
-                v,
-                Vector3::new(3.0, 0.0, 0.0),
-                k as f64 * dt,
-                &map,
-                &obstacles,
-                &NeighbourTable::default(),
-            );
-            if enabled {
-                assert!(
-                    f.deliverable.contains(&a, 1e-9),
-                    "{a:?} outside what can be flown"
-                );
-            }
-            v += a * dt;
-            p += v * dt;
-            min_clearance = min_clearance.min(-p.x);
-        }
-        (min_clearance, f)
-    }
-
-    #[test]
-    fn a_vehicle_commanded_into_a_wall_stops_outside_the_margin() {
-        let (unfiltered, _) = chase_into_the_wall(false);
-        assert!(
-            unfiltered < 0.0,
-            "the test needs a command that flies into the wall"
-        );
-        let (clearance, f) = chase_into_the_wall(true);
-        assert!(
-            clearance >= 1.0 + f.params.margin_m - 0.05,
-            "came within {clearance} m of the wall"
-        );
-        assert!(f.interventions > 0);
-    }
-
-    #[test]
-    fn a_vehicle_commanded_down_stops_above_the_ground() {
-        let mut f = filter();
-        let map = block_east_of_x0();
-        let (mut p, mut v) = (Vector3::new(-40.0, 0.0, 6.0), Vector3::new(0.0, 0.0, -3.0));
-        let mut lowest = f64::INFINITY;
-        for k in 0..300 {
-            let a = f.filter(
-                p,
-                v,
-                Vector3::new(0.0, 0.0, -4.0),
-                k as f64 * 0.02,
-                &map,
-                &ObstacleSet::default(),
-                &NeighbourTable::default(),
-            );
-            v += a * 0.02;
-            p += v * 0.02;
-            lowest = lowest.min(p.z);
-        }
-        assert!(lowest >= 1.0 + f.params.margin_m - 0.05, "down to {lowest} m");
-    }
-
-    #[test]
-    fn inside_the_margin_a_hovering_vehicle_is_pushed_out() {
-        let mut f = filter();
-        let map = block_east_of_x0();
-        let a = f.filter(
-            Vector3::new(-1.1, 0.0, 4.0),
-            Vector3::zeros(),
-            Vector3::zeros(),
-            0.0,
-            &map,
-            &ObstacleSet::default(),
-            &NeighbourTable::default(),
-        );
-        assert!(a.x < -0.1, "not pushed out: {a:?}");
-        assert_eq!(f.interventions, 1);
-    }
-}
+mod tests;

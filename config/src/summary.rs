@@ -7,8 +7,16 @@
 /// counts of `hosts::control::LinkCounts`. Not flattened into a sweep's columns.
 pub const HOSTS_KEY: &str = "hosts";
 
+/// What the command the safety filter changed would have broken, in the order of
+/// [`crate::wire::StepReport::safety_causes`] and as the keys of `summary.json`'s
+/// `safety_causes`: a building's or a sensed obstacle's barrier, the ground's, a neighbour's.
+pub const SAFETY_CAUSES: [&str; SAFETY_CAUSE_KINDS] = ["surfaces", "ground", "neighbours"];
+
+/// How many kinds of barrier an intervention can be for.
+pub const SAFETY_CAUSE_KINDS: usize = 3;
+
 /// Every key of `summary.json`, flattened with `_`, in report order.
-pub const SUMMARY_KEYS: [&str; 61] = [
+pub const SUMMARY_KEYS: [&str; 64] = [
     "scenario",
     "seed",
     "clock",
@@ -50,6 +58,9 @@ pub const SUMMARY_KEYS: [&str; 61] = [
     "safety_interventions",
     "control_steps",
     "safety_interventions_per_1000_steps",
+    "safety_causes_surfaces",
+    "safety_causes_ground",
+    "safety_causes_neighbours",
     "messages_sent",
     "messages_received",
     "messages_out_of_range",

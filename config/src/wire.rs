@@ -218,7 +218,7 @@ pub const SOLVE_EXIT_KINDS: usize = 4;
 /// An agent's report after one step: the lockstep barrier and the run's statistics.
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
 #[repr(C)]
-#[type_name("urban_swarm::StepReport@6")]
+#[type_name("urban_swarm::StepReport@7")]
 pub struct StepReport {
     /// The tick this step completed.
     pub tick: u64,
@@ -251,6 +251,11 @@ pub struct StepReport {
     pub solve_exits: [u32; SOLVE_EXIT_KINDS],
     /// Control steps so far at which the safety filter changed the commanded acceleration.
     pub safety_interventions: u32,
+    /// Those interventions by what the command would have broken, per
+    /// [`crate::summary::SAFETY_CAUSES`]; one intervention counts under every kind it broke.
+    pub safety_causes: [u32; crate::summary::SAFETY_CAUSE_KINDS],
+    /// Explicit padding, always zero.
+    pub reserved: u32,
     /// What the world must know of this step before it lets the clock run ahead: a bit set of
     /// [`STEP_HOLDS_OBSTACLES`] and [`STEP_ASKED`].
     pub flags: u32,
@@ -383,7 +388,7 @@ impl UplinkKind {
 /// (docs/PERFORMANCE.md, "Open files").
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
 #[repr(C)]
-#[type_name("urban_swarm::Uplink@3")]
+#[type_name("urban_swarm::Uplink@4")]
 pub struct Uplink {
     /// A [`UplinkKind`] value.
     pub kind: u32,

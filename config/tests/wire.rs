@@ -27,7 +27,7 @@ fn wire_types_have_fixed_size_and_alignment() {
         (128, 8)
     );
     assert_eq!((size_of::<ClockTick>(), align_of::<ClockTick>()), (32, 8));
-    assert_eq!((size_of::<StepReport>(), align_of::<StepReport>()), (112, 8));
+    assert_eq!((size_of::<StepReport>(), align_of::<StepReport>()), (128, 8));
     assert_eq!((size_of::<Assignment>(), align_of::<Assignment>()), (48, 8));
     assert_eq!(
         (size_of::<ObstacleReport>(), align_of::<ObstacleReport>()),
@@ -41,7 +41,7 @@ fn wire_types_have_fixed_size_and_alignment() {
         ),
         (248, 8)
     );
-    assert_eq!((size_of::<Uplink>(), align_of::<Uplink>()), (680, 8));
+    assert_eq!((size_of::<Uplink>(), align_of::<Uplink>()), (696, 8));
     assert_eq!(
         (
             size_of::<config::wire::Departure>(),
@@ -82,11 +82,11 @@ fn wire_type_names_are_stable() {
         assert_eq!(VehicleState::type_name(), "urban_swarm::VehicleState@3");
         assert_eq!(TelemetrySample::type_name(), "urban_swarm::TelemetrySample@2");
         assert_eq!(ClockTick::type_name(), "urban_swarm::ClockTick@2");
-        assert_eq!(StepReport::type_name(), "urban_swarm::StepReport@6");
+        assert_eq!(StepReport::type_name(), "urban_swarm::StepReport@7");
         assert_eq!(Assignment::type_name(), "urban_swarm::Assignment@1");
         assert_eq!(ObstacleReport::type_name(), "urban_swarm::ObstacleReport@1");
         assert_eq!(ReplanRequest::type_name(), "urban_swarm::ReplanRequest@1");
-        assert_eq!(Uplink::type_name(), "urban_swarm::Uplink@3");
+        assert_eq!(Uplink::type_name(), "urban_swarm::Uplink@4");
     }
 }
 
@@ -153,6 +153,8 @@ fn samples() -> (
             loop_late_max_us: 4_100,
             solve_exits: [40, 9, 0, 1],
             safety_interventions: 17,
+            safety_causes: [9, 2, 11],
+            reserved: 0,
             flags: 3,
         },
         obstacle_sample(),

@@ -62,8 +62,8 @@ const TAG_BEAT: u32 = 4;
 const TAG_SENSOR: u32 = 5;
 const TAG_BRIEF: u32 = 6;
 const TAG_ORDERS: u32 = 7;
-// An uplink travels as the one payload its kind fills (a step's report and telemetry are 240
-// bytes of its 680), and is rebuilt by the same constructor the vehicle used.
+// An uplink travels as the one payload its kind fills (a step's report and telemetry are 256
+// bytes of its 696), and is rebuilt by the same constructor the vehicle used.
 const TAG_STEP: u32 = 8;
 const TAG_READY: u32 = 9;
 const TAG_PREDICTION: u32 = 10;
@@ -366,7 +366,7 @@ mod tests {
             b.push(&Frame::Uplink(*u));
         }
         let bytes = b.seal(5).to_vec();
-        // The step goes as its 240 bytes, not the uplink's 680; the unknown kind whole.
+        // The step goes as its 256 bytes, not the uplink's 696; the unknown kind whole.
         let frame_bytes = |body: usize| FRAME_HEADER + body;
         let expected = BUNDLE_HEADER
             + frame_bytes(STEP_BYTES)

@@ -410,6 +410,8 @@ impl FlyingAgent {
             loop_late_max_us: self.health.lateness.max_us().min(u64::from(u32::MAX)) as u32,
             solve_exits: self.health.solve_exits,
             safety_interventions: self.vehicle.safety().interventions,
+            safety_causes: self.vehicle.safety().causes,
+            reserved: 0,
             flags: self.step_flags(tick),
         };
         let message = match truth {

@@ -15,7 +15,7 @@ enum Format {
 }
 
 /// Rows of the table: label, JSON pointers of the values (joined by " / "), format.
-const ROWS: [(&str, &[&str], Format); 43] = [
+const ROWS: [(&str, &[&str], Format); 44] = [
     ("scenario", &["/scenario"], Format::Plain),
     ("seed", &["/seed"], Format::Count),
     ("clock", &["/clock"], Format::Plain),
@@ -95,6 +95,15 @@ const ROWS: [(&str, &[&str], Format); 43] = [
         "safety per 1000 steps",
         &["/safety_interventions_per_1000_steps"],
         Format::Number(1, ""),
+    ),
+    (
+        "safety walls/ground/nbrs",
+        &[
+            "/safety_causes/surfaces",
+            "/safety_causes/ground",
+            "/safety_causes/neighbours",
+        ],
+        Format::Count,
     ),
     (
         "messages sent / received",

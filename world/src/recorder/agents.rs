@@ -9,7 +9,7 @@ use config::wire::StepReport;
 use super::RecorderError;
 
 /// Header of `agents.csv`.
-pub const AGENTS_HEADER: &str = "id,team,cell,arrival_s,lost,messages_sent,messages_received,messages_out_of_range,messages_lost,messages_rejected,deadline_misses,loop_late_p99_ms,loop_late_max_ms,min_separation_m,min_building_clearance_m,mpc_converged,mpc_iteration_cap,mpc_time_budget,mpc_stalled,safety_interventions,control_steps,safety_per_1000_steps,mob_entries,mob_overtook,mob_pushed_away,mob_time_lost_s,mob_stop_and_go";
+pub const AGENTS_HEADER: &str = "id,team,cell,arrival_s,lost,messages_sent,messages_received,messages_out_of_range,messages_lost,messages_rejected,deadline_misses,loop_late_p99_ms,loop_late_max_ms,min_separation_m,min_building_clearance_m,mpc_converged,mpc_iteration_cap,mpc_time_budget,mpc_stalled,safety_interventions,control_steps,safety_per_1000_steps,safety_surfaces,safety_ground,safety_neighbours,mob_entries,mob_overtook,mob_pushed_away,mob_time_lost_s,mob_stop_and_go";
 
 /// One vehicle's row of `agents.csv`.
 #[derive(Debug, Clone, PartialEq)]
@@ -51,27 +51,13 @@ pub fn agent_table(rows: &[AgentRow]) -> String {
     let mut text = format!("{AGENTS_HEADER}\n");
     for row in rows {
         let r = row.report.unwrap_or(StepReport {
-            tick: 0,
-            solve_time_ns: 0,
-            solve_cpu_ns: 0,
             id: row.id,
-            iterations: 0,
-            messages_sent: 0,
-            messages_received: 0,
-            messages_out_of_range: 0,
-            deadline_misses: 0,
-            messages_lost: 0,
-            messages_rejected: [0; config::wire::REJECTION_KINDS],
-            loop_late_p99_us: 0,
-            loop_late_max_us: 0,
-            solve_exits: [0; config::wire::SOLVE_EXIT_KINDS],
-            safety_interventions: 0,
-            flags: 0,
+            ..StepReport::default()
         });
         // Writing to a String cannot fail.
         let _ = writeln!(
             text,
-            "{},{},{},{},{},{},{},{},{},{},{},{:.2},{:.2},{},{},{},{},{},{},{},{},{},{},{},{},{:.2},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{:.2},{:.2},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.2},{}",
             row.id,
             row.team,
             row.cell,
@@ -97,6 +83,9 @@ pub fn agent_table(rows: &[AgentRow]) -> String {
                 per_thousand(u64::from(r.safety_interventions), row.control_steps),
                 2
             ),
+            r.safety_causes[0],
+            r.safety_causes[1],
+            r.safety_causes[2],
             row.mob.entries,
             row.mob.overtook,
             row.mob.pushed_away,
@@ -137,9 +126,9 @@ mod tests {
         assert_eq!(lines.next(), Some(AGENTS_HEADER));
         assert_eq!(
             lines.next(),
-            Some("4,B,17,,true,0,0,0,0,0,0,0.00,0.00,4.123,,0,0,0,0,0,0,,0,0,0,0.00,0")
+            Some("4,B,17,,true,0,0,0,0,0,0,0.00,0.00,4.123,,0,0,0,0,0,0,,0,0,0,0,0,0,0.00,0")
         );
         assert_eq!(lines.next(), None);
-        assert_eq!(AGENTS_HEADER.split(',').count(), 27);
+        assert_eq!(AGENTS_HEADER.split(',').count(), 30);
     }
 }

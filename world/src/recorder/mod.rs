@@ -17,11 +17,13 @@ use serde::Serialize;
 use thiserror::Error;
 
 mod agents;
+mod counts;
 pub mod foxglove;
 pub mod recording;
 mod scene;
 
 pub use agents::{AGENTS_HEADER, AgentRow, agent_table, per_thousand, write_agent_table};
+pub use counts::{SafetyCauses, SolveExits};
 
 use crate::events::Event;
 use crate::referee::RefereeSummary;
@@ -96,30 +98,6 @@ pub struct LoopLateness {
     pub p99: f64,
     /// The latest start of any agent.
     pub max: f64,
-}
-
-/// Replanner solves of all vehicles by how they stopped ([`config::wire::SOLVE_EXITS`]).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
-pub struct SolveExits {
-    /// The optimality measure fell below the tolerance.
-    pub converged: u64,
-    /// The iteration cap was reached first.
-    pub iteration_cap: u64,
-    /// The wall-time budget ran out first (wall clock only).
-    pub time_budget: u64,
-    /// No step lowered the cost any more.
-    pub stalled: u64,
-}
-
-impl SolveExits {
-    /// Adds one agent's per-exit counts.
-    pub fn add(&mut self, per_exit: &[u32; config::wire::SOLVE_EXIT_KINDS]) {
-        let [a, b, c, d] = per_exit.map(u64::from);
-        self.converged += a;
-        self.iteration_cap += b;
-        self.time_budget += c;
-        self.stalled += d;
-    }
 }
 
 /// Received states refused by the agents' checks, in total and per reason
@@ -221,6 +199,8 @@ pub struct RunSummary {
     pub control_steps: u64,
     /// `safety_interventions` per 1 000 `control_steps`; null without steps.
     pub safety_interventions_per_1000_steps: Option<f64>,
+    /// `safety_interventions` by what the command would have broken.
+    pub safety_causes: SafetyCauses,
     /// Radio messages.
     pub messages: MessageCounts,
     /// Wall-clock steps that missed their deadline.
@@ -279,6 +259,7 @@ impl RunSummary {
             safety_interventions: 0,
             control_steps: 0,
             safety_interventions_per_1000_steps: None,
+            safety_causes: SafetyCauses::default(),
             messages: MessageCounts::default(),
             deadline_misses: 0,
             loop_late_ms: LoopLateness::default(),

@@ -85,6 +85,7 @@ impl World<'_> {
         for r in fleet.reports() {
             summary.mpc_solves.add(&r.solve_exits);
             summary.safety_interventions += u64::from(r.safety_interventions);
+            summary.safety_causes.add(&r.safety_causes);
         }
         summary.control_steps = fleet.control_steps();
         summary.safety_interventions_per_1000_steps =
