@@ -270,3 +270,51 @@ fn a_violated_plane_raises_its_multiplier_and_a_slack_one_releases_it() {
     assert_eq!(set.multipliers[1][0], 0.0);
     assert_eq!(set.update(&states, &u), (0.0, 0.0));
 }
+
+mod common;
+
+/// The replanner's own barriers of one neighbour in two consecutive steps hold the same node
+/// between them (track, velocity, coast and bounds), so the cost may carry h at x_{k−1} from
+/// step k − 1 to step k (`Barriers::neighbour_ids`).
+#[test]
+fn a_neighbours_barriers_of_consecutive_steps_share_their_common_node() {
+    let s = common::scenario();
+    let reference = common::polyline_reference(0.0, &[[0.0, 0.0, 5.0], [200.0, 0.0, 5.0]], 8.0);
+    let mut flyer = common::flyer(&s, 0, reference);
+    // Oncoming and crossing neighbours 6–25 m ahead, in the vertical reach.
+    for (id, p, v) in [
+        (1, [12.0, 1.0, 5.0], [-6.0, 0.0, 0.0]),
+        (2, [20.0, -4.0, 5.5], [-4.0, 1.0, 0.0]),
+        (3, [6.0, 6.0, 4.5], [0.0, -3.0, 0.0]),
+        (4, [25.0, 0.0, 5.0], [-8.0, 0.0, 0.0]),
+    ] {
+        flyer
+            .vehicle
+            .neighbours_mut()
+            .update(id, 0.0, Vector3::from(p), Vector3::from(v));
+    }
+    let map = common::open_air(&s);
+    flyer
+        .vehicle
+        .step(0.0, 0.02, &flyer.reference, &map, None)
+        .expect("steps");
+    let pr = flyer.vehicle.replanner().problem();
+    let b = &pr.barriers;
+    let mut rollout = agent::replanner::Rollout::default();
+    pr.rollout(&vec![0.3; pr.decision_len()], &mut rollout);
+    let mut shared = 0;
+    for k in 2..=pr.horizon {
+        for j in 0..b.neighbour_counts[k] {
+            let id = b.neighbour_ids[k][j];
+            let Some(i) = (0..b.neighbour_counts[k - 1]).find(|&i| b.neighbour_ids[k - 1][i] == id) else {
+                continue;
+            };
+            let x = &rollout.states[k - 1];
+            let carried = b.neighbours[k - 1][i].value(x, 1, b.lag_s);
+            let fresh = b.neighbours[k][j].value(x, 0, b.lag_s);
+            assert_eq!(carried.to_bits(), fresh.to_bits(), "step {k}, neighbour {id}");
+            shared += 1;
+        }
+    }
+    assert!(shared > 10, "only {shared} barriers shared a node");
+}

@@ -2,7 +2,7 @@
 
 mod common;
 
-use agent::replanner::barriers::{Barrier, ConstraintValues, NeighbourBarrier};
+use agent::replanner::barriers::{Barrier, ConstraintValues, NeighbourBarrier, UNSHARED};
 use agent::replanner::{
     CostWeights, Gate, HorizonProblem, MAX_PROBLEM_NEIGHBOURS, MAX_WALLS_PER_STEP, NeighbourPrediction,
     Rollout, TranslationalState,
@@ -114,9 +114,12 @@ fn guard_everything(pr: &mut HorizonProblem, flown: Vector3<f64>) {
         b.counts[k] = count;
         for j in 0..pr.neighbours.count {
             let eta = |i: usize| pr.neighbours.tracks[j][i];
+            // Each node's velocity, as the replanner's guard has it: the one a step carries
+            // to the next must be the same.
+            let velocity = |i: usize| (eta(i + 1) - eta(i)) / pr.dt_s;
             b.neighbours[k][j] = NeighbourBarrier {
                 eta_m: [eta(k - 1), eta(k)],
-                velocity_mps: [(eta(k) - eta(k - 1)) / pr.dt_s; 2],
+                velocity_mps: [velocity(k - 1), velocity(k)],
                 coast_m: [pr.initial.position_m; 2],
                 coast_velocity_mps: pr.initial.velocity_mps,
                 distance_m: 2.3,
@@ -125,6 +128,9 @@ fn guard_everything(pr: &mut HorizonProblem, flown: Vector3<f64>) {
                 keep: 0.95,
             };
             b.neighbour_multipliers[k][j] = 20.0;
+            // Slot j is neighbour j at every step, so its h at x_{k−1} may be carried from
+            // step k − 1; every third step does not say so, and computes it afresh.
+            b.neighbour_ids[k][j] = if k % 3 == 0 { UNSHARED } else { j as u8 };
         }
         b.neighbour_counts[k] = pr.neighbours.count;
     }

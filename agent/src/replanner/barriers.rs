@@ -229,6 +229,26 @@ pub const PENALTY_GROWTH: f64 = 10.0;
 /// Largest multiplier (keeps an infeasible plane from running away).
 const MAX_MULTIPLIER: f64 = 1.0e6;
 
+/// [`Barriers::neighbour_ids`] of a barrier that shares nothing with its neighbours' steps.
+pub const UNSHARED: u8 = u8::MAX;
+
+/// h at x_k of each neighbour's barrier, carried by a cost evaluation from step k to step
+/// k + 1 (where it is h at the step's first node).
+#[derive(Debug, Clone, Copy)]
+pub struct NeighbourCarry {
+    h: [f64; MAX_PROBLEM_NEIGHBOURS],
+    step: [usize; MAX_PROBLEM_NEIGHBOURS],
+}
+
+impl Default for NeighbourCarry {
+    fn default() -> NeighbourCarry {
+        NeighbourCarry {
+            h: [0.0; MAX_PROBLEM_NEIGHBOURS],
+            step: [usize::MAX; MAX_PROBLEM_NEIGHBOURS],
+        }
+    }
+}
+
 /// The constraint values g of every step of a problem at one input sequence, kept by a cost
 /// evaluation so that the gradient at the same inputs (PANOC asks for both at every
 /// candidate) does not compute them again.
@@ -266,6 +286,11 @@ pub struct Barriers {
     pub neighbours: [[NeighbourBarrier; MAX_PROBLEM_NEIGHBOURS]; MAX_HORIZON + 1],
     /// How many entries of `neighbours[k]` are used.
     pub neighbour_counts: [usize; MAX_HORIZON + 1],
+    /// Which of the problem's neighbours each barrier of step k guards, or [`UNSHARED`]. Two
+    /// barriers of consecutive steps with one id must hold the same node between them (the
+    /// same track, velocity, coast and bounds, as the replanner's guard builds them): the
+    /// cost then computes h at x_{k−1} once.
+    pub neighbour_ids: [[u8; MAX_PROBLEM_NEIGHBOURS]; MAX_HORIZON + 1],
     /// Multiplier μ of each neighbour barrier.
     pub neighbour_multipliers: [[f64; MAX_PROBLEM_NEIGHBOURS]; MAX_HORIZON + 1],
     /// Penalty ρ.
@@ -284,6 +309,7 @@ impl Default for Barriers {
             multipliers: [[0.0; MAX_BARRIERS_PER_STEP]; MAX_HORIZON + 1],
             neighbours: [[NeighbourBarrier::default(); MAX_PROBLEM_NEIGHBOURS]; MAX_HORIZON + 1],
             neighbour_counts: [0; MAX_HORIZON + 1],
+            neighbour_ids: [[UNSHARED; MAX_PROBLEM_NEIGHBOURS]; MAX_HORIZON + 1],
             neighbour_multipliers: [[0.0; MAX_PROBLEM_NEIGHBOURS]; MAX_HORIZON + 1],
             penalty: INITIAL_PENALTY,
             flown_accel_mps2: Vector3::zeros(),
@@ -313,6 +339,8 @@ impl Barriers {
 
     /// The augmented Lagrangian term of step k given the nodes of steps k − 1 and k; with
     /// `record`, each constraint value g is kept there for the gradient at the same inputs.
+    /// Called for k = 1, 2, … in turn with one `carry`, it computes each neighbour's h at a
+    /// node once.
     #[inline]
     pub fn augmented(
         &self,
@@ -320,6 +348,7 @@ impl Barriers {
         before: Node<'_>,
         at: Node<'_>,
         mut record: Option<&mut ConstraintValues>,
+        carry: &mut NeighbourCarry,
     ) -> f64 {
         let rho = self.penalty;
         let term = |g: f64, mu: f64| {
@@ -341,7 +370,17 @@ impl Barriers {
             .zip(&self.neighbour_multipliers[k])
             .enumerate()
         {
-            let g = b.constraint(before.x, at.x, self.lag_s);
+            let id = usize::from(self.neighbour_ids[k][j]);
+            let h_at = b.value(at.x, 1, self.lag_s);
+            let h_before = match carry.step.get(id) {
+                Some(&step) if step.wrapping_add(1) == k => carry.h[id],
+                _ => b.value(before.x, 0, self.lag_s),
+            };
+            if id < MAX_PROBLEM_NEIGHBOURS {
+                (carry.h[id], carry.step[id]) = (h_at, k);
+            }
+            // As NeighbourBarrier::constraint, bit for bit.
+            let g = h_at - b.keep * h_before;
             if let Some(r) = record.as_deref_mut() {
                 r.neighbours[k][j] = g;
             }

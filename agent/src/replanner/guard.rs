@@ -247,6 +247,8 @@ fn guard_neighbours(pr: &mut HorizonProblem, spec: &BarrierSpec, set: &InputSet,
                 continue;
             }
             pr.barriers.neighbours[k][count] = nbar;
+            // j < MAX_PROBLEM_NEIGHBOURS (16) fits a u8 below UNSHARED.
+            pr.barriers.neighbour_ids[k][count] = j as u8;
             count += 1;
         }
         pr.barriers.neighbour_counts[k] = count;
