@@ -25,7 +25,7 @@ for f in $filters; do
 done
 mkdir -p "$out"
 csv=$out/runs.csv
-echo "set,case,safety,exit,arrived,agents,vehicle_collisions,building_collisions,ground_collisions,min_separation_m,min_building_clearance_m,min_altitude_m,mission_time_s,safety_interventions,control_steps,converged,iteration_cap,time_budget,stalled,solve_p99_ms" > "$csv"
+echo "set,case,safety,exit,arrived,agents,vehicle_collisions,building_collisions,ground_collisions,min_separation_m,min_building_clearance_m,min_altitude_m,mission_time_s,safety_interventions,control_steps,converged,iteration_cap,time_budget,stalled,solve_p99_ms,safety_surfaces,safety_ground,safety_neighbours,solve_cpu_p99_ms" > "$csv"
 
 # Writes the scenario $1 to $2 with the override applied.
 prepare() {
@@ -47,17 +47,20 @@ d, set_, case, safety, code = sys.argv[1:]
 try:
     j = json.load(open(d + "/summary.json"))
 except (OSError, ValueError):
-    print(f"{set_},{case},{safety},{code}" + "," * 16)
+    print(f"{set_},{case},{safety},{code}" + "," * 20)
     sys.exit()
 g = lambda k: "" if j.get(k) is None else j.get(k)
 s = j.get("mpc_solves", {})
 p99 = (j.get("mpc_solve_ms") or {}).get("p99", "")
+cpu_p99 = (j.get("mpc_solve_cpu_ms") or {}).get("p99", "")
+c = j.get("safety_causes") or {}
 print(",".join(str(x) for x in [set_, case, safety, code, g("arrived"), g("agents"),
     g("vehicle_collisions"), g("building_collisions"), g("ground_collisions"),
     g("min_separation_m"), g("min_building_clearance_m"), g("min_altitude_m"),
     g("mission_time_s"), g("safety_interventions"), g("control_steps"),
     s.get("converged", ""), s.get("iteration_cap", ""), s.get("time_budget", ""),
-    s.get("stalled", ""), p99]))
+    s.get("stalled", ""), p99, c.get("surfaces", ""), c.get("ground", ""),
+    c.get("neighbours", ""), cpu_p99]))
 PY
     tail -1 "$csv"
   done

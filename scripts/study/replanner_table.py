@@ -64,6 +64,17 @@ def main():
               f"| {fmt(low('min_building_clearance_m'))} | {fmt(low('min_altitude_m'))} "
               f"| {sum(times) / len(times):.1f} / {max(times):.1f} s | {per_k} | {conv} |"
               if times else f"| {name} | {safety} | {len(rows)} | runs failed | | | | | | | | |")
+    # Runs of a binary that counts interventions by kind (summary.json `safety_causes`).
+    causes = [(k, rows) for k, rows in groups.items() if any(r.get("safety_surfaces") for r in rows)]
+    if causes:
+        print()
+        print("| set | filter | interventions | for surfaces / ground / neighbours |")
+        print("|---|---|---|---|")
+        for (set_, safety), rows in causes:
+            total = lambda k: sum(int(num(r.get(k)) or 0) for r in rows)
+            name = f"{label} {set_}".strip()
+            print(f"| {name} | {safety} | {total('safety_interventions')} "
+                  f"| {total('safety_surfaces')} / {total('safety_ground')} / {total('safety_neighbours')} |")
 
 
 if __name__ == "__main__":
