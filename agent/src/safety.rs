@@ -38,9 +38,7 @@
 //! closing speed grows by a age.
 
 use config::Map;
-use config::summary::SAFETY_CAUSE_KINDS;
-#[cfg(doc)]
-use config::summary::SAFETY_CAUSES;
+use config::summary::{SAFETY_CAUSE_KINDS, SAFETY_GROUND, SAFETY_NEIGHBOURS, SAFETY_SURFACES};
 use nalgebra::Vector3;
 
 use crate::neighbours::NeighbourTable;
@@ -89,18 +87,9 @@ impl SafetyParams {
 struct HalfSpace {
     normal: Vector3<f64>,
     bound_mps2: f64,
-    /// What it guards: an index of [`SAFETY_CAUSES`].
+    /// What it guards: an index of [`config::summary::SAFETY_CAUSES`].
     cause: usize,
 }
-
-/// [`SAFETY_CAUSES`] index of a building's or a sensed obstacle's barrier.
-pub const CAUSE_SURFACES: usize = 0;
-
-/// [`SAFETY_CAUSES`] index of the ground's barrier.
-pub const CAUSE_GROUND: usize = 1;
-
-/// [`SAFETY_CAUSES`] index of a neighbour's barrier.
-pub const CAUSE_NEIGHBOURS: usize = 2;
 
 /// The filter of one vehicle, with its intervention count.
 #[derive(Debug, Clone)]
@@ -113,8 +102,8 @@ pub struct SafetyFilter {
     pub enabled: bool,
     /// Control steps at which the filter changed the command.
     pub interventions: u32,
-    /// Those steps by what the command would have broken, per [`SAFETY_CAUSES`] (a step counts
-    /// under every kind it broke).
+    /// Those steps by what the command would have broken, per
+    /// [`config::summary::SAFETY_CAUSES`] (a step counts under every kind it broke).
     pub causes: [u32; SAFETY_CAUSE_KINDS],
     /// Barriers of buildings, the ground and obstacles.
     surfaces: Guarded,
@@ -234,7 +223,7 @@ impl SafetyFilter {
     }
 
     /// Adds the half-space of one surface point, keeping the most demanding ones; `cause`
-    /// says what the surface is ([`CAUSE_SURFACES`] or [`CAUSE_GROUND`]).
+    /// says what the surface is ([`SAFETY_SURFACES`] or [`SAFETY_GROUND`]).
     #[allow(clippy::too_many_arguments)]
     fn guard(
         &mut self,
@@ -297,7 +286,7 @@ impl SafetyFilter {
         self.vehicles.push(HalfSpace {
             normal: n,
             bound_mps2: bound,
-            cause: CAUSE_NEIGHBOURS,
+            cause: SAFETY_NEIGHBOURS,
         });
     }
 
@@ -325,18 +314,18 @@ impl SafetyFilter {
         self.vehicles.count = 0;
         let reach = self.reach_m(v.norm() + self.params.lag_s * a_now.norm());
         map.for_each_surface_within(p, reach, |s| {
-            self.guard(&p, &v, &a_now, &s.point_m, s.distance_m, CAUSE_SURFACES)
+            self.guard(&p, &v, &a_now, &s.point_m, s.distance_m, SAFETY_SURFACES)
         });
         // The ground is a surface too (the map's floor, z = 0): a crowd must not press a
         // vehicle into it either.
         if p.z <= reach {
-            self.guard(&p, &v, &a_now, &Vector3::new(p.x, p.y, 0.0), p.z, CAUSE_GROUND);
+            self.guard(&p, &v, &a_now, &Vector3::new(p.x, p.y, 0.0), p.z, SAFETY_GROUND);
         }
         for o in obstacles.iter() {
             let (q, d) = o.solid_at(time_s).nearest_point(p);
             // Inside an obstacle its nearest point is p itself: no normal to push along.
             if d > 0.0 && d <= reach {
-                self.guard(&p, &v, &a_now, &q, d, CAUSE_SURFACES);
+                self.guard(&p, &v, &a_now, &q, d, SAFETY_SURFACES);
             }
         }
         for nb in neighbours.iter() {

@@ -15,6 +15,15 @@ pub const SAFETY_CAUSES: [&str; SAFETY_CAUSE_KINDS] = ["surfaces", "ground", "ne
 /// How many kinds of barrier an intervention can be for.
 pub const SAFETY_CAUSE_KINDS: usize = 3;
 
+/// [`SAFETY_CAUSES`] index of a building's or a sensed obstacle's barrier.
+pub const SAFETY_SURFACES: usize = 0;
+
+/// [`SAFETY_CAUSES`] index of the ground's barrier.
+pub const SAFETY_GROUND: usize = 1;
+
+/// [`SAFETY_CAUSES`] index of a neighbour's barrier.
+pub const SAFETY_NEIGHBOURS: usize = 2;
+
 /// Every key of `summary.json`, flattened with `_`, in report order.
 pub const SUMMARY_KEYS: [&str; 64] = [
     "scenario",

@@ -213,7 +213,13 @@ impl NeighbourBarrier {
     /// g_k of this barrier for the states of steps k − 1 and k.
     #[inline]
     pub fn constraint(&self, before: &TranslationalState, at: &TranslationalState, lag_s: f64) -> f64 {
-        self.value(at, 1, lag_s) - self.keep * self.value(before, 0, lag_s)
+        self.constraint_of(self.value(before, 0, lag_s), self.value(at, 1, lag_s))
+    }
+
+    /// g_k from h at the states of steps k − 1 and k.
+    #[inline]
+    pub fn constraint_of(&self, h_before: f64, h_at: f64) -> f64 {
+        h_at - self.keep * h_before
     }
 }
 
@@ -379,8 +385,7 @@ impl Barriers {
             if id < MAX_PROBLEM_NEIGHBOURS {
                 (carry.h[id], carry.step[id]) = (h_at, k);
             }
-            // As NeighbourBarrier::constraint, bit for bit.
-            let g = h_at - b.keep * h_before;
+            let g = b.constraint_of(h_before, h_at);
             if let Some(r) = record.as_deref_mut() {
                 r.neighbours[k][j] = g;
             }

@@ -1,13 +1,5 @@
 use super::*;
 
-#[test]
-fn the_cause_indices_name_what_they_count() {
-    use config::summary::SAFETY_CAUSES;
-    assert_eq!(SAFETY_CAUSES[CAUSE_SURFACES], "surfaces");
-    assert_eq!(SAFETY_CAUSES[CAUSE_GROUND], "ground");
-    assert_eq!(SAFETY_CAUSES[CAUSE_NEIGHBOURS], "neighbours");
-}
-
 fn filter() -> SafetyFilter {
     SafetyFilter::new(
         SafetyParams::from_spec(1.0, &config::scenario::SafetySpec::default()),

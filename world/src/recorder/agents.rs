@@ -83,9 +83,9 @@ pub fn agent_table(rows: &[AgentRow]) -> String {
                 per_thousand(u64::from(r.safety_interventions), row.control_steps),
                 2
             ),
-            r.safety_causes[0],
-            r.safety_causes[1],
-            r.safety_causes[2],
+            r.safety_causes[config::summary::SAFETY_SURFACES],
+            r.safety_causes[config::summary::SAFETY_GROUND],
+            r.safety_causes[config::summary::SAFETY_NEIGHBOURS],
             row.mob.entries,
             row.mob.overtook,
             row.mob.pushed_away,

@@ -42,9 +42,34 @@ pub struct SafetyCauses {
 impl SafetyCauses {
     /// Adds one agent's per-cause counts.
     pub fn add(&mut self, per_cause: &[u32; config::summary::SAFETY_CAUSE_KINDS]) {
-        let [a, b, c] = per_cause.map(u64::from);
-        self.surfaces += a;
-        self.ground += b;
-        self.neighbours += c;
+        use config::summary::{SAFETY_GROUND, SAFETY_NEIGHBOURS, SAFETY_SURFACES};
+        self.surfaces += u64::from(per_cause[SAFETY_SURFACES]);
+        self.ground += u64::from(per_cause[SAFETY_GROUND]);
+        self.neighbours += u64::from(per_cause[SAFETY_NEIGHBOURS]);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_summary_names_each_cause_as_the_wire_counts_it() {
+        let mut causes = SafetyCauses::default();
+        causes.add(&[1, 20, 300]);
+        let json = serde_json::to_value(causes).expect("serialises");
+        let mut keys: Vec<&str> = json
+            .as_object()
+            .expect("an object")
+            .keys()
+            .map(String::as_str)
+            .collect();
+        let mut names = config::summary::SAFETY_CAUSES.to_vec();
+        keys.sort();
+        names.sort();
+        assert_eq!(keys, names);
+        for (i, name) in config::summary::SAFETY_CAUSES.iter().enumerate() {
+            assert_eq!(json[name], [1, 20, 300][i], "{name}");
+        }
     }
 }
