@@ -4,7 +4,9 @@
 
 use agent::neighbours::NeighbourTable;
 use agent::obstacles::ObstacleSet;
-use agent::replanner::barriers::{Barrier, Barriers, NeighbourBarrier, Node, NodeGradient};
+use agent::replanner::barriers::{
+    Barrier, Barriers, MAX_BARRIERS_PER_STEP, NeighbourBarrier, Node, NodeGradient, UNSHARED,
+};
 use agent::replanner::{InputSet, TranslationalState, model};
 use agent::safety::{SafetyFilter, SafetyParams};
 use nalgebra::Vector3;
@@ -317,4 +319,47 @@ fn a_neighbours_barriers_of_consecutive_steps_share_their_common_node() {
         }
     }
     assert!(shared > 10, "only {shared} barriers shared a node");
+}
+
+/// The replanner's guard marks the planes of consecutive steps that have the same h (the
+/// ground in every step, a wall's face), and the cost that carries their h from step to step
+/// is the cost that computes it afresh, bit for bit, even where a hint names the wrong plane.
+#[test]
+fn planes_shared_by_consecutive_steps_give_the_cost_computed_afresh() {
+    let s = common::scenario();
+    // Along the warehouse row, close enough for its walls to be guarded.
+    let reference = common::polyline_reference(0.0, &[[-4.0, 60.0, 4.0], [200.0, 60.0, 4.0]], 8.0);
+    let mut flyer = common::flyer(&s, 0, reference);
+    let map = common::map(&s);
+    flyer
+        .vehicle
+        .step(0.0, 0.02, &flyer.reference, &map, None)
+        .expect("steps");
+    let mut pr = flyer.vehicle.replanner().problem().clone();
+    let b = &pr.barriers;
+    let hinted: usize = (1..=pr.horizon)
+        .map(|k| {
+            b.plane_ids[k][..b.counts[k]]
+                .iter()
+                .filter(|&&id| id != UNSHARED)
+                .count()
+        })
+        .sum();
+    let walls: usize = (1..=pr.horizon).map(|k| b.counts[k]).sum::<usize>() - pr.horizon;
+    assert!(walls > 0, "no wall planes guarded");
+    assert!(
+        hinted >= pr.horizon - 1,
+        "only {hinted} planes shared with the step before"
+    );
+    let u: Vec<f64> = (0..pr.decision_len())
+        .map(|i| 0.4 * ((i as f64) * 0.7).sin())
+        .collect();
+    let shared = pr.cost(&u);
+    for k in 1..=pr.horizon {
+        // Every hint at plane 0, the ground: right for the ground, wrong for the rest.
+        pr.barriers.plane_ids[k] = [0; MAX_BARRIERS_PER_STEP];
+    }
+    assert_eq!(pr.cost(&u).to_bits(), shared.to_bits());
+    pr.barriers.plane_ids = [[UNSHARED; MAX_BARRIERS_PER_STEP]; agent::replanner::model::MAX_HORIZON + 1];
+    assert_eq!(pr.cost(&u).to_bits(), shared.to_bits());
 }

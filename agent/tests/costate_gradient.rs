@@ -112,6 +112,12 @@ fn guard_everything(pr: &mut HorizonProblem, flown: Vector3<f64>) {
             }
         }
         b.counts[k] = count;
+        // Hint that plane j of step k has the h of plane j of step k − 1: true of the ground
+        // and the 3 m plane, and of a wall only where its plane did not move (the cost checks
+        // the hint); every third step gives no hint.
+        for j in 0..count {
+            b.plane_ids[k][j] = if k % 3 == 0 { UNSHARED } else { j as u8 };
+        }
         for j in 0..pr.neighbours.count {
             let eta = |i: usize| pr.neighbours.tracks[j][i];
             // Each node's velocity, as the replanner's guard has it: the one a step carries

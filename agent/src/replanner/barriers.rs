@@ -34,6 +34,10 @@ use nalgebra::Vector3;
 use super::model::{self, MAX_HORIZON, TranslationalState};
 use super::problem::{MAX_PROBLEM_NEIGHBOURS, MAX_WALLS_PER_STEP};
 
+mod neighbour;
+
+pub use neighbour::NeighbourBarrier;
+
 /// Vertical gap beyond the collision distance and margin inside which a neighbour's cylinder is
 /// guarded (m), by the plan and the safety filter: room for a climb or descent at the climb
 /// limit to be met by a horizontal push.
@@ -120,8 +124,28 @@ impl Barrier {
     /// g_k of this plane for the nodes of steps k − 1 and k.
     #[inline]
     pub fn constraint(&self, before: Node<'_>, at: Node<'_>, lag_s: f64) -> f64 {
+        self.constraint_of(self.value(before, lag_s), self.value(at, lag_s), at)
+    }
+
+    /// g_k from h at the nodes of steps k − 1 and k, with the node of step k.
+    #[inline]
+    pub fn constraint_of(&self, h_before: f64, h_at: f64, at: Node<'_>) -> f64 {
         let (a_t, _) = self.toward(&at.accel_mps2);
-        self.value(at, lag_s) - self.keep * self.value(before, lag_s) + self.lead_s2 * a_t
+        h_at - self.keep * h_before + self.lead_s2 * a_t
+    }
+
+    /// Whether `other` has the same h at every node, bit for bit: the same plane, braking
+    /// and lag term (the class-K rate and the lead may differ).
+    pub fn same_value_as(&self, other: &Barrier) -> bool {
+        // Field by field: an array comparison becomes a call to memcmp.
+        let same = |a: f64, b: f64| a.to_bits() == b.to_bits();
+        let (n, m) = (&self.normal, &other.normal);
+        same(n.x, m.x)
+            && same(n.y, m.y)
+            && same(n.z, m.z)
+            && same(self.offset_m, other.offset_m)
+            && same(self.braking_mps2, other.braking_mps2)
+            && self.counts_acceleration == other.counts_acceleration
     }
 
     /// ∂g_k/∂ of the node of step k (∂/∂ of step k − 1 is −keep × [`Self::gradient`]).
@@ -130,96 +154,6 @@ impl Barrier {
         let (gp, gv, ga) = self.gradient(at, lag_s);
         let (_, slope) = self.toward(&at.accel_mps2);
         (gp, gv, ga + self.normal * (self.lead_s2 * slope))
-    }
-}
-
-/// One neighbour's barrier for the pair of steps (k − 1, k): the filter's vertical cylinder,
-///
-/// ```text
-/// h = ‖d_xy‖ − D + τ v_n − max(0, −v_n)² / (2 a_rel),   v_n = n·r,  n = d_xy / ‖d_xy‖,
-/// ```
-///
-/// with D twice the radius plus the margin plus what a stale report may hide and a_rel the
-/// braking of both vehicles together. Reciprocal, as the filter's: each vehicle of a pair
-/// takes half of the avoidance, so the plan counts its own deviation from coasting twice,
-/// as if the neighbour mirrored it. With c the own coasting position (x_0 extrapolated at its
-/// velocity v_0) and η, w the neighbour's prediction, d = 2p − c − η and r = 2v − v_0 − w.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct NeighbourBarrier {
-    /// Neighbour's predicted position at steps k − 1 and k (m).
-    pub eta_m: [Vector3<f64>; 2],
-    /// Neighbour's predicted velocity at steps k − 1 and k (m/s).
-    pub velocity_mps: [Vector3<f64>; 2],
-    /// Own coasting position at steps k − 1 and k (m).
-    pub coast_m: [Vector3<f64>; 2],
-    /// Own velocity at the solve's start (m/s).
-    pub coast_velocity_mps: Vector3<f64>,
-    /// Distance kept between centres (m).
-    pub distance_m: f64,
-    /// Closing speed a stale report may hide (m/s), added to the closing speed.
-    pub closing_bias_mps: f64,
-    /// Relative braking of both vehicles (m/s²).
-    pub braking_mps2: f64,
-    /// 1 − α Δt, or 1 for a barrier the measured state violates.
-    pub keep: f64,
-}
-
-/// Below this horizontal distance the direction to a neighbour is undefined.
-const MIN_SPAN_M: f64 = 1e-6;
-
-impl NeighbourBarrier {
-    /// The reciprocal relative position and velocity against the neighbour's state `i`.
-    #[inline]
-    fn relative(&self, x: &TranslationalState, i: usize) -> (Vector3<f64>, Vector3<f64>) {
-        (
-            2.0 * x.position_m - self.coast_m[i] - self.eta_m[i],
-            2.0 * x.velocity_mps - self.coast_velocity_mps - self.velocity_mps[i],
-        )
-    }
-
-    /// h(x) against the neighbour's state `i` (0: step k − 1, 1: step k).
-    #[inline]
-    pub fn value(&self, x: &TranslationalState, i: usize, lag_s: f64) -> f64 {
-        let (d, rel) = self.relative(x, i);
-        let span = d.xy().norm();
-        if span < MIN_SPAN_M {
-            return -self.distance_m;
-        }
-        let n = Vector3::new(d.x / span, d.y / span, 0.0);
-        let vn = n.dot(&rel) - self.closing_bias_mps;
-        let closing = (-vn).max(0.0);
-        span - self.distance_m + lag_s * vn - closing * closing / (2.0 * self.braking_mps2)
-    }
-
-    /// ∂h/∂p and ∂h/∂v against the neighbour's state `i`.
-    #[inline]
-    pub fn gradient(&self, x: &TranslationalState, i: usize, lag_s: f64) -> (Vector3<f64>, Vector3<f64>) {
-        let (d, rel) = self.relative(x, i);
-        let span = d.xy().norm();
-        if span < MIN_SPAN_M {
-            return (Vector3::zeros(), Vector3::zeros());
-        }
-        let n = Vector3::new(d.x / span, d.y / span, 0.0);
-        let vn = n.dot(&rel) - self.closing_bias_mps;
-        let closing = (-vn).max(0.0);
-        let dh_dvn = lag_s + closing / self.braking_mps2;
-        // ∂v_n/∂d: the normal turns as d moves across it.
-        let rel_h = Vector3::new(rel.x, rel.y, 0.0);
-        let dvn_dd = (rel_h - n * n.dot(&rel_h)) / span;
-        // d and r move twice as fast as p and v.
-        ((n + dvn_dd * dh_dvn) * 2.0, n * (2.0 * dh_dvn))
-    }
-
-    /// g_k of this barrier for the states of steps k − 1 and k.
-    #[inline]
-    pub fn constraint(&self, before: &TranslationalState, at: &TranslationalState, lag_s: f64) -> f64 {
-        self.constraint_of(self.value(before, 0, lag_s), self.value(at, 1, lag_s))
-    }
-
-    /// g_k from h at the states of steps k − 1 and k.
-    #[inline]
-    pub fn constraint_of(&self, h_before: f64, h_at: f64) -> f64 {
-        h_at - self.keep * h_before
     }
 }
 
@@ -235,22 +169,29 @@ pub const PENALTY_GROWTH: f64 = 10.0;
 /// Largest multiplier (keeps an infeasible plane from running away).
 const MAX_MULTIPLIER: f64 = 1.0e6;
 
-/// [`Barriers::neighbour_ids`] of a barrier that shares nothing with its neighbours' steps.
+/// [`Barriers::neighbour_ids`] or [`Barriers::plane_ids`] of a barrier that shares nothing with its neighbours' steps.
 pub const UNSHARED: u8 = u8::MAX;
 
-/// h at x_k of each neighbour's barrier, carried by a cost evaluation from step k to step
+/// h at x_k of each barrier of step k, carried by a cost evaluation from step k to step
 /// k + 1 (where it is h at the step's first node).
 #[derive(Debug, Clone, Copy)]
-pub struct NeighbourCarry {
-    h: [f64; MAX_PROBLEM_NEIGHBOURS],
-    step: [usize; MAX_PROBLEM_NEIGHBOURS],
+pub struct Carry {
+    /// h of each of the problem's neighbours, and the step it was computed for.
+    neighbour_h: [f64; MAX_PROBLEM_NEIGHBOURS],
+    neighbour_step: [usize; MAX_PROBLEM_NEIGHBOURS],
+    /// h of each plane of the last two steps, step k in `plane_h[k % 2]`.
+    plane_h: [[f64; MAX_BARRIERS_PER_STEP]; 2],
+    /// The last step whose planes' h are in `plane_h`.
+    plane_step: usize,
 }
 
-impl Default for NeighbourCarry {
-    fn default() -> NeighbourCarry {
-        NeighbourCarry {
-            h: [0.0; MAX_PROBLEM_NEIGHBOURS],
-            step: [usize::MAX; MAX_PROBLEM_NEIGHBOURS],
+impl Default for Carry {
+    fn default() -> Carry {
+        Carry {
+            neighbour_h: [0.0; MAX_PROBLEM_NEIGHBOURS],
+            neighbour_step: [usize::MAX; MAX_PROBLEM_NEIGHBOURS],
+            plane_h: [[0.0; MAX_BARRIERS_PER_STEP]; 2],
+            plane_step: usize::MAX,
         }
     }
 }
@@ -275,6 +216,13 @@ impl Default for ConstraintValues {
     }
 }
 
+/// μ/ρ, without the division for the slack constraints' μ = 0 (μ itself is then μ/ρ, bit
+/// for bit: ρ > 0).
+#[inline]
+fn multiplier_ratio(mu: f64, rho: f64) -> f64 {
+    if mu == 0.0 { mu } else { mu / rho }
+}
+
 /// The barrier constraints of one problem with their multipliers.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Barriers {
@@ -286,6 +234,10 @@ pub struct Barriers {
     pub planes: [[Barrier; MAX_BARRIERS_PER_STEP]; MAX_HORIZON + 1],
     /// How many entries of `planes[k]` are used.
     pub counts: [usize; MAX_HORIZON + 1],
+    /// Which plane of step k − 1 has the same h as each plane of step k (the ground and the
+    /// band always, a wall of the same face), or [`UNSHARED`]: the cost then computes h at
+    /// x_{k−1} once. A hint only, checked with [`Barrier::same_value_as`] where it is used.
+    pub plane_ids: [[u8; MAX_BARRIERS_PER_STEP]; MAX_HORIZON + 1],
     /// Multiplier μ of each plane.
     pub multipliers: [[f64; MAX_BARRIERS_PER_STEP]; MAX_HORIZON + 1],
     /// Neighbour barriers of step k; entry 0 unused.
@@ -312,6 +264,7 @@ impl Default for Barriers {
             lag_s: 0.0,
             planes: [[Barrier::default(); MAX_BARRIERS_PER_STEP]; MAX_HORIZON + 1],
             counts: [0; MAX_HORIZON + 1],
+            plane_ids: [[UNSHARED; MAX_BARRIERS_PER_STEP]; MAX_HORIZON + 1],
             multipliers: [[0.0; MAX_BARRIERS_PER_STEP]; MAX_HORIZON + 1],
             neighbours: [[NeighbourBarrier::default(); MAX_PROBLEM_NEIGHBOURS]; MAX_HORIZON + 1],
             neighbour_counts: [0; MAX_HORIZON + 1],
@@ -345,8 +298,8 @@ impl Barriers {
 
     /// The augmented Lagrangian term of step k given the nodes of steps k − 1 and k; with
     /// `record`, each constraint value g is kept there for the gradient at the same inputs.
-    /// Called for k = 1, 2, … in turn with one `carry`, it computes each neighbour's h at a
-    /// node once.
+    /// Called for k = 1, 2, … in turn with one `carry`, it computes h at a node once for
+    /// each neighbour and for each plane shared by consecutive steps.
     #[inline]
     pub fn augmented(
         &self,
@@ -354,22 +307,40 @@ impl Barriers {
         before: Node<'_>,
         at: Node<'_>,
         mut record: Option<&mut ConstraintValues>,
-        carry: &mut NeighbourCarry,
+        carry: &mut Carry,
     ) -> f64 {
         let rho = self.penalty;
         let term = |g: f64, mu: f64| {
-            let shifted = (mu / rho - g).max(0.0);
-            0.5 * rho * (shifted * shifted - (mu / rho) * (mu / rho))
+            let ratio = multiplier_ratio(mu, rho);
+            let shifted = (ratio - g).max(0.0);
+            0.5 * rho * (shifted * shifted - ratio * ratio)
         };
         let mut total = 0.0;
+        let carried = carry.plane_step.wrapping_add(1) == k;
+        let [even, odd] = &mut carry.plane_h;
+        let (h_last, h_now) = if k.is_multiple_of(2) {
+            (&*odd, even)
+        } else {
+            (&*even, odd)
+        };
         let planes = self.planes[k][..self.counts[k]].iter().zip(&self.multipliers[k]);
         for (j, (b, &mu)) in planes.enumerate() {
-            let g = b.constraint(before, at, self.lag_s);
+            let h_at = b.value(at, self.lag_s);
+            let id = usize::from(self.plane_ids[k][j]);
+            let shared = carried && id < self.counts[k - 1] && b.same_value_as(&self.planes[k - 1][id]);
+            let h_before = if shared {
+                h_last[id]
+            } else {
+                b.value(before, self.lag_s)
+            };
+            h_now[j] = h_at;
+            let g = b.constraint_of(h_before, h_at, at);
             if let Some(r) = record.as_deref_mut() {
                 r.planes[k][j] = g;
             }
             total += term(g, mu);
         }
+        carry.plane_step = k;
         let m = self.neighbour_counts[k];
         for (j, (b, &mu)) in self.neighbours[k][..m]
             .iter()
@@ -378,12 +349,12 @@ impl Barriers {
         {
             let id = usize::from(self.neighbour_ids[k][j]);
             let h_at = b.value(at.x, 1, self.lag_s);
-            let h_before = match carry.step.get(id) {
-                Some(&step) if step.wrapping_add(1) == k => carry.h[id],
+            let h_before = match carry.neighbour_step.get(id) {
+                Some(&step) if step.wrapping_add(1) == k => carry.neighbour_h[id],
                 _ => b.value(before.x, 0, self.lag_s),
             };
             if id < MAX_PROBLEM_NEIGHBOURS {
-                (carry.h[id], carry.step[id]) = (h_at, k);
+                (carry.neighbour_h[id], carry.neighbour_step[id]) = (h_at, k);
             }
             let g = b.constraint_of(h_before, h_at);
             if let Some(r) = record.as_deref_mut() {
@@ -409,7 +380,7 @@ impl Barriers {
         let rho = self.penalty;
         // d/dg of a term is −ρ max(0, μ/ρ − g); g = h(at) − keep h(before).
         let mut add = |g: f64, mu: f64, keep: f64, at_grad: NodeGradient, before_grad: NodeGradient| {
-            let slope = -rho * (mu / rho - g).max(0.0);
+            let slope = -rho * (multiplier_ratio(mu, rho) - g).max(0.0);
             grad_at.0 += at_grad.0 * slope;
             grad_at.1 += at_grad.1 * slope;
             grad_at.2 += at_grad.2 * slope;
@@ -421,7 +392,7 @@ impl Barriers {
         let planes = self.planes[k][..self.counts[k]].iter().zip(&self.multipliers[k]);
         for (j, (b, &mu)) in planes.enumerate() {
             let g = known.map_or_else(|| b.constraint(before, at, self.lag_s), |v| v.planes[k][j]);
-            if g < mu / rho {
+            if g < multiplier_ratio(mu, rho) {
                 add(
                     g,
                     mu,
@@ -441,7 +412,7 @@ impl Barriers {
                 || b.constraint(before.x, at.x, self.lag_s),
                 |v| v.neighbours[k][j],
             );
-            if g < mu / rho {
+            if g < multiplier_ratio(mu, rho) {
                 add(
                     g,
                     mu,

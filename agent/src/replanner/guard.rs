@@ -6,7 +6,9 @@ use config::Scenario;
 use config::scenario::PlanConstraints;
 use nalgebra::Vector3;
 
-use super::barriers::{Barrier, MAX_BARRIERS_PER_STEP, NeighbourBarrier, Node, VERTICAL_OVERLAP_M};
+use super::barriers::{
+    Barrier, Barriers, MAX_BARRIERS_PER_STEP, NeighbourBarrier, Node, UNSHARED, VERTICAL_OVERLAP_M,
+};
 use super::{HorizonProblem, InputSet, Replanner, Rollout, model};
 use crate::controller::ControllerGains;
 
@@ -158,6 +160,20 @@ fn guard_planes(
             }
         }
         b.counts[k] = count;
+        share_planes(b, k);
+    }
+}
+
+/// Marks each plane of step k with the plane of step k − 1 that has the same h, if any.
+fn share_planes(b: &mut Barriers, k: usize) {
+    let (before, at) = b.planes.split_at(k);
+    let before = &before[k - 1][..b.counts[k - 1]];
+    for (id, plane) in b.plane_ids[k].iter_mut().zip(&at[0][..b.counts[k]]) {
+        // Fewer than MAX_BARRIERS_PER_STEP (11) planes fit a u8 below UNSHARED.
+        *id = before
+            .iter()
+            .position(|p| p.same_value_as(plane))
+            .map_or(UNSHARED, |i| i as u8);
     }
 }
 

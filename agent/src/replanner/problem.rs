@@ -16,7 +16,7 @@
 
 use nalgebra::Vector3;
 
-use super::barriers::{Barriers, ConstraintValues, NeighbourCarry, NodeGradient};
+use super::barriers::{Barriers, Carry, ConstraintValues, NodeGradient};
 use super::cost::{self, CostWeights};
 use super::model::{self, MAX_HORIZON, TranslationalState};
 
@@ -245,7 +245,7 @@ impl HorizonProblem {
         let mut accel_before = self.barriers.flown_accel_mps2;
         let mut accel_at = accel_before;
         let mut total = 0.0;
-        let mut carry = NeighbourCarry::default();
+        let mut carry = Carry::default();
         for k in 0..=self.horizon {
             if with_barriers && k > 0 {
                 let node = |x, accel_mps2| super::barriers::Node { x, accel_mps2 };
