@@ -363,3 +363,45 @@ fn planes_shared_by_consecutive_steps_give_the_cost_computed_afresh() {
     pr.barriers.plane_ids = [[UNSHARED; MAX_BARRIERS_PER_STEP]; agent::replanner::model::MAX_HORIZON + 1];
     assert_eq!(pr.cost(&u).to_bits(), shared.to_bits());
 }
+
+/// With `resume_capped_solves`, a solve that stopped at the iteration cap is solved again at
+/// the next control step instead of being flown for a whole period; a converged one is not.
+#[test]
+fn a_solve_stopped_at_the_cap_is_solved_again_at_the_next_control_step() {
+    let mut s = common::scenario();
+    let m = common::open_air(&s);
+    let (control_step_s, period_s) = (0.02, f64::from(s.replanner.period_ms) / 1000.0);
+    // Catching up with a reference 8 m ahead that flies east at 8 m/s: not solved in one
+    // iteration. Holding still on a reference that holds still: solved at once.
+    let chase = common::polyline_reference(0.0, &[[8.0, 0.0, 5.0], [200.0, 0.0, 5.0]], 8.0);
+    let hold = common::polyline_reference(0.0, &[[0.0, 0.0, 5.0], [0.0, 0.0, 5.0]], 1.0);
+    for (resume, cap, reference, capped) in [
+        (true, 1, &chase, true),
+        (false, 1, &chase, true),
+        (true, 2000, &hold, false),
+    ] {
+        s.replanner.resume_capped_solves = resume;
+        s.replanner.max_iterations = cap;
+        let mut replanner = agent::Replanner::new(&s).expect("replanner");
+        let report = replanner
+            .replan(
+                0.0,
+                Vector3::new(0.0, 0.0, 5.0),
+                Vector3::zeros(),
+                Vector3::zeros(),
+                reference,
+                &m,
+                None,
+                &NeighbourTable::default(),
+            )
+            .expect("solve");
+        let case = format!("resume {resume}, cap {cap}, exit {:?}", report.exit);
+        assert_eq!(
+            report.exit == agent::replanner::SolveExit::IterationCap,
+            capped,
+            "{case}"
+        );
+        assert_eq!(replanner.due(control_step_s), resume && capped, "{case}");
+        assert!(replanner.due(period_s), "{case}");
+    }
+}

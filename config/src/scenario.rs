@@ -420,6 +420,10 @@ pub struct ReplannerSpec {
     /// Left out of a written scenario when off, so files written before it read the same.
     #[serde(default, skip_serializing_if = "is_false")]
     pub corridor_order: bool,
+    /// Solve again at the next control step after a solve that stopped at the iteration cap
+    /// (docs/REPLANNER.md §7). Left out of a written scenario when off.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub resume_capped_solves: bool,
     /// Iteration cap of one solve.
     pub max_iterations: u32,
     /// Wall-time budget of one solve (ms).

@@ -60,6 +60,7 @@ impl Default for ReplannerSpec {
             pass_right_bias_m: DEFAULT_PASS_RIGHT_BIAS_M,
             tracking_linear_beyond_m: DEFAULT_TRACKING_LINEAR_BEYOND_M,
             corridor_order: false,
+            resume_capped_solves: false,
             max_iterations: 50,
             time_budget_ms: 5.0,
         }

@@ -59,6 +59,8 @@ pub struct Plan {
     pub rollout: Rollout,
     /// Inputs u_0..u_{N−1}, flat (m/s²).
     pub inputs_mps2: [f64; MAX_DECISION],
+    /// Whether the solve that made it stopped at the iteration cap.
+    pub capped: bool,
 }
 
 impl Plan {
@@ -88,6 +90,16 @@ impl Plan {
     }
 }
 
+/// When a replanner solves.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cadence {
+    /// Replan period (s).
+    pub period_s: f64,
+    /// Solve again at the next control step after a solve that stopped at the iteration cap,
+    /// rather than fly its plan for a whole period (docs/REPLANNER.md §7).
+    pub resume_capped: bool,
+}
+
 /// The replanner of one vehicle.
 #[derive(Debug)]
 pub struct Replanner {
@@ -98,8 +110,8 @@ pub struct Replanner {
     has_plan: bool,
     /// Iteration cap, time budget, box and tolerance of each solve.
     pub limits: SolveLimits,
-    /// Replan period (s).
-    pub period_s: f64,
+    /// When it solves.
+    pub cadence: Cadence,
     /// Neighbours and walls farther than this are ignored (m).
     pub sensing_range_m: f64,
     /// Unmapped obstacles sensed or heard of: avoided like walls (P(x, η) terms).
@@ -146,6 +158,7 @@ impl Replanner {
                 horizon: n,
                 rollout: Rollout::default(),
                 inputs_mps2: [0.0; MAX_DECISION],
+                capped: false,
             }),
             warm: [0.0; MAX_DECISION],
             has_plan: false,
@@ -155,7 +168,10 @@ impl Replanner {
                 input_set,
                 tolerance: SOLVE_TOLERANCE,
             },
-            period_s: spec.period_ms as f64 / 1000.0,
+            cadence: Cadence {
+                period_s: spec.period_ms as f64 / 1000.0,
+                resume_capped: spec.resume_capped_solves,
+            },
             sensing_range_m: scenario.radio.sensing_range_m,
             pass_right_bias_m: spec.pass_right_bias_m,
             obstacles: Default::default(),
@@ -164,9 +180,13 @@ impl Replanner {
         })
     }
 
-    /// Whether a new solve is due at simulated time `time_s`.
+    /// Whether a new solve is due at simulated time `time_s`: every period, and with
+    /// [`Cadence::resume_capped`] at every control step while the last solve stopped at the
+    /// cap.
     pub fn due(&self, time_s: f64) -> bool {
-        !self.has_plan || time_s - self.plan.start_time_s >= self.period_s - 1e-9
+        !self.has_plan
+            || (self.cadence.resume_capped && self.plan.capped)
+            || time_s - self.plan.start_time_s >= self.cadence.period_s - 1e-9
     }
 
     /// The last plan, if any.
@@ -296,6 +316,7 @@ impl Replanner {
             }
         }?;
         self.plan.start_time_s = time_s;
+        self.plan.capped = report.exit == solver::SolveExit::IterationCap;
         self.plan.inputs_mps2[..3 * n].copy_from_slice(&self.warm[..3 * n]);
         self.problem.rollout(&self.warm[..3 * n], &mut self.plan.rollout);
         self.has_plan = true;

@@ -178,7 +178,7 @@ impl Solver for ProjectedGradient {
 }
 
 /// Largest residual max |min(g, μ/ρ)| of the barrier constraints a converged solve may leave
-/// (m): every plane kept to within a centimetre, and no multiplier on a slack plane.
+/// (m): every plane kept to within a millimetre, and no multiplier on a slack plane.
 pub const BARRIER_TOLERANCE_M: f64 = 0.001;
 
 /// Outer iterations per solve at most (the iteration cap bounds their inner iterations).
