@@ -169,7 +169,8 @@ pub const PENALTY_GROWTH: f64 = 10.0;
 /// Largest multiplier (keeps an infeasible plane from running away).
 const MAX_MULTIPLIER: f64 = 1.0e6;
 
-/// [`Barriers::neighbour_ids`] or [`Barriers::plane_ids`] of a barrier that shares nothing with its neighbours' steps.
+/// [`Barriers::neighbour_ids`] or [`Barriers::plane_ids`] of a barrier that shares nothing
+/// with its neighbours' steps.
 pub const UNSHARED: u8 = u8::MAX;
 
 /// h at x_k of each barrier of step k, carried by a cost evaluation from step k to step
@@ -432,7 +433,7 @@ impl Barriers {
         let mut residual: f64 = 0.0;
         let mut violation: f64 = 0.0;
         let mut settle = |g: f64, mu: &mut f64| {
-            residual = residual.max(g.min(*mu / rho).abs());
+            residual = residual.max(g.min(multiplier_ratio(*mu, rho)).abs());
             violation = violation.max(-g);
             *mu = (*mu - rho * g).clamp(0.0, MAX_MULTIPLIER);
         };
