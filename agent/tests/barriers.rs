@@ -405,3 +405,52 @@ fn a_solve_stopped_at_the_cap_is_solved_again_at_the_next_control_step() {
         assert!(replanner.due(period_s), "{case}");
     }
 }
+
+/// With `walls_from_step_start`, the first pair of steps keeps the walls seen from the
+/// measured state, along the normals the safety filter uses there; without it, the walls seen
+/// from the state one step on.
+#[test]
+fn the_walls_of_a_step_pair_are_seen_from_its_first_state_when_asked() {
+    let mut s = common::scenario();
+    let m = common::map(&s);
+    // Along the warehouse row at 8 m/s: the nearest wall points move with the vehicle.
+    let reference = common::polyline_reference(0.0, &[[-4.0, 60.0, 4.0], [200.0, 60.0, 4.0]], 8.0);
+    let walls_of_step_1 = |from_start: bool, s: &mut config::Scenario| {
+        s.replanner.walls_from_step_start = from_start;
+        let mut replanner = agent::Replanner::new(s).expect("replanner");
+        replanner.prepare(
+            0.0,
+            Vector3::new(-4.0, 60.0, 4.0),
+            Vector3::new(8.0, 0.0, 0.0),
+            Vector3::zeros(),
+            &reference,
+            &m,
+            None,
+            &NeighbourTable::default(),
+        );
+        let pr = replanner.problem();
+        let b = &pr.barriers;
+        let planes: Vec<Vector3<f64>> = b.planes[1][..b.counts[1]]
+            .iter()
+            .filter(|p| p.normal.z.abs() < 0.5)
+            .map(|p| p.normal)
+            .collect();
+        let seen = |k: usize| -> Vec<Vector3<f64>> {
+            pr.walls.normals[k][..pr.walls.counts[k]]
+                .iter()
+                .filter(|n| **n != Vector3::zeros() && n.z.abs() < 0.5)
+                .copied()
+                .collect()
+        };
+        (planes, seen(0), seen(1))
+    };
+    let (planes, at_start, at_end) = walls_of_step_1(true, &mut s);
+    assert!(!planes.is_empty(), "no wall guarded at step 1");
+    assert_ne!(
+        at_start, at_end,
+        "the walls seen from steps 0 and 1 should differ"
+    );
+    assert_eq!(planes, at_start);
+    let (planes, _, at_end) = walls_of_step_1(false, &mut s);
+    assert_eq!(planes, at_end);
+}

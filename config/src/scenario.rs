@@ -424,6 +424,11 @@ pub struct ReplannerSpec {
     /// (docs/REPLANNER.md §7). Left out of a written scenario when off.
     #[serde(default, skip_serializing_if = "is_false")]
     pub resume_capped_solves: bool,
+    /// Guard each pair of horizon steps (k − 1, k) with the wall planes found around step
+    /// k − 1 of the warm start, as the safety filter sees a surface from the state it filters;
+    /// off, around step k (docs/REPLANNER.md §7). Left out of a written scenario when off.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub walls_from_step_start: bool,
     /// Iteration cap of one solve.
     pub max_iterations: u32,
     /// Wall-time budget of one solve (ms).

@@ -61,6 +61,7 @@ impl Default for ReplannerSpec {
             tracking_linear_beyond_m: DEFAULT_TRACKING_LINEAR_BEYOND_M,
             corridor_order: false,
             resume_capped_solves: false,
+            walls_from_step_start: false,
             max_iterations: 50,
             time_budget_ms: 5.0,
         }

@@ -36,6 +36,8 @@ pub struct BarrierSpec {
     pub braking_share: f64,
     /// What the controller delivers: the filter brakes at `braking_share` of it.
     pub deliverable: InputSet,
+    /// Whether the pair of steps (k − 1, k) keeps the walls found at step k − 1 (else k).
+    pub walls_from_step_start: bool,
 }
 
 impl BarrierSpec {
@@ -49,6 +51,7 @@ impl BarrierSpec {
             rate_ps: s.rate_ps,
             braking_share: s.braking_share,
             deliverable: deliverable_for(scenario),
+            walls_from_step_start: scenario.replanner.walls_from_step_start,
         })
     }
 
@@ -149,12 +152,16 @@ fn guard_planes(
             push(plane(Vector3::z(), lo, false));
             push(plane(-Vector3::z(), -hi, false));
         }
-        for j in 0..pr.walls.counts[k] {
-            let normal = pr.walls.normals[k][j];
+        // The filter at the state of step k − 1 sees each surface along the normal from
+        // there; the walls of step k have the normals from the next state, which turn away
+        // from a corner the plan passes.
+        let src = if spec.walls_from_step_start { k - 1 } else { k };
+        for j in 0..pr.walls.counts[src] {
+            let normal = pr.walls.normals[src][j];
             if normal != Vector3::zeros() {
                 push(plane(
                     normal,
-                    normal.dot(&pr.walls.points[k][j]) + spec.clearance_m,
+                    normal.dot(&pr.walls.points[src][j]) + spec.clearance_m,
                     true,
                 ));
             }
