@@ -412,22 +412,27 @@ pub struct ReplannerSpec {
     /// Each neighbour's predicted track is displaced this far to the left of the relative
     /// velocity, so a head-on pair passes on the right (m; 0 disables it).
     pub pass_right_bias_m: f64,
+    /// Weight of the line of sight to a neighbour ahead in the side the bias takes (m/s): a
+    /// pair stopped face to face, whose relative velocity is noise, still passes on the right
+    /// (docs/REPLANNER.md §7). 0 (the default) leaves it out, and a written scenario with it.
+    #[serde(default, skip_serializing_if = "crate::scenario_defaults::is_zero")]
+    pub pass_right_sight_mps: f64,
     /// Position error beyond which the tracking pull grows linearly (pseudo-Huber) instead of
     /// quadratically (m); [`QUADRATIC_TRACKING_BEYOND_M`] or more is the paper's quadratic.
     pub tracking_linear_beyond_m: f64,
     /// Coordination (docs/COORDINATION.md): hold at a corridor mouth for a neighbour planned
     /// first; under `intent`, plan around the intents of neighbours ranked before this one only.
     /// Left out of a written scenario when off, so files written before it read the same.
-    #[serde(default, skip_serializing_if = "is_false")]
+    #[serde(default, skip_serializing_if = "crate::scenario_defaults::is_false")]
     pub corridor_order: bool,
     /// Solve again at the next control step after a solve that stopped at the iteration cap
     /// (docs/REPLANNER.md §7). Left out of a written scenario when off.
-    #[serde(default, skip_serializing_if = "is_false")]
+    #[serde(default, skip_serializing_if = "crate::scenario_defaults::is_false")]
     pub resume_capped_solves: bool,
     /// Guard each pair of horizon steps (k − 1, k) with the wall planes found around step
     /// k − 1 of the warm start, as the safety filter sees a surface from the state it filters;
     /// off, around step k (docs/REPLANNER.md §7). Left out of a written scenario when off.
-    #[serde(default, skip_serializing_if = "is_false")]
+    #[serde(default, skip_serializing_if = "crate::scenario_defaults::is_false")]
     pub walls_from_step_start: bool,
     /// Iteration cap of one solve.
     pub max_iterations: u32,
@@ -488,9 +493,4 @@ pub struct MissionSpec {
     pub arrival_radius_m: f64,
     /// The mission ends at this simulated time at the latest (s).
     pub time_limit_s: f64,
-}
-
-/// Whether `b` is false (serde's `skip_serializing_if`).
-fn is_false(b: &bool) -> bool {
-    !*b
 }

@@ -58,6 +58,7 @@ impl Default for ReplannerSpec {
             input_set: InputSetKind::default(),
             constraints: PlanConstraints::default(),
             pass_right_bias_m: DEFAULT_PASS_RIGHT_BIAS_M,
+            pass_right_sight_mps: 0.0,
             tracking_linear_beyond_m: DEFAULT_TRACKING_LINEAR_BEYOND_M,
             corridor_order: false,
             resume_capped_solves: false,
@@ -155,6 +156,16 @@ pub fn settings(text: &str, scenario: &Scenario) -> Vec<(String, String, Source)
         }
     }
     out
+}
+
+/// Whether a switch is off: such a key is left out of a written scenario.
+pub(crate) fn is_false(b: &bool) -> bool {
+    !*b
+}
+
+/// Whether a weight is zero: such a key is left out of a written scenario.
+pub(crate) fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 #[cfg(test)]

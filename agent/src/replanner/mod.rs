@@ -15,6 +15,7 @@ pub mod input_set;
 pub mod model;
 mod panoc;
 pub mod problem;
+mod select;
 pub mod solver;
 
 pub use cost::{CostWeights, Gate};
@@ -23,6 +24,7 @@ pub use input_set::InputSet;
 pub use model::{MAX_DECISION, MAX_HORIZON, TranslationalState};
 pub use panoc::Panoc;
 pub use problem::{HorizonProblem, MAX_PROBLEM_NEIGHBOURS, MAX_WALLS_PER_STEP, NeighbourPrediction, Rollout};
+pub use select::PassRight;
 pub use solver::{BARRIER_TOLERANCE_M, ProjectedGradient, SolveExit, SolveLimits, SolveReport, Solver};
 
 use std::time::Duration;
@@ -33,7 +35,7 @@ use nalgebra::Vector3;
 
 use crate::controller::{ControllerGains, TrackingSetpoint};
 use crate::error::AgentError;
-use crate::neighbours::{Neighbour, NeighbourTable};
+use crate::neighbours::NeighbourTable;
 use crate::plant::helicopter_gravity_mps2;
 
 /// Tolerance on the projected-gradient norm that ends a solve early.
@@ -116,10 +118,9 @@ pub struct Replanner {
     pub sensing_range_m: f64,
     /// Unmapped obstacles sensed or heard of: avoided like walls (P(x, η) terms).
     pub obstacles: crate::obstacles::ObstacleSet,
-    /// Rules-of-the-air tie-breaker: each neighbour's predicted track is displaced this far to
-    /// the left of the relative velocity, so both vehicles of a head-on pair pass on the right
-    /// instead of braking in a mirror-symmetric stalemate (m; 0 disables it).
-    pub pass_right_bias_m: f64,
+    /// Rules-of-the-air tie-breaker: how far, and to which side, each neighbour's predicted
+    /// track is displaced so that both vehicles of a head-on pair pass on the right.
+    pub pass_right: PassRight,
     /// The safety filter's barriers the plan keeps as constraints (`None`: penalties only).
     pub barrier_spec: Option<BarrierSpec>,
     /// Scratch rollout of the outer loop.
@@ -173,7 +174,10 @@ impl Replanner {
                 resume_capped: spec.resume_capped_solves,
             },
             sensing_range_m: scenario.radio.sensing_range_m,
-            pass_right_bias_m: spec.pass_right_bias_m,
+            pass_right: PassRight {
+                bias_m: spec.pass_right_bias_m,
+                sight_mps: spec.pass_right_sight_mps,
+            },
             obstacles: Default::default(),
             barrier_spec: BarrierSpec::for_scenario(scenario),
             scratch: Box::default(),
@@ -227,13 +231,13 @@ impl Replanner {
             pr.reference_position_m[k] = Vector3::from(p);
             pr.reference_velocity_mps[k] = Vector3::from(v);
         }
-        select_neighbours(
+        select::select_neighbours(
             pr,
             time_s,
             &pr_initial_state(position_m, velocity_mps),
             neighbours,
             self.sensing_range_m,
-            self.pass_right_bias_m,
+            self.pass_right,
         );
         // Warm start: the last inputs shifted by the steps elapsed since that solve.
         if self.has_plan {
@@ -415,75 +419,6 @@ fn pr_initial_state(position_m: Vector3<f64>, velocity_mps: Vector3<f64>) -> Tra
         position_m,
         velocity_mps,
     }
-}
-
-/// The nearest live neighbours within range, each predicted over the horizon from `time_s`
-/// (along its shared intent where the table uses one, else Eq. 8) and displaced by the
-/// pass-right bias.
-fn select_neighbours(
-    pr: &mut HorizonProblem,
-    time_s: f64,
-    own: &TranslationalState,
-    table: &NeighbourTable,
-    range_m: f64,
-    bias_m: f64,
-) {
-    let own_m = own.position_m;
-    let mut dists = [f64::INFINITY; MAX_PROBLEM_NEIGHBOURS];
-    let mut chosen: [Option<&Neighbour>; MAX_PROBLEM_NEIGHBOURS] = [None; MAX_PROBLEM_NEIGHBOURS];
-    let mut count = 0;
-    for nb in table.iter() {
-        if nb.age_s(time_s) > table.expiry_s {
-            continue;
-        }
-        let d = (nb.predicted_position_m(time_s) - own_m).norm();
-        if d > range_m {
-            continue;
-        }
-        let mut i = count;
-        if i == MAX_PROBLEM_NEIGHBOURS {
-            if d >= dists[MAX_PROBLEM_NEIGHBOURS - 1] {
-                continue;
-            }
-            i = MAX_PROBLEM_NEIGHBOURS - 1;
-        } else {
-            count += 1;
-        }
-        while i > 0 && dists[i - 1] > d {
-            dists[i] = dists[i - 1];
-            chosen[i] = chosen[i - 1];
-            i -= 1;
-        }
-        dists[i] = d;
-        chosen[i] = Some(nb);
-    }
-    let dt = pr.dt_s;
-    for (j, nb) in chosen[..count].iter().flatten().enumerate() {
-        let p = nb.predicted_position_m(time_s);
-        let rel = own.velocity_mps - nb.velocity_mps;
-        let rel_h = rel.xy().norm();
-        let left = if rel_h > 1e-6 {
-            Vector3::new(-rel.y, rel.x, 0.0) / rel_h
-        } else {
-            Vector3::zeros()
-        };
-        let bias = left * bias_m;
-        pr.neighbours.bias_m[j] = bias;
-        pr.neighbours.age_s[j] = nb.age_s(time_s).max(0.0);
-        if nb.has_intent() {
-            // Where its plan says it will be at each step, not where its velocity would take it.
-            pr.set_neighbour_track(j, |k| nb.predicted_position_m(time_s + k as f64 * dt) + bias);
-        } else {
-            pr.set_neighbour(
-                j,
-                &NeighbourPrediction {
-                    position_m: p + bias,
-                    velocity_mps: nb.velocity_mps,
-                },
-            );
-        }
-    }
-    pr.neighbours.count = count;
 }
 
 #[cfg(test)]

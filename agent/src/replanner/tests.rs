@@ -37,3 +37,46 @@ fn only_the_nearest_walls_are_kept_with_their_normals() {
         assert_eq!(walls.normals[i], Vector3::new(-1.0, 0.0, 0.0));
     }
 }
+
+/// Two vehicles stopped face to face (no relative velocity to take a side from) still pass
+/// on the right with `pass_right_sight_mps`, each on its own: the bias of the one to the
+/// north is to the west of it, and the other's to the east. Without the option the relative
+/// velocity alone decides, as before.
+#[test]
+fn a_pair_stopped_face_to_face_still_passes_on_the_right() {
+    let at = |y: f64| TranslationalState {
+        position_m: Vector3::new(10.0, y, 5.0),
+        velocity_mps: Vector3::zeros(),
+    };
+    let (south, north) = (at(0.0), at(8.0));
+    let sight = PassRight {
+        bias_m: 1.0,
+        sight_mps: 0.5,
+    };
+    let left = |d: Vector3<f64>| Vector3::new(-d.y, d.x, 0.0) / d.xy().norm();
+    let from_south = sight.direction(&south, &north.position_m, &north.velocity_mps);
+    let from_north = sight.direction(&north, &south.position_m, &south.velocity_mps);
+    // Displacing the neighbour to the left of the way to it: passing it on the right.
+    assert_eq!(left(from_south), Vector3::new(-1.0, 0.0, 0.0));
+    assert_eq!(left(from_north), Vector3::new(1.0, 0.0, 0.0));
+    let off = PassRight {
+        sight_mps: 0.0,
+        ..sight
+    };
+    assert_eq!(
+        off.direction(&south, &north.position_m, &north.velocity_mps),
+        Vector3::zeros()
+    );
+    let fast = TranslationalState {
+        velocity_mps: Vector3::new(0.0, 10.0, 1.0),
+        ..south
+    };
+    assert_eq!(
+        off.direction(&fast, &north.position_m, &north.velocity_mps),
+        Vector3::new(0.0, 10.0, 0.0)
+    );
+    assert_eq!(
+        sight.direction(&fast, &north.position_m, &north.velocity_mps),
+        Vector3::new(0.0, 10.5, 0.0)
+    );
+}

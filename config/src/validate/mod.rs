@@ -259,6 +259,7 @@ fn check_replanner(s: &Scenario) -> Check {
     positive("replanner.wall_influence_m", r.wall_influence_m)?;
     non_negative("replanner.contact_weight", r.contact_weight)?;
     non_negative("replanner.pass_right_bias_m", r.pass_right_bias_m)?;
+    non_negative("replanner.pass_right_sight_mps", r.pass_right_sight_mps)?;
     // Finite: the brief travels as JSON, which has no infinity (1e6 m or more is the paper's
     // quadratic, see `QUADRATIC_TRACKING_BEYOND_M`).
     if !r.tracking_linear_beyond_m.is_finite() || r.tracking_linear_beyond_m <= 0.0 {
