@@ -412,9 +412,10 @@ pub struct ReplannerSpec {
     /// Each neighbour's predicted track is displaced this far to the left of the relative
     /// velocity, so a head-on pair passes on the right (m; 0 disables it).
     pub pass_right_bias_m: f64,
-    /// Weight of the line of sight to a neighbour ahead in the side the bias takes (m/s): a
-    /// pair stopped face to face, whose relative velocity is noise, still passes on the right
-    /// (docs/REPLANNER.md §7). 0 (the default) leaves it out, and a written scenario with it.
+    /// Weight of the line of sight to the neighbour in the side the bias takes (m/s): a pair
+    /// stopped face to face, whose relative velocity is noise, still passes on the right
+    /// (docs/REPLANNER.md §7). 0, the default, turns it off and is left out of a written
+    /// scenario.
     #[serde(default, skip_serializing_if = "crate::scenario_defaults::is_zero")]
     pub pass_right_sight_mps: f64,
     /// Position error beyond which the tracking pull grows linearly (pseudo-Huber) instead of
