@@ -1,27 +1,52 @@
-//! How far a capped solve stops from the optimum: problems recorded in closed-loop flights
-//! (a head-on pair in the 5 m alley, and the crowd of four chased at `sw_warehouse`) are
-//! solved from their in-flight warm start with the scenario's iteration cap and with 2 000
-//! iterations; prints the relative cost gap at p50 / p99 / max and the exits, per solver.
+//! How the replanner's solves end on problems met in flight, by kind of problem.
 //!
-//! `cargo bench -p agent --bench solve_gap` (a plain program: figures, not timings).
+//! Every solve of two closed-loop flights (a head-on pair in the 5 m alley, and the crowd of
+//! four chased at `sw_warehouse`) is recorded just before it is solved, with its warm start,
+//! multipliers and penalty as the replanner had them. Each is solved again through the
+//! barriers' augmented Lagrangian loop, as the replanner solves it: with the scenario's cap,
+//! and with 2 000 iterations as the reference. The problems are sorted as in
+//! docs/REPLANNER.md §7 ("Which solves stop at the cap"): near buildings or not, and with a
+//! neighbour inside Eq. 7's gate or not, both along the warm start. Per kind and solver it
+//! prints the share converged within the cap, the iterations a converged reference took, the
+//! cost gap of the capped plan, the barrier violation it leaves, and its CPU time.
+//!
+//! `cargo bench -p agent --bench solve_gap` (a plain program; its CPU times are one run's).
 
 #[path = "../tests/common/mod.rs"]
 mod common;
 
 use std::time::Duration;
 
-use agent::replanner::{HorizonProblem, SolveExit, SolveLimits, input_set_for};
-use agent::{Panoc, ProjectedGradient, Solver};
+use agent::replanner::solver::solve_constrained;
+use agent::replanner::{Gate, HorizonProblem, Rollout, SolveExit, SolveLimits, SolveReport, input_set_for};
+use agent::{Panoc, ProjectedGradient};
 use common::{flyer, map, polyline_reference, scenario};
 
-/// The problems (with their in-flight warm starts) every vehicle solved with a neighbour in
-/// range, over `seconds` of a flight of `flyers`.
+/// Iterations of the reference solves.
+const REFERENCE_ITERATIONS: u32 = 2000;
+
+/// The kinds of problem, in the order printed.
+const KINDS: [&str; 4] = [
+    "near buildings, a neighbour close",
+    "near buildings, no neighbour close",
+    "a neighbour close, no buildings",
+    "neither",
+];
+
+/// One solve met in flight: the problem and warm start it was given, and what it did.
+struct Flown {
+    problem: HorizonProblem,
+    warm: Vec<f64>,
+    report: SolveReport,
+}
+
+/// Every solve of the vehicles over `seconds` of a flight.
 fn record(
     m: &config::Map,
     flyers: &mut [common::Flyer],
     band: Option<(f64, f64)>,
     seconds: f64,
-) -> Vec<(HorizonProblem, Vec<f64>)> {
+) -> Vec<Flown> {
     let dt = 0.02;
     let mut out = Vec::new();
     for tick in 0..(seconds / dt) as usize {
@@ -30,31 +55,111 @@ fn record(
             common::exchange_states(flyers, t, f64::INFINITY);
         }
         for f in flyers.iter_mut() {
-            // The warm start this solve will use: the last plan shifted, as the replanner does.
-            let due = f.vehicle.replanner().due(t);
-            let warm = f.vehicle.replanner().plan().map(|p| {
-                let n = p.horizon;
-                let shift = (((t - p.start_time_s) / p.dt_s).round().max(0.0) as usize).min(n);
-                let mut w = vec![0.0; 3 * n];
-                for k in 0..n {
-                    let src = (k + shift).min(n - 1);
-                    w[3 * k..3 * k + 3].copy_from_slice(&p.inputs_mps2[3 * src..3 * src + 3]);
-                }
-                w
-            });
-            f.vehicle.step(t, dt, &f.reference, m, band).expect("step");
-            let pr = f.vehicle.replanner().problem();
-            if due && pr.neighbours.count > 0 {
-                let n = pr.decision_len();
-                out.push((pr.clone(), warm.unwrap_or_else(|| vec![0.0; n])));
+            let mut given = None;
+            let step = f
+                .vehicle
+                .step_observed(t, dt, &f.reference, m, band, |pr, warm| {
+                    given = Some((pr.clone(), warm.to_vec()));
+                })
+                .expect("step");
+            if let (Some((problem, warm)), Some(report)) = (given, step.solve) {
+                out.push(Flown {
+                    problem,
+                    warm,
+                    report,
+                });
             }
         }
     }
     out
 }
 
+/// The kind of a problem (an index of [`KINDS`]), judged along its warm start.
+fn kind(pr: &HorizonProblem, warm: &[f64]) -> usize {
+    let n = pr.horizon;
+    let mut rollout = Rollout::default();
+    pr.rollout(warm, &mut rollout);
+    let near_buildings = pr.walls.counts[..=n].iter().any(|&c| c > 0);
+    let threshold = match pr.weights.vehicle_gate {
+        Gate::Always => f64::INFINITY,
+        Gate::Inside { d2_threshold } => d2_threshold,
+    };
+    let close = (0..=n).any(|k| {
+        (0..pr.neighbours.count).any(|j| {
+            let d = rollout.states[k].position_m - pr.neighbour_at(j, k);
+            d.component_mul(&pr.weights.vehicle_g).dot(&d) < threshold
+        })
+    });
+    match (near_buildings, close) {
+        (true, true) => 0,
+        (true, false) => 1,
+        (false, true) => 2,
+        (false, false) => 3,
+    }
+}
+
+/// Solves a copy of `pr` from `warm` through the augmented Lagrangian loop.
+fn solve(solver: &str, pr: &HorizonProblem, warm: &[f64], limits: &SolveLimits) -> SolveReport {
+    let mut p = pr.clone();
+    let mut u = warm.to_vec();
+    let mut scratch = Rollout::default();
+    if solver == "panoc" {
+        let mut s = Panoc::new(pr.horizon, limits.tolerance);
+        solve_constrained(&mut s, &mut p, &mut u, limits, &mut scratch)
+    } else {
+        solve_constrained(
+            &mut ProjectedGradient::default(),
+            &mut p,
+            &mut u,
+            limits,
+            &mut scratch,
+        )
+    }
+    .expect("solve")
+}
+
 fn percentile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
     sorted[((sorted.len() - 1) as f64 * q).round() as usize]
+}
+
+/// What the solves of one kind did.
+#[derive(Default)]
+struct Tally {
+    problems: usize,
+    converged: usize,
+    reference_iterations: Vec<f64>,
+    gap: Vec<f64>,
+    violation_m: Vec<f64>,
+    cpu_us: Vec<f64>,
+}
+
+impl Tally {
+    fn row(&mut self, solver: &str, kind: &str) -> String {
+        for v in [
+            &mut self.reference_iterations,
+            &mut self.gap,
+            &mut self.violation_m,
+            &mut self.cpu_us,
+        ] {
+            v.sort_by(f64::total_cmp);
+        }
+        let p = |v: &[f64], q: f64| percentile(v, q);
+        format!(
+            "| {solver} | {kind} | {} | {:.0} % | {:.0} / {:.0} | {:.2} / {:.2} % | {:.3} m | {:.0} / {:.0} µs |",
+            self.problems,
+            100.0 * self.converged as f64 / self.problems.max(1) as f64,
+            p(&self.reference_iterations, 0.5),
+            p(&self.reference_iterations, 0.9),
+            100.0 * p(&self.gap, 0.5),
+            100.0 * p(&self.gap, 0.99),
+            p(&self.violation_m, 0.99),
+            p(&self.cpu_us, 0.5),
+            p(&self.cpu_us, 0.99),
+        )
+    }
 }
 
 fn main() {
@@ -72,52 +177,65 @@ fn main() {
     problems.extend(record(&m, &mut crowd, Some((3.0, 5.0)), 8.0));
     let capped = SolveLimits {
         max_iterations: s.replanner.max_iterations,
+        // No time budget: every exit is the iterations', as in lockstep.
         time_budget: Duration::from_secs(10),
         input_set: input_set_for(&s),
         tolerance: 1e-4,
     };
-    let converged = SolveLimits {
-        max_iterations: 2000,
-        tolerance: 1e-7,
+    let reference = SolveLimits {
+        max_iterations: REFERENCE_ITERATIONS,
         ..capped
     };
     println!(
-        "{} problems with a neighbour in range (alley head-on, crowd at sw_warehouse); cap {} iterations",
+        "{} problems solved in flight (alley head-on, crowd at sw_warehouse); cap {} iterations, reference {}",
         problems.len(),
-        capped.max_iterations
+        capped.max_iterations,
+        REFERENCE_ITERATIONS
     );
-    println!("| solver | gap p50 | gap p99 | gap max | converged within the cap | capped | stalled |");
-    println!("|---|---|---|---|---|---|---|");
-    for solver in ["projected_gradient", "panoc"] {
-        let mut gaps = Vec::new();
-        let mut exits = [0usize; 4];
-        for (pr, warm) in &problems {
-            let n = pr.decision_len();
-            let solve = |limits: &SolveLimits| -> (f64, SolveExit) {
-                let mut u = warm.clone();
-                let r = if solver == "panoc" {
-                    Panoc::new(pr.horizon, limits.tolerance).solve(pr, &mut u, limits)
-                } else {
-                    ProjectedGradient::default().solve(pr, &mut u, limits)
+    println!(
+        "| solver | kind | problems | converged within the cap | reference iterations p50 / p90 | cost gap p50 / p99 | violation left p99 | CPU p50 / p99 |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
+    // The flights' solver is the scenario's: its re-solves must do what the flight did.
+    let flown_solver = match s.replanner.solver {
+        config::scenario::SolverKind::Panoc => "panoc",
+        config::scenario::SolverKind::ProjectedGradient => "projected_gradient",
+    };
+    let mut as_flown = 0;
+    for solver in ["panoc", "projected_gradient"] {
+        let mut tallies: [Tally; 4] = Default::default();
+        let mut all = Tally::default();
+        for Flown {
+            problem: pr,
+            warm,
+            report,
+        } in &problems
+        {
+            let at_cap = solve(solver, pr, warm, &capped);
+            if solver == flown_solver {
+                as_flown += usize::from(at_cap.exit == report.exit && at_cap.iterations == report.iterations);
+            }
+            let best = solve(solver, pr, warm, &reference);
+            for t in [&mut tallies[kind(pr, warm)], &mut all] {
+                t.problems += 1;
+                t.converged += usize::from(at_cap.exit == SolveExit::Converged);
+                if best.exit == SolveExit::Converged {
+                    t.reference_iterations.push(f64::from(best.iterations));
                 }
-                .expect("solve");
-                (pr.cost(&u[..n]), r.exit)
-            };
-            let (c_cap, exit) = solve(&capped);
-            let (c_best, _) = solve(&converged);
-            let best = c_best.min(c_cap);
-            gaps.push((c_cap - best) / best.abs().max(1e-9));
-            exits[exit.index()] += 1;
+                t.gap.push((at_cap.cost - best.cost) / best.cost.abs().max(1e-9));
+                t.violation_m.push(at_cap.violation_m);
+                t.cpu_us.push(at_cap.solve_cpu_s * 1e6);
+            }
         }
-        gaps.sort_by(f64::total_cmp);
-        println!(
-            "| {solver} | {:.2} % | {:.2} % | {:.2} % | {} | {} | {} |",
-            100.0 * percentile(&gaps, 0.5),
-            100.0 * percentile(&gaps, 0.99),
-            100.0 * gaps[gaps.len() - 1],
-            exits[0],
-            exits[1],
-            exits[3]
-        );
+        for (t, kind) in tallies.iter_mut().zip(KINDS) {
+            if t.problems > 0 {
+                println!("{}", t.row(solver, kind));
+            }
+        }
+        println!("{}", all.row(solver, "all"));
     }
+    println!(
+        "{as_flown} of {} re-solves with the flights' solver ({flown_solver}) stopped as in flight, at the same iteration",
+        problems.len()
+    );
 }

@@ -7,7 +7,7 @@ use crate::controller::{TrackingController, TrackingSetpoint};
 use crate::error::AgentError;
 use crate::neighbours::NeighbourTable;
 use crate::plant::{HelicopterParams, HelicopterPlant, Plant, PointMassPlant, RotorInputs};
-use crate::replanner::{Replanner, SolveReport};
+use crate::replanner::{HorizonProblem, Replanner, SolveReport};
 use crate::safety::{SafetyFilter, SafetyParams};
 
 /// Which plant a vehicle flies.
@@ -219,14 +219,28 @@ impl Vehicle {
         map: &Map,
         band: Option<(f64, f64)>,
     ) -> Result<StepOutput, AgentError> {
+        self.step_observed(time_s, dt_s, reference, map, band, |_, _| {})
+    }
+
+    /// [`Self::step`], showing `before_solve` each due problem with its warm start as the
+    /// solver gets them (for benches that re-solve flown problems).
+    pub fn step_observed(
+        &mut self,
+        time_s: f64,
+        dt_s: f64,
+        reference: &ReferencePath,
+        map: &Map,
+        band: Option<(f64, f64)>,
+        mut before_solve: impl FnMut(&HorizonProblem, &[f64]),
+    ) -> Result<StepOutput, AgentError> {
         self.neighbours.expire(time_s);
         let (p, v) = (self.plant.position_m(), self.plant.velocity_mps());
         let solve = if self.replanner.due(time_s) {
             let flown = self.safety.flown_acceleration(time_s, v);
-            Some(
-                self.replanner
-                    .replan(time_s, p, v, flown, reference, map, band, &self.neighbours)?,
-            )
+            let r = &mut self.replanner;
+            r.prepare(time_s, p, v, flown, reference, map, band, &self.neighbours);
+            before_solve(r.problem(), r.warm_start());
+            Some(r.solve_prepared(time_s)?)
         } else {
             None
         };

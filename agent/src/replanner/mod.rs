@@ -203,6 +203,12 @@ impl Replanner {
         &self.problem
     }
 
+    /// The warm start of the prepared problem (after [`Self::solve_prepared`]: the plan's
+    /// inputs).
+    pub fn warm_start(&self) -> &[f64] {
+        &self.warm[..self.problem.decision_len()]
+    }
+
     /// Fills the problem for a solve at `time_s` from the measured state and the acceleration
     /// flown now (no solve).
     #[allow(clippy::too_many_arguments)]
