@@ -14,89 +14,16 @@
 
 #[path = "../tests/common/mod.rs"]
 mod common;
-
-use std::time::Duration;
+mod flown;
 
 use agent::replanner::solver::solve_constrained;
-use agent::replanner::{Gate, HorizonProblem, Rollout, SolveExit, SolveLimits, SolveReport, input_set_for};
+use agent::replanner::{HorizonProblem, Rollout, SolveExit, SolveLimits, SolveReport};
 use agent::{Panoc, ProjectedGradient};
-use common::{flyer, map, polyline_reference, scenario};
+use common::scenario;
+use flown::{Flown, KINDS, kind};
 
 /// Iterations of the reference solves.
 const REFERENCE_ITERATIONS: u32 = 2000;
-
-/// The kinds of problem, in the order printed.
-const KINDS: [&str; 4] = [
-    "near buildings, a neighbour close",
-    "near buildings, no neighbour close",
-    "a neighbour close, no buildings",
-    "neither",
-];
-
-/// One solve met in flight: the problem and warm start it was given, and what it did.
-struct Flown {
-    problem: HorizonProblem,
-    warm: Vec<f64>,
-    report: SolveReport,
-}
-
-/// Every solve of the vehicles over `seconds` of a flight.
-fn record(
-    m: &config::Map,
-    flyers: &mut [common::Flyer],
-    band: Option<(f64, f64)>,
-    seconds: f64,
-) -> Vec<Flown> {
-    let dt = 0.02;
-    let mut out = Vec::new();
-    for tick in 0..(seconds / dt) as usize {
-        let t = tick as f64 * dt;
-        if tick % 2 == 0 {
-            common::exchange_states(flyers, t, f64::INFINITY);
-        }
-        for f in flyers.iter_mut() {
-            let mut given = None;
-            let step = f
-                .vehicle
-                .step_observed(t, dt, &f.reference, m, band, |pr, warm| {
-                    given = Some((pr.clone(), warm.to_vec()));
-                })
-                .expect("step");
-            if let (Some((problem, warm)), Some(report)) = (given, step.solve) {
-                out.push(Flown {
-                    problem,
-                    warm,
-                    report,
-                });
-            }
-        }
-    }
-    out
-}
-
-/// The kind of a problem (an index of [`KINDS`]), judged along its warm start.
-fn kind(pr: &HorizonProblem, warm: &[f64]) -> usize {
-    let n = pr.horizon;
-    let mut rollout = Rollout::default();
-    pr.rollout(warm, &mut rollout);
-    let near_buildings = pr.walls.counts[..=n].iter().any(|&c| c > 0);
-    let threshold = match pr.weights.vehicle_gate {
-        Gate::Always => f64::INFINITY,
-        Gate::Inside { d2_threshold } => d2_threshold,
-    };
-    let close = (0..=n).any(|k| {
-        (0..pr.neighbours.count).any(|j| {
-            let d = rollout.states[k].position_m - pr.neighbour_at(j, k);
-            d.component_mul(&pr.weights.vehicle_g).dot(&d) < threshold
-        })
-    });
-    match (near_buildings, close) {
-        (true, true) => 0,
-        (true, false) => 1,
-        (false, true) => 2,
-        (false, false) => 3,
-    }
-}
 
 /// Solves a copy of `pr` from `warm` through the augmented Lagrangian loop.
 fn solve(solver: &str, pr: &HorizonProblem, warm: &[f64], limits: &SolveLimits) -> SolveReport {
@@ -164,24 +91,8 @@ impl Tally {
 
 fn main() {
     let s = scenario();
-    let m = map(&s);
-    let speed = s.vehicles.cruise_speed_mps;
-    let mut problems = Vec::new();
-    let (a, b) = ([101.0, 105.0, 4.0], [101.0, 155.0, 4.0]);
-    let mut alley = [
-        flyer(&s, 0, polyline_reference(0.0, &[a, b], speed)),
-        flyer(&s, 1, polyline_reference(0.0, &[b, a], speed)),
-    ];
-    problems.extend(record(&m, &mut alley, Some((3.0, 5.0)), 8.0));
-    let mut crowd = common::crowd_at_the_warehouse(&s);
-    problems.extend(record(&m, &mut crowd, Some((3.0, 5.0)), 8.0));
-    let capped = SolveLimits {
-        max_iterations: s.replanner.max_iterations,
-        // No time budget: every exit is the iterations', as in lockstep.
-        time_budget: Duration::from_secs(10),
-        input_set: input_set_for(&s),
-        tolerance: 1e-4,
-    };
+    let problems = flown::solves_of_two_flights(&s);
+    let capped = flown::capped_limits(&s);
     let reference = SolveLimits {
         max_iterations: REFERENCE_ITERATIONS,
         ..capped

@@ -1,0 +1,109 @@
+//! Solves met in closed-loop flights, recorded just before they were solved, for the benches
+//! that solve them again (`solve_gap`, `newton_probe`).
+
+use std::time::Duration;
+
+use agent::replanner::{Gate, HorizonProblem, Rollout, SolveLimits, SolveReport, input_set_for};
+use config::Scenario;
+
+use super::common::{self, flyer, map, polyline_reference};
+
+/// The kinds of problem, in the order printed.
+pub const KINDS: [&str; 4] = [
+    "near buildings, a neighbour close",
+    "near buildings, no neighbour close",
+    "a neighbour close, no buildings",
+    "neither",
+];
+
+/// One solve met in flight: the problem and warm start it was given, and what it did.
+pub struct Flown {
+    pub problem: HorizonProblem,
+    pub warm: Vec<f64>,
+    pub report: SolveReport,
+}
+
+/// Every solve of the vehicles over `seconds` of a flight.
+fn record(
+    m: &config::Map,
+    flyers: &mut [common::Flyer],
+    band: Option<(f64, f64)>,
+    seconds: f64,
+) -> Vec<Flown> {
+    let dt = 0.02;
+    let mut out = Vec::new();
+    for tick in 0..(seconds / dt) as usize {
+        let t = tick as f64 * dt;
+        if tick % 2 == 0 {
+            common::exchange_states(flyers, t, f64::INFINITY);
+        }
+        for f in flyers.iter_mut() {
+            let mut given = None;
+            let step = f
+                .vehicle
+                .step_observed(t, dt, &f.reference, m, band, |pr, warm| {
+                    given = Some((pr.clone(), warm.to_vec()));
+                })
+                .expect("step");
+            if let (Some((problem, warm)), Some(report)) = (given, step.solve) {
+                out.push(Flown {
+                    problem,
+                    warm,
+                    report,
+                });
+            }
+        }
+    }
+    out
+}
+
+/// The kind of a problem (an index of [`KINDS`]), judged along its warm start.
+pub fn kind(pr: &HorizonProblem, warm: &[f64]) -> usize {
+    let n = pr.horizon;
+    let mut rollout = Rollout::default();
+    pr.rollout(warm, &mut rollout);
+    let near_buildings = pr.walls.counts[..=n].iter().any(|&c| c > 0);
+    let threshold = match pr.weights.vehicle_gate {
+        Gate::Always => f64::INFINITY,
+        Gate::Inside { d2_threshold } => d2_threshold,
+    };
+    let close = (0..=n).any(|k| {
+        (0..pr.neighbours.count).any(|j| {
+            let d = rollout.states[k].position_m - pr.neighbour_at(j, k);
+            d.component_mul(&pr.weights.vehicle_g).dot(&d) < threshold
+        })
+    });
+    match (near_buildings, close) {
+        (true, true) => 0,
+        (true, false) => 1,
+        (false, true) => 2,
+        (false, false) => 3,
+    }
+}
+
+/// Every solve of two flights of the scenario `s`: the head-on pair in the 5 m alley, and the
+/// crowd of four chased at `sw_warehouse`, 8 s each in the 3–5 m band.
+pub fn solves_of_two_flights(s: &Scenario) -> Vec<Flown> {
+    let m = map(s);
+    let speed = s.vehicles.cruise_speed_mps;
+    let (a, b) = ([101.0, 105.0, 4.0], [101.0, 155.0, 4.0]);
+    let mut alley = [
+        flyer(s, 0, polyline_reference(0.0, &[a, b], speed)),
+        flyer(s, 1, polyline_reference(0.0, &[b, a], speed)),
+    ];
+    let mut problems = record(&m, &mut alley, Some((3.0, 5.0)), 8.0);
+    let mut crowd = common::crowd_at_the_warehouse(s);
+    problems.extend(record(&m, &mut crowd, Some((3.0, 5.0)), 8.0));
+    problems
+}
+
+/// The replanner's limits of the scenario `s` without its time budget: every exit is the
+/// iterations', as in lockstep.
+pub fn capped_limits(s: &Scenario) -> SolveLimits {
+    SolveLimits {
+        max_iterations: s.replanner.max_iterations,
+        time_budget: Duration::from_secs(60),
+        input_set: input_set_for(s),
+        tolerance: 1e-4,
+    }
+}

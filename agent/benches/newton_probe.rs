@@ -1,0 +1,292 @@
+//! How many iterations a Newton direction needs on the problems PANOC stops at the cap: a
+//! probe for the replanner's next inner solver, not a solver to fly.
+//!
+//! The solves of `solve_gap`'s two flights are solved again through the barriers' augmented
+//! Lagrangian loop, with the scenario's cap, by PANOC and by a reduced-space Newton method.
+//! Its Hessian comes from finite differences of the costate gradient: 3N gradients an
+//! iteration, far too slow for flight. So it counts iterations and does not time them.
+//! Per iteration it keeps the input set's active bounds (the disk's rim, the vertical bound)
+//! where the gradient pushes out. It solves the Newton system on the free directions, adding
+//! a multiple of the identity until the reduced Hessian is positive definite, and backtracks
+//! on the projected step. Its stopping test is the projected-gradient residual
+//! ‖u − Π(u − γ∇ψ)‖/γ ≤ tolerance with γ = 10⁻³. That residual falls as γ grows, so the test
+//! is stricter than PANOC's, whose γ is near 1/L. Rows for the first penalty ρ of 100 (the
+//! replanner's) and 1 000.
+//!
+//! `cargo bench -p agent --bench newton_probe` (a plain program; about a minute).
+
+#[path = "../tests/common/mod.rs"]
+mod common;
+mod flown;
+
+use agent::replanner::barriers::INITIAL_PENALTY;
+use agent::replanner::solver::solve_constrained;
+use agent::replanner::{HorizonProblem, InputSet, Rollout, SolveExit, SolveLimits, SolveReport, Solver};
+use agent::{AgentError, Panoc};
+use nalgebra::{DMatrix, DVector};
+
+/// Step of the projected-gradient residual of the stopping test.
+const RESIDUAL_STEP: f64 = 1e-3;
+
+/// Finite-difference step of the Hessian (m/s²).
+const HESSIAN_STEP: f64 = 1e-6;
+
+/// Halvings of the Newton step before a projected-gradient step is taken instead.
+const BACKTRACKS: usize = 30;
+
+/// The reduced-space Newton probe.
+#[derive(Default)]
+struct NewtonProbe {
+    rollout: Rollout,
+}
+
+/// ‖u − Π(u − γ g)‖/γ.
+fn residual(u: &[f64], g: &[f64], set: &InputSet) -> f64 {
+    let mut c: Vec<f64> = u.iter().zip(g).map(|(a, b)| a - RESIDUAL_STEP * b).collect();
+    set.project_inputs(&mut c);
+    let d2: f64 = c.iter().zip(u).map(|(a, b)| (a - b) * (a - b)).sum();
+    d2.sqrt() / RESIDUAL_STEP
+}
+
+/// The free directions at `u` as columns: per step x and y (or only the rim's tangent where
+/// the disk is active and the gradient pushes out), and z unless at its bound and pushed out.
+fn free_directions(u: &[f64], g: &[f64], set: &InputSet) -> DMatrix<f64> {
+    let n = u.len();
+    let mut cols: Vec<DVector<f64>> = Vec::with_capacity(n);
+    let on_bound = |x: f64, bound: f64| x.abs() >= bound * (1.0 - 1e-9);
+    for k in 0..n / 3 {
+        let (ax, ay, az) = (u[3 * k], u[3 * k + 1], u[3 * k + 2]);
+        let mut column = |x: f64, y: f64, z: f64| {
+            let mut c = DVector::zeros(n);
+            (c[3 * k], c[3 * k + 1], c[3 * k + 2]) = (x, y, z);
+            cols.push(c);
+        };
+        let r = ax.hypot(ay);
+        if on_bound(r, set.horizontal_mps2) && g[3 * k] * ax + g[3 * k + 1] * ay < 0.0 {
+            column(-ay / r, ax / r, 0.0);
+        } else {
+            column(1.0, 0.0, 0.0);
+            column(0.0, 1.0, 0.0);
+        }
+        if !(on_bound(az, set.vertical_mps2) && g[3 * k + 2] * az < 0.0) {
+            column(0.0, 0.0, 1.0);
+        }
+    }
+    DMatrix::from_columns(&cols)
+}
+
+impl NewtonProbe {
+    /// The symmetrised finite-difference Hessian of the augmented cost at `u` (gradient `g`).
+    fn hessian(&mut self, problem: &HorizonProblem, u: &mut [f64], g: &[f64]) -> DMatrix<f64> {
+        let n = u.len();
+        let mut h = DMatrix::zeros(n, n);
+        let mut shifted = vec![0.0; n];
+        for i in 0..n {
+            let keep = u[i];
+            u[i] = keep + HESSIAN_STEP;
+            problem.gradient_only(u, &mut shifted, &mut self.rollout);
+            u[i] = keep;
+            for (r, (a, b)) in shifted.iter().zip(g).enumerate() {
+                h[(r, i)] = (a - b) / HESSIAN_STEP;
+            }
+        }
+        (&h + h.transpose()) * 0.5
+    }
+
+    /// The Newton step on the free directions, regularised until positive definite.
+    fn direction(
+        &mut self,
+        problem: &HorizonProblem,
+        u: &mut [f64],
+        g: &[f64],
+        set: &InputSet,
+    ) -> DVector<f64> {
+        let h = self.hessian(problem, u, g);
+        let z = free_directions(u, g, set);
+        let reduced = z.transpose() * &h * &z;
+        let gradient = z.transpose() * DVector::from_column_slice(g);
+        let m = reduced.nrows();
+        let scale = (0..m).map(|i| reduced[(i, i)].abs()).fold(1e-9, f64::max);
+        let mut shift = 0.0;
+        loop {
+            let shifted = &reduced + DMatrix::<f64>::identity(m, m) * shift;
+            if let Some(ch) = shifted.cholesky() {
+                return -(&z * ch.solve(&gradient));
+            }
+            shift = if shift == 0.0 { 1e-8 * scale } else { shift * 10.0 };
+        }
+    }
+}
+
+/// Moves `u` along `d` (projected, backtracking), or along −g if no Newton step lowers the
+/// cost enough; false when neither lowers it.
+fn line_search(
+    problem: &HorizonProblem,
+    u: &mut [f64],
+    g: &[f64],
+    d: &DVector<f64>,
+    cost: f64,
+    set: &InputSet,
+) -> bool {
+    let try_step = |u: &mut [f64], step: &dyn Fn(usize) -> f64, armijo: bool| {
+        let mut c: Vec<f64> = (0..u.len()).map(|i| u[i] + step(i)).collect();
+        set.project_inputs(&mut c);
+        let decrease: f64 = c
+            .iter()
+            .zip(u.iter())
+            .zip(g)
+            .map(|((a, b), gi)| gi * (a - b))
+            .sum();
+        let new = problem.cost(&c);
+        let ok = if armijo {
+            decrease <= 0.0 && new <= cost + 1e-4 * decrease
+        } else {
+            new < cost
+        };
+        if ok {
+            u.copy_from_slice(&c);
+        }
+        ok
+    };
+    let mut t = 1.0;
+    for _ in 0..BACKTRACKS {
+        if try_step(u, &|i| t * d[i], true) {
+            return true;
+        }
+        t *= 0.5;
+    }
+    let mut step = 1e-2;
+    for _ in 0..40 {
+        if try_step(u, &|i| -step * g[i], false) {
+            return true;
+        }
+        step *= 0.5;
+    }
+    false
+}
+
+impl Solver for NewtonProbe {
+    fn solve(
+        &mut self,
+        problem: &HorizonProblem,
+        u: &mut [f64],
+        limits: &SolveLimits,
+    ) -> Result<SolveReport, AgentError> {
+        let n = problem.decision_len();
+        let u = &mut u[..n];
+        let set = &limits.input_set;
+        set.project_inputs(u);
+        let mut g = vec![0.0; n];
+        let mut iterations = 0;
+        let (exit, cost) = loop {
+            let cost = problem.gradient(u, &mut g, &mut self.rollout);
+            if residual(u, &g, set) <= limits.tolerance {
+                break (SolveExit::Converged, cost);
+            }
+            if iterations >= limits.max_iterations {
+                break (SolveExit::IterationCap, cost);
+            }
+            iterations += 1;
+            let d = self.direction(problem, u, &g, set);
+            if !line_search(problem, u, &g, &d, cost, set) {
+                break (SolveExit::Stalled, cost);
+            }
+        };
+        Ok(SolveReport {
+            iterations,
+            outer_iterations: 1,
+            violation_m: 0.0,
+            solve_time_s: 0.0,
+            solve_cpu_s: 0.0,
+            cost,
+            exit,
+        })
+    }
+}
+
+/// Solves a copy of `pr` from `warm` through the augmented Lagrangian loop from penalty `rho`.
+fn solve<S: Solver>(
+    solver: &mut S,
+    pr: &HorizonProblem,
+    warm: &[f64],
+    limits: &SolveLimits,
+    rho: f64,
+) -> SolveReport {
+    let mut p = pr.clone();
+    p.barriers.penalty = rho;
+    let mut u = warm.to_vec();
+    solve_constrained(solver, &mut p, &mut u, limits, &mut Rollout::default()).expect("solve")
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+}
+
+/// What the two solvers did on the problems of one kind.
+#[derive(Clone, Default)]
+struct Row {
+    problems: usize,
+    panoc_converged: usize,
+    newton_converged: usize,
+    newton_iterations: Vec<f64>,
+    newton_outer: Vec<f64>,
+}
+
+fn main() {
+    let s = common::scenario();
+    let problems = flown::solves_of_two_flights(&s);
+    let limits = flown::capped_limits(&s);
+    println!(
+        "{} problems solved in flight; cap {} iterations",
+        problems.len(),
+        limits.max_iterations
+    );
+    println!(
+        "| first ρ | kind | problems | PANOC converged | Newton converged | Newton iterations p50 | Newton outer iterations p50 |"
+    );
+    println!("|---|---|---|---|---|---|---|");
+    let mut as_flown = 0;
+    for rho in [INITIAL_PENALTY, 1000.0] {
+        let mut rows = vec![Row::default(); flown::KINDS.len()];
+        for f in &problems {
+            let panoc = solve(
+                &mut Panoc::new(f.problem.horizon, limits.tolerance),
+                &f.problem,
+                &f.warm,
+                &limits,
+                rho,
+            );
+            if rho == INITIAL_PENALTY {
+                as_flown +=
+                    usize::from(panoc.exit == f.report.exit && panoc.iterations == f.report.iterations);
+            }
+            let newton = solve(&mut NewtonProbe::default(), &f.problem, &f.warm, &limits, rho);
+            let row = &mut rows[flown::kind(&f.problem, &f.warm)];
+            row.problems += 1;
+            row.panoc_converged += usize::from(panoc.exit == SolveExit::Converged);
+            if newton.exit == SolveExit::Converged {
+                row.newton_converged += 1;
+                row.newton_iterations.push(f64::from(newton.iterations));
+                row.newton_outer.push(f64::from(newton.outer_iterations));
+            }
+        }
+        for (kind, row) in flown::KINDS.iter().zip(rows) {
+            if row.problems > 0 {
+                let share = |c: usize| 100.0 * c as f64 / row.problems as f64;
+                println!(
+                    "| {rho} | {kind} | {} | {:.0} % | {:.0} % | {:.0} | {:.0} |",
+                    row.problems,
+                    share(row.panoc_converged),
+                    share(row.newton_converged),
+                    median(row.newton_iterations),
+                    median(row.newton_outer)
+                );
+            }
+        }
+    }
+    println!(
+        "{as_flown} of {} PANOC re-solves at ρ = {INITIAL_PENALTY} stopped as in flight, at the same iteration",
+        problems.len()
+    );
+}
