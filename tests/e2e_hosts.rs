@@ -12,6 +12,11 @@ use std::time::{Duration, Instant};
 mod common;
 use common::{FOUR, LiveRun, OutDir, alive, sigkill, summary, swarm_run, wait_all_gone};
 
+/// How long the polls for a dead host's processes and shared memory to be gone may take. A
+/// deadline, not a speed asserted: the polls return as soon as they are gone, and a machine
+/// busy with sweeps took more than 10 s.
+const CLEANUP_LIMIT: Duration = Duration::from_secs(60);
+
 /// A `swarm host` daemon, ended when dropped.
 struct Host {
     child: Child,
@@ -292,14 +297,14 @@ fn a_host_killed_mid_run_loses_its_vehicles_and_leaves_nothing() {
         "{events}"
     );
     assert!(
-        wait_all_gone(&b_agents, Duration::from_secs(10)).is_empty(),
+        wait_all_gone(&b_agents, CLEANUP_LIMIT).is_empty(),
         "host b's vehicles ended"
     );
     assert!(
-        domain_left(&run.run, &b, Duration::from_secs(10)).is_empty(),
+        domain_left(&run.run, &b, CLEANUP_LIMIT).is_empty(),
         "host b's shared memory removed"
     );
-    assert!(domain_left(&run.run, &a, Duration::from_secs(10)).is_empty());
+    assert!(domain_left(&run.run, &a, CLEANUP_LIMIT).is_empty());
     assert!(config::ipc::leftover_run_files(&run.run).is_empty());
     assert!(!alive(run.pid("world")));
 }
@@ -379,11 +384,11 @@ fn a_host_whose_link_is_cut_is_lost_and_ends_its_part_of_the_run() {
     // Host b lives on behind the cut: it sees the world's token go, ends its vehicles and
     // cleans its domain by itself.
     assert!(
-        wait_all_gone(&b_agents, Duration::from_secs(20)).is_empty(),
+        wait_all_gone(&b_agents, CLEANUP_LIMIT).is_empty(),
         "host b's vehicles ended"
     );
     assert!(
-        domain_left(&run.run, &b, Duration::from_secs(10)).is_empty(),
+        domain_left(&run.run, &b, CLEANUP_LIMIT).is_empty(),
         "host b cleaned up"
     );
     assert!(alive(b.child.id() as i32), "host b's daemon serves on");
