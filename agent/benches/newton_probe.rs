@@ -2,10 +2,11 @@
 //! probe for the replanner's next inner solver, not a solver to fly.
 //!
 //! The solves of `solve_gap`'s two flights are solved again through the barriers' augmented
-//! Lagrangian loop, with the scenario's cap, by PANOC and by a reduced-space Newton method.
-//! Its Hessian comes from finite differences of the costate gradient: 3N gradients an
-//! iteration, far too slow for flight. So it counts iterations and does not time them.
-//! Per iteration it keeps the input set's active bounds (the disk's rim, the vertical bound)
+//! Lagrangian loop, with the scenario's cap, by PANOC and by a reduced-space Newton method
+//! with two Hessians: finite differences of the costate gradient (the exact Hessian, 3N
+//! gradients an iteration), and the Gauss-Newton Hessian of `probe/gauss_newton.rs`, the one
+//! a structured solver would factor (here assembled densely). Neither is fast enough to fly,
+//! so the probe counts iterations and does not time them. Per iteration it keeps the input set's active bounds (the disk's rim, the vertical bound)
 //! where the gradient pushes out. It solves the Newton system on the free directions, adding
 //! a multiple of the identity until the reduced Hessian is positive definite, and backtracks
 //! on the projected step. Its stopping test is the projected-gradient residual
@@ -18,6 +19,8 @@
 #[path = "../tests/common/mod.rs"]
 mod common;
 mod flown;
+#[path = "probe/gauss_newton.rs"]
+mod gauss_newton;
 
 use agent::replanner::barriers::INITIAL_PENALTY;
 use agent::replanner::solver::solve_constrained;
@@ -34,10 +37,28 @@ const HESSIAN_STEP: f64 = 1e-6;
 /// Halvings of the Newton step before a projected-gradient step is taken instead.
 const BACKTRACKS: usize = 30;
 
+/// Where the probe's curvature comes from.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Curvature {
+    /// Finite differences of the costate gradient: the exact Hessian, at 3N gradients.
+    FiniteDifference,
+    /// The terms' positive curvature in closed form ([`gauss_newton::hessian`]).
+    GaussNewton,
+}
+
 /// The reduced-space Newton probe.
-#[derive(Default)]
 struct NewtonProbe {
+    curvature: Curvature,
     rollout: Rollout,
+}
+
+impl NewtonProbe {
+    fn new(curvature: Curvature) -> NewtonProbe {
+        NewtonProbe {
+            curvature,
+            rollout: Rollout::default(),
+        }
+    }
 }
 
 /// ‖u − Π(u − γ g)‖/γ.
@@ -101,7 +122,10 @@ impl NewtonProbe {
         g: &[f64],
         set: &InputSet,
     ) -> DVector<f64> {
-        let h = self.hessian(problem, u, g);
+        let h = match self.curvature {
+            Curvature::FiniteDifference => self.hessian(problem, u, g),
+            Curvature::GaussNewton => gauss_newton::hessian(problem, u, &mut self.rollout),
+        };
         let z = free_directions(u, g, set);
         let reduced = z.transpose() * &h * &z;
         let gradient = z.transpose() * DVector::from_column_slice(g);
@@ -223,15 +247,24 @@ fn median(mut v: Vec<f64>) -> f64 {
     v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
 }
 
-/// What the two solvers did on the problems of one kind.
+/// What one Newton variant did on the problems of one kind.
+#[derive(Clone, Default)]
+struct NewtonTally {
+    converged: usize,
+    iterations: Vec<f64>,
+    outer: Vec<f64>,
+}
+
+/// What the solvers did on the problems of one kind.
 #[derive(Clone, Default)]
 struct Row {
     problems: usize,
     panoc_converged: usize,
-    newton_converged: usize,
-    newton_iterations: Vec<f64>,
-    newton_outer: Vec<f64>,
+    newton: [NewtonTally; 2],
 }
+
+/// The probe's variants, in the order of a [`Row`]'s tallies.
+const CURVATURES: [Curvature; 2] = [Curvature::FiniteDifference, Curvature::GaussNewton];
 
 fn main() {
     let s = common::scenario();
@@ -243,44 +276,54 @@ fn main() {
         limits.max_iterations
     );
     println!(
-        "| first ρ | kind | problems | PANOC converged | Newton converged | Newton iterations p50 | Newton outer iterations p50 |"
+        "| first ρ | kind | problems | PANOC converged | Newton (finite differences) converged, iterations p50, outer p50 | Newton (Gauss-Newton) converged, iterations p50, outer p50 |"
     );
-    println!("|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|");
     let mut as_flown = 0;
     for rho in [INITIAL_PENALTY, 1000.0] {
         let mut rows = vec![Row::default(); flown::KINDS.len()];
         for f in &problems {
-            let panoc = solve(
-                &mut Panoc::new(f.problem.horizon, limits.tolerance),
-                &f.problem,
-                &f.warm,
-                &limits,
-                rho,
-            );
+            let mut panoc = Panoc::new(f.problem.horizon, limits.tolerance);
+            let panoc = solve(&mut panoc, &f.problem, &f.warm, &limits, rho);
             if rho == INITIAL_PENALTY {
                 as_flown +=
                     usize::from(panoc.exit == f.report.exit && panoc.iterations == f.report.iterations);
             }
-            let newton = solve(&mut NewtonProbe::default(), &f.problem, &f.warm, &limits, rho);
             let row = &mut rows[flown::kind(&f.problem, &f.warm)];
             row.problems += 1;
             row.panoc_converged += usize::from(panoc.exit == SolveExit::Converged);
-            if newton.exit == SolveExit::Converged {
-                row.newton_converged += 1;
-                row.newton_iterations.push(f64::from(newton.iterations));
-                row.newton_outer.push(f64::from(newton.outer_iterations));
+            for (tally, curvature) in row.newton.iter_mut().zip(CURVATURES) {
+                let newton = solve(
+                    &mut NewtonProbe::new(curvature),
+                    &f.problem,
+                    &f.warm,
+                    &limits,
+                    rho,
+                );
+                if newton.exit == SolveExit::Converged {
+                    tally.converged += 1;
+                    tally.iterations.push(f64::from(newton.iterations));
+                    tally.outer.push(f64::from(newton.outer_iterations));
+                }
             }
         }
         for (kind, row) in flown::KINDS.iter().zip(rows) {
             if row.problems > 0 {
                 let share = |c: usize| 100.0 * c as f64 / row.problems as f64;
+                let newton = |t: &NewtonTally| {
+                    format!(
+                        "{:.0} %, {:.0}, {:.0}",
+                        share(t.converged),
+                        median(t.iterations.clone()),
+                        median(t.outer.clone())
+                    )
+                };
                 println!(
-                    "| {rho} | {kind} | {} | {:.0} % | {:.0} % | {:.0} | {:.0} |",
+                    "| {rho} | {kind} | {} | {:.0} % | {} | {} |",
                     row.problems,
                     share(row.panoc_converged),
-                    share(row.newton_converged),
-                    median(row.newton_iterations),
-                    median(row.newton_outer)
+                    newton(&row.newton[0]),
+                    newton(&row.newton[1])
                 );
             }
         }

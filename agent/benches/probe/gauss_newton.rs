@@ -1,0 +1,182 @@
+//! A Gauss-Newton Hessian of the augmented cost, assembled from its terms in closed form:
+//! what a structured Newton solver would factor, here as a dense matrix for the probe.
+//!
+//! Each term's curvature is kept where it is positive semidefinite: the tracking term (the
+//! pseudo-Huber is convex), the effort, S(x)'s active hinges, the contact penalty, the
+//! positive part of Eq. 7's curvature, and ρ ∇g ∇gᵀ of every constraint the augmented
+//! Lagrangian holds active. The curvature of h itself inside a constraint, and Eq. 7's
+//! negative part, are left out.
+
+use agent::replanner::barriers::Node;
+use agent::replanner::cost::Gate;
+use agent::replanner::{HorizonProblem, Rollout};
+use nalgebra::{DMatrix, DVector, Vector3};
+
+/// ∂/∂p, ∂/∂v and ∂/∂a of a term at one node.
+type NodeVector = (Vector3<f64>, Vector3<f64>, Vector3<f64>);
+
+const ZERO: Vector3<f64> = Vector3::new(0.0, 0.0, 0.0);
+
+/// The Hessian under assembly: H += weight · w wᵀ, w the term's gradient in the inputs.
+struct Assembly {
+    h: DMatrix<f64>,
+    w: DVector<f64>,
+    dt_s: f64,
+}
+
+impl Assembly {
+    /// Adds `weight` times the outer product of the input gradient of node vectors at nodes
+    /// `k − 1` (`before`, if any) and `k`.
+    fn add(&mut self, weight: f64, k: usize, at: NodeVector, before: Option<NodeVector>) {
+        self.w.fill(0.0);
+        self.spread(k, at);
+        if let Some(b) = before {
+            self.spread(k - 1, b);
+        }
+        self.h.ger(weight, &self.w, &self.w, 1.0);
+    }
+
+    /// Adds the input gradient of the node vector `c` at node k: p_k and v_k depend on every
+    /// u_i with i < k, and the acceleration flown on arriving at x_k is u_{k−1}.
+    fn spread(&mut self, k: usize, (cp, cv, ca): NodeVector) {
+        let dt = self.dt_s;
+        for i in 0..k {
+            let d = cp * (dt * dt * ((k - i) as f64 - 0.5)) + cv * dt;
+            for axis in 0..3 {
+                self.w[3 * i + axis] += d[axis];
+            }
+        }
+        if k > 0 {
+            for axis in 0..3 {
+                self.w[3 * (k - 1) + axis] += ca[axis];
+            }
+        }
+    }
+}
+
+/// The positive curvature of Eq. 7's P at p against η, as a weight and a direction.
+fn collision_curvature(
+    p: &Vector3<f64>,
+    eta: &Vector3<f64>,
+    g: &Vector3<f64>,
+    epsilon: f64,
+    gate: Gate,
+) -> Option<(f64, Vector3<f64>)> {
+    let d = p - eta;
+    let gd = d.component_mul(g);
+    let q = gd.dot(&d);
+    if let Gate::Inside { d2_threshold } = gate
+        && q >= d2_threshold
+    {
+        return None;
+    }
+    // d²P/dq² ∇q ∇qᵀ with ∇q = 2 G d.
+    Some((2.0 / (q + epsilon).powi(3), gd * 2.0))
+}
+
+/// The node-local terms of node k: tracking, S(x), Eq. 7 and the contact penalty.
+fn add_node_terms(a: &mut Assembly, pr: &HorizonProblem, k: usize, rollout: &Rollout) {
+    let w = &pr.weights;
+    let x = &rollout.states[k];
+    let tw = if k == pr.horizon { w.terminal_weight } else { 1.0 };
+    let e = x.position_m - pr.reference_position_m[k];
+    let qe = e.component_mul(&w.q_position);
+    let (s, delta2) = if w.tracking_linear_beyond_m < config::scenario::QUADRATIC_TRACKING_BEYOND_M {
+        let d2 = w.tracking_linear_beyond_m * w.tracking_linear_beyond_m * w.q_position.x;
+        (1.0 / (1.0 + qe.dot(&e) / d2).sqrt(), d2)
+    } else {
+        (1.0, f64::INFINITY)
+    };
+    for axis in 0..3 {
+        let unit = Vector3::ith(axis, 1.0);
+        a.add(tw * s * w.q_position[axis], k, (unit, ZERO, ZERO), None);
+        a.add(tw * w.q_velocity[axis], k, (ZERO, unit, ZERO), None);
+    }
+    if delta2.is_finite() {
+        a.add(-tw * s * s * s / delta2, k, (qe, ZERO, ZERO), None);
+    }
+    let v = &x.velocity_mps;
+    let speed = v.xy().norm();
+    if speed > w.max_speed_mps {
+        let along = Vector3::new(v.x / speed, v.y / speed, 0.0);
+        a.add(w.s_weight, k, (ZERO, along, ZERO), None);
+    }
+    if v.z.abs() > w.max_climb_mps {
+        a.add(w.s_weight, k, (ZERO, Vector3::z(), ZERO), None);
+    }
+    let z = x.position_m.z;
+    let below_band = pr.band.is_some_and(|(lo, hi)| z < lo || z > hi);
+    for active in [below_band, z < w.radius_m] {
+        if active {
+            a.add(w.s_weight, k, (Vector3::z(), ZERO, ZERO), None);
+        }
+    }
+    for j in 0..pr.neighbours.count {
+        let eta = pr.neighbour_at(j, k);
+        if let Some((weight, dir)) = collision_curvature(
+            &x.position_m,
+            &eta,
+            &w.vehicle_g,
+            w.vehicle_epsilon,
+            w.vehicle_gate,
+        ) {
+            a.add(weight, k, (dir, ZERO, ZERO), None);
+        }
+    }
+    let m = pr.walls.counts[k];
+    for (q, n) in pr.walls.points[k][..m].iter().zip(&pr.walls.normals[k][..m]) {
+        if let Some((weight, dir)) =
+            collision_curvature(&x.position_m, q, &w.wall_g, w.wall_epsilon, w.wall_gate)
+        {
+            a.add(weight, k, (dir, ZERO, ZERO), None);
+        }
+        if *n != ZERO && w.contact_distance_m - n.dot(&(x.position_m - q)) > 0.0 {
+            a.add(w.contact_weight, k, (*n, ZERO, ZERO), None);
+        }
+    }
+}
+
+/// ρ ∇g ∇gᵀ of every constraint of step k that the augmented Lagrangian holds active.
+fn add_constraints(a: &mut Assembly, pr: &HorizonProblem, k: usize, rollout: &Rollout, u: &[f64]) {
+    let b = &pr.barriers;
+    let rho = b.penalty;
+    let (before, at): (Node<'_>, Node<'_>) =
+        (b.node(&rollout.states, u, k - 1), b.node(&rollout.states, u, k));
+    for j in 0..b.counts[k] {
+        let plane = &b.planes[k][j];
+        if plane.constraint(before, at, b.lag_s) < b.multipliers[k][j] / rho {
+            let (gp, gv, ga) = plane.gradient(before, b.lag_s);
+            let back = (gp * -plane.keep, gv * -plane.keep, ga * -plane.keep);
+            a.add(rho, k, plane.constraint_gradient_at(at, b.lag_s), Some(back));
+        }
+    }
+    for j in 0..b.neighbour_counts[k] {
+        let nb = &b.neighbours[k][j];
+        if nb.constraint(before.x, at.x, b.lag_s) < b.neighbour_multipliers[k][j] / rho {
+            let (ap, av) = nb.gradient(at.x, 1, b.lag_s);
+            let (bp, bv) = nb.gradient(before.x, 0, b.lag_s);
+            a.add(rho, k, (ap, av, ZERO), Some((bp * -nb.keep, bv * -nb.keep, ZERO)));
+        }
+    }
+}
+
+/// The Gauss-Newton Hessian of `pr`'s augmented cost at `u`.
+pub fn hessian(pr: &HorizonProblem, u: &[f64], rollout: &mut Rollout) -> DMatrix<f64> {
+    let n = pr.decision_len();
+    pr.rollout(u, rollout);
+    let mut a = Assembly {
+        h: DMatrix::zeros(n, n),
+        w: DVector::zeros(n),
+        dt_s: pr.dt_s,
+    };
+    for i in 0..n {
+        a.h[(i, i)] += pr.weights.r_accel[i % 3];
+    }
+    for k in 1..=pr.horizon {
+        add_node_terms(&mut a, pr, k, rollout);
+        if pr.barriers.enabled {
+            add_constraints(&mut a, pr, k, rollout, u);
+        }
+    }
+    a.h
+}
