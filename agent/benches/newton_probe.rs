@@ -6,7 +6,7 @@
 //! with two Hessians: finite differences of the costate gradient (the exact Hessian, 3N
 //! gradients an iteration), and the Gauss-Newton Hessian of `probe/gauss_newton.rs`, the one
 //! a structured solver would factor (here assembled densely). Neither is fast enough to fly,
-//! so the probe counts iterations and does not time them. Per iteration it keeps the input set's active bounds (the disk's rim, the vertical bound)
+//! so the probe counts iterations, and prints what a dense direction costs. Per iteration it keeps the input set's active bounds (the disk's rim, the vertical bound)
 //! where the gradient pushes out. It solves the Newton system on the free directions, adding
 //! a multiple of the identity until the reduced Hessian is positive definite, and backtracks
 //! on the projected step. Its stopping test is the projected-gradient residual
@@ -21,6 +21,8 @@ mod common;
 mod flown;
 #[path = "probe/gauss_newton.rs"]
 mod gauss_newton;
+
+use std::time::Instant;
 
 use agent::replanner::barriers::INITIAL_PENALTY;
 use agent::replanner::solver::solve_constrained;
@@ -50,6 +52,9 @@ enum Curvature {
 struct NewtonProbe {
     curvature: Curvature,
     rollout: Rollout,
+    /// Wall time spent computing Newton directions, and how many (for the mean).
+    direction_s: f64,
+    directions: u32,
 }
 
 impl NewtonProbe {
@@ -57,6 +62,8 @@ impl NewtonProbe {
         NewtonProbe {
             curvature,
             rollout: Rollout::default(),
+            direction_s: 0.0,
+            directions: 0,
         }
     }
 }
@@ -211,7 +218,10 @@ impl Solver for NewtonProbe {
                 break (SolveExit::IterationCap, cost);
             }
             iterations += 1;
+            let start = Instant::now();
             let d = self.direction(problem, u, &g, set);
+            self.direction_s += start.elapsed().as_secs_f64();
+            self.directions += 1;
             if !line_search(problem, u, &g, &d, cost, set) {
                 break (SolveExit::Stalled, cost);
             }
@@ -280,6 +290,7 @@ fn main() {
     );
     println!("|---|---|---|---|---|---|");
     let mut as_flown = 0;
+    let mut probes = CURVATURES.map(NewtonProbe::new);
     for rho in [INITIAL_PENALTY, 1000.0] {
         let mut rows = vec![Row::default(); flown::KINDS.len()];
         for f in &problems {
@@ -292,14 +303,8 @@ fn main() {
             let row = &mut rows[flown::kind(&f.problem, &f.warm)];
             row.problems += 1;
             row.panoc_converged += usize::from(panoc.exit == SolveExit::Converged);
-            for (tally, curvature) in row.newton.iter_mut().zip(CURVATURES) {
-                let newton = solve(
-                    &mut NewtonProbe::new(curvature),
-                    &f.problem,
-                    &f.warm,
-                    &limits,
-                    rho,
-                );
+            for (tally, probe) in row.newton.iter_mut().zip(probes.iter_mut()) {
+                let newton = solve(probe, &f.problem, &f.warm, &limits, rho);
                 if newton.exit == SolveExit::Converged {
                     tally.converged += 1;
                     tally.iterations.push(f64::from(newton.iterations));
@@ -327,6 +332,13 @@ fn main() {
                 );
             }
         }
+    }
+    for (p, name) in probes.iter().zip(["finite differences", "Gauss-Newton"]) {
+        println!(
+            "Newton direction ({name}, dense): {:.0} µs on average over {} (one run's wall time)",
+            1e6 * p.direction_s / f64::from(p.directions.max(1)),
+            p.directions
+        );
     }
     println!(
         "{as_flown} of {} PANOC re-solves at ρ = {INITIAL_PENALTY} stopped as in flight, at the same iteration",
