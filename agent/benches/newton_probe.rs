@@ -1,18 +1,22 @@
-//! How many iterations a Newton direction needs on the problems PANOC stops at the cap: a
-//! probe for the replanner's next inner solver, not a solver to fly.
+//! How many iterations a Newton direction needs on the problems PANOC stops at the cap, and
+//! what its step costs: a probe for the replanner's next inner solver, not a solver to fly.
 //!
 //! The solves of `solve_gap`'s two flights are solved again through the barriers' augmented
 //! Lagrangian loop, with the scenario's cap, by PANOC and by a reduced-space Newton method
-//! with two Hessians: finite differences of the costate gradient (the exact Hessian, 3N
-//! gradients an iteration), and the Gauss-Newton Hessian of `probe/gauss_newton.rs`, the one
-//! a structured solver would factor (here assembled densely). Neither is fast enough to fly,
-//! so the probe counts iterations, and prints what a dense direction costs. Per iteration it keeps the input set's active bounds (the disk's rim, the vertical bound)
-//! where the gradient pushes out. It solves the Newton system on the free directions, adding
-//! a multiple of the identity until the reduced Hessian is positive definite, and backtracks
-//! on the projected step. Its stopping test is the projected-gradient residual
+//! with three steps:
+//! - the exact Hessian by finite differences of the costate gradient (3N gradients), dense;
+//! - the Gauss-Newton Hessian of `probe/gauss_newton.rs`, assembled and factored densely;
+//! - the same Gauss-Newton step by the Riccati recursion of `probe/riccati.rs`, in O(N). The
+//!   probe checks it against the dense one at every warm start.
+//!
+//! Per iteration the method keeps the input set's active bounds (the disk's rim, the vertical
+//! bound) where the gradient pushes out. It solves the Newton system on the free directions,
+//! adding a multiple of the identity until the reduced Hessian is positive definite, and
+//! backtracks on the projected step. Its stopping test is the projected-gradient residual
 //! ‖u − Π(u − γ∇ψ)‖/γ ≤ tolerance with γ = 10⁻³. That residual falls as γ grows, so the test
 //! is stricter than PANOC's, whose γ is near 1/L. Rows for the first penalty ρ of 100 (the
-//! replanner's) and 1 000.
+//! replanner's) and 1 000. The probe allocates per step; the step times it prints are one
+//! run's wall time.
 //!
 //! `cargo bench -p agent --bench newton_probe` (a plain program; about a minute).
 
@@ -21,6 +25,8 @@ mod common;
 mod flown;
 #[path = "probe/gauss_newton.rs"]
 mod gauss_newton;
+#[path = "probe/riccati.rs"]
+mod riccati;
 
 use std::time::Instant;
 
@@ -28,7 +34,7 @@ use agent::replanner::barriers::INITIAL_PENALTY;
 use agent::replanner::solver::solve_constrained;
 use agent::replanner::{HorizonProblem, InputSet, Rollout, SolveExit, SolveLimits, SolveReport, Solver};
 use agent::{AgentError, Panoc};
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 /// Step of the projected-gradient residual of the stopping test.
 const RESIDUAL_STEP: f64 = 1e-3;
@@ -46,6 +52,8 @@ enum Curvature {
     FiniteDifference,
     /// The terms' positive curvature in closed form ([`gauss_newton::hessian`]).
     GaussNewton,
+    /// The same, its step by a Riccati recursion over the horizon ([`riccati::step`]).
+    GaussNewtonRiccati,
 }
 
 /// The reduced-space Newton probe.
@@ -76,31 +84,44 @@ fn residual(u: &[f64], g: &[f64], set: &InputSet) -> f64 {
     d2.sqrt() / RESIDUAL_STEP
 }
 
-/// The free directions at `u` as columns: per step x and y (or only the rim's tangent where
-/// the disk is active and the gradient pushes out), and z unless at its bound and pushed out.
+/// The free directions of input k at `u`, orthonormal: x and y (or only the rim's tangent
+/// where the disk is active and the gradient pushes out), and z unless at its bound and
+/// pushed out.
+fn free_at(u: &[f64], g: &[f64], set: &InputSet, k: usize) -> Vec<Vector3<f64>> {
+    let on_bound = |x: f64, bound: f64| x.abs() >= bound * (1.0 - 1e-9);
+    let (ax, ay, az) = (u[3 * k], u[3 * k + 1], u[3 * k + 2]);
+    let r = ax.hypot(ay);
+    let mut free = Vec::with_capacity(3);
+    if on_bound(r, set.horizontal_mps2) && g[3 * k] * ax + g[3 * k + 1] * ay < 0.0 {
+        free.push(Vector3::new(-ay / r, ax / r, 0.0));
+    } else {
+        free.extend([Vector3::x(), Vector3::y()]);
+    }
+    if !(on_bound(az, set.vertical_mps2) && g[3 * k + 2] * az < 0.0) {
+        free.push(Vector3::z());
+    }
+    free
+}
+
+/// The free directions at `u` as the columns of a 3N-row matrix.
 fn free_directions(u: &[f64], g: &[f64], set: &InputSet) -> DMatrix<f64> {
     let n = u.len();
     let mut cols: Vec<DVector<f64>> = Vec::with_capacity(n);
-    let on_bound = |x: f64, bound: f64| x.abs() >= bound * (1.0 - 1e-9);
     for k in 0..n / 3 {
-        let (ax, ay, az) = (u[3 * k], u[3 * k + 1], u[3 * k + 2]);
-        let mut column = |x: f64, y: f64, z: f64| {
+        for dir in free_at(u, g, set, k) {
             let mut c = DVector::zeros(n);
-            (c[3 * k], c[3 * k + 1], c[3 * k + 2]) = (x, y, z);
+            c.fixed_rows_mut::<3>(3 * k).copy_from(&dir);
             cols.push(c);
-        };
-        let r = ax.hypot(ay);
-        if on_bound(r, set.horizontal_mps2) && g[3 * k] * ax + g[3 * k + 1] * ay < 0.0 {
-            column(-ay / r, ax / r, 0.0);
-        } else {
-            column(1.0, 0.0, 0.0);
-            column(0.0, 1.0, 0.0);
-        }
-        if !(on_bound(az, set.vertical_mps2) && g[3 * k + 2] * az < 0.0) {
-            column(0.0, 0.0, 1.0);
         }
     }
     DMatrix::from_columns(&cols)
+}
+
+/// The projector onto the free directions of each input.
+fn free_projectors(u: &[f64], g: &[f64], set: &InputSet) -> Vec<Matrix3<f64>> {
+    (0..u.len() / 3)
+        .map(|k| free_at(u, g, set, k).iter().map(|d| d * d.transpose()).sum())
+        .collect()
 }
 
 impl NewtonProbe {
@@ -132,6 +153,7 @@ impl NewtonProbe {
         let h = match self.curvature {
             Curvature::FiniteDifference => self.hessian(problem, u, g),
             Curvature::GaussNewton => gauss_newton::hessian(problem, u, &mut self.rollout),
+            Curvature::GaussNewtonRiccati => return riccati_direction(problem, u, g, set, &mut self.rollout),
         };
         let z = free_directions(u, g, set);
         let reduced = z.transpose() * &h * &z;
@@ -147,6 +169,20 @@ impl NewtonProbe {
             shift = if shift == 0.0 { 1e-8 * scale } else { shift * 10.0 };
         }
     }
+}
+
+/// The reduced Gauss-Newton step at `u` by the Riccati recursion.
+fn riccati_direction(
+    problem: &HorizonProblem,
+    u: &[f64],
+    g: &[f64],
+    set: &InputSet,
+    rollout: &mut Rollout,
+) -> DVector<f64> {
+    problem.rollout(u, rollout);
+    let mut stages = riccati::Stages::new(problem);
+    gauss_newton::add_terms(problem, u, rollout, &mut stages);
+    DVector::from_vec(riccati::step(&stages, g, &free_projectors(u, g, set)))
 }
 
 /// Moves `u` along `d` (projected, backtracking), or along −g if no Newton step lowers the
@@ -270,11 +306,40 @@ struct NewtonTally {
 struct Row {
     problems: usize,
     panoc_converged: usize,
-    newton: [NewtonTally; 2],
+    newton: [NewtonTally; 3],
 }
 
 /// The probe's variants, in the order of a [`Row`]'s tallies.
-const CURVATURES: [Curvature; 2] = [Curvature::FiniteDifference, Curvature::GaussNewton];
+const CURVATURES: [Curvature; 3] = [
+    Curvature::FiniteDifference,
+    Curvature::GaussNewton,
+    Curvature::GaussNewtonRiccati,
+];
+
+/// The names of [`CURVATURES`] in the output.
+const NAMES: [&str; 3] = [
+    "finite differences, dense",
+    "Gauss-Newton, dense",
+    "Gauss-Newton, Riccati",
+];
+
+/// The largest difference between the Riccati and the dense Gauss-Newton step at the warm
+/// starts of `problems`, relative to the step's largest component.
+fn riccati_against_dense(problems: &[flown::Flown], limits: &SolveLimits) -> f64 {
+    let set = &limits.input_set;
+    let mut worst: f64 = 0.0;
+    for f in problems {
+        let mut u = f.warm.clone();
+        set.project_inputs(&mut u);
+        let mut g = vec![0.0; u.len()];
+        let mut rollout = Rollout::default();
+        f.problem.gradient(&u, &mut g, &mut rollout);
+        let dense = NewtonProbe::new(Curvature::GaussNewton).direction(&f.problem, &mut u, &g, set);
+        let staged = riccati_direction(&f.problem, &u, &g, set, &mut rollout);
+        worst = worst.max((&dense - staged).amax() / dense.amax().max(1e-12));
+    }
+    worst
+}
 
 fn main() {
     let s = common::scenario();
@@ -286,9 +351,14 @@ fn main() {
         limits.max_iterations
     );
     println!(
-        "| first ρ | kind | problems | PANOC converged | Newton (finite differences) converged, iterations p50, outer p50 | Newton (Gauss-Newton) converged, iterations p50, outer p50 |"
+        "Riccati step against the dense Gauss-Newton one at every warm start: largest difference {:.1e} of the step",
+        riccati_against_dense(&problems, &limits)
     );
-    println!("|---|---|---|---|---|---|");
+    println!(
+        "| first ρ | kind | problems | PANOC converged | Newton converged, iterations p50, outer p50: {} | {} | {} |",
+        NAMES[0], NAMES[1], NAMES[2]
+    );
+    println!("|---|---|---|---|---|---|---|");
     let mut as_flown = 0;
     let mut probes = CURVATURES.map(NewtonProbe::new);
     for rho in [INITIAL_PENALTY, 1000.0] {
@@ -324,18 +394,19 @@ fn main() {
                     )
                 };
                 println!(
-                    "| {rho} | {kind} | {} | {:.0} % | {} | {} |",
+                    "| {rho} | {kind} | {} | {:.0} % | {} | {} | {} |",
                     row.problems,
                     share(row.panoc_converged),
                     newton(&row.newton[0]),
-                    newton(&row.newton[1])
+                    newton(&row.newton[1]),
+                    newton(&row.newton[2])
                 );
             }
         }
     }
-    for (p, name) in probes.iter().zip(["finite differences", "Gauss-Newton"]) {
+    for (p, name) in probes.iter().zip(NAMES) {
         println!(
-            "Newton direction ({name}, dense): {:.0} µs on average over {} (one run's wall time)",
+            "Newton direction ({name}): {:.1} µs on average over {} (one run's wall time)",
             1e6 * p.direction_s / f64::from(p.directions.max(1)),
             p.directions
         );

@@ -13,7 +13,14 @@ use agent::replanner::{HorizonProblem, Rollout};
 use nalgebra::{DMatrix, DVector, Vector3};
 
 /// ∂/∂p, ∂/∂v and ∂/∂a of a term at one node.
-type NodeVector = (Vector3<f64>, Vector3<f64>, Vector3<f64>);
+pub type NodeVector = (Vector3<f64>, Vector3<f64>, Vector3<f64>);
+
+/// Where the Hessian's terms go: each is `weight` times the outer product of a gradient
+/// given by its node vectors at nodes k − 1 (if any) and k. The effort R is not a term.
+pub trait Terms {
+    /// Adds one term.
+    fn add(&mut self, weight: f64, k: usize, at: NodeVector, before: Option<NodeVector>);
+}
 
 const ZERO: Vector3<f64> = Vector3::new(0.0, 0.0, 0.0);
 
@@ -24,9 +31,7 @@ struct Assembly {
     dt_s: f64,
 }
 
-impl Assembly {
-    /// Adds `weight` times the outer product of the input gradient of node vectors at nodes
-    /// `k − 1` (`before`, if any) and `k`.
+impl Terms for Assembly {
     fn add(&mut self, weight: f64, k: usize, at: NodeVector, before: Option<NodeVector>) {
         self.w.fill(0.0);
         self.spread(k, at);
@@ -35,7 +40,9 @@ impl Assembly {
         }
         self.h.ger(weight, &self.w, &self.w, 1.0);
     }
+}
 
+impl Assembly {
     /// Adds the input gradient of the node vector `c` at node k: p_k and v_k depend on every
     /// u_i with i < k, and the acceleration flown on arriving at x_k is u_{k−1}.
     fn spread(&mut self, k: usize, (cp, cv, ca): NodeVector) {
@@ -75,7 +82,7 @@ fn collision_curvature(
 }
 
 /// The node-local terms of node k: tracking, S(x), Eq. 7 and the contact penalty.
-fn add_node_terms(a: &mut Assembly, pr: &HorizonProblem, k: usize, rollout: &Rollout) {
+fn add_node_terms(a: &mut impl Terms, pr: &HorizonProblem, k: usize, rollout: &Rollout) {
     let w = &pr.weights;
     let x = &rollout.states[k];
     let tw = if k == pr.horizon { w.terminal_weight } else { 1.0 };
@@ -137,7 +144,7 @@ fn add_node_terms(a: &mut Assembly, pr: &HorizonProblem, k: usize, rollout: &Rol
 }
 
 /// ρ ∇g ∇gᵀ of every constraint of step k that the augmented Lagrangian holds active.
-fn add_constraints(a: &mut Assembly, pr: &HorizonProblem, k: usize, rollout: &Rollout, u: &[f64]) {
+fn add_constraints(a: &mut impl Terms, pr: &HorizonProblem, k: usize, rollout: &Rollout, u: &[f64]) {
     let b = &pr.barriers;
     let rho = b.penalty;
     let (before, at): (Node<'_>, Node<'_>) =
@@ -172,11 +179,17 @@ pub fn hessian(pr: &HorizonProblem, u: &[f64], rollout: &mut Rollout) -> DMatrix
     for i in 0..n {
         a.h[(i, i)] += pr.weights.r_accel[i % 3];
     }
+    add_terms(pr, u, rollout, &mut a);
+    a.h
+}
+
+/// Every term of the Gauss-Newton Hessian of `pr`'s augmented cost at `u`, into `terms`
+/// (`rollout` must hold `u`'s states).
+pub fn add_terms(pr: &HorizonProblem, u: &[f64], rollout: &Rollout, terms: &mut impl Terms) {
     for k in 1..=pr.horizon {
-        add_node_terms(&mut a, pr, k, rollout);
+        add_node_terms(terms, pr, k, rollout);
         if pr.barriers.enabled {
-            add_constraints(&mut a, pr, k, rollout, u);
+            add_constraints(terms, pr, k, rollout, u);
         }
     }
-    a.h
 }
