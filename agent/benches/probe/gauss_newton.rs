@@ -20,6 +20,15 @@ pub type NodeVector = (Vector3<f64>, Vector3<f64>, Vector3<f64>);
 pub trait Terms {
     /// Adds one term.
     fn add(&mut self, weight: f64, k: usize, at: NodeVector, before: Option<NodeVector>);
+
+    /// Adds the axis-aligned terms weight_p[i] (∂p_i)² + weight_v[i] (∂v_i)² of node k.
+    fn add_axes(&mut self, k: usize, weight_p: Vector3<f64>, weight_v: Vector3<f64>) {
+        for axis in 0..3 {
+            let unit = Vector3::ith(axis, 1.0);
+            self.add(weight_p[axis], k, (unit, ZERO, ZERO), None);
+            self.add(weight_v[axis], k, (ZERO, unit, ZERO), None);
+        }
+    }
 }
 
 const ZERO: Vector3<f64> = Vector3::new(0.0, 0.0, 0.0);
@@ -94,11 +103,7 @@ fn add_node_terms(a: &mut impl Terms, pr: &HorizonProblem, k: usize, rollout: &R
     } else {
         (1.0, f64::INFINITY)
     };
-    for axis in 0..3 {
-        let unit = Vector3::ith(axis, 1.0);
-        a.add(tw * s * w.q_position[axis], k, (unit, ZERO, ZERO), None);
-        a.add(tw * w.q_velocity[axis], k, (ZERO, unit, ZERO), None);
-    }
+    a.add_axes(k, w.q_position * (tw * s), w.q_velocity * tw);
     if delta2.is_finite() {
         a.add(-tw * s * s * s / delta2, k, (qe, ZERO, ZERO), None);
     }

@@ -67,41 +67,80 @@ impl Terms for Stages {
         }
         self.h[k - 1].ger(weight, &e, &e, 1.0);
     }
+
+    fn add_axes(&mut self, k: usize, weight_p: Vector3<f64>, weight_v: Vector3<f64>) {
+        // p_k = p + Δt v + ½Δt² u and v_k = v + Δt u touch three and two entries per axis.
+        let dt = self.dt_s;
+        let h = &mut self.h[k - 1];
+        for axis in 0..3 {
+            let (ip, iv, iu) = (axis, 3 + axis, 9 + axis);
+            for (weight, entries) in [
+                (weight_p[axis], [(ip, 1.0), (iv, dt), (iu, 0.5 * dt * dt)]),
+                (weight_v[axis], [(iv, 1.0), (iu, dt), (iu, 0.0)]),
+            ] {
+                for &(r, er) in &entries {
+                    for &(c, ec) in &entries {
+                        h[(r, c)] += weight * er * ec;
+                    }
+                }
+            }
+        }
+    }
 }
 
-/// F and G of the stage state.
-fn transition(dt: f64) -> (Mat9, SMatrix<f64, 9, 3>) {
-    let mut f = Mat9::zeros();
-    let mut g = SMatrix::<f64, 9, 3>::zeros();
-    for axis in 0..3 {
-        f[(axis, axis)] = 1.0;
-        f[(axis, 3 + axis)] = dt;
-        f[(3 + axis, 3 + axis)] = 1.0;
-        g[(axis, axis)] = 0.5 * dt * dt;
-        g[(3 + axis, axis)] = dt;
-        g[(6 + axis, axis)] = 1.0;
-    }
-    (f, g)
+/// M F, with F z = (p + Δt v, v, 0): F's columns are those of p, Δt p + v, and zero.
+fn times_f(m: &Mat9, dt: f64) -> Mat9 {
+    let mut out = Mat9::zeros();
+    let (p, v) = (m.fixed_view::<9, 3>(0, 0), m.fixed_view::<9, 3>(0, 3));
+    out.fixed_view_mut::<9, 3>(0, 0).copy_from(&p);
+    out.fixed_view_mut::<9, 3>(0, 3).copy_from(&(p * dt + v));
+    out
+}
+
+/// Fᵀ M: its rows are those of p, Δt p + v, and zero.
+fn f_transpose_times(m: &Mat9, dt: f64) -> Mat9 {
+    let mut out = Mat9::zeros();
+    let (p, v) = (m.fixed_view::<3, 9>(0, 0), m.fixed_view::<3, 9>(3, 0));
+    out.fixed_view_mut::<3, 9>(0, 0).copy_from(&p);
+    out.fixed_view_mut::<3, 9>(3, 0).copy_from(&(p * dt + v));
+    out
+}
+
+/// Gᵀ M, with G u = (½Δt² u, Δt u, u).
+fn g_transpose_times(m: &Mat9, dt: f64) -> Mat3x9 {
+    m.fixed_view::<3, 9>(0, 0) * (0.5 * dt * dt)
+        + m.fixed_view::<3, 9>(3, 0) * dt
+        + m.fixed_view::<3, 9>(6, 0)
 }
 
 /// The step d of the LQ problem of `stages` with the gradient `grad` on the inputs, each
-/// input k restricted by the projector `free[k]`.
+/// input k restricted by the projector `free[k]`. F and G are applied by their blocks.
 pub fn step(stages: &Stages, grad: &[f64], free: &[Matrix3<f64>]) -> Vec<f64> {
     let n = stages.h.len();
-    let (f, g) = transition(stages.dt_s);
+    let dt = stages.dt_s;
+    let (gp, gv) = (0.5 * dt * dt, dt);
     let mut p = Mat9::zeros();
     let mut p_lin = Vec9::zeros();
     let mut gains = vec![(Mat3x9::zeros(), Vector3::zeros()); n];
     for k in (0..n).rev() {
         let h = &stages.h[k];
-        let hzz: Mat9 = h.fixed_view::<9, 9>(0, 0).into();
-        let huz: Mat3x9 = h.fixed_view::<3, 9>(9, 0).into();
-        let huu: Matrix3<f64> = h.fixed_view::<3, 3>(9, 9).into();
-        let qzz = hzz + f.transpose() * p * f;
-        let quz = huz + g.transpose() * p * f;
-        let quu = huu + g.transpose() * p * g;
-        let qz = f.transpose() * p_lin;
-        let qu = Vector3::new(grad[3 * k], grad[3 * k + 1], grad[3 * k + 2]) + g.transpose() * p_lin;
+        let pf = times_f(&p, dt);
+        let gt_p = g_transpose_times(&p, dt);
+        let qzz = h.fixed_view::<9, 9>(0, 0) + f_transpose_times(&pf, dt);
+        let quz = h.fixed_view::<3, 9>(9, 0) + g_transpose_times(&pf, dt);
+        let quu = h.fixed_view::<3, 3>(9, 9)
+            + gt_p.fixed_view::<3, 3>(0, 0) * gp
+            + gt_p.fixed_view::<3, 3>(0, 3) * gv
+            + gt_p.fixed_view::<3, 3>(0, 6);
+        let (lp, lv, la) = (
+            p_lin.fixed_rows::<3>(0).into_owned(),
+            p_lin.fixed_rows::<3>(3).into_owned(),
+            p_lin.fixed_rows::<3>(6).into_owned(),
+        );
+        let mut qz = Vec9::zeros();
+        qz.fixed_rows_mut::<3>(0).copy_from(&lp);
+        qz.fixed_rows_mut::<3>(3).copy_from(&(lp * dt + lv));
+        let qu = Vector3::new(grad[3 * k], grad[3 * k + 1], grad[3 * k + 2]) + lp * gp + lv * gv + la;
         // On the fixed directions the step is zero: identity there, and nothing coupled.
         let pk = &free[k];
         let reduced = pk * quu * pk + (Matrix3::identity() - pk);
@@ -111,7 +150,6 @@ pub fn step(stages: &Stages, grad: &[f64], free: &[Matrix3<f64>]) -> Vec<f64> {
         let gain = -chol.solve(&(pk * quz));
         let feed = -chol.solve(&(pk * qu));
         p = qzz + quz.transpose() * gain;
-        p = (p + p.transpose()) * 0.5;
         p_lin = qz + quz.transpose() * feed;
         gains[k] = (gain, feed);
     }
@@ -120,7 +158,13 @@ pub fn step(stages: &Stages, grad: &[f64], free: &[Matrix3<f64>]) -> Vec<f64> {
     for (k, (gain, feed)) in gains.iter().enumerate() {
         let du = gain * dz + feed;
         d[3 * k..3 * k + 3].copy_from_slice(du.as_slice());
-        dz = f * dz + g * du;
+        let (x, v) = (
+            dz.fixed_rows::<3>(0).into_owned(),
+            dz.fixed_rows::<3>(3).into_owned(),
+        );
+        dz.fixed_rows_mut::<3>(0).copy_from(&(x + v * dt + du * gp));
+        dz.fixed_rows_mut::<3>(3).copy_from(&(v + du * dt));
+        dz.fixed_rows_mut::<3>(6).copy_from(&du);
     }
     d
 }
