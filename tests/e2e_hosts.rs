@@ -300,11 +300,10 @@ fn a_host_killed_mid_run_loses_its_vehicles_and_leaves_nothing() {
         wait_all_gone(&b_agents, CLEANUP_LIMIT).is_empty(),
         "host b's vehicles ended"
     );
-    assert!(
-        domain_left(&run.run, &b, CLEANUP_LIMIT).is_empty(),
-        "host b's shared memory removed"
-    );
-    assert!(domain_left(&run.run, &a, CLEANUP_LIMIT).is_empty());
+    let left = domain_left(&run.run, &b, CLEANUP_LIMIT);
+    assert!(left.is_empty(), "host b's shared memory removed: {left:?}");
+    let left = domain_left(&run.run, &a, CLEANUP_LIMIT);
+    assert!(left.is_empty(), "host a's shared memory removed: {left:?}");
     assert!(config::ipc::leftover_run_files(&run.run).is_empty());
     assert!(!alive(run.pid("world")));
 }

@@ -261,8 +261,13 @@ pub fn remove_run_files(run: &str, root: &str) -> std::io::Result<usize> {
     if let Ok(entries) = std::fs::read_dir("/dev/shm") {
         for entry in entries.flatten() {
             if entry.file_name().to_string_lossy().starts_with(&prefix) {
-                std::fs::remove_file(entry.path())?;
-                removed += 1;
+                // Several orphaned processes of a run clean it at once: a file another has
+                // just removed is no failure, and stopping here would leave the rest.
+                match std::fs::remove_file(entry.path()) {
+                    Ok(()) => removed += 1,
+                    Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+                    Err(e) => return Err(e),
+                }
             }
         }
     }
