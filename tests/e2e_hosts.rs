@@ -13,8 +13,7 @@ mod common;
 use common::{FOUR, LiveRun, OutDir, alive, sigkill, summary, swarm_run, wait_all_gone};
 
 /// How long the polls for a dead host's processes and shared memory to be gone may take. A
-/// deadline, not a speed asserted: the polls return as soon as they are gone, and a machine
-/// busy with sweeps took more than 10 s.
+/// deadline, not a speed asserted: the polls return as soon as everything is gone.
 const CLEANUP_LIMIT: Duration = Duration::from_secs(60);
 
 /// A `swarm host` daemon, ended when dropped.

@@ -31,7 +31,6 @@ mod riccati;
 use std::time::Instant;
 
 use agent::replanner::barriers::INITIAL_PENALTY;
-use agent::replanner::solver::solve_constrained;
 use agent::replanner::{HorizonProblem, InputSet, Rollout, SolveExit, SolveLimits, SolveReport, Solver};
 use agent::{AgentError, Panoc};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
@@ -274,20 +273,6 @@ impl Solver for NewtonProbe {
     }
 }
 
-/// Solves a copy of `pr` from `warm` through the augmented Lagrangian loop from penalty `rho`.
-fn solve<S: Solver>(
-    solver: &mut S,
-    pr: &HorizonProblem,
-    warm: &[f64],
-    limits: &SolveLimits,
-    rho: f64,
-) -> SolveReport {
-    let mut p = pr.clone();
-    p.barriers.penalty = rho;
-    let mut u = warm.to_vec();
-    solve_constrained(solver, &mut p, &mut u, limits, &mut Rollout::default()).expect("solve")
-}
-
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
@@ -365,7 +350,7 @@ fn main() {
         let mut rows = vec![Row::default(); flown::KINDS.len()];
         for f in &problems {
             let mut panoc = Panoc::new(f.problem.horizon, limits.tolerance);
-            let panoc = solve(&mut panoc, &f.problem, &f.warm, &limits, rho);
+            let panoc = flown::solve_copy(&mut panoc, &f.problem, &f.warm, &limits, rho);
             if rho == INITIAL_PENALTY {
                 as_flown +=
                     usize::from(panoc.exit == f.report.exit && panoc.iterations == f.report.iterations);
@@ -374,7 +359,7 @@ fn main() {
             row.problems += 1;
             row.panoc_converged += usize::from(panoc.exit == SolveExit::Converged);
             for (tally, probe) in row.newton.iter_mut().zip(probes.iter_mut()) {
-                let newton = solve(probe, &f.problem, &f.warm, &limits, rho);
+                let newton = flown::solve_copy(probe, &f.problem, &f.warm, &limits, rho);
                 if newton.exit == SolveExit::Converged {
                     tally.converged += 1;
                     tally.iterations.push(f64::from(newton.iterations));

@@ -16,8 +16,7 @@
 mod common;
 mod flown;
 
-use agent::replanner::solver::solve_constrained;
-use agent::replanner::{HorizonProblem, Rollout, SolveExit, SolveLimits, SolveReport};
+use agent::replanner::{HorizonProblem, SolveExit, SolveLimits, SolveReport};
 use agent::{Panoc, ProjectedGradient};
 use common::scenario;
 use flown::{Flown, KINDS, kind};
@@ -25,24 +24,16 @@ use flown::{Flown, KINDS, kind};
 /// Iterations of the reference solves.
 const REFERENCE_ITERATIONS: u32 = 2000;
 
-/// Solves a copy of `pr` from `warm` through the augmented Lagrangian loop.
+/// Solves a copy of `pr` from `warm` with the solver named `solver`, from the penalty it was
+/// recorded with.
 fn solve(solver: &str, pr: &HorizonProblem, warm: &[f64], limits: &SolveLimits) -> SolveReport {
-    let mut p = pr.clone();
-    let mut u = warm.to_vec();
-    let mut scratch = Rollout::default();
+    let rho = pr.barriers.penalty;
     if solver == "panoc" {
         let mut s = Panoc::new(pr.horizon, limits.tolerance);
-        solve_constrained(&mut s, &mut p, &mut u, limits, &mut scratch)
+        flown::solve_copy(&mut s, pr, warm, limits, rho)
     } else {
-        solve_constrained(
-            &mut ProjectedGradient::default(),
-            &mut p,
-            &mut u,
-            limits,
-            &mut scratch,
-        )
+        flown::solve_copy(&mut ProjectedGradient::default(), pr, warm, limits, rho)
     }
-    .expect("solve")
 }
 
 fn percentile(sorted: &[f64], q: f64) -> f64 {

@@ -333,6 +333,40 @@ mod tests {
         assert_eq!(expired(ClockMode::Lockstep), (16, 4));
     }
 
+    /// Several orphaned processes of a run clean it at once: each must finish its pass (the
+    /// others' removals are no failure), so nothing is left and every file is counted once.
+    #[test]
+    fn a_run_cleaned_by_several_processes_at_once_leaves_nothing() {
+        const FILES: usize = 400;
+        const CLEANERS: usize = 4;
+        let run = format!("t-race-{}", std::process::id());
+        let root = format!("{}/urban-swarm-test-{run}/", std::env::temp_dir().display());
+        std::fs::create_dir_all(format!("{root}nodes")).unwrap();
+        std::fs::write(format!("{root}nodes/n"), b"x").unwrap();
+        for i in 0..FILES {
+            std::fs::write(format!("/dev/shm/us_{run}_{i}"), b"x").unwrap();
+        }
+        let start = std::sync::Barrier::new(CLEANERS);
+        let outcomes: Vec<std::io::Result<usize>> = std::thread::scope(|scope| {
+            let cleaners: Vec<_> = (0..CLEANERS)
+                .map(|_| {
+                    scope.spawn(|| {
+                        start.wait();
+                        remove_run_files(&run, &root)
+                    })
+                })
+                .collect();
+            cleaners.into_iter().map(|c| c.join().unwrap()).collect()
+        });
+        let removed: usize = outcomes
+            .iter()
+            .map(|o| *o.as_ref().expect("no cleaner fails"))
+            .sum();
+        assert_eq!(removed, FILES);
+        assert!(leftover_run_files(&run).is_empty());
+        assert!(!std::path::Path::new(&root).exists());
+    }
+
     #[test]
     fn run_ids_that_cannot_be_file_names_are_refused() {
         assert!(run_config("a/b", "/tmp/x/", RunLimits::for_agents(4)).is_err());

@@ -3,7 +3,8 @@
 
 use std::time::Duration;
 
-use agent::replanner::{Gate, HorizonProblem, Rollout, SolveLimits, SolveReport, input_set_for};
+use agent::replanner::solver::solve_constrained;
+use agent::replanner::{Gate, HorizonProblem, Rollout, SolveLimits, SolveReport, Solver, input_set_for};
 use config::Scenario;
 
 use super::common::{self, flyer, map, polyline_reference};
@@ -106,4 +107,19 @@ pub fn capped_limits(s: &Scenario) -> SolveLimits {
         input_set: input_set_for(s),
         tolerance: 1e-4,
     }
+}
+
+/// Solves a copy of `pr` from `warm` through the barriers' augmented Lagrangian loop, as the
+/// replanner does, starting from the penalty `rho`.
+pub fn solve_copy<S: Solver>(
+    solver: &mut S,
+    pr: &HorizonProblem,
+    warm: &[f64],
+    limits: &SolveLimits,
+    rho: f64,
+) -> SolveReport {
+    let mut p = pr.clone();
+    p.barriers.penalty = rho;
+    let mut u = warm.to_vec();
+    solve_constrained(solver, &mut p, &mut u, limits, &mut Rollout::default()).expect("solve")
 }

@@ -16,6 +16,8 @@
 use agent::replanner::HorizonProblem;
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
+const ZERO: Vector3<f64> = Vector3::new(0.0, 0.0, 0.0);
+
 use super::gauss_newton::{NodeVector, Terms};
 
 type Mat9 = SMatrix<f64, 9, 9>;
@@ -47,24 +49,13 @@ impl Terms for Stages {
     fn add(&mut self, weight: f64, k: usize, (cp, cv, ca): NodeVector, before: Option<NodeVector>) {
         // Stage k − 1: x_k = A x_{k−1} + B u_{k−1} and a_k = u_{k−1}.
         let dt = self.dt_s;
+        let (bp, bv, ba) = before.unwrap_or((ZERO, ZERO, ZERO));
         let mut e = Vec12::zeros();
-        let x_part = [cp, cp * dt + cv];
-        let u_part = cp * (0.5 * dt * dt) + cv * dt + ca;
-        if let Some((bp, bv, ba)) = before {
-            for axis in 0..3 {
-                e[axis] = x_part[0][axis] + bp[axis];
-                e[3 + axis] = x_part[1][axis] + bv[axis];
-                e[6 + axis] = ba[axis];
-            }
-        } else {
-            for axis in 0..3 {
-                e[axis] = x_part[0][axis];
-                e[3 + axis] = x_part[1][axis];
-            }
-        }
-        for axis in 0..3 {
-            e[9 + axis] = u_part[axis];
-        }
+        e.fixed_rows_mut::<3>(0).copy_from(&(cp + bp));
+        e.fixed_rows_mut::<3>(3).copy_from(&(cp * dt + cv + bv));
+        e.fixed_rows_mut::<3>(6).copy_from(&ba);
+        e.fixed_rows_mut::<3>(9)
+            .copy_from(&(cp * (0.5 * dt * dt) + cv * dt + ca));
         self.h[k - 1].ger(weight, &e, &e, 1.0);
     }
 
@@ -72,18 +63,17 @@ impl Terms for Stages {
         // p_k = p + Δt v + ½Δt² u and v_k = v + Δt u touch three and two entries per axis.
         let dt = self.dt_s;
         let h = &mut self.h[k - 1];
-        for axis in 0..3 {
-            let (ip, iv, iu) = (axis, 3 + axis, 9 + axis);
-            for (weight, entries) in [
-                (weight_p[axis], [(ip, 1.0), (iv, dt), (iu, 0.5 * dt * dt)]),
-                (weight_v[axis], [(iv, 1.0), (iu, dt), (iu, 0.0)]),
-            ] {
-                for &(r, er) in &entries {
-                    for &(c, ec) in &entries {
-                        h[(r, c)] += weight * er * ec;
-                    }
+        let mut add = |weight: f64, entries: &[(usize, f64)]| {
+            for &(r, er) in entries {
+                for &(c, ec) in entries {
+                    h[(r, c)] += weight * er * ec;
                 }
             }
+        };
+        for axis in 0..3 {
+            let (ip, iv, iu) = (axis, 3 + axis, 9 + axis);
+            add(weight_p[axis], &[(ip, 1.0), (iv, dt), (iu, 0.5 * dt * dt)]);
+            add(weight_v[axis], &[(iv, 1.0), (iu, dt)]);
         }
     }
 }
