@@ -2,21 +2,22 @@
 //! what its step costs: a probe for the replanner's next inner solver, not a solver to fly.
 //!
 //! The solves of `solve_gap`'s two flights are solved again through the barriers' augmented
-//! Lagrangian loop, with the scenario's cap, by PANOC and by a reduced-space Newton method
-//! with three steps:
+//! Lagrangian loop, with the scenario's cap, by PANOC, by a reduced-space Newton method with
+//! two steps, and by the flight solver `GaussNewton`:
 //! - the exact Hessian by finite differences of the costate gradient (3N gradients), dense;
-//! - the Gauss-Newton Hessian of `probe/gauss_newton.rs`, assembled and factored densely;
-//! - the same Gauss-Newton step by the Riccati recursion of `probe/riccati.rs`, in O(N). The
-//!   probe checks it against the dense one at every warm start.
+//! - the flight solver's Gauss-Newton terms assembled into a dense Hessian
+//!   (`probe/gauss_newton.rs`) and factored densely;
+//! - the flight solver itself, whose step is the same Gauss-Newton step by a Riccati
+//!   recursion in O(N). The probe checks that step against the dense one at every warm start.
 //!
 //! Per iteration the method keeps the input set's active bounds (the disk's rim, the vertical
 //! bound) where the gradient pushes out. It solves the Newton system on the free directions,
 //! adding a multiple of the identity until the reduced Hessian is positive definite, and
 //! backtracks on the projected step. Its stopping test is the projected-gradient residual
 //! ‖u − Π(u − γ∇ψ)‖/γ ≤ tolerance with γ = 10⁻³. That residual falls as γ grows, so the test
-//! is stricter than PANOC's, whose γ is near 1/L. Rows for the first penalty ρ of 100 (the
-//! replanner's) and 1 000. The probe allocates per step; the step times it prints are one
-//! run's wall time.
+//! is stricter than PANOC's, whose γ is near 1/L. Rows for the first penalty ρ of 100 (PANOC's
+//! in flight) and 1 000 (the flight solver's). The probe's own steps allocate; the flight
+//! solver's do not. The times it prints are one run's wall time.
 //!
 //! `cargo bench -p agent --bench newton_probe` (a plain program; about a minute).
 
@@ -25,15 +26,16 @@ mod common;
 mod flown;
 #[path = "probe/gauss_newton.rs"]
 mod gauss_newton;
-#[path = "probe/riccati.rs"]
-mod riccati;
 
 use std::time::Instant;
 
 use agent::replanner::barriers::INITIAL_PENALTY;
-use agent::replanner::{HorizonProblem, InputSet, Rollout, SolveExit, SolveLimits, SolveReport, Solver};
+use agent::replanner::newton::{free_projector, riccati};
+use agent::replanner::{
+    GaussNewton, HorizonProblem, InputSet, Rollout, SolveExit, SolveLimits, SolveReport, Solver,
+};
 use agent::{AgentError, Panoc};
-use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+use nalgebra::{DMatrix, DVector, Vector3};
 
 /// Step of the projected-gradient residual of the stopping test.
 const RESIDUAL_STEP: f64 = 1e-3;
@@ -51,8 +53,6 @@ enum Curvature {
     FiniteDifference,
     /// The terms' positive curvature in closed form ([`gauss_newton::hessian`]).
     GaussNewton,
-    /// The same, its step by a Riccati recursion over the horizon ([`riccati::step`]).
-    GaussNewtonRiccati,
 }
 
 /// The reduced-space Newton probe.
@@ -116,13 +116,6 @@ fn free_directions(u: &[f64], g: &[f64], set: &InputSet) -> DMatrix<f64> {
     DMatrix::from_columns(&cols)
 }
 
-/// The projector onto the free directions of each input.
-fn free_projectors(u: &[f64], g: &[f64], set: &InputSet) -> Vec<Matrix3<f64>> {
-    (0..u.len() / 3)
-        .map(|k| free_at(u, g, set, k).iter().map(|d| d * d.transpose()).sum())
-        .collect()
-}
-
 impl NewtonProbe {
     /// The symmetrised finite-difference Hessian of the augmented cost at `u` (gradient `g`).
     fn hessian(&mut self, problem: &HorizonProblem, u: &mut [f64], g: &[f64]) -> DMatrix<f64> {
@@ -152,7 +145,6 @@ impl NewtonProbe {
         let h = match self.curvature {
             Curvature::FiniteDifference => self.hessian(problem, u, g),
             Curvature::GaussNewton => gauss_newton::hessian(problem, u, &mut self.rollout),
-            Curvature::GaussNewtonRiccati => return riccati_direction(problem, u, g, set, &mut self.rollout),
         };
         let z = free_directions(u, g, set);
         let reduced = z.transpose() * &h * &z;
@@ -170,18 +162,20 @@ impl NewtonProbe {
     }
 }
 
-/// The reduced Gauss-Newton step at `u` by the Riccati recursion.
-fn riccati_direction(
-    problem: &HorizonProblem,
-    u: &[f64],
-    g: &[f64],
-    set: &InputSet,
-    rollout: &mut Rollout,
-) -> DVector<f64> {
-    problem.rollout(u, rollout);
-    let mut stages = riccati::Stages::new(problem);
-    gauss_newton::add_terms(problem, u, rollout, &mut stages);
-    DVector::from_vec(riccati::step(&stages, g, &free_projectors(u, g, set)))
+/// The flight solver's Riccati step at `u` (gradient `g`).
+fn riccati_direction(problem: &HorizonProblem, u: &[f64], g: &[f64], set: &InputSet) -> DVector<f64> {
+    let mut rollout = Rollout::default();
+    problem.rollout(u, &mut rollout);
+    let mut stages = riccati::Stages::default();
+    stages.reset(problem);
+    agent::replanner::newton::terms::add_terms(problem, u, &rollout, &mut stages);
+    let at = |v: &[f64], k: usize| Vector3::new(v[3 * k], v[3 * k + 1], v[3 * k + 2]);
+    let free: Vec<_> = (0..problem.horizon)
+        .map(|k| free_projector(&at(u, k), &at(g, k), set))
+        .collect();
+    let mut d = vec![0.0; u.len()];
+    riccati::Riccati::default().step(&stages, g, &free, &mut d);
+    DVector::from_vec(d)
 }
 
 /// Moves `u` along `d` (projected, backtracking), or along −g if no Newton step lowers the
@@ -294,18 +288,14 @@ struct Row {
     newton: [NewtonTally; 3],
 }
 
-/// The probe's variants, in the order of a [`Row`]'s tallies.
-const CURVATURES: [Curvature; 3] = [
-    Curvature::FiniteDifference,
-    Curvature::GaussNewton,
-    Curvature::GaussNewtonRiccati,
-];
+/// The probe's own variants, in the order of a [`Row`]'s first two tallies.
+const CURVATURES: [Curvature; 2] = [Curvature::FiniteDifference, Curvature::GaussNewton];
 
-/// The names of [`CURVATURES`] in the output.
+/// The names of the tallies in the output: [`CURVATURES`], then the flight solver.
 const NAMES: [&str; 3] = [
     "finite differences, dense",
     "Gauss-Newton, dense",
-    "Gauss-Newton, Riccati",
+    "GaussNewton (flight solver, Riccati)",
 ];
 
 /// The largest difference between the Riccati and the dense Gauss-Newton step at the warm
@@ -320,7 +310,7 @@ fn riccati_against_dense(problems: &[flown::Flown], limits: &SolveLimits) -> f64
         let mut rollout = Rollout::default();
         f.problem.gradient(&u, &mut g, &mut rollout);
         let dense = NewtonProbe::new(Curvature::GaussNewton).direction(&f.problem, &mut u, &g, set);
-        let staged = riccati_direction(&f.problem, &u, &g, set, &mut rollout);
+        let staged = riccati_direction(&f.problem, &u, &g, set);
         worst = worst.max((&dense - staged).amax() / dense.amax().max(1e-12));
     }
     worst
@@ -346,6 +336,9 @@ fn main() {
     println!("|---|---|---|---|---|---|---|");
     let mut as_flown = 0;
     let mut probes = CURVATURES.map(NewtonProbe::new);
+    let mut flight = GaussNewton::default();
+    // CPU of the flight solver's solves and its iterations, for the time per iteration.
+    let (mut flight_cpu_s, mut flight_iterations) = (Vec::new(), 0u32);
     for rho in [INITIAL_PENALTY, 1000.0] {
         let mut rows = vec![Row::default(); flown::KINDS.len()];
         for f in &problems {
@@ -365,6 +358,15 @@ fn main() {
                     tally.iterations.push(f64::from(newton.iterations));
                     tally.outer.push(f64::from(newton.outer_iterations));
                 }
+            }
+            let newton = flown::solve_copy(&mut flight, &f.problem, &f.warm, &limits, rho);
+            flight_cpu_s.push(newton.solve_cpu_s);
+            flight_iterations += newton.iterations;
+            let tally = &mut row.newton[2];
+            if newton.exit == SolveExit::Converged {
+                tally.converged += 1;
+                tally.iterations.push(f64::from(newton.iterations));
+                tally.outer.push(f64::from(newton.outer_iterations));
             }
         }
         for (kind, row) in flown::KINDS.iter().zip(rows) {
@@ -389,13 +391,22 @@ fn main() {
             }
         }
     }
-    for (p, name) in probes.iter().zip(NAMES) {
+    for (p, name) in probes.iter().zip(&NAMES[..2]) {
         println!(
             "Newton direction ({name}): {:.1} µs on average over {} (one run's wall time)",
             1e6 * p.direction_s / f64::from(p.directions.max(1)),
             p.directions
         );
     }
+    let total_cpu_s: f64 = flight_cpu_s.iter().sum();
+    let solves = flight_cpu_s.len();
+    flight_cpu_s.sort_by(f64::total_cmp);
+    println!(
+        "GaussNewton solves: CPU p50 {:.2} ms, p99 {:.2} ms, {:.1} µs per iteration over {flight_iterations} (both ρ)",
+        1e3 * flight_cpu_s[solves / 2],
+        1e3 * flight_cpu_s[(solves * 99) / 100],
+        1e6 * total_cpu_s / f64::from(flight_iterations.max(1))
+    );
     println!(
         "{as_flown} of {} PANOC re-solves at ρ = {INITIAL_PENALTY} stopped as in flight, at the same iteration",
         problems.len()

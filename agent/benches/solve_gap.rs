@@ -24,15 +24,20 @@ use flown::{Flown, KINDS, kind};
 /// Iterations of the reference solves.
 const REFERENCE_ITERATIONS: u32 = 2000;
 
-/// Solves a copy of `pr` from `warm` with the solver named `solver`, from the penalty it was
-/// recorded with.
+/// Solves a copy of `pr` from `warm` with the solver named `solver`: from the penalty it was
+/// recorded with, or for `gauss_newton` from the first penalty that solver flies with.
 fn solve(solver: &str, pr: &HorizonProblem, warm: &[f64], limits: &SolveLimits) -> SolveReport {
     let rho = pr.barriers.penalty;
-    if solver == "panoc" {
-        let mut s = Panoc::new(pr.horizon, limits.tolerance);
-        flown::solve_copy(&mut s, pr, warm, limits, rho)
-    } else {
-        flown::solve_copy(&mut ProjectedGradient::default(), pr, warm, limits, rho)
+    match solver {
+        "panoc" => {
+            let mut s = Panoc::new(pr.horizon, limits.tolerance);
+            flown::solve_copy(&mut s, pr, warm, limits, rho)
+        }
+        "gauss_newton" => {
+            let rho = agent::replanner::newton::FIRST_PENALTY;
+            flown::solve_copy(&mut agent::GaussNewton::default(), pr, warm, limits, rho)
+        }
+        _ => flown::solve_copy(&mut ProjectedGradient::default(), pr, warm, limits, rho),
     }
 }
 
@@ -102,9 +107,10 @@ fn main() {
     let flown_solver = match s.replanner.solver {
         config::scenario::SolverKind::Panoc => "panoc",
         config::scenario::SolverKind::ProjectedGradient => "projected_gradient",
+        config::scenario::SolverKind::GaussNewton => "gauss_newton",
     };
     let mut as_flown = 0;
-    for solver in ["panoc", "projected_gradient"] {
+    for solver in ["panoc", "gauss_newton", "projected_gradient"] {
         let mut tallies: [Tally; 4] = Default::default();
         let mut all = Tally::default();
         for Flown {

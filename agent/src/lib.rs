@@ -59,6 +59,6 @@ pub use error::AgentError;
 pub use neighbours::{NeighbourTable, Prediction};
 pub use plant::{HelicopterParams, HelicopterPlant, Plant, PointMassPlant, RotorInputs};
 pub use radio::{Admission, DelayQueue, ImpairedInbox, RadioImpairments, RadioModel};
-pub use replanner::{Panoc, ProjectedGradient, Replanner, SolveReport, Solver};
+pub use replanner::{GaussNewton, Panoc, ProjectedGradient, Replanner, SolveReport, Solver};
 pub use safety::{SafetyFilter, SafetyParams};
 pub use vehicle::{PlantKind, StepOutput, Vehicle};

@@ -1,10 +1,10 @@
-//! Both solvers reach the same cost on problems recorded from closed-loop encounters.
+//! The solvers reach the same cost on problems recorded from closed-loop encounters.
 
 mod common;
 
 use std::time::Duration;
 
-use agent::replanner::{HorizonProblem, SolveLimits};
+use agent::replanner::{GaussNewton, HorizonProblem, SolveLimits};
 use agent::{Panoc, ProjectedGradient, Solver};
 use common::{flyer, map, open_air, polyline_reference, scenario};
 
@@ -47,8 +47,13 @@ fn recorded_problems(alley: bool) -> Vec<HorizonProblem> {
     problems
 }
 
-#[test]
-fn both_solvers_reach_the_same_cost_within_1_percent_on_recorded_problems() {
+/// Solves every third recorded problem with the solvers `a` and `b` (each made per problem)
+/// from zero and checks that they reach the same cost within 1 %, or distinct local minima.
+fn agree<A: Solver, B: Solver>(
+    names: (&str, &str),
+    a: impl Fn(&HorizonProblem) -> A,
+    b: impl Fn(&HorizonProblem) -> B,
+) {
     let s = scenario();
     let limits = SolveLimits {
         max_iterations: 5000,
@@ -56,22 +61,22 @@ fn both_solvers_reach_the_same_cost_within_1_percent_on_recorded_problems() {
         input_set: agent::replanner::input_set_for(&s),
         tolerance: 1e-7,
     };
+    let (na, nb) = names;
     let mut worst: f64 = 0.0;
     let mut count = 0;
     let mut local_splits = 0;
     for alley in [false, true] {
         for pr in recorded_problems(alley).iter().step_by(3) {
             let n = pr.decision_len();
-            let mut pg = ProjectedGradient::default();
-            let mut panoc = Panoc::new(pr.horizon, 1e-7);
+            let (mut sa, mut sb) = (a(pr), b(pr));
             let mut u1 = vec![0.0; n];
             let mut u2 = vec![0.0; n];
-            let r1 = pg.solve(pr, &mut u1, &limits).expect("pg");
-            let r2 = panoc.solve(pr, &mut u2, &limits).expect("panoc");
+            let r1 = sa.solve(pr, &mut u1, &limits).expect(na);
+            let r2 = sb.solve(pr, &mut u2, &limits).expect(nb);
             let (c1, c2) = (pr.cost(&u1), pr.cost(&u2));
             let rel = (c1 - c2).abs() / c1.min(c2).max(1e-9);
             println!(
-                "alley {alley}: PG {c1:.6} ({} it, {:.2} ms), PANOC {c2:.6} ({} it, {:.2} ms), rel diff {rel:.2e}",
+                "alley {alley}: {na} {c1:.6} ({} it, {:.2} ms), {nb} {c2:.6} ({} it, {:.2} ms), rel diff {rel:.2e}",
                 r1.iterations,
                 r1.solve_time_s * 1e3,
                 r2.iterations,
@@ -82,14 +87,14 @@ fn both_solvers_reach_the_same_cost_within_1_percent_on_recorded_problems() {
                 // The problem is non-convex (pass left, right or over): check that the two answers
                 // are distinct local minima, i.e. each solver, started at the other's answer,
                 // stays at the other's cost.
-                let mut from_panoc = u2.clone();
-                pg.solve(pr, &mut from_panoc, &limits).expect("pg restart");
-                let mut from_pg = u1.clone();
-                panoc.solve(pr, &mut from_pg, &limits).expect("panoc restart");
-                let back1 = (pr.cost(&from_panoc) - c2).abs() / c2;
-                let back2 = (pr.cost(&from_pg) - c1).abs() / c1;
+                let mut from_b = u2.clone();
+                sa.solve(pr, &mut from_b, &limits).expect("restart");
+                let mut from_a = u1.clone();
+                sb.solve(pr, &mut from_a, &limits).expect("restart");
+                let back1 = (pr.cost(&from_b) - c2).abs() / c2;
+                let back2 = (pr.cost(&from_a) - c1).abs() / c1;
                 println!(
-                    "  distinct local minima? PG from PANOC's answer {back1:.2e}, PANOC from PG's {back2:.2e}"
+                    "  distinct local minima? {na} from {nb}'s answer {back1:.2e}, {nb} from {na}'s {back2:.2e}"
                 );
                 assert!(back1 < 0.01 && back2 < 0.01, "not a local-minimum split");
                 local_splits += 1;
@@ -108,4 +113,22 @@ fn both_solvers_reach_the_same_cost_within_1_percent_on_recorded_problems() {
         "too many local-minimum splits: {local_splits} of {count}"
     );
     assert!(worst < 0.01, "solvers disagree by {worst}");
+}
+
+#[test]
+fn both_solvers_reach_the_same_cost_within_1_percent_on_recorded_problems() {
+    agree(
+        ("PG", "PANOC"),
+        |_| ProjectedGradient::default(),
+        |pr| Panoc::new(pr.horizon, 1e-7),
+    );
+}
+
+#[test]
+fn gauss_newton_reaches_panocs_cost_within_1_percent_on_recorded_problems() {
+    agree(
+        ("Gauss-Newton", "PANOC"),
+        |_| GaussNewton::default(),
+        |pr| Panoc::new(pr.horizon, 1e-7),
+    );
 }

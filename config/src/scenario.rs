@@ -345,6 +345,8 @@ pub enum SolverKind {
     ProjectedGradient,
     /// PANOC from optimization_engine, fed the same cost and gradient.
     Panoc,
+    /// Projected Gauss-Newton with a Riccati step over the horizon (docs/REPLANNER.md §7).
+    GaussNewton,
 }
 
 /// When the collision penalty P(x, η) of Eq. 7 is active.

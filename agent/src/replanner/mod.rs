@@ -13,6 +13,7 @@ pub mod cost;
 mod guard;
 pub mod input_set;
 pub mod model;
+pub mod newton;
 mod panoc;
 pub mod problem;
 mod select;
@@ -22,6 +23,7 @@ pub use cost::{CostWeights, Gate};
 pub use guard::{BARRIER_REACH_M, BarrierSpec, PLAN_RATE_SHARE, controller_gains_for, deliverable_for};
 pub use input_set::InputSet;
 pub use model::{MAX_DECISION, MAX_HORIZON, TranslationalState};
+pub use newton::GaussNewton;
 pub use panoc::Panoc;
 pub use problem::{HorizonProblem, MAX_PROBLEM_NEIGHBOURS, MAX_WALLS_PER_STEP, NeighbourPrediction, Rollout};
 pub use select::PassRight;
@@ -46,6 +48,17 @@ const SOLVE_TOLERANCE: f64 = 1e-4;
 enum SolverChoice {
     ProjectedGradient(Box<ProjectedGradient>),
     Panoc(Box<Panoc>),
+    GaussNewton(GaussNewton),
+}
+
+impl SolverChoice {
+    /// The barriers' first penalty ρ of every solve under this solver.
+    fn first_penalty(&self) -> f64 {
+        match self {
+            SolverChoice::GaussNewton(_) => newton::FIRST_PENALTY,
+            _ => barriers::INITIAL_PENALTY,
+        }
+    }
 }
 
 /// The plan of the last solve: inputs and predicted states from its start time.
@@ -149,6 +162,7 @@ impl Replanner {
         let solver = match spec.solver {
             SolverKind::ProjectedGradient => SolverChoice::ProjectedGradient(Box::default()),
             SolverKind::Panoc => SolverChoice::Panoc(Box::new(Panoc::new(n, SOLVE_TOLERANCE))),
+            SolverKind::GaussNewton => SolverChoice::GaussNewton(GaussNewton::default()),
         };
         Ok(Replanner {
             solver,
@@ -264,6 +278,7 @@ impl Replanner {
             self.warm[..3 * n].fill(0.0);
             pr.barriers.shift(n, n);
         }
+        pr.barriers.penalty = self.solver.first_penalty();
         // Wall points from the warm-start trajectory, fixed during the solve.
         pr.rollout(&self.warm[..3 * n], &mut self.plan.rollout);
         let range = self.sensing_range_m;
@@ -323,6 +338,9 @@ impl Replanner {
             }
             SolverChoice::Panoc(s) => {
                 solver::solve_constrained(&mut **s, &mut self.problem, u, &self.limits, scratch)
+            }
+            SolverChoice::GaussNewton(s) => {
+                solver::solve_constrained(s, &mut self.problem, u, &self.limits, scratch)
             }
         }?;
         self.plan.start_time_s = time_s;

@@ -256,7 +256,8 @@ pub fn solve_constrained<S: Solver>(
     })
 }
 
-fn check_finite(cost: f64) -> Result<(), AgentError> {
+/// An error for a cost that is not finite (the solve cannot go on from it).
+pub(super) fn check_finite(cost: f64) -> Result<(), AgentError> {
     if cost.is_finite() {
         Ok(())
     } else {
