@@ -240,7 +240,7 @@ impl Vehicle {
             let r = &mut self.replanner;
             r.prepare(time_s, p, v, flown, reference, map, band, &self.neighbours);
             before_solve(r.problem(), r.warm_start());
-            Some(r.solve_prepared(time_s)?)
+            Some(r.solve_updating_walls(time_s, map, band)?)
         } else {
             None
         };

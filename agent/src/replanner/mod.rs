@@ -113,6 +113,9 @@ pub struct Cadence {
     /// Solve again at the next control step after a solve that stopped at the iteration cap,
     /// rather than fly its plan for a whole period (docs/REPLANNER.md §7).
     pub resume_capped: bool,
+    /// Solves again after a solve with the walls found along its plan, at most this many
+    /// times per replan ([`Replanner::solve_updating_walls`]).
+    pub wall_updates: u32,
 }
 
 /// The replanner of one vehicle.
@@ -186,6 +189,7 @@ impl Replanner {
             cadence: Cadence {
                 period_s: spec.period_ms as f64 / 1000.0,
                 resume_capped: spec.resume_capped_solves,
+                wall_updates: spec.wall_updates,
             },
             sensing_range_m: scenario.radio.sensing_range_m,
             pass_right: PassRight {
@@ -281,13 +285,21 @@ impl Replanner {
         pr.barriers.penalty = self.solver.first_penalty();
         // Wall points from the warm-start trajectory, fixed during the solve.
         pr.rollout(&self.warm[..3 * n], &mut self.plan.rollout);
+        self.find_walls(time_s, map);
+        self.guard_barriers(band);
+    }
+
+    /// The nearest wall points of every step of `self.plan.rollout` (a plan starting at
+    /// `time_s`), with the sensed obstacles where they are predicted to be.
+    fn find_walls(&mut self, time_s: f64, map: &Map) {
+        let pr = &mut *self.problem;
         let range = self.sensing_range_m;
-        for k in 0..=n {
+        for k in 0..=pr.horizon {
             let p = self.plan.rollout.states[k].position_m;
             let mut nearest = NearestWalls::default();
             map.for_each_surface_within(p, range, |s| nearest.insert(p, s.point_m, s.distance_m));
             // Sensed obstacles are walls too, where they are predicted to be at this step.
-            let t = time_s + k as f64 * dt;
+            let t = time_s + k as f64 * pr.dt_s;
             for o in self.obstacles.iter() {
                 let (q, d) = o.solid_at(t).nearest_point(p);
                 if d <= range {
@@ -298,7 +310,44 @@ impl Replanner {
             pr.walls.normals[k] = nearest.normals;
             pr.walls.counts[k] = nearest.count;
         }
-        self.guard_barriers(band);
+    }
+
+    /// Solves the prepared problem, then, [`Cadence::wall_updates`] times at most, finds the
+    /// walls again along the plan and solves again from it, all within one iteration cap and
+    /// time budget. Planes fixed along the warm start can hold a plan out of a turn that its
+    /// own positions would allow (docs/REPLANNER.md §7); each update moves them with the plan.
+    pub fn solve_updating_walls(
+        &mut self,
+        time_s: f64,
+        map: &Map,
+        band: Option<(f64, f64)>,
+    ) -> Result<SolveReport, AgentError> {
+        let mut report = self.solve_prepared(time_s)?;
+        let full = self.limits;
+        for _ in 0..self.cadence.wall_updates {
+            let spent = Duration::from_secs_f64(report.solve_time_s);
+            let has_walls = self.problem.walls.counts[..=self.problem.horizon]
+                .iter()
+                .any(|&c| c > 0);
+            if !has_walls || report.iterations >= full.max_iterations || spent >= full.time_budget {
+                break;
+            }
+            self.limits.max_iterations = full.max_iterations - report.iterations;
+            self.limits.time_budget = full.time_budget - spent;
+            self.find_walls(time_s, map);
+            self.guard_barriers(band);
+            let again = self.solve_prepared(time_s);
+            self.limits = full;
+            let again = again?;
+            report = SolveReport {
+                iterations: report.iterations + again.iterations,
+                outer_iterations: report.outer_iterations + again.outer_iterations,
+                solve_time_s: report.solve_time_s + again.solve_time_s,
+                solve_cpu_s: report.solve_cpu_s + again.solve_cpu_s,
+                ..again
+            };
+        }
+        Ok(report)
     }
 
     /// Prepares and solves at `time_s`; the plan then starts at `time_s`.
@@ -324,7 +373,7 @@ impl Replanner {
             band,
             neighbours,
         );
-        self.solve_prepared(time_s)
+        self.solve_updating_walls(time_s, map, band)
     }
 
     /// Solves the prepared problem from the prepared warm start.
