@@ -228,11 +228,6 @@ fn malformed_scenarios_exit_2_with_one_line_naming_the_field() {
             "replanner.contact_margin_m: 3 m exceeds wall_influence_m",
         ),
         (
-            "more wall updates than allowed",
-            mutate("contact_weight = 3.0e4", "wall_updates = 9\ncontact_weight = 3.0e4"),
-            "replanner.wall_updates: must be at most 4",
-        ),
-        (
             "start jitter that lets neighbours touch",
             mutate(
                 "spacing_m = 10.0                           #",

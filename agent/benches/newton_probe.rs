@@ -316,15 +316,32 @@ fn riccati_against_dense(problems: &[flown::Flown], limits: &SolveLimits) -> f64
     worst
 }
 
+/// The probe's step times and the flight solver's CPU per solve and per iteration.
+fn print_times(probes: &[NewtonProbe], mut flight_cpu_s: Vec<f64>, flight_iterations: u32) {
+    for (p, name) in probes.iter().zip(&NAMES[..2]) {
+        println!(
+            "Newton direction ({name}): {:.1} µs on average over {} (one run's wall time)",
+            1e6 * p.direction_s / f64::from(p.directions.max(1)),
+            p.directions
+        );
+    }
+    let total_cpu_s: f64 = flight_cpu_s.iter().sum();
+    let solves = flight_cpu_s.len();
+    flight_cpu_s.sort_by(f64::total_cmp);
+    println!(
+        "GaussNewton solves: CPU p50 {:.2} ms, p99 {:.2} ms, {:.1} µs per iteration over {flight_iterations} (both ρ)",
+        1e3 * flight_cpu_s[solves / 2],
+        1e3 * flight_cpu_s[(solves * 99) / 100],
+        1e6 * total_cpu_s / f64::from(flight_iterations.max(1))
+    );
+}
+
 fn main() {
     let s = common::scenario();
     let problems = flown::solves_of_two_flights(&s);
     let limits = flown::capped_limits(&s);
-    println!(
-        "{} problems solved in flight; cap {} iterations",
-        problems.len(),
-        limits.max_iterations
-    );
+    let (count, cap) = (problems.len(), limits.max_iterations);
+    println!("{count} problems solved in flight; cap {cap} iterations");
     println!(
         "Riccati step against the dense Gauss-Newton one at every warm start: largest difference {:.1e} of the step",
         riccati_against_dense(&problems, &limits)
@@ -391,22 +408,7 @@ fn main() {
             }
         }
     }
-    for (p, name) in probes.iter().zip(&NAMES[..2]) {
-        println!(
-            "Newton direction ({name}): {:.1} µs on average over {} (one run's wall time)",
-            1e6 * p.direction_s / f64::from(p.directions.max(1)),
-            p.directions
-        );
-    }
-    let total_cpu_s: f64 = flight_cpu_s.iter().sum();
-    let solves = flight_cpu_s.len();
-    flight_cpu_s.sort_by(f64::total_cmp);
-    println!(
-        "GaussNewton solves: CPU p50 {:.2} ms, p99 {:.2} ms, {:.1} µs per iteration over {flight_iterations} (both ρ)",
-        1e3 * flight_cpu_s[solves / 2],
-        1e3 * flight_cpu_s[(solves * 99) / 100],
-        1e6 * total_cpu_s / f64::from(flight_iterations.max(1))
-    );
+    print_times(&probes, flight_cpu_s, flight_iterations);
     println!(
         "{as_flown} of {} PANOC re-solves at ρ = {INITIAL_PENALTY} stopped as in flight, at the same iteration",
         problems.len()

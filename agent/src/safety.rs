@@ -43,7 +43,7 @@ use nalgebra::Vector3;
 
 use crate::neighbours::NeighbourTable;
 use crate::obstacles::ObstacleSet;
-use crate::replanner::{InputSet, outward_normal};
+use crate::replanner::{InputSet, guard_normal, outward_normal};
 
 /// Largest number of surfaces and of neighbours the filter guards at once (the most demanding
 /// of each are kept).
@@ -111,7 +111,13 @@ pub struct SafetyFilter {
     vehicles: Guarded,
     /// Time and measured velocity of the last filtered step, for the flown acceleration.
     last_velocity: Option<(f64, Vector3<f64>)>,
+    /// Where the vehicle is headed: the plan's position [`HEADING_LOOKAHEAD_S`] ahead, set
+    /// before each step; at a corner, the plane kept clear of it ([`guard_normal`]).
+    pub heading_m: Option<Vector3<f64>>,
 }
+
+/// How far ahead along its plan the filter takes a vehicle's heading (s).
+pub const HEADING_LOOKAHEAD_S: f64 = 1.0;
 
 /// A fixed-capacity set of half-spaces that keeps the most demanding ones.
 #[derive(Debug, Clone, Copy, Default)]
@@ -160,6 +166,7 @@ impl SafetyFilter {
             surfaces: Guarded::default(),
             vehicles: Guarded::default(),
             last_velocity: None,
+            heading_m: None,
         }
     }
 
@@ -201,14 +208,26 @@ impl SafetyFilter {
         dist_m: f64,
     ) -> Option<(f64, Vector3<f64>, f64)> {
         let n = outward_normal(p, q, dist_m)?;
+        let (h, vn) = self.barrier_along(v, a_now, (dist_m, &n));
+        Some((h, n, vn))
+    }
+
+    /// [`Self::barrier`] of a plane with the unit normal `n` at `clearance_m` from the vehicle
+    /// along it: h and the normal closing speed after the lag.
+    pub fn barrier_along(
+        &self,
+        v: &Vector3<f64>,
+        a_now: &Vector3<f64>,
+        (clearance_m, n): (f64, &Vector3<f64>),
+    ) -> (f64, f64) {
         let sp = &self.params;
         let toward = n.dot(a_now).min(0.0);
         let vn = n.dot(v) + sp.lag_s * toward;
         let closing = (-vn).max(0.0);
-        let a_b = self.braking_mps2(&n);
-        let dist_after_lag = dist_m + sp.lag_s * n.dot(v) + 0.5 * sp.lag_s * sp.lag_s * toward;
+        let a_b = self.braking_mps2(n);
+        let dist_after_lag = clearance_m + sp.lag_s * n.dot(v) + 0.5 * sp.lag_s * sp.lag_s * toward;
         let h = dist_after_lag - (sp.radius_m + sp.margin_m) - closing * closing / (2.0 * a_b);
-        Some((h, n, vn))
+        (h, vn)
     }
 
     /// The acceleration flown at `time_s` with the measured velocity `v`: the change of
@@ -224,19 +243,17 @@ impl SafetyFilter {
 
     /// Adds the half-space of one surface point, keeping the most demanding ones; `cause`
     /// says what the surface is ([`SAFETY_SURFACES`] or [`SAFETY_GROUND`]).
-    #[allow(clippy::too_many_arguments)]
     fn guard(
         &mut self,
-        p: &Vector3<f64>,
         v: &Vector3<f64>,
         a_now: &Vector3<f64>,
-        q: &Vector3<f64>,
-        dist_m: f64,
+        (clearance_m, normal): (f64, Option<Vector3<f64>>),
         cause: usize,
     ) {
-        let Some((h, n, vn)) = self.barrier(p, v, a_now, q, dist_m) else {
+        let Some(n) = normal else {
             return;
         };
+        let (h, vn) = self.barrier_along(v, a_now, (clearance_m, &n));
         let a_b = self.braking_mps2(&n);
         let sp = &self.params;
         let gain = sp.lag_s + (-vn).max(0.0) / a_b;
@@ -290,6 +307,29 @@ impl SafetyFilter {
         });
     }
 
+    /// Adds the half-spaces of the building surfaces within `reach_m` of a vehicle at `p`
+    /// moving at `v`, a corner's along the plane that keeps the heading clear.
+    fn guard_buildings(
+        &mut self,
+        p: &Vector3<f64>,
+        v: &Vector3<f64>,
+        a_now: &Vector3<f64>,
+        map: &Map,
+        reach_m: f64,
+    ) {
+        let toward = self.heading_m.unwrap_or(*p);
+        let keep_m = self.params.radius_m + self.params.margin_m;
+        map.for_each_surface_within(*p, reach_m, |s| {
+            let n = guard_normal((p, &toward), (&s.point_m, s.distance_m), s.corner_normals, keep_m);
+            // Along a corner's chosen plane the clearance is the plane's, not the distance.
+            let clearance = match (n, s.corner_normals) {
+                (Some(n), Some(_)) => n.dot(&(p - s.point_m)),
+                _ => s.distance_m,
+            };
+            self.guard(v, a_now, (clearance, n), SAFETY_SURFACES)
+        });
+    }
+
     /// The acceleration to command instead of `desired_mps2` for a vehicle at `p` moving at `v`
     /// at time `time_s`, near `map`, the sensed `obstacles` and the `neighbours` heard; counts
     /// an intervention when it differs.
@@ -313,19 +353,18 @@ impl SafetyFilter {
         self.surfaces.count = 0;
         self.vehicles.count = 0;
         let reach = self.reach_m(v.norm() + self.params.lag_s * a_now.norm());
-        map.for_each_surface_within(p, reach, |s| {
-            self.guard(&p, &v, &a_now, &s.point_m, s.distance_m, SAFETY_SURFACES)
-        });
+        self.guard_buildings(&p, &v, &a_now, map, reach);
         // The ground is a surface too (the map's floor, z = 0): a crowd must not press a
         // vehicle into it either.
         if p.z <= reach {
-            self.guard(&p, &v, &a_now, &Vector3::new(p.x, p.y, 0.0), p.z, SAFETY_GROUND);
+            let q = Vector3::new(p.x, p.y, 0.0);
+            self.guard(&v, &a_now, (p.z, outward_normal(&p, &q, p.z)), SAFETY_GROUND);
         }
         for o in obstacles.iter() {
             let (q, d) = o.solid_at(time_s).nearest_point(p);
             // Inside an obstacle its nearest point is p itself: no normal to push along.
             if d > 0.0 && d <= reach {
-                self.guard(&p, &v, &a_now, &q, d, SAFETY_SURFACES);
+                self.guard(&v, &a_now, (d, outward_normal(&p, &q, d)), SAFETY_SURFACES);
             }
         }
         for nb in neighbours.iter() {

@@ -240,7 +240,7 @@ impl Vehicle {
             let r = &mut self.replanner;
             r.prepare(time_s, p, v, flown, reference, map, band, &self.neighbours);
             before_solve(r.problem(), r.warm_start());
-            Some(r.solve_updating_walls(time_s, map, band)?)
+            Some(r.solve_prepared(time_s)?)
         } else {
             None
         };
@@ -252,6 +252,10 @@ impl Vehicle {
         });
         setpoint.yaw_rad = self.yaw_rad;
         let desired = self.controller.desired_acceleration(&*self.plant, &setpoint);
+        self.safety.heading_m = self
+            .replanner
+            .setpoint_at(time_s + crate::safety::HEADING_LOOKAHEAD_S)
+            .map(|s| s.position_m);
         // The crowd's terms live in the plan; this filter sees only the map and obstacles.
         let safe = self.safety.filter(
             p,

@@ -437,11 +437,6 @@ pub struct ReplannerSpec {
     /// off, around step k (docs/REPLANNER.md §7). Left out of a written scenario when off.
     #[serde(default, skip_serializing_if = "crate::scenario_defaults::is_false")]
     pub walls_from_step_start: bool,
-    /// After a solve, find the walls again along its plan and solve again from it, at most
-    /// this many times per replan, within the same iteration cap (docs/REPLANNER.md §7). Left
-    /// out of a written scenario when 0, the default.
-    #[serde(default, skip_serializing_if = "crate::scenario_defaults::is_zero_count")]
-    pub wall_updates: u32,
     /// Iteration cap of one solve.
     pub max_iterations: u32,
     /// Wall-time budget of one solve (ms).

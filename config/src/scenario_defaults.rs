@@ -63,7 +63,6 @@ impl Default for ReplannerSpec {
             corridor_order: false,
             resume_capped_solves: false,
             walls_from_step_start: false,
-            wall_updates: 0,
             max_iterations: 50,
             time_budget_ms: 5.0,
         }
@@ -162,11 +161,6 @@ pub fn settings(text: &str, scenario: &Scenario) -> Vec<(String, String, Source)
 /// Whether a switch is off: such a key is left out of a written scenario.
 pub(crate) fn is_false(b: &bool) -> bool {
     !*b
-}
-
-/// Whether a count is zero: such a key is left out of a written scenario.
-pub(crate) fn is_zero_count(x: &u32) -> bool {
-    *x == 0
 }
 
 /// Whether a weight is zero: such a key is left out of a written scenario.

@@ -18,6 +18,7 @@ mod panoc;
 pub mod problem;
 mod select;
 pub mod solver;
+mod walls;
 
 pub use cost::{CostWeights, Gate};
 pub use guard::{BARRIER_REACH_M, BarrierSpec, PLAN_RATE_SHARE, controller_gains_for, deliverable_for};
@@ -28,6 +29,7 @@ pub use panoc::Panoc;
 pub use problem::{HorizonProblem, MAX_PROBLEM_NEIGHBOURS, MAX_WALLS_PER_STEP, NeighbourPrediction, Rollout};
 pub use select::PassRight;
 pub use solver::{BARRIER_TOLERANCE_M, ProjectedGradient, SolveExit, SolveLimits, SolveReport, Solver};
+pub use walls::{guard_normal, outward_normal};
 
 use std::time::Duration;
 
@@ -39,6 +41,7 @@ use crate::controller::{ControllerGains, TrackingSetpoint};
 use crate::error::AgentError;
 use crate::neighbours::NeighbourTable;
 use crate::plant::helicopter_gravity_mps2;
+use walls::NearestWalls;
 
 /// Tolerance on the projected-gradient norm that ends a solve early.
 const SOLVE_TOLERANCE: f64 = 1e-4;
@@ -113,9 +116,6 @@ pub struct Cadence {
     /// Solve again at the next control step after a solve that stopped at the iteration cap,
     /// rather than fly its plan for a whole period (docs/REPLANNER.md §7).
     pub resume_capped: bool,
-    /// Solves again after a solve with the walls found along its plan, at most this many
-    /// times per replan ([`Replanner::solve_updating_walls`]).
-    pub wall_updates: u32,
 }
 
 /// The replanner of one vehicle.
@@ -189,7 +189,6 @@ impl Replanner {
             cadence: Cadence {
                 period_s: spec.period_ms as f64 / 1000.0,
                 resume_capped: spec.resume_capped_solves,
-                wall_updates: spec.wall_updates,
             },
             sensing_range_m: scenario.radio.sensing_range_m,
             pass_right: PassRight {
@@ -294,10 +293,23 @@ impl Replanner {
     fn find_walls(&mut self, time_s: f64, map: &Map) {
         let pr = &mut *self.problem;
         let range = self.sensing_range_m;
+        // A corner's plane is kept clear of the step's reference, as the filter keeps it clear
+        // of the plan ahead; with penalties only there is no plane, and the normal points to p.
+        let clearance = self.barrier_spec.map(|spec| spec.clearance_m);
         for k in 0..=pr.horizon {
             let p = self.plan.rollout.states[k].position_m;
+            let toward = pr.reference_position_m[k];
             let mut nearest = NearestWalls::default();
-            map.for_each_surface_within(p, range, |s| nearest.insert(p, s.point_m, s.distance_m));
+            map.for_each_surface_within(p, range, |s| {
+                let corner = clearance.and(s.corner_normals);
+                let normal = guard_normal(
+                    (&p, &toward),
+                    (&s.point_m, s.distance_m),
+                    corner,
+                    clearance.unwrap_or(0.0),
+                );
+                nearest.insert_along(s.point_m, s.distance_m, normal);
+            });
             // Sensed obstacles are walls too, where they are predicted to be at this step.
             let t = time_s + k as f64 * pr.dt_s;
             for o in self.obstacles.iter() {
@@ -310,44 +322,6 @@ impl Replanner {
             pr.walls.normals[k] = nearest.normals;
             pr.walls.counts[k] = nearest.count;
         }
-    }
-
-    /// Solves the prepared problem, then, [`Cadence::wall_updates`] times at most, finds the
-    /// walls again along the plan and solves again from it, all within one iteration cap and
-    /// time budget. Planes fixed along the warm start can hold a plan out of a turn that its
-    /// own positions would allow (docs/REPLANNER.md §7); each update moves them with the plan.
-    pub fn solve_updating_walls(
-        &mut self,
-        time_s: f64,
-        map: &Map,
-        band: Option<(f64, f64)>,
-    ) -> Result<SolveReport, AgentError> {
-        let mut report = self.solve_prepared(time_s)?;
-        let full = self.limits;
-        for _ in 0..self.cadence.wall_updates {
-            let spent = Duration::from_secs_f64(report.solve_time_s);
-            let has_walls = self.problem.walls.counts[..=self.problem.horizon]
-                .iter()
-                .any(|&c| c > 0);
-            if !has_walls || report.iterations >= full.max_iterations || spent >= full.time_budget {
-                break;
-            }
-            self.limits.max_iterations = full.max_iterations - report.iterations;
-            self.limits.time_budget = full.time_budget - spent;
-            self.find_walls(time_s, map);
-            self.guard_barriers(band);
-            let again = self.solve_prepared(time_s);
-            self.limits = full;
-            let again = again?;
-            report = SolveReport {
-                iterations: report.iterations + again.iterations,
-                outer_iterations: report.outer_iterations + again.outer_iterations,
-                solve_time_s: report.solve_time_s + again.solve_time_s,
-                solve_cpu_s: report.solve_cpu_s + again.solve_cpu_s,
-                ..again
-            };
-        }
-        Ok(report)
     }
 
     /// Prepares and solves at `time_s`; the plan then starts at `time_s`.
@@ -373,7 +347,7 @@ impl Replanner {
             band,
             neighbours,
         );
-        self.solve_updating_walls(time_s, map, band)
+        self.solve_prepared(time_s)
     }
 
     /// Solves the prepared problem from the prepared warm start.
@@ -416,74 +390,6 @@ pub fn input_set_for(scenario: &Scenario) -> InputSet {
             helicopter_gravity_mps2(),
         ),
         InputSetKind::Box => InputSet::paper_box(max),
-    }
-}
-
-/// Below this distance from a surface point its normal is not defined by the two points.
-const MIN_NORMAL_DISTANCE_M: f64 = 1e-9;
-
-/// The outward unit normal of a surface at its point `q` nearest `p`, given the signed distance
-/// `dist_m` (negative inside): from q to p outside, from p to q inside; `None` when p is on q.
-/// The replanner's contact term and the safety filter both push along it.
-pub fn outward_normal(p: &Vector3<f64>, q: &Vector3<f64>, dist_m: f64) -> Option<Vector3<f64>> {
-    let span = (p - q).norm();
-    if span < MIN_NORMAL_DISTANCE_M {
-        None
-    } else if dist_m < 0.0 {
-        Some((q - p) / span)
-    } else {
-        Some((p - q) / span)
-    }
-}
-
-/// The `MAX_WALLS_PER_STEP` nearest wall points of one horizon step with their outward
-/// normals, sorted by signed distance (insertion, no heap).
-struct NearestWalls {
-    points: [Vector3<f64>; MAX_WALLS_PER_STEP],
-    normals: [Vector3<f64>; MAX_WALLS_PER_STEP],
-    dists: [f64; MAX_WALLS_PER_STEP],
-    count: usize,
-}
-
-impl Default for NearestWalls {
-    fn default() -> NearestWalls {
-        NearestWalls {
-            points: [Vector3::zeros(); MAX_WALLS_PER_STEP],
-            normals: [Vector3::zeros(); MAX_WALLS_PER_STEP],
-            dists: [f64::INFINITY; MAX_WALLS_PER_STEP],
-            count: 0,
-        }
-    }
-}
-
-impl NearestWalls {
-    /// Adds surface point `q` at signed distance `dist` (negative inside) from the predicted
-    /// position `p`, if it is among the nearest.
-    ///
-    /// Outside, the outward normal points from q to p; inside, from p to q. (Inside, Eq. 7
-    /// pushes away from q, deeper in; the contact term's push there is at least
-    /// contact_weight × (radius + margin), 39 000 per metre with the shipped weights, over
-    /// twice Eq. 7's strongest, about 14 500.)
-    fn insert(&mut self, p: Vector3<f64>, q: Vector3<f64>, dist: f64) {
-        let normal = outward_normal(&p, &q, dist).unwrap_or_else(Vector3::zeros);
-        let mut i = self.count;
-        if i == MAX_WALLS_PER_STEP {
-            if dist >= self.dists[MAX_WALLS_PER_STEP - 1] {
-                return;
-            }
-            i = MAX_WALLS_PER_STEP - 1;
-        } else {
-            self.count += 1;
-        }
-        while i > 0 && self.dists[i - 1] > dist {
-            self.dists[i] = self.dists[i - 1];
-            self.points[i] = self.points[i - 1];
-            self.normals[i] = self.normals[i - 1];
-            i -= 1;
-        }
-        self.dists[i] = dist;
-        self.points[i] = q;
-        self.normals[i] = normal;
     }
 }
 

@@ -156,3 +156,33 @@ fn inside_the_margin_a_hovering_vehicle_is_pushed_out() {
     assert_eq!(f.interventions, 1);
     assert_eq!(f.causes, [1, 0, 0]);
 }
+
+/// Passing the block's south-west corner (0, −20) northwards 1.8 m west of its west wall: the
+/// plane along the direction to the corner sees the vehicle closing on it and brakes; headed
+/// north along the plan, the plane through the corner is the west wall's, which it keeps.
+#[test]
+fn at_a_corner_the_plane_is_the_one_that_keeps_the_heading_clear() {
+    let map = block_east_of_x0();
+    let p = Vector3::new(-1.8, -21.0, 4.0);
+    let v = Vector3::new(0.0, 4.0, 0.0);
+    let a = Vector3::zeros();
+    let fly = |heading: Option<Vector3<f64>>| {
+        let mut f = filter();
+        f.heading_m = heading;
+        let out = f.filter(
+            p,
+            v,
+            a,
+            0.0,
+            &map,
+            &ObstacleSet::default(),
+            &NeighbourTable::default(),
+        );
+        (out, f.interventions)
+    };
+    let (braked, braking_steps) = fly(None);
+    assert_eq!(braking_steps, 1, "the diagonal plane should brake: {braked}");
+    assert!(braked.y < 0.0);
+    let (kept, none) = fly(Some(p + v * HEADING_LOOKAHEAD_S));
+    assert_eq!((kept, none), (a, 0));
+}

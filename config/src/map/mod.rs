@@ -9,6 +9,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::scenario::{BuildingSpec, MapSpec};
 
+mod corner;
+pub use corner::corner_plane_normal;
+
 /// Side of one spatial-index cell (m): about a street block, so a 30 m query reads few cells.
 const INDEX_CELL_M: f64 = 20.0;
 
@@ -36,6 +39,9 @@ pub struct SurfacePoint {
     pub point_m: Vector3<f64>,
     /// Signed distance from the query point: negative inside the building (m).
     pub distance_m: f64,
+    /// The outward normals of the two walls meeting at the point, when it is a convex corner
+    /// of a wall at the query point's height, seen from outside ([`Building::corner_normals`]).
+    pub corner_normals: Option<[Vector2<f64>; 2]>,
 }
 
 /// The building map with its spatial index.
@@ -226,10 +232,16 @@ impl Map {
             }
             let (point_m, distance_m) = b.nearest_surface(p);
             if distance_m <= radius_m {
+                let on_wall = distance_m > 0.0 && point_m.z == p.z;
                 visit(SurfacePoint {
                     building: i,
                     point_m,
                     distance_m,
+                    corner_normals: if on_wall {
+                        b.corner_normals(point_m.xy())
+                    } else {
+                        None
+                    },
                 });
             }
         });

@@ -119,9 +119,6 @@ pub const MAX_CELLS_PER_SIDE: u32 = 1_000;
 /// The most vehicles a scenario may have (one process each; the referee judges every pair).
 pub const MAX_VEHICLES: u32 = 1_024;
 
-/// Most wall updates per replan (`replanner.wall_updates`).
-pub const MAX_WALL_UPDATES: u32 = 4;
-
 fn check_cells(s: &Scenario) -> Check {
     let c = &s.cells;
     finite("cells.origin_m", &c.origin_m)?;
@@ -293,12 +290,6 @@ fn check_replanner(s: &Scenario) -> Check {
                 "{} m does not exceed the collision distance (2 × radius = {diameter} m)",
                 r.sigma_min_m
             ),
-        );
-    }
-    if r.wall_updates > MAX_WALL_UPDATES {
-        return fail(
-            "replanner.wall_updates",
-            format!("must be at most {MAX_WALL_UPDATES} (each update is a map query per step and a solve)"),
         );
     }
     if r.max_iterations == 0 {
