@@ -383,6 +383,8 @@ fn a_solve_stopped_at_the_cap_is_solved_again_at_the_next_control_step() {
         s.replanner.resume_capped_solves = resume;
         s.replanner.max_iterations = cap;
         let mut replanner = agent::Replanner::new(&s).expect("replanner");
+        // As in lockstep runs: the cap, not the machine's load, ends these solves.
+        replanner.limits.time_budget = std::time::Duration::MAX;
         let report = replanner
             .replan(
                 0.0,

@@ -96,6 +96,9 @@ fn a_solve_with_the_ground_as_a_constraint_keeps_the_plan_above_it() {
     // barrier instead of following it down, and the loop converges.
     let s = scenario();
     let mut r = crate::replanner::Replanner::new(&s).expect("replanner");
+    // As in lockstep runs: on a loaded machine the shipped wall-time budget would end the
+    // solve before it converges.
+    r.limits.time_budget = std::time::Duration::MAX;
     let reference = config::ReferencePath {
         start_time_s: 0.0,
         step_s: 100.0,
