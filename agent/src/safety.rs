@@ -320,7 +320,8 @@ impl SafetyFilter {
         let toward = self.heading_m.unwrap_or(*p);
         let keep_m = self.params.radius_m + self.params.margin_m;
         map.for_each_surface_within(*p, reach_m, |s| {
-            let n = guard_normal((p, &toward), (&s.point_m, s.distance_m), s.corner_normals, keep_m);
+            let corner = s.corner_normals.map(|walls| (walls, keep_m));
+            let n = guard_normal((p, &toward), (&s.point_m, s.distance_m), corner);
             // Along a corner's chosen plane the clearance is the plane's, not the distance.
             let clearance = match (n, s.corner_normals) {
                 (Some(n), Some(_)) => n.dot(&(p - s.point_m)),

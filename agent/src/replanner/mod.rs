@@ -301,13 +301,8 @@ impl Replanner {
             let toward = pr.reference_position_m[k];
             let mut nearest = NearestWalls::default();
             map.for_each_surface_within(p, range, |s| {
-                let corner = clearance.and(s.corner_normals);
-                let normal = guard_normal(
-                    (&p, &toward),
-                    (&s.point_m, s.distance_m),
-                    corner,
-                    clearance.unwrap_or(0.0),
-                );
+                let corner = s.corner_normals.zip(clearance);
+                let normal = guard_normal((&p, &toward), (&s.point_m, s.distance_m), corner);
                 nearest.insert_along(s.point_m, s.distance_m, normal);
             });
             // Sensed obstacles are walls too, where they are predicted to be at this step.

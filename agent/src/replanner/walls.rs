@@ -23,19 +23,19 @@ pub fn outward_normal(p: &Vector3<f64>, q: &Vector3<f64>, dist_m: f64) -> Option
 }
 
 /// The outward normal to guard the surface point `q` along, for a vehicle at `p` headed for
-/// `toward`: at a convex corner of a wall (`corner`, the normals of its two walls) the plane
-/// through the corner that keeps `p` at `clearance_m` and `toward` farthest out
-/// ([`config::map::corner_plane_normal`]); elsewhere [`outward_normal`]. The plan (headed for its reference) and the safety filter
-/// (headed along the plan) both use it, so a plan that turns past a corner keeps the planes
-/// the filter holds it to there.
+/// `toward`: at a convex corner of a wall (`corner`: the normals of its two walls and the
+/// clearance to keep) the plane through the corner that keeps `p` at that clearance and
+/// `toward` farthest out ([`config::map::corner_plane_normal`]); elsewhere
+/// [`outward_normal`]. The plan (headed for its reference) and the safety filter (headed along
+/// the plan) both use it, so a plan that turns past a corner keeps the planes the filter holds
+/// it to there.
 pub fn guard_normal(
     (p, toward): (&Vector3<f64>, &Vector3<f64>),
     (q, dist_m): (&Vector3<f64>, f64),
-    corner: Option<[Vector2<f64>; 2]>,
-    clearance_m: f64,
+    corner: Option<([Vector2<f64>; 2], f64)>,
 ) -> Option<Vector3<f64>> {
     match corner {
-        Some(walls) => {
+        Some((walls, clearance_m)) => {
             let n = config::map::corner_plane_normal(walls, (p - q).xy(), (toward - q).xy(), clearance_m);
             Some(Vector3::new(n.x, n.y, 0.0))
         }
