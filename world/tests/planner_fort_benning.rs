@@ -82,6 +82,25 @@ fn every_path_stays_inside_its_team_band_inside_the_town() {
     assert!(inside > 1000, "{inside} samples inside the town");
 }
 
+/// Routes are timed, not measured (world::planner): where a street is wide enough for the
+/// reference to fly faster off its kerb, the route keeps off it.
+#[test]
+fn paths_keep_to_the_middle_of_the_streets_the_courtyard_legs_to_the_alley_centre() {
+    let (_scenario, _map, plan) = planned();
+    for v in &plan.vehicles {
+        // The 5 m alley's centre line is 2.5 m from both walls; every street is wider.
+        let courtyard = v.cell == 75 || v.cell == 86;
+        let least = if courtyard { 2.5 - 0.05 } else { 3.0 };
+        assert!(
+            v.min_clearance_m >= least,
+            "vehicle {} (cell {}) passes {:.2} m from a building",
+            v.id,
+            v.cell,
+            v.min_clearance_m
+        );
+    }
+}
+
 #[test]
 fn team_a_paths_to_courtyard_cells_75_and_86_pass_through_the_5m_alley() {
     let (scenario, _map, plan) = planned();

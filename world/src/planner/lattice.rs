@@ -2,18 +2,22 @@
 //! resolution, free when the vehicle sphere inflated by the margin (and a sampling allowance)
 //! clears every building, and allowed when inside the town they lie in the team's band.
 //!
-//! Freeness is computed lazily, once per node, and cached for the life of the lattice: a
-//! node's freeness depends only on the map, so all teams share one cache.
+//! Freeness and clearance are computed lazily, once per node, and cached for the life of the
+//! lattice: they depend only on the map, so all teams share one cache. The clearance is kept
+//! up to a cap (beyond it the search's cost no longer changes), to 1/253 of the span above
+//! the node clearance.
 
 use config::Map;
 use nalgebra::Vector3;
 
 /// Cache state of a node that has not been tested yet.
 const UNKNOWN: u8 = 0;
-/// Cache state of a free node.
-const FREE: u8 = 1;
 /// Cache state of a blocked node.
-const BLOCKED: u8 = 2;
+const BLOCKED: u8 = 1;
+/// Cache state of a free node at the node clearance; up to 255 at the cap.
+const FREE_AT_NODE_CLEARANCE: u8 = 2;
+/// Clearance levels of a free node above [`FREE_AT_NODE_CLEARANCE`].
+const FREE_LEVELS: f64 = (u8::MAX - FREE_AT_NODE_CLEARANCE) as f64;
 
 /// Index of a lattice node: x, y, z counts from the lattice origin.
 pub type Node = (i32, i32, i32);
@@ -62,16 +66,24 @@ pub struct FreeSpaceLattice {
     dims: [i32; 3],
     /// Required clearance of a node from every building (m).
     node_clearance_m: f64,
+    /// Clearance beyond which a node's clearance is not told apart (m).
+    clearance_cap_m: f64,
     cache: Vec<u8>,
     tested: usize,
 }
 
 impl FreeSpaceLattice {
-    /// A lattice over the map volume whose nodes must keep `node_clearance_m` from buildings.
+    /// A lattice over the map volume whose nodes must keep `node_clearance_m` from buildings,
+    /// and whose clearance is known up to `clearance_cap_m`.
     ///
     /// The origin is the map's south-west-bottom corner rounded down to a whole multiple of
     /// the resolution, so nodes sit on whole multiples of it (on whole metres at 1 m).
-    pub fn new(map: &Map, resolution_m: f64, node_clearance_m: f64) -> FreeSpaceLattice {
+    pub fn new(
+        map: &Map,
+        resolution_m: f64,
+        node_clearance_m: f64,
+        clearance_cap_m: f64,
+    ) -> FreeSpaceLattice {
         let origin_m = [
             (map.min_m[0] / resolution_m).floor() * resolution_m,
             (map.min_m[1] / resolution_m).floor() * resolution_m,
@@ -84,6 +96,7 @@ impl FreeSpaceLattice {
             resolution_m,
             dims,
             node_clearance_m,
+            clearance_cap_m: clearance_cap_m.max(node_clearance_m),
             cache: vec![UNKNOWN; count],
             tested: 0,
         }
@@ -127,22 +140,41 @@ impl FreeSpaceLattice {
 
     /// Whether the node exists and its inflated sphere clears every building (cached).
     pub fn is_free(&mut self, map: &Map, n: Node) -> bool {
+        self.level(map, n) >= FREE_AT_NODE_CLEARANCE
+    }
+
+    /// The clearance of a free node from every building, up to the cap (m); `None` when the
+    /// node is blocked or outside the lattice.
+    pub fn clearance_m(&mut self, map: &Map, n: Node) -> Option<f64> {
+        let level = self.level(map, n);
+        (level >= FREE_AT_NODE_CLEARANCE).then(|| {
+            let span = self.clearance_cap_m - self.node_clearance_m;
+            self.node_clearance_m + span * f64::from(level - FREE_AT_NODE_CLEARANCE) / FREE_LEVELS
+        })
+    }
+
+    /// The node's cache state, computed on first use; [`BLOCKED`] outside the lattice.
+    fn level(&mut self, map: &Map, n: Node) -> u8 {
         let Some(i) = self.index(n) else {
-            return false;
+            return BLOCKED;
         };
-        match self.cache[i] {
-            FREE => true,
-            BLOCKED => false,
-            _ => {
-                let p = self.position(n);
-                let free = map
-                    .clearance(p, self.node_clearance_m)
-                    .is_none_or(|s| s.distance_m >= self.node_clearance_m);
-                self.cache[i] = if free { FREE } else { BLOCKED };
-                self.tested += 1;
-                free
-            }
+        if self.cache[i] != UNKNOWN {
+            return self.cache[i];
         }
+        let p = self.position(n);
+        let cap = self.clearance_cap_m;
+        let distance = map.clearance(p, cap).map_or(cap, |s| s.distance_m.min(cap));
+        let span = cap - self.node_clearance_m;
+        self.cache[i] = if distance < self.node_clearance_m {
+            BLOCKED
+        } else if span <= 0.0 {
+            FREE_AT_NODE_CLEARANCE
+        } else {
+            let above = ((distance - self.node_clearance_m) / span * FREE_LEVELS).round();
+            FREE_AT_NODE_CLEARANCE + above as u8
+        };
+        self.tested += 1;
+        self.cache[i]
     }
 
     /// Whether the node is free and its altitude allowed by the band where it lies.
@@ -170,15 +202,24 @@ mod tests {
             max_m: [40.0, 40.0, 20.0],
             buildings: vec![wall(0.0, 8.5), wall(13.5, 20.0)],
         });
-        let mut lattice = FreeSpaceLattice::new(&map, 1.0, 1.7);
+        let mut lattice = FreeSpaceLattice::new(&map, 1.0, 1.7, 6.0);
         let n = lattice.nearest_node(Vector3::new(11.0, 5.0, 4.0));
         assert_eq!(lattice.position(n), Vector3::new(11.0, 5.0, 4.0));
         assert!(lattice.is_free(&map, n));
+        let centre = lattice.clearance_m(&map, n).expect("the centre is free");
+        assert!(
+            (centre - 2.5).abs() < 0.02,
+            "the centre line is 2.5 m from both walls: {centre}"
+        );
+        let open = lattice
+            .clearance_m(&map, (n.0, n.1 - 15, n.2))
+            .expect("open ground is free");
+        assert_eq!(open, 6.0, "clearance is kept up to the cap");
         assert!(
             !lattice.is_free(&map, (n.0 - 1, n.1, n.2)),
             "1.5 m from the wall is too close"
         );
         assert!(!lattice.is_free(&map, (-1, 0, 0)));
-        assert_eq!(lattice.tested_nodes(), 2);
+        assert_eq!(lattice.tested_nodes(), 3);
     }
 }

@@ -6,6 +6,11 @@
 //! A leg is: snap both ends to the free-space lattice, A* between them (from the goal, so a
 //! walled-in goal is found out after expanding only its own pocket), line-of-sight
 //! shortcutting, corner rounding, then the speed profile.
+//!
+//! The search and the shortcuts minimise flight time, not length: each metre counts as many
+//! times as the speed profile's limit at its clearance is below cruise speed
+//! ([`SpeedLimits::slowdown`]). A route so keeps to the middle of a street where that lets
+//! the reference fly faster, and hugs a wall only where the way round is slower.
 
 mod error;
 mod lattice;

@@ -58,7 +58,12 @@ impl<'a> Planner<'a> {
             scenario,
             map,
             settings,
-            lattice: FreeSpaceLattice::new(map, settings.resolution_m, node_clearance),
+            lattice: FreeSpaceLattice::new(
+                map,
+                settings.resolution_m,
+                node_clearance,
+                settings.open_clearance_m,
+            ),
             expanded: 0,
         }
     }
@@ -338,12 +343,13 @@ impl<'a> Planner<'a> {
         let start = self.snap(band, from).ok_or(RouteFailure::NoNodeNear("start"))?;
         let goal = self.snap(band, to).ok_or(RouteFailure::NoNodeNear("goal"))?;
         // From the goal: a walled-in goal is found out after its own small pocket.
+        let limits = self.limits();
         let (nodes, expanded) = lattice_path(
             &mut self.lattice,
             self.map,
             band,
-            goal,
-            start,
+            (goal, start),
+            &limits,
             self.settings.node_budget,
         )
         .map_err(|f| match f {
@@ -367,7 +373,7 @@ impl<'a> Planner<'a> {
             clearance_m: self.required_clearance_m() + self.settings.sample_allowance_m,
         };
         Ok(Route {
-            waypoints: shortcut(&points, &check),
+            waypoints: shortcut(&points, &check, &limits),
             expanded,
         })
     }

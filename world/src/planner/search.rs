@@ -1,6 +1,11 @@
 //! The graph search: A* over the free-space lattice, 18-connected (axis and face-diagonal
 //! moves), with a budget on expanded nodes.
 //!
+//! A move costs its flight time at the reference's speed limit for the clearance of its two
+//! nodes (`SpeedLimits::for_clearance`), in metres at cruise speed: a street's middle, where
+//! the reference may fly at cruise speed, is cheaper than its kerb, where it must slow down.
+//! Every move costs at least its length, so the octile distance stays a consistent heuristic.
+//!
 //! Why 18 and not 26 neighbours: with nodes `r` clear of every building, a straight move of
 //! length `L` between two nodes keeps at least `sqrt(r² − L²/4)` all along (the distance to a
 //! convex piece of building is convex along a line). With `r` = radius + margin + 0.2 m and
@@ -11,6 +16,7 @@ use nalgebra::Vector3;
 use pathfinding::directed::astar::astar;
 
 use super::lattice::{BandRegion, FreeSpaceLattice, Node};
+use super::timing::SpeedLimits;
 
 /// Cost of an axis move (mm).
 const AXIS_COST: u32 = 1000;
@@ -58,13 +64,13 @@ pub enum SearchFailure {
     },
 }
 
-/// Nodes of the shortest lattice path from `from` to `to` and the number of nodes expanded.
+/// Nodes of the fastest lattice path from `from` to `to` and the number of nodes expanded.
 pub fn lattice_path(
     lattice: &mut FreeSpaceLattice,
     map: &Map,
     band: &BandRegion,
-    from: Node,
-    to: Node,
+    (from, to): (Node, Node),
+    limits: &SpeedLimits,
     budget_nodes: usize,
 ) -> Result<(Vec<Node>, usize), SearchFailure> {
     let mut expanded = 0usize;
@@ -76,11 +82,17 @@ pub fn lattice_path(
             if expanded > budget_nodes {
                 return next;
             }
+            let slowdown_here = lattice.clearance_m(map, n).map_or(1.0, |c| limits.slowdown(c));
             for &(dx, dy, dz) in &MOVES {
                 let m = (n.0 + dx, n.1 + dy, n.2 + dz);
-                if lattice.is_open(map, band, m) {
+                if !band.allows(lattice.position(m)) {
+                    continue;
+                }
+                if let Some(c) = lattice.clearance_m(map, m) {
                     let diagonal = (dx != 0) as u8 + (dy != 0) as u8 + (dz != 0) as u8 == 2;
-                    next.push((m, if diagonal { DIAGONAL_COST } else { AXIS_COST }));
+                    let length = if diagonal { DIAGONAL_COST } else { AXIS_COST };
+                    let slowdown = (slowdown_here + limits.slowdown(c)) / 2.0;
+                    next.push((m, (f64::from(length) * slowdown).ceil() as u32));
                 }
             }
             next

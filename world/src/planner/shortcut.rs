@@ -1,10 +1,15 @@
 //! From a lattice path to a smooth curve: line-of-sight shortcutting, then corner rounding
 //! with quadratic Bézier blends, each piece checked against the buildings and the band.
+//!
+//! A shortcut is taken only when it is no slower than the path it replaces, with the speed
+//! limit of each point's clearance (`SpeedLimits::for_clearance`): a straight line that hugs a
+//! wall is shorter than the search's path down the middle of the street, but slower to fly.
 
 use config::Map;
 use nalgebra::Vector3;
 
 use super::lattice::BandRegion;
+use super::timing::SpeedLimits;
 
 /// Largest distance between two clearance samples along a checked piece (m).
 ///
@@ -57,10 +62,21 @@ impl PathCheck<'_> {
 }
 
 /// Greedy line-of-sight shortcutting: from each kept point, jump to the farthest later point
-/// whose straight piece passes the check. Consecutive points are always kept (they passed).
-pub fn shortcut(points: &[Vector3<f64>], check: &PathCheck) -> Vec<Vector3<f64>> {
+/// whose straight piece passes the check and takes no longer to fly than the points it
+/// skips. Consecutive points are always kept (they passed).
+pub fn shortcut(points: &[Vector3<f64>], check: &PathCheck, limits: &SpeedLimits) -> Vec<Vector3<f64>> {
     let Some(&first) = points.first() else {
         return Vec::new();
+    };
+    // Flight time to each point along the given path, in metres at cruise speed.
+    let mut along = Vec::with_capacity(points.len());
+    along.push(0.0);
+    for w in points.windows(2) {
+        let time = piece_time(check, limits, w[0], w[1], false).unwrap_or(f64::INFINITY);
+        along.push(along.last().copied().unwrap_or(0.0) + time);
+    }
+    let faster = |a: usize, b: usize| {
+        piece_time(check, limits, points[a], points[b], true).is_some_and(|t| t <= along[b] - along[a] + 1e-9)
     };
     let mut kept = vec![first];
     let mut anchor = 0;
@@ -69,7 +85,7 @@ pub fn shortcut(points: &[Vector3<f64>], check: &PathCheck) -> Vec<Vector3<f64>>
         let mut next = anchor + 1;
         let mut j = points.len() - 1;
         while j > anchor + 1 {
-            if check.segment_ok(points[anchor], points[j]) {
+            if faster(anchor, j) {
                 next = j;
                 break;
             }
@@ -78,13 +94,43 @@ pub fn shortcut(points: &[Vector3<f64>], check: &PathCheck) -> Vec<Vector3<f64>>
             j = if gap > 16 { anchor + gap / 2 } else { j - 1 };
         }
         // Having jumped to `next` after halving, push further while the view stays clear.
-        while next + 1 < points.len() && check.segment_ok(points[anchor], points[next + 1]) {
+        while next + 1 < points.len() && faster(anchor, next + 1) {
             next += 1;
         }
         kept.push(points[next]);
         anchor = next;
     }
     kept
+}
+
+/// Flight time of the straight piece a→b at the speed limit of its clearance, in metres at
+/// cruise speed, sampled every [`CHECK_STEP_M`] or closer; `None` when `checked` and a sample
+/// fails [`PathCheck::point_ok`].
+fn piece_time(
+    check: &PathCheck,
+    limits: &SpeedLimits,
+    a: Vector3<f64>,
+    b: Vector3<f64>,
+    checked: bool,
+) -> Option<f64> {
+    let length = (b - a).norm();
+    let n = (length / CHECK_STEP_M).ceil().max(1.0) as usize;
+    let search = limits.open_clearance_m.max(check.clearance_m);
+    let mut time = 0.0;
+    let mut previous = None;
+    for k in 0..=n {
+        let p = a + (b - a) * (k as f64 / n as f64);
+        let clearance = check.map.clearance(p, search).map_or(search, |s| s.distance_m);
+        if checked && !(check.band.allows(p) && clearance >= check.clearance_m) {
+            return None;
+        }
+        let slowdown = limits.slowdown(clearance);
+        if let Some(before) = previous {
+            time += length / n as f64 * (before + slowdown) / 2.0;
+        }
+        previous = Some(slowdown);
+    }
+    Some(time)
 }
 
 /// Rounds every interior corner with a quadratic Bézier blend that passes the check; a blend
@@ -169,6 +215,17 @@ mod tests {
         }
     }
 
+    fn limits() -> SpeedLimits {
+        SpeedLimits {
+            cruise_mps: 10.0,
+            narrow_mps: 4.0,
+            narrow_clearance_m: 3.0,
+            open_clearance_m: 6.0,
+            climb_mps: 3.0,
+            accel_mps2: 2.0,
+        }
+    }
+
     #[test]
     fn shortcut_removes_collinear_points_and_keeps_the_corner_around_a_block() {
         let map = block_map();
@@ -181,10 +238,46 @@ mod tests {
         // Around the block's south-west corner (25, 25): east along y = 20, then north.
         let mut pts: Vec<Vector3<f64>> = (10..=40).map(|x| Vector3::new(x as f64, 20.0, 5.0)).collect();
         pts.extend((21..=45).map(|y| Vector3::new(40.0, y as f64, 5.0)));
-        let kept = shortcut(&pts, &check);
+        let kept = shortcut(&pts, &check, &limits());
         assert!(kept.len() >= 3 && kept.len() <= 4, "kept {kept:?}");
         assert!(kept.windows(2).all(|w| check.segment_ok(w[0], w[1])));
         let curve = round_corners(&kept, &check, 5.0);
         assert!(curve.iter().all(|&p| check.point_ok(p)));
+    }
+
+    #[test]
+    fn shortcut_keeps_a_detour_down_the_street_that_is_faster_than_the_kerb() {
+        let map = block_map();
+        let band = open_band();
+        let check = PathCheck {
+            map: &map,
+            band: &band,
+            clearance_m: 1.5,
+        };
+        // Past the block's south face (y = 25) from x = 10 to 50, 1.5 m from it at both ends:
+        // out to y = 19, where the street is open, along, and back.
+        let mut pts: Vec<Vector3<f64>> = (0..=4)
+            .map(|k| Vector3::new(10.0, 23.5 - 1.125 * k as f64, 5.0))
+            .collect();
+        pts.extend((11..=50).map(|x| Vector3::new(x as f64, 19.0, 5.0)));
+        pts.extend((1..=4).map(|k| Vector3::new(50.0, 19.0 + 1.125 * k as f64, 5.0)));
+        assert!(
+            check.segment_ok(pts[0], *pts.last().unwrap()),
+            "the kerb line is clear"
+        );
+        let kept = shortcut(&pts, &check, &limits());
+        assert!(
+            kept.len() > 2,
+            "the straight line along the kerb is slower: {kept:?}"
+        );
+        // Beside the block (x 25–35) the path keeps more than the narrow clearance of 3 m.
+        let beside = kept
+            .windows(2)
+            .flat_map(|w| (0..=100).map(move |k| w[0] + (w[1] - w[0]) * (k as f64 / 100.0)));
+        let mut beside = beside.filter(|p| (25.0..=35.0).contains(&p.x));
+        assert!(
+            beside.all(|p| 25.0 - p.y > 3.0),
+            "beside the block the path stays in the open: {kept:?}"
+        );
     }
 }

@@ -35,6 +35,11 @@ impl SpeedLimits {
         let f = ((clearance_m - self.narrow_clearance_m) / span).min(1.0);
         self.narrow_mps + (self.cruise_mps - self.narrow_mps).max(0.0) * f
     }
+
+    /// How many times longer a metre takes at `clearance_m` than at cruise speed (≥ 1).
+    pub fn slowdown(&self, clearance_m: f64) -> f64 {
+        (self.cruise_mps / self.for_clearance(clearance_m).max(1e-9)).max(1.0)
+    }
 }
 
 /// A curve with arc length, speed and time at each point.
