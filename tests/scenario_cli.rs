@@ -251,6 +251,11 @@ fn malformed_scenarios_exit_2_with_one_line_naming_the_field() {
             "replanner.tracking_linear_beyond_m: must be a finite number greater than zero",
         ),
         (
+            "negative catch-up speed",
+            mutate("contact_weight = 3.0e4", "catch_up_mps = -1.0\ncontact_weight = 3.0e4"),
+            "replanner.catch_up_mps: must be a finite number ≥ 0",
+        ),
+        (
             "safety filter braking on more than the controller delivers",
             mutate("[clock]", "[safety]\nbraking_share = 1.5\n\n[clock]"),
             "safety.braking_share: 1.5 is more than the controller can deliver",

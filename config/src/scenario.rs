@@ -423,6 +423,14 @@ pub struct ReplannerSpec {
     /// Position error beyond which the tracking pull grows linearly (pseudo-Huber) instead of
     /// quadratically (m); [`QUADRATIC_TRACKING_BEYOND_M`] or more is the paper's quadratic.
     pub tracking_linear_beyond_m: f64,
+    /// How much faster than its reference's planned speed at each horizon step the plan may
+    /// fly (m/s): S(x) then holds the horizontal speed under that speed plus this, as well as
+    /// under `vehicles.max_speed_mps`, so a vehicle that has fallen behind does not catch up
+    /// into a corner or a narrow street at the speed of the open road (docs/REPLANNER.md
+    /// §7). Absent, the default: off (the paper's S(x)). Left out of a written scenario when
+    /// off.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub catch_up_mps: Option<f64>,
     /// Coordination (docs/COORDINATION.md): hold at a corridor mouth for a neighbour planned
     /// first; under `intent`, plan around the intents of neighbours ranked before this one only.
     /// Left out of a written scenario when off, so files written before it read the same.

@@ -60,6 +60,7 @@ impl Default for ReplannerSpec {
             pass_right_bias_m: DEFAULT_PASS_RIGHT_BIAS_M,
             pass_right_sight_mps: 0.0,
             tracking_linear_beyond_m: DEFAULT_TRACKING_LINEAR_BEYOND_M,
+            catch_up_mps: None,
             corridor_order: false,
             resume_capped_solves: false,
             walls_from_step_start: false,

@@ -177,11 +177,17 @@ fn hinge2_slope(a: f64) -> f64 {
     a.max(0.0)
 }
 
-/// S(x): s_weight × [horizontal speed over max, climb over max, altitude outside the band
-/// (when active), altitude below the vehicle radius], each a one-sided quadratic.
-pub fn state_penalty(p: &Vector3<f64>, v: &Vector3<f64>, band: Option<(f64, f64)>, w: &CostWeights) -> f64 {
+/// S(x): s_weight × [horizontal speed over `speed_limit_mps`, climb over max, altitude outside
+/// the band (when active), altitude below the vehicle radius], each a one-sided quadratic.
+pub fn state_penalty(
+    p: &Vector3<f64>,
+    v: &Vector3<f64>,
+    band: Option<(f64, f64)>,
+    speed_limit_mps: f64,
+    w: &CostWeights,
+) -> f64 {
     let speed = v.xy().norm();
-    let mut s = hinge2(speed - w.max_speed_mps) + hinge2(v.z.abs() - w.max_climb_mps);
+    let mut s = hinge2(speed - speed_limit_mps) + hinge2(v.z.abs() - w.max_climb_mps);
     if let Some((lo, hi)) = band {
         s += hinge2(lo - p.z) + hinge2(p.z - hi);
     }
@@ -194,12 +200,13 @@ pub fn state_penalty_gradient(
     p: &Vector3<f64>,
     v: &Vector3<f64>,
     band: Option<(f64, f64)>,
+    speed_limit_mps: f64,
     w: &CostWeights,
 ) -> (Vector3<f64>, Vector3<f64>) {
     let mut gp = Vector3::zeros();
     let mut gv = Vector3::zeros();
     let speed = v.xy().norm();
-    let over = hinge2_slope(speed - w.max_speed_mps);
+    let over = hinge2_slope(speed - speed_limit_mps);
     if over > 0.0 && speed > 0.0 {
         gv.x += over * v.x / speed;
         gv.y += over * v.y / speed;

@@ -94,6 +94,8 @@ pub struct HorizonProblem {
     pub reference_position_m: [Vector3<f64>; MAX_HORIZON + 1],
     /// Reference velocity at each step 0..N (m/s).
     pub reference_velocity_mps: [Vector3<f64>; MAX_HORIZON + 1],
+    /// Horizontal speed S(x) holds the plan under at each step 0..N (m/s).
+    pub speed_limit_mps: [f64; MAX_HORIZON + 1],
     /// The neighbours tracked in this solve.
     pub neighbours: NeighbourTracks,
     /// Building surface points per step, fixed during the solve.
@@ -116,6 +118,7 @@ impl HorizonProblem {
             initial: TranslationalState::default(),
             reference_position_m: [Vector3::zeros(); MAX_HORIZON + 1],
             reference_velocity_mps: [Vector3::zeros(); MAX_HORIZON + 1],
+            speed_limit_mps: [weights.max_speed_mps; MAX_HORIZON + 1],
             neighbours: NeighbourTracks {
                 tracks: [[Vector3::zeros(); MAX_HORIZON + 1]; MAX_PROBLEM_NEIGHBOURS],
                 count: 0,
@@ -163,7 +166,7 @@ impl HorizonProblem {
     fn obstacle_and_state_cost(&self, k: usize, x: &TranslationalState) -> f64 {
         let w = &self.weights;
         let p = &x.position_m;
-        let mut c = cost::state_penalty(p, &x.velocity_mps, self.band, w);
+        let mut c = cost::state_penalty(p, &x.velocity_mps, self.band, self.speed_limit_mps[k], w);
         for j in 0..self.neighbours.count {
             c += cost::collision_penalty(
                 p,
@@ -185,7 +188,8 @@ impl HorizonProblem {
     fn obstacle_and_state_gradient(&self, k: usize, x: &TranslationalState) -> (Vector3<f64>, Vector3<f64>) {
         let w = &self.weights;
         let p = &x.position_m;
-        let (mut gp, gv) = cost::state_penalty_gradient(p, &x.velocity_mps, self.band, w);
+        let (mut gp, gv) =
+            cost::state_penalty_gradient(p, &x.velocity_mps, self.band, self.speed_limit_mps[k], w);
         for j in 0..self.neighbours.count {
             gp += cost::collision_penalty_gradient(
                 p,

@@ -80,3 +80,52 @@ fn a_pair_stopped_face_to_face_still_passes_on_the_right() {
         Vector3::new(0.0, 10.5, 0.0)
     );
 }
+
+/// Fastest horizontal speed of the plan made by a vehicle 8 m behind a reference that flies
+/// east at 4 m/s, in open air, with `catch_up_mps` = `catch_up`.
+fn fastest_catching_up(catch_up: Option<f64>) -> f64 {
+    let path =
+        std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../config/scenarios/fort_benning.toml");
+    let mut s = config::load_scenario(&path).expect("fort_benning.toml loads");
+    s.replanner.catch_up_mps = catch_up;
+    s.map.buildings.clear();
+    let map = Map::from_spec(&s.map);
+    let mut r = Replanner::new(&s).expect("replanner");
+    r.limits.time_budget = std::time::Duration::MAX;
+    let positions_m: Vec<[f64; 3]> = (0..=100).map(|k| [8.0 + 0.4 * k as f64, 0.0, 5.0]).collect();
+    let reference = ReferencePath {
+        start_time_s: 0.0,
+        step_s: 0.1,
+        velocities_mps: vec![[4.0, 0.0, 0.0]; positions_m.len()],
+        positions_m,
+    };
+    let neighbours = crate::neighbours::NeighbourTable::default();
+    let at = Vector3::new(0.0, 0.0, 5.0);
+    let east = Vector3::new(4.0, 0.0, 0.0);
+    r.replan(
+        0.0,
+        at,
+        east,
+        Vector3::zeros(),
+        &reference,
+        &map,
+        None,
+        &neighbours,
+    )
+    .expect("solve");
+    let plan = r.plan().expect("a plan");
+    plan.rollout.states[..=plan.horizon]
+        .iter()
+        .map(|x| x.velocity_mps.xy().norm())
+        .fold(0.0, f64::max)
+}
+
+/// A vehicle that has fallen behind catches up at most `catch_up_mps` faster than the plan
+/// was timed for (S(x) is soft: a little over); with the limit off it closes the gap faster.
+#[test]
+fn a_vehicle_behind_its_reference_catches_up_at_most_the_catch_up_speed_faster() {
+    let limited = fastest_catching_up(Some(2.0));
+    assert!(limited <= 4.0 + 2.0 + 0.2, "{limited} m/s with a 2 m/s catch-up");
+    let free = fastest_catching_up(None);
+    assert!(free > 6.5, "{free} m/s without the limit");
+}

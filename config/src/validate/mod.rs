@@ -271,6 +271,9 @@ fn check_replanner(s: &Scenario) -> Check {
             ),
         );
     }
+    if let Some(catch_up) = r.catch_up_mps {
+        non_negative("replanner.catch_up_mps", catch_up)?;
+    }
     non_negative("replanner.contact_margin_m", r.contact_margin_m)?;
     if r.contact_margin_m > r.wall_influence_m {
         return fail(

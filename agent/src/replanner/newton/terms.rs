@@ -87,7 +87,7 @@ fn add_node_terms(a: &mut impl Terms, pr: &HorizonProblem, k: usize, rollout: &R
     add_tracking(a, pr, k, rollout);
     let v = &x.velocity_mps;
     let speed = v.xy().norm();
-    if speed > w.max_speed_mps {
+    if speed > pr.speed_limit_mps[k] {
         let along = Vector3::new(v.x / speed, v.y / speed, 0.0);
         a.add(w.s_weight, k, (ZERO, along, ZERO), None);
     }
