@@ -423,12 +423,8 @@ pub struct ReplannerSpec {
     /// Position error beyond which the tracking pull grows linearly (pseudo-Huber) instead of
     /// quadratically (m); [`QUADRATIC_TRACKING_BEYOND_M`] or more is the paper's quadratic.
     pub tracking_linear_beyond_m: f64,
-    /// How much faster than its reference's planned speed at each horizon step the plan may
-    /// fly (m/s): S(x) then holds the horizontal speed under that speed plus this, as well as
-    /// under `vehicles.max_speed_mps`, so a vehicle that has fallen behind does not catch up
-    /// into a corner or a narrow street at the speed of the open road (docs/REPLANNER.md
-    /// §7). Absent, the default: off (the paper's S(x)). Left out of a written scenario when
-    /// off.
+    /// How much faster than the reference's planned speed the plan may fly (m/s; absent: off;
+    /// docs/REPLANNER.md §7). Left out of a written scenario when off.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub catch_up_mps: Option<f64>,
     /// Coordination (docs/COORDINATION.md): hold at a corridor mouth for a neighbour planned
@@ -451,20 +447,8 @@ pub struct ReplannerSpec {
     pub time_budget_ms: f64,
 }
 
-/// The contact weight every shipped scenario uses (docs/REPLANNER.md, "Contact penalty").
-pub const DEFAULT_CONTACT_WEIGHT: f64 = 3.0e4;
-
-/// The contact margin every shipped scenario uses (m).
-pub const DEFAULT_CONTACT_MARGIN_M: f64 = 0.3;
-
-/// The pass-right bias every shipped scenario uses (m).
-pub const DEFAULT_PASS_RIGHT_BIAS_M: f64 = 1.0;
-
 /// A `tracking_linear_beyond_m` at or beyond this is the paper's quadratic tracking term (m).
 pub const QUADRATIC_TRACKING_BEYOND_M: f64 = 1e6;
-
-/// The tracking term's linear-beyond distance every shipped scenario uses (m).
-pub const DEFAULT_TRACKING_LINEAR_BEYOND_M: f64 = 3.0;
 
 /// Lockstep (deterministic, as fast as possible) or wall-clock pacing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

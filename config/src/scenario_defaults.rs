@@ -4,10 +4,21 @@
 //! field of those tables; unknown keys are still errors.
 
 use crate::scenario::{
-    ClockMode, ClockSpec, DEFAULT_CONTACT_MARGIN_M, DEFAULT_CONTACT_WEIGHT, DEFAULT_PASS_RIGHT_BIAS_M,
-    DEFAULT_TRACKING_LINEAR_BEYOND_M, InputSetKind, MissionSpec, NeighbourPrediction, PenaltyGate,
-    PlanConstraints, RadioSpec, ReplannerSpec, Scenario, SolverKind,
+    ClockMode, ClockSpec, InputSetKind, MissionSpec, NeighbourPrediction, PenaltyGate, PlanConstraints,
+    RadioSpec, ReplannerSpec, Scenario, SolverKind,
 };
+
+/// The contact weight every shipped scenario uses (docs/REPLANNER.md, "Contact penalty").
+pub const DEFAULT_CONTACT_WEIGHT: f64 = 3.0e4;
+
+/// The contact margin every shipped scenario uses (m).
+pub const DEFAULT_CONTACT_MARGIN_M: f64 = 0.3;
+
+/// The pass-right bias every shipped scenario uses (m).
+pub const DEFAULT_PASS_RIGHT_BIAS_M: f64 = 1.0;
+
+/// The tracking term's linear-beyond distance every shipped scenario uses (m).
+pub const DEFAULT_TRACKING_LINEAR_BEYOND_M: f64 = 3.0;
 
 /// The seed of a file that names none.
 pub const DEFAULT_SEED: u64 = 1;

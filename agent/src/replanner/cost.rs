@@ -39,6 +39,9 @@ pub struct CostWeights {
     pub vehicle_gate: Gate,
     /// Horizontal speed limit (m/s).
     pub max_speed_mps: f64,
+    /// How much faster than the reference's planned speed the plan may fly (m/s; infinite:
+    /// only `max_speed_mps` binds).
+    pub catch_up_mps: f64,
     /// Vertical speed limit (m/s).
     pub max_climb_mps: f64,
     /// Vehicle radius: the lowest allowed altitude (m).
@@ -103,6 +106,7 @@ impl CostWeights {
             contact_distance_m: vehicles.radius_m + replanner.contact_margin_m,
             vehicle_gate,
             max_speed_mps: vehicles.max_speed_mps,
+            catch_up_mps: replanner.catch_up_mps.unwrap_or(f64::INFINITY),
             max_climb_mps: vehicles.max_climb_mps,
             radius_m: vehicles.radius_m,
             tracking_linear_beyond_m: replanner.tracking_linear_beyond_m,

@@ -132,9 +132,6 @@ pub struct Replanner {
     pub cadence: Cadence,
     /// Neighbours and walls farther than this are ignored (m).
     pub sensing_range_m: f64,
-    /// How much faster than the reference's planned speed the plan may fly (m/s; infinite:
-    /// only `max_speed_mps` binds).
-    pub catch_up_mps: f64,
     /// Unmapped obstacles sensed or heard of: avoided like walls (P(x, η) terms).
     pub obstacles: crate::obstacles::ObstacleSet,
     /// Rules-of-the-air tie-breaker: how far, and to which side, each neighbour's predicted
@@ -194,7 +191,6 @@ impl Replanner {
                 resume_capped: spec.resume_capped_solves,
             },
             sensing_range_m: scenario.radio.sensing_range_m,
-            catch_up_mps: spec.catch_up_mps.unwrap_or(f64::INFINITY),
             pass_right: PassRight {
                 bias_m: spec.pass_right_bias_m,
                 sight_mps: spec.pass_right_sight_mps,
@@ -258,7 +254,7 @@ impl Replanner {
             pr.reference_position_m[k] = Vector3::from(p);
             pr.reference_velocity_mps[k] = Vector3::from(v);
             let planned = Vector3::from(v).xy().norm();
-            pr.speed_limit_mps[k] = pr.weights.max_speed_mps.min(planned + self.catch_up_mps);
+            pr.speed_limit_mps[k] = pr.weights.max_speed_mps.min(planned + pr.weights.catch_up_mps);
         }
         select::select_neighbours(
             pr,
