@@ -71,9 +71,11 @@ pub fn shortcut(points: &[Vector3<f64>], check: &PathCheck, limits: &SpeedLimits
     // Flight time to each point along the given path, in metres at cruise speed.
     let mut along = Vec::with_capacity(points.len());
     along.push(0.0);
+    let mut total = 0.0;
     for w in points.windows(2) {
-        let time = piece_time(check, limits, w[0], w[1], false).unwrap_or(f64::INFINITY);
-        along.push(along.last().copied().unwrap_or(0.0) + time);
+        // Unchecked: the given path passed its own checks (its connectors keep less).
+        total += piece_time(check, limits, w[0], w[1], false).unwrap_or(0.0);
+        along.push(total);
     }
     let faster = |a: usize, b: usize| {
         piece_time(check, limits, points[a], points[b], true).is_some_and(|t| t <= along[b] - along[a] + 1e-9)
@@ -104,8 +106,8 @@ pub fn shortcut(points: &[Vector3<f64>], check: &PathCheck, limits: &SpeedLimits
 }
 
 /// Flight time of the straight piece a→b at the speed limit of its clearance, in metres at
-/// cruise speed, sampled every [`CHECK_STEP_M`] or closer; `None` when `checked` and a sample
-/// fails [`PathCheck::point_ok`].
+/// cruise speed, sampled every [`CHECK_STEP_M`] or closer; `None` only when `checked` and a
+/// sample fails [`PathCheck::point_ok`].
 fn piece_time(
     check: &PathCheck,
     limits: &SpeedLimits,
@@ -187,6 +189,7 @@ fn bezier_points(a: Vector3<f64>, p: Vector3<f64>, c: Vector3<f64>) -> Vec<Vecto
 
 #[cfg(test)]
 mod tests {
+    use super::super::timing::tests::limits;
     use super::*;
     use config::scenario::{BuildingSpec, MapSpec};
 
@@ -215,14 +218,12 @@ mod tests {
         }
     }
 
-    fn limits() -> SpeedLimits {
-        SpeedLimits {
-            cruise_mps: 10.0,
-            narrow_mps: 4.0,
-            narrow_clearance_m: 3.0,
-            open_clearance_m: 6.0,
-            climb_mps: 3.0,
-            accel_mps2: 2.0,
+    /// The check every test here applies: 1.5 m from the buildings, the band open.
+    fn path_check<'a>(map: &'a Map, band: &'a BandRegion) -> PathCheck<'a> {
+        PathCheck {
+            map,
+            band,
+            clearance_m: 1.5,
         }
     }
 
@@ -230,11 +231,7 @@ mod tests {
     fn shortcut_removes_collinear_points_and_keeps_the_corner_around_a_block() {
         let map = block_map();
         let band = open_band();
-        let check = PathCheck {
-            map: &map,
-            band: &band,
-            clearance_m: 1.5,
-        };
+        let check = path_check(&map, &band);
         // Around the block's south-west corner (25, 25): east along y = 20, then north.
         let mut pts: Vec<Vector3<f64>> = (10..=40).map(|x| Vector3::new(x as f64, 20.0, 5.0)).collect();
         pts.extend((21..=45).map(|y| Vector3::new(40.0, y as f64, 5.0)));
@@ -249,11 +246,7 @@ mod tests {
     fn shortcut_keeps_a_detour_down_the_street_that_is_faster_than_the_kerb() {
         let map = block_map();
         let band = open_band();
-        let check = PathCheck {
-            map: &map,
-            band: &band,
-            clearance_m: 1.5,
-        };
+        let check = path_check(&map, &band);
         // Past the block's south face (y = 25) from x = 10 to 50, 1.5 m from it at both ends:
         // out to y = 19, where the street is open, along, and back.
         let mut pts: Vec<Vector3<f64>> = (0..=4)

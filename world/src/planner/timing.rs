@@ -234,11 +234,12 @@ fn backward_pass(points: &[Vector3<f64>], limit: &[f64], accel_mps2: f64, end_mp
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
     use config::scenario::MapSpec;
 
-    fn limits() -> SpeedLimits {
+    /// The limits the planner's tests fly: 4 m/s under 3 m of clearance, 10 m/s from 6 m.
+    pub(in crate::planner) fn limits() -> SpeedLimits {
         SpeedLimits {
             cruise_mps: 10.0,
             narrow_mps: 4.0,
