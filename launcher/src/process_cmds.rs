@@ -145,8 +145,7 @@ pub fn world(flags: &WorldFlags) -> Result<(), CliError> {
             code,
         }
     });
-    // Safety: getppid has no preconditions.
-    if unsafe { libc::getppid() } != parent {
+    if parent_gone(parent, stop.load(Ordering::Relaxed)) {
         // The launcher is gone, so nobody else will clean the run's shared memory.
         clean_up_orphaned_run(&flags.run, &flags.root);
     }
@@ -219,17 +218,39 @@ fn clean_up_orphaned_run(run: &str, root: &str) {
 pub fn agent(flags: &AgentFlags) -> Result<(), CliError> {
     // Safety: getppid has no preconditions.
     let parent = unsafe { libc::getppid() };
-    let outcome = fly_agent(flags);
-    // Safety: getppid has no preconditions.
-    if unsafe { libc::getppid() } != parent {
+    let stop = stop_flag()?;
+    let outcome = fly_agent(flags, &stop);
+    if parent_gone(parent, stop.load(Ordering::Relaxed)) {
         clean_up_orphaned_run(&flags.run, &flags.root);
     }
     outcome
 }
 
+/// Whether `parent`, this process's parent when it started, has died or is dying.
+/// `signalled`: this process was stopped by a signal, which may be the parent-death signal
+/// (`PR_SET_PDEATHSIG`).
+///
+/// That signal comes when the parent's main thread exits, while its other threads may still
+/// be running down and this process is still theirs (`getppid` unchanged): a daemon killed
+/// with SIGKILL was missed so about one time in seven. The kernel marks the exited main thread
+/// a zombie right after it signals, so a signalled process looks a little longer (at most
+/// 100 ms, only when signalled) before it takes its parent for alive.
+fn parent_gone(parent: i32, signalled: bool) -> bool {
+    let looks = if signalled { 10 } else { 1 };
+    for look in 0..looks {
+        // Safety: getppid has no preconditions.
+        if unsafe { libc::getppid() } != parent || plumbing::process_watch::is_ending(parent) {
+            return true;
+        }
+        if look + 1 < looks {
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+    false
+}
+
 /// Flies one agent to the end of the run.
-fn fly_agent(flags: &AgentFlags) -> Result<(), CliError> {
-    let stop = stop_flag()?;
+fn fly_agent(flags: &AgentFlags, stop: &Arc<AtomicBool>) -> Result<(), CliError> {
     let timeouts = config::ipc::RunTimeouts::for_agents(flags.agents);
     let args = AgentArgs {
         run: flags.run.clone(),
@@ -241,7 +262,7 @@ fn fly_agent(flags: &AgentFlags) -> Result<(), CliError> {
         join_timeout: timeouts.join,
         world_timeout: timeouts.world,
     };
-    match run_agent(&args, &stop) {
+    match run_agent(&args, stop) {
         Ok(AgentExit::Stopped | AgentExit::Interrupted) => Ok(()),
         Ok(AgentExit::WorldLost) => Err(CliError {
             message: format!("agent {}: the world went silent", flags.id),

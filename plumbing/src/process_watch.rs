@@ -68,6 +68,25 @@ impl ProcessWatch {
     }
 }
 
+/// Whether process `pid` has ended or is ending: gone, reaped or not, or its main thread has
+/// exited while other threads still run down (a process killed with SIGKILL, seen mid-exit).
+///
+/// A child started with `PR_SET_PDEATHSIG` is signalled when the *thread* that started it
+/// exits, and is handed to another thread of the same process if one is still alive, so
+/// `getppid` can still name a parent that is already dying. Our processes start their children
+/// from the main thread, and in Rust the main thread ends only with the whole process, so a
+/// main thread that has exited (the kernel shows it as a zombie) is a parent that is going.
+pub fn is_ending(pid: i32) -> bool {
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        // The command name in parentheses may hold spaces and ')': the state follows the last.
+        Ok(stat) => stat
+            .rsplit_once(')')
+            .and_then(|(_, rest)| rest.split_whitespace().next())
+            .is_none_or(|state| state == "Z" || state == "X"),
+        Err(_) => true,
+    }
+}
+
 /// A pidfd for `pid`, or `None` where the kernel has none or the process is gone.
 fn pidfd_open(pid: i32) -> Option<OwnedFd> {
     if pid <= 0 {
@@ -114,6 +133,27 @@ mod tests {
         live.kill().unwrap();
         live.wait().unwrap();
         assert!(watch.any_ended(), "a killed process is ended");
+    }
+
+    #[test]
+    fn a_live_process_is_not_ending_and_a_dead_or_unknown_one_is() {
+        let mut child = Command::new("sleep")
+            .arg("30")
+            .stdin(Stdio::null())
+            .spawn()
+            .unwrap();
+        let pid = child.id() as i32;
+        assert!(!is_ending(pid), "a sleeping process is not ending");
+        assert!(!is_ending(std::process::id() as i32), "nor is this one");
+        child.kill().unwrap();
+        // Not reaped yet: a zombie is ending.
+        while !std::fs::read_to_string(format!("/proc/{pid}/stat")).is_ok_and(|s| s.contains(") Z ")) {
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
+        assert!(is_ending(pid), "a zombie is ending");
+        child.wait().unwrap();
+        assert!(is_ending(pid), "a reaped process is gone");
+        assert!(is_ending(-1) && is_ending(i32::MAX), "no such process");
     }
 
     #[test]
