@@ -1,4 +1,4 @@
-//! Solve time per solver at N = 30 and 60 with 0, 5 and 15 neighbours and walls nearby (the
+//! Solve time per solver (projected gradient, PANOC, Gauss-Newton) at N = 30 and 60 with 0, 5 and 15 neighbours and walls nearby (the
 //! vehicle at the mouth of the Fort Benning 5 m alley), each through the barrier constraints'
 //! augmented Lagrangian loop as the replanner solves (docs/REPLANNER.md §7). Run:
 //! `cargo bench -p agent --bench replanner`.
@@ -8,10 +8,11 @@ use std::path::PathBuf;
 
 use agent::replanner::solver::solve_constrained;
 use agent::replanner::{HorizonProblem, Rollout};
-use agent::{NeighbourTable, Panoc, ProjectedGradient, Replanner, Solver};
+use agent::{GaussNewton, NeighbourTable, Panoc, ProjectedGradient, Replanner, Solver};
 use config::scenario::SolverKind;
 use config::{Map, ReferencePath, Scenario};
-use criterion::{BatchSize, BenchmarkId, Criterion, criterion_group, criterion_main};
+use criterion::measurement::WallTime;
+use criterion::{BatchSize, BenchmarkGroup, BenchmarkId, Criterion, criterion_group, criterion_main};
 use nalgebra::Vector3;
 
 fn scenario(horizon: u32) -> Scenario {
@@ -92,6 +93,33 @@ fn print_exit<S: Solver>(
     }
 }
 
+/// Prints how one solve of `pr` from `start` ends, then benches it.
+fn bench_case<S: Solver>(
+    group: &mut BenchmarkGroup<'_, WallTime>,
+    (label, name): (String, String),
+    pr: &HorizonProblem,
+    start: &[f64],
+    solver: &mut S,
+    limits: &agent::replanner::SolveLimits,
+) {
+    // The exits the runs report: one solve of each, printed.
+    print_exit((&label, &name), pr, start, solver, limits);
+    let mut scratch = Rollout::default();
+    group.bench_with_input(BenchmarkId::new(name, &label), pr, |b, pr| {
+        b.iter_batched_ref(
+            || (pr.clone(), start.to_vec()),
+            |(p, u)| {
+                black_box(
+                    solve_constrained(solver, p, u, limits, &mut scratch)
+                        .map(|r| r.cost)
+                        .unwrap_or(f64::NAN),
+                )
+            },
+            BatchSize::LargeInput,
+        )
+    });
+}
+
 fn bench_solvers(c: &mut Criterion) {
     let mut group = c.benchmark_group("replanner_solve");
     for horizon in [30u32, 60] {
@@ -120,48 +148,22 @@ fn bench_solvers(c: &mut Criterion) {
             let mut warm = vec![0.0; n];
             warm[..n - 3].copy_from_slice(&solved[3..]);
             warm[n - 3..].copy_from_slice(&solved[n - 3..]);
-            let mut scratch = Rollout::default();
+            // Gauss-Newton flies from its own first penalty (as the replanner sets it).
+            let mut pr_gn = pr.clone();
+            pr_gn.barriers.penalty = agent::replanner::newton::FIRST_PENALTY;
+            let mut gn = GaussNewton::default();
             for (start, name) in [(&vec![0.0; n], "cold"), (&warm, "warm")] {
-                // The exits the runs report: one solve of each, printed.
-                let pg_name = format!("projected_gradient_{name}");
-                print_exit((&label, &pg_name), &pr, start, &mut pg, &limits);
-                print_exit(
-                    (&label, &format!("panoc_{name}")),
+                let case = |solver: &str| (label.clone(), format!("{solver}_{name}"));
+                bench_case(
+                    &mut group,
+                    case("projected_gradient"),
                     &pr,
                     start,
-                    &mut panoc,
+                    &mut pg,
                     &limits,
                 );
-                group.bench_with_input(
-                    BenchmarkId::new(format!("projected_gradient_{name}"), &label),
-                    &pr,
-                    |b, pr| {
-                        b.iter_batched_ref(
-                            || (pr.clone(), start.clone()),
-                            |(p, u)| {
-                                black_box(
-                                    solve_constrained(&mut pg, p, u, &limits, &mut scratch)
-                                        .map(|r| r.cost)
-                                        .unwrap_or(f64::NAN),
-                                )
-                            },
-                            BatchSize::LargeInput,
-                        )
-                    },
-                );
-                group.bench_with_input(BenchmarkId::new(format!("panoc_{name}"), &label), &pr, |b, pr| {
-                    b.iter_batched_ref(
-                        || (pr.clone(), start.clone()),
-                        |(p, u)| {
-                            black_box(
-                                solve_constrained(&mut panoc, p, u, &limits, &mut scratch)
-                                    .map(|r| r.cost)
-                                    .unwrap_or(f64::NAN),
-                            )
-                        },
-                        BatchSize::LargeInput,
-                    )
-                });
+                bench_case(&mut group, case("panoc"), &pr, start, &mut panoc, &limits);
+                bench_case(&mut group, case("gauss_newton"), &pr_gn, start, &mut gn, &limits);
             }
         }
     }
