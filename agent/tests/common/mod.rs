@@ -82,10 +82,11 @@ pub struct RunFigures {
 pub fn flyer(s: &Scenario, id: u32, reference: ReferencePath) -> Flyer {
     let start = Vector3::from(reference.positions_m[0]);
     let v0 = Vector3::from(reference.velocities_mps[0]);
-    Flyer {
-        vehicle: Vehicle::at(s, id, PlantKind::Helicopter, start, v0).expect("vehicle builds"),
-        reference,
-    }
+    let mut vehicle = Vehicle::at(s, id, PlantKind::Helicopter, start, v0).expect("vehicle builds");
+    // As in a lockstep run: a wall-time budget would make the flight depend on the machine's
+    // load (a solve cut short on a busy machine flies another trajectory).
+    vehicle.lift_time_budget();
+    Flyer { vehicle, reference }
 }
 
 /// Every flyer hears every other within `range_m` at time `t`: an ideal radio, in process.
