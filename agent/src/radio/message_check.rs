@@ -22,7 +22,7 @@ pub enum Rejection {
     NotFinite,
     /// The sender id is this vehicle's own or does not exist.
     BadId,
-    /// The position lies outside the simulated volume.
+    /// The position lies farther outside the simulated volume than the sensing range.
     OutsideMap,
     /// The speed is beyond what the vehicle can fly.
     TooFast,
@@ -146,7 +146,14 @@ impl MessageCheck {
         if state.id == self.own_id || state.id >= self.vehicle_count {
             return Err(Rejection::BadId);
         }
-        let outside = |p: [f64; 3]| (0..3).any(|k| p[k] < self.min_m[k] || p[k] > self.max_m[k]);
+        // A vehicle pushed a little past the map's edge is still a neighbour of those inside
+        // it: dropping its state would hide it from their plans and safety filters (two
+        // vehicles 2 m past the edge of the two-way street collided so, each deaf to the
+        // other). Only a state farther out than the sensing range, where nobody inside the
+        // map can hear it, is refused.
+        let reach = self.cell_side_m;
+        let outside =
+            |p: [f64; 3]| (0..3).any(|k| p[k] < self.min_m[k] - reach || p[k] > self.max_m[k] + reach);
         let mouth = (state.mouth_plan_s >= 0.0).then(|| state.mouth_m.map(f64::from));
         // The intent is not held to the map: a vehicle near its edge may predict past it, and
         // dropping its whole state would hide a real neighbour (43 states of the 1 024-agent
@@ -250,13 +257,20 @@ mod tests {
         let s = flying_east(95.0);
         let cell = radio_cell(Vector3::from(s.position_m), 30.0);
         assert_eq!(c.check(&s, cell, 11), Ok(()));
-        // The state itself must still be in the map.
-        let out = next(&s, |n| {
+        // A vehicle pushed 1 m past the edge is still heard: it is a neighbour of those inside.
+        let past = next(&s, |n| {
             n.position_m[0] = 101.0;
             n.intent_m = [[101.0, 10.0, 5.0]; 4];
         });
+        let cell = radio_cell(Vector3::from(past.position_m), 30.0);
+        assert_eq!(c.check(&past, cell, 12), Ok(()));
+        // Farther out than the sensing range (30 m), nobody in the map can hear it: refused.
+        let out = next(&past, |n| {
+            n.position_m[0] = 131.0;
+            n.intent_m = [[131.0, 10.0, 5.0]; 4];
+        });
         let cell = radio_cell(Vector3::from(out.position_m), 30.0);
-        assert_eq!(c.check(&out, cell, 12), Err(Rejection::OutsideMap));
+        assert_eq!(c.check(&out, cell, 13), Err(Rejection::OutsideMap));
     }
 
     #[test]
