@@ -91,17 +91,22 @@ fn events_without_wall_times(out: &Path) -> String {
 /// checks the flights are the same bytes; returns the windows issued by each.
 fn windows_and_barrier_fly_alike(tag: &str, scenario: &str, extra: &[&str]) -> (u64, u64) {
     let (w, p) = (OutDir::new(&format!("{tag}-w")), OutDir::new(&format!("{tag}-p")));
+    let mut codes = Vec::new();
     for (out, barrier) in [(&w, "window"), (&p, "per-tick")] {
         let mut args = vec!["--no-mcap", "--barrier", barrier];
         args.extend_from_slice(extra);
         let r = swarm_run(scenario, &out.0, &args);
-        assert_eq!(
-            r.status.code(),
-            Some(0),
-            "{barrier}: {}",
+        // Flown to the end: every vehicle arrived (0) or the time limit came first (3; the
+        // unperturbed crossing of 32 leaves some in the crowd at 60 s, docs/REPLANNER.md §7).
+        let code = r.status.code();
+        assert!(
+            matches!(code, Some(0 | 3)),
+            "{barrier}: exit {code:?}: {}",
             String::from_utf8_lossy(&r.stderr)
         );
+        codes.push(code);
     }
+    assert_eq!(codes[0], codes[1], "{tag}: the same exit");
     let flight = |o: &OutDir| std::fs::read(o.0.join("flight.csv")).expect("flight.csv");
     assert!(
         flight(&w) == flight(&p),

@@ -65,7 +65,7 @@ impl Default for ReplannerSpec {
             sigma_min_m: 4.0,
             gate: PenaltyGate::SigmaMin,
             prediction: NeighbourPrediction::ConstantVelocity,
-            solver: SolverKind::Panoc,
+            solver: SolverKind::GaussNewton,
             input_set: InputSetKind::default(),
             constraints: PlanConstraints::default(),
             pass_right_bias_m: DEFAULT_PASS_RIGHT_BIAS_M,

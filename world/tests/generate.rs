@@ -67,14 +67,15 @@ fn generated_default_options_reproduce_the_town_before_options_byte_for_byte() {
         (1024, 5, 186_176, 0x37b3_44cb_8089_c33d),
     ];
     for (agents, seed, length, fingerprint) in before {
-        // Since then only the replanner's defaults changed (PANOC with the barrier
-        // constraints, docs/REPLANNER.md §7): put the old two lines back, the town is the same.
+        // Since then only the replanner's defaults changed (the barrier constraints and the
+        // Gauss-Newton solver, docs/REPLANNER.md §7): put the old two lines back, the town is
+        // the same.
         let today = toml_of(&generate_scenario(agents, seed))
-            .replacen("solver = \"panoc\"", "solver = \"projected_gradient\"", 1)
+            .replacen("solver = \"gauss_newton\"", "solver = \"projected_gradient\"", 1)
             .replacen("constraints = \"barriers\"\n", "", 1);
         let with_defaults = generate_scenario_with(agents, seed, &TownOptions::default()).expect("defaults");
         let with_defaults = toml_of(&with_defaults)
-            .replacen("solver = \"panoc\"", "solver = \"projected_gradient\"", 1)
+            .replacen("solver = \"gauss_newton\"", "solver = \"projected_gradient\"", 1)
             .replacen("constraints = \"barriers\"\n", "", 1);
         assert_eq!(with_defaults, today, "{agents}/{seed}: defaults differ");
         assert_eq!(today.len(), length, "{agents}/{seed}: length");
