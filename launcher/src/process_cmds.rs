@@ -237,16 +237,13 @@ pub fn agent(flags: &AgentFlags) -> Result<(), CliError> {
 /// 100 ms, only when signalled) before it takes its parent for alive.
 fn parent_gone(parent: i32, signalled: bool) -> bool {
     let looks = if signalled { 10 } else { 1 };
-    for look in 0..looks {
-        // Safety: getppid has no preconditions.
-        if unsafe { libc::getppid() } != parent || plumbing::process_watch::is_ending(parent) {
-            return true;
-        }
-        if look + 1 < looks {
+    (0..looks).any(|look| {
+        if look > 0 {
             std::thread::sleep(Duration::from_millis(10));
         }
-    }
-    false
+        // Safety: getppid has no preconditions.
+        (unsafe { libc::getppid() }) != parent || plumbing::process_watch::is_ending(parent)
+    })
 }
 
 /// Flies one agent to the end of the run.

@@ -102,15 +102,27 @@ fn pidfd_open(pid: i32) -> Option<OwnedFd> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::process::{Command, Stdio};
+    use std::process::{Child, Command, Stdio};
 
-    #[test]
-    fn a_process_that_ends_is_seen_ended_and_a_live_one_is_not() {
-        let mut live = Command::new("sleep")
+    /// A child that lives 30 s unless killed.
+    fn sleeper() -> Child {
+        Command::new("sleep")
             .arg("30")
             .stdin(Stdio::null())
             .spawn()
-            .unwrap();
+            .unwrap()
+    }
+
+    /// Waits until `pid` has exited and is not yet reaped.
+    fn wait_until_zombie(pid: u32) {
+        while std::fs::read_to_string(format!("/proc/{pid}/stat")).is_ok_and(|s| !s.contains(") Z ")) {
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
+    }
+
+    #[test]
+    fn a_process_that_ends_is_seen_ended_and_a_live_one_is_not() {
+        let mut live = sleeper();
         let mut short = Command::new("true").spawn().unwrap();
         let mut watch = ProcessWatch::new(3);
         assert!(watch.watch(0, live.id() as i32));
@@ -118,10 +130,7 @@ mod tests {
         assert!(watch.watch(2, short.id() as i32));
         assert!(watch.is_watched(2) && !watch.is_watched(1));
         // Not reaped yet: a zombie has ended too.
-        while std::fs::read_to_string(format!("/proc/{}/stat", short.id())).is_ok_and(|s| !s.contains(") Z "))
-        {
-            std::thread::sleep(std::time::Duration::from_millis(5));
-        }
+        wait_until_zombie(short.id());
         assert!(
             watch.any_ended(),
             "an exited process is ended before it is reaped"
@@ -137,19 +146,13 @@ mod tests {
 
     #[test]
     fn a_live_process_is_not_ending_and_a_dead_or_unknown_one_is() {
-        let mut child = Command::new("sleep")
-            .arg("30")
-            .stdin(Stdio::null())
-            .spawn()
-            .unwrap();
+        let mut child = sleeper();
         let pid = child.id() as i32;
         assert!(!is_ending(pid), "a sleeping process is not ending");
         assert!(!is_ending(std::process::id() as i32), "nor is this one");
         child.kill().unwrap();
         // Not reaped yet: a zombie is ending.
-        while !std::fs::read_to_string(format!("/proc/{pid}/stat")).is_ok_and(|s| s.contains(") Z ")) {
-            std::thread::sleep(std::time::Duration::from_millis(5));
-        }
+        wait_until_zombie(child.id());
         assert!(is_ending(pid), "a zombie is ending");
         child.wait().unwrap();
         assert!(is_ending(pid), "a reaped process is gone");
