@@ -257,6 +257,12 @@ fn sample_summary() -> serde_json::Value {
             p99: 1.02,
             max: 2.5,
         },
+        mpc_iterations: world::recorder::SolveIterations {
+            p50: 7,
+            p99: 50,
+            max: 50,
+            mean: 12.46,
+        },
         messages: world::recorder::MessageCounts {
             sent: 60_000,
             received: 51_234,
@@ -325,6 +331,8 @@ fn summary_table_prints_every_key_of_a_run_summary() {
         "tracking error mean / max   0.42 / 3.81 m",
         "MPC solve p50 / p99 / max   0.71 / 2.52 / 4.93 ms",
         "MPC CPU p50 / p99 / max     0.41 / 1.02 / 2.50 ms",
+        "MPC iters p50 / p99 / max   7 / 50 / 50",
+        "MPC iters mean              12.5",
         "MPC converged / capped      900 / 80",
         "MPC out of time / stalled   3 / 17",
         "safety interventions        42",
@@ -349,8 +357,8 @@ fn summary_table_prints_every_key_of_a_run_summary() {
             "missing '{row}' in\n{table}"
         );
     }
-    // Every key was known, so no row beyond the 44 figures and the speed-up.
-    assert_eq!(table.lines().count(), 1 + 45, "{table}");
+    // Every key was known, so no row beyond the 46 figures and the speed-up.
+    assert_eq!(table.lines().count(), 1 + 47, "{table}");
 }
 
 /// A flight that follows the plan: each vehicle keeps its formation slot around its team's

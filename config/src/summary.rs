@@ -25,7 +25,7 @@ pub const SAFETY_GROUND: usize = 1;
 pub const SAFETY_NEIGHBOURS: usize = 2;
 
 /// Every key of `summary.json`, flattened with `_`, in report order.
-pub const SUMMARY_KEYS: [&str; 64] = [
+pub const SUMMARY_KEYS: [&str; 68] = [
     "scenario",
     "seed",
     "clock",
@@ -60,6 +60,10 @@ pub const SUMMARY_KEYS: [&str; 64] = [
     "mpc_solve_cpu_ms_p50",
     "mpc_solve_cpu_ms_p99",
     "mpc_solve_cpu_ms_max",
+    "mpc_iterations_p50",
+    "mpc_iterations_p99",
+    "mpc_iterations_max",
+    "mpc_iterations_mean",
     "mpc_solves_converged",
     "mpc_solves_iteration_cap",
     "mpc_solves_time_budget",

@@ -6,9 +6,10 @@
 # SCENARIO_OVERRIDE_SED, if given, is a sed expression applied to every scenario file before it
 # is flown (an ablation, e.g. 's/^solver = .*/solver = "projected_gradient"/'). To fly another
 # build ("before"), name it with SWARM. SETS (default "default hard_town antipodal") and FILTER
-# (default "on off") fly a part of it.
+# (default "on off") fly a part of it. DEFAULT_SEEDS (default "1 … 10") and TOWN_SEEDS (default
+# "1 … 20") fly other seeds of the default mission and other generated towns.
 set -euo pipefail
-usage="usage: [SWARM=target/release/swarm] [SETS=\"default hard_town antipodal\"] [FILTER=\"on off\"] scripts/study/replanner_study.sh OUT [SCENARIO_OVERRIDE_SED]"
+usage="usage: [SWARM=target/release/swarm] [SETS=\"default hard_town antipodal\"] [FILTER=\"on off\"] [DEFAULT_SEEDS=\"1 2 …\"] [TOWN_SEEDS=\"1 2 …\"] scripts/study/replanner_study.sh OUT [SCENARIO_OVERRIDE_SED]"
 case ${1:-} in -h | --help) echo "$usage"; exit 0 ;; esac
 if [ $# -lt 1 ] || [ $# -gt 2 ]; then echo "$usage" >&2; exit 2; fi
 here=$(cd "$(dirname "$0")/../.." && pwd)
@@ -17,6 +18,8 @@ out=$1
 override=${2:-}
 sets=${SETS:-default hard_town antipodal}
 filters=${FILTER:-on off}
+default_seeds=${DEFAULT_SEEDS:-$(seq 1 10)}
+town_seeds=${TOWN_SEEDS:-$(seq 1 20)}
 for s in $sets; do
   case $s in default | hard_town | antipodal) ;; *) echo "SETS: unknown set '$s' (default, hard_town, antipodal)" >&2; exit 2 ;; esac
 done
@@ -25,7 +28,7 @@ for f in $filters; do
 done
 mkdir -p "$out"
 csv=$out/runs.csv
-echo "set,case,safety,exit,arrived,agents,vehicle_collisions,building_collisions,ground_collisions,min_separation_m,min_building_clearance_m,min_altitude_m,mission_time_s,safety_interventions,control_steps,converged,iteration_cap,time_budget,stalled,solve_p99_ms,safety_surfaces,safety_ground,safety_neighbours,solve_cpu_p99_ms" > "$csv"
+echo "set,case,safety,exit,arrived,agents,vehicle_collisions,building_collisions,ground_collisions,min_separation_m,min_building_clearance_m,min_altitude_m,mission_time_s,safety_interventions,control_steps,converged,iteration_cap,time_budget,stalled,solve_p99_ms,safety_surfaces,safety_ground,safety_neighbours,solve_cpu_p99_ms,iterations_mean,iterations_p99" > "$csv"
 
 # Writes the scenario $1 to $2 with the override applied.
 prepare() {
@@ -47,12 +50,13 @@ d, set_, case, safety, code = sys.argv[1:]
 try:
     j = json.load(open(d + "/summary.json"))
 except (OSError, ValueError):
-    print(f"{set_},{case},{safety},{code}" + "," * 20)
+    print(f"{set_},{case},{safety},{code}" + "," * 22)
     sys.exit()
 g = lambda k: "" if j.get(k) is None else j.get(k)
 s = j.get("mpc_solves", {})
 p99 = (j.get("mpc_solve_ms") or {}).get("p99", "")
 cpu_p99 = (j.get("mpc_solve_cpu_ms") or {}).get("p99", "")
+it = j.get("mpc_iterations") or {}
 c = j.get("safety_causes") or {}
 print(",".join(str(x) for x in [set_, case, safety, code, g("arrived"), g("agents"),
     g("vehicle_collisions"), g("building_collisions"), g("ground_collisions"),
@@ -60,7 +64,7 @@ print(",".join(str(x) for x in [set_, case, safety, code, g("arrived"), g("agent
     g("mission_time_s"), g("safety_interventions"), g("control_steps"),
     s.get("converged", ""), s.get("iteration_cap", ""), s.get("time_budget", ""),
     s.get("stalled", ""), p99, c.get("surfaces", ""), c.get("ground", ""),
-    c.get("neighbours", ""), cpu_p99]))
+    c.get("neighbours", ""), cpu_p99, it.get("mean", ""), it.get("p99", "")]))
 PY
     tail -1 "$csv"
   done
@@ -69,12 +73,12 @@ PY
 wanted() { case " $sets " in *" $1 "*) return 0 ;; *) return 1 ;; esac; }
 if wanted default; then
   prepare "$here/config/scenarios/fort_benning.toml" "$out/default.toml"
-  for seed in $(seq 1 10); do
+  for seed in $default_seeds; do
     fly default "$seed" "$out/default.toml" --seed "$seed" --start-jitter-m 2 --speed-jitter-mps 1
   done
 fi
 if wanted hard_town; then
-  for seed in $(seq 1 20); do
+  for seed in $town_seeds; do
     "$swarm" scenario generate --agents 16 --seed "$seed" --street-m 8 --alleys --towers --irregular \
       --corner-entry --out "$out/town_$seed.gen.toml" > /dev/null
     prepare "$out/town_$seed.gen.toml" "$out/town_$seed.toml"

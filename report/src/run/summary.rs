@@ -15,7 +15,7 @@ enum Format {
 }
 
 /// Rows of the table: label, JSON pointers of the values (joined by " / "), format.
-const ROWS: [(&str, &[&str], Format); 44] = [
+const ROWS: [(&str, &[&str], Format); 46] = [
     ("scenario", &["/scenario"], Format::Plain),
     ("seed", &["/seed"], Format::Count),
     ("clock", &["/clock"], Format::Plain),
@@ -79,6 +79,16 @@ const ROWS: [(&str, &[&str], Format); 44] = [
         ],
         Format::Number(2, "ms"),
     ),
+    (
+        "MPC iters p50 / p99 / max",
+        &[
+            "/mpc_iterations/p50",
+            "/mpc_iterations/p99",
+            "/mpc_iterations/max",
+        ],
+        Format::Count,
+    ),
+    ("MPC iters mean", &["/mpc_iterations/mean"], Format::Number(1, "")),
     (
         "MPC converged / capped",
         &["/mpc_solves/converged", "/mpc_solves/iteration_cap"],

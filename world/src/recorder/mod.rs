@@ -75,6 +75,19 @@ pub struct SolveTimes {
     pub max: f64,
 }
 
+/// The replanner's iterations per solve, inner iterations of every outer one added up.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct SolveIterations {
+    /// Median.
+    pub p50: u32,
+    /// 99th percentile.
+    pub p99: u32,
+    /// Largest.
+    pub max: u32,
+    /// Mean (0 without solves).
+    pub mean: f64,
+}
+
 /// Radio message counts over all agents.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
 pub struct MessageCounts {
@@ -191,6 +204,8 @@ pub struct RunSummary {
     pub mpc_solve_ms: SolveTimes,
     /// Replanner solve times in CPU time of the vehicle's thread: what a solve costs.
     pub mpc_solve_cpu_ms: SolveTimes,
+    /// Replanner iterations per solve.
+    pub mpc_iterations: SolveIterations,
     /// Replanner solves by how they stopped.
     pub mpc_solves: SolveExits,
     /// Control steps at which a safety filter changed the commanded acceleration, all vehicles.
@@ -255,6 +270,7 @@ impl RunSummary {
             tracking_error_max_m: referee.tracking_error_max_m,
             mpc_solve_ms: SolveTimes::default(),
             mpc_solve_cpu_ms: SolveTimes::default(),
+            mpc_iterations: SolveIterations::default(),
             mpc_solves: SolveExits::default(),
             safety_interventions: 0,
             control_steps: 0,

@@ -10,7 +10,7 @@ use plumbing::transport::{Transport, TransportError};
 use super::inbox::Inbox;
 use super::watch::VehicleWatch;
 use crate::mission::SurvivorState;
-use crate::recorder::{LoopLateness, MessageCounts, SolveTimes};
+use crate::recorder::{LoopLateness, MessageCounts, SolveIterations, SolveTimes};
 
 /// Per-agent bookkeeping from step reports.
 #[derive(Debug, Clone, Copy, Default)]
@@ -38,6 +38,7 @@ pub(super) struct Fleet {
     solve_ms: Vec<f64>,
     /// CPU time of every solve reported (ms).
     solve_cpu_ms: Vec<f64>,
+    solve_iterations: Vec<u32>,
     /// A pidfd per local vehicle process, polled before anything reads the node list, and the
     /// departures of the vehicles of other hosts.
     pub(super) watch: VehicleWatch,
@@ -52,6 +53,7 @@ impl Fleet {
             samples: vec![None; n],
             solve_ms: Vec::with_capacity(n * 2048),
             solve_cpu_ms: Vec::with_capacity(n * 2048),
+            solve_iterations: Vec::with_capacity(n * 2048),
             watch,
         }
     }
@@ -98,6 +100,7 @@ impl Fleet {
             if r.solve_time_ns > 0 {
                 self.solve_ms.push(r.solve_time_ns as f64 / 1e6);
                 self.solve_cpu_ms.push(r.solve_cpu_ns as f64 / 1e6);
+                self.solve_iterations.push(r.iterations);
             }
         }
     }
@@ -207,6 +210,23 @@ impl Fleet {
         percentiles(&mut self.solve_cpu_ms)
     }
 
+    /// The p50, p99, maximum and mean of every solve's iterations reported.
+    pub(super) fn solve_iterations(&mut self) -> SolveIterations {
+        let values = &mut self.solve_iterations;
+        if values.is_empty() {
+            return SolveIterations::default();
+        }
+        values.sort_unstable();
+        let at = |q: f64| values[((values.len() - 1) as f64 * q).round() as usize];
+        let total: u64 = values.iter().map(|&i| u64::from(i)).sum();
+        SolveIterations {
+            p50: at(0.5),
+            p99: at(0.99),
+            max: values[values.len() - 1],
+            mean: total as f64 / values.len() as f64,
+        }
+    }
+
     /// The radio counters of every vehicle's last report, added up.
     pub(super) fn message_counts(&self) -> MessageCounts {
         let mut m = MessageCounts::default();
@@ -266,6 +286,7 @@ mod tests {
             samples: vec![None; n],
             solve_ms: Vec::new(),
             solve_cpu_ms: Vec::new(),
+            solve_iterations: Vec::new(),
             watch: VehicleWatch::local_only(n),
         }
     }
@@ -316,12 +337,13 @@ mod tests {
     #[test]
     fn reports_count_as_heard_and_their_solve_times_make_the_percentiles() {
         let mut f = fleet(2);
-        for (k, ns) in [(1, 2_000_000), (2, 0), (3, 1_000_000)] {
+        for (k, ns, iterations) in [(1, 2_000_000, 12), (2, 0, 12), (3, 1_000_000, 3)] {
             f.take_report(&StepReport {
                 id: 1,
                 tick: k,
                 solve_time_ns: ns,
                 solve_cpu_ns: ns / 2,
+                iterations,
                 messages_sent: 10,
                 ..StepReport::default()
             });
@@ -335,6 +357,12 @@ mod tests {
             (cpu.p50, cpu.max),
             (1.0, 1.0),
             "CPU times are kept apart from wall times"
+        );
+        let it = f.solve_iterations();
+        assert_eq!(
+            (it.p50, it.max, it.mean),
+            (12, 12, 7.5),
+            "the iterations of the two solves, not of the step without one"
         );
         assert_eq!(
             f.message_counts().sent,

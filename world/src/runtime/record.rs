@@ -72,6 +72,7 @@ impl World<'_> {
         let mut summary = RunSummary::new(s, &referee_summary, cells_covered);
         summary.mpc_solve_ms = fleet.solve_times();
         summary.mpc_solve_cpu_ms = fleet.solve_cpu_times();
+        summary.mpc_iterations = fleet.solve_iterations();
         summary.messages = fleet.message_counts();
         summary.deadline_misses = fleet.reports().map(|r| r.deadline_misses as u64).sum();
         summary.sim_s = sim_s;
