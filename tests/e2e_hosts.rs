@@ -273,8 +273,9 @@ fn a_host_killed_mid_run_loses_its_vehicles_and_leaves_nothing() {
     let (a, b) = (Host::start("a", None), Host::start("b", None));
     let out = OutDir::new("hosts-killed");
     let hosts = format!("{},{}", a.spec(), b.spec());
-    // Paced, so that the host dies mid-flight (about 20 s of simulated time in).
-    let mut run = LiveRun::start(&out.0, &["--no-mcap", "--speed", "4", "--hosts", &hosts]);
+    // Paced, so that the host dies mid-flight: about 10 s of simulated time in, of a mission
+    // of about 19 s.
+    let mut run = LiveRun::start(&out.0, &["--no-mcap", "--speed", "2", "--hosts", &hosts]);
     let b_agents = host_agents(&run.stdout, "b");
     assert_eq!(b_agents.len(), 2, "{:?}", run.stdout);
     std::thread::sleep(Duration::from_secs(5));
@@ -362,7 +363,7 @@ fn a_host_whose_link_is_cut_is_lost_and_ends_its_part_of_the_run() {
         &[
             "--no-mcap",
             "--speed",
-            "4",
+            "2",
             "--certs",
             &certs_arg,
             "--hosts",

@@ -108,6 +108,17 @@ impl Plan {
     }
 }
 
+/// How far a replanner takes what it avoids from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Ranges {
+    /// Neighbours and sensed obstacles farther than this are ignored (m).
+    pub sensing_m: f64,
+    /// Map surfaces farther than this from a step's predicted position are ignored (m): at
+    /// least the sensing range, and with barriers beyond where the braking barrier reaches
+    /// at the speed limit ([`wall_range_m`]).
+    pub walls_m: f64,
+}
+
 /// When a replanner solves.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Cadence {
@@ -130,8 +141,8 @@ pub struct Replanner {
     pub limits: SolveLimits,
     /// When it solves.
     pub cadence: Cadence,
-    /// Neighbours and walls farther than this are ignored (m).
-    pub sensing_range_m: f64,
+    /// How far neighbours, sensed obstacles and map surfaces are taken from.
+    pub ranges: Ranges,
     /// Unmapped obstacles sensed or heard of: avoided like walls (P(x, η) terms).
     pub obstacles: crate::obstacles::ObstacleSet,
     /// Rules-of-the-air tie-breaker: how far, and to which side, each neighbour's predicted
@@ -190,7 +201,10 @@ impl Replanner {
                 period_s: spec.period_ms as f64 / 1000.0,
                 resume_capped: spec.resume_capped_solves,
             },
-            sensing_range_m: scenario.radio.sensing_range_m,
+            ranges: Ranges {
+                sensing_m: scenario.radio.sensing_range_m,
+                walls_m: wall_range_m(scenario, &input_set),
+            },
             pass_right: PassRight {
                 bias_m: spec.pass_right_bias_m,
                 sight_mps: spec.pass_right_sight_mps,
@@ -261,7 +275,7 @@ impl Replanner {
             time_s,
             &pr_initial_state(position_m, velocity_mps),
             neighbours,
-            self.sensing_range_m,
+            self.ranges.sensing_m,
             self.pass_right,
         );
         // Warm start: the last inputs shifted by the steps elapsed since that solve.
@@ -294,7 +308,8 @@ impl Replanner {
     /// `time_s`), with the sensed obstacles where they are predicted to be.
     fn find_walls(&mut self, time_s: f64, map: &Map) {
         let pr = &mut *self.problem;
-        let range = self.sensing_range_m;
+        let range = self.ranges.sensing_m;
+        let wall_range = self.ranges.walls_m;
         // A corner's plane is kept clear of the step's reference, as the filter keeps it clear
         // of the plan ahead; with penalties only there is no plane, and the normal points to p.
         let clearance = self.barrier_spec.map(|spec| spec.clearance_m);
@@ -302,7 +317,7 @@ impl Replanner {
             let p = self.plan.rollout.states[k].position_m;
             let toward = pr.reference_position_m[k];
             let mut nearest = NearestWalls::default();
-            map.for_each_surface_within(p, range, |s| {
+            map.for_each_surface_within(p, wall_range, |s| {
                 let corner = s.corner_normals.zip(clearance);
                 let normal = guard_normal((&p, &toward), (&s.point_m, s.distance_m), corner);
                 nearest.insert_along(s.point_m, s.distance_m, normal);
@@ -375,6 +390,25 @@ impl Replanner {
     pub fn setpoint_at(&self, time_s: f64) -> Option<TrackingSetpoint> {
         self.plan().map(|p| p.setpoint_at(time_s))
     }
+}
+
+/// How far from a step's predicted position the plan takes map surfaces (m). The map is
+/// known, not sensed, so the range is set by what the plan must see: with barriers, a
+/// surface must be in the problem before the braking barrier of a vehicle flying at the speed
+/// limit v reaches it, v²/(2 a_b) + τ v + clearance, and a solve sees it only when it comes
+/// within range, acting on it after the replan period and the lag, over which the vehicle
+/// flies v (period + τ) closer. At the sensing range (30 m) the shipped vehicles' reach at
+/// 12 m/s, 28.1 m, left 1.9 m (docs/REPLANNER.md §7, "Walls seen in time"); this gives 34.1 m.
+pub fn wall_range_m(scenario: &Scenario, set: &InputSet) -> f64 {
+    let sensing = scenario.radio.sensing_range_m;
+    let Some(spec) = BarrierSpec::for_scenario(scenario) else {
+        return sensing;
+    };
+    let v = scenario.vehicles.max_speed_mps;
+    let braking = spec.braking_mps2(set, &Vector3::x());
+    let reach = v * v / (2.0 * braking) + spec.lag_s * v + spec.clearance_m;
+    let period_s = scenario.replanner.period_ms as f64 / 1000.0;
+    sensing.max(reach + v * (period_s + spec.lag_s))
 }
 
 /// The input set of a scenario's vehicles under this crate's tracking controller.

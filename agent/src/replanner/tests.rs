@@ -129,3 +129,31 @@ fn a_vehicle_behind_its_reference_catches_up_at_most_the_catch_up_speed_faster()
     let free = fastest_catching_up(None);
     assert!(free > 6.5, "{free} m/s without the limit");
 }
+
+#[test]
+fn the_plan_takes_walls_from_beyond_where_its_braking_barrier_reaches() {
+    let path =
+        std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../config/scenarios/fort_benning.toml");
+    let mut s = config::load_scenario(&path).expect("fort_benning.toml loads");
+    let set = input_set_for(&s);
+    let spec = BarrierSpec::for_scenario(&s).expect("the shipped scenario plans with barriers");
+    // Flying at the speed limit, the braking barrier reaches this far.
+    let v = s.vehicles.max_speed_mps;
+    let reach = v * v / (2.0 * spec.braking_mps2(&set, &Vector3::x())) + spec.lag_s * v + spec.clearance_m;
+    let range = wall_range_m(&s, &set);
+    // Past the reach by what is flown over a replan period and the lag, beyond the sensing
+    // range the walls were cut at before.
+    let flown = v * (f64::from(s.replanner.period_ms) / 1000.0 + spec.lag_s);
+    assert!(
+        range >= reach + flown - 1e-9,
+        "{range} m against {reach} + {flown} m"
+    );
+    assert!(range > s.radio.sensing_range_m, "{range} m");
+    // A slower vehicle reaches less far, and the sensing range is the least.
+    s.vehicles.max_speed_mps = 4.0;
+    assert_eq!(wall_range_m(&s, &set), s.radio.sensing_range_m);
+    // With penalties only there is no braking barrier.
+    s.vehicles.max_speed_mps = v;
+    s.replanner.constraints = config::scenario::PlanConstraints::Penalties;
+    assert_eq!(wall_range_m(&s, &set), s.radio.sensing_range_m);
+}
