@@ -136,24 +136,49 @@ fn the_plan_takes_walls_from_beyond_where_its_braking_barrier_reaches() {
         std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../config/scenarios/fort_benning.toml");
     let mut s = config::load_scenario(&path).expect("fort_benning.toml loads");
     let set = input_set_for(&s);
-    let spec = BarrierSpec::for_scenario(&s).expect("the shipped scenario plans with barriers");
-    // Flying at the speed limit, the braking barrier reaches this far.
-    let v = s.vehicles.max_speed_mps;
-    let reach = v * v / (2.0 * spec.braking_mps2(&set, &Vector3::x())) + spec.lag_s * v + spec.clearance_m;
-    let range = wall_range_m(&s, &set);
-    // Past the reach by what is flown over a replan period and the lag, beyond the sensing
-    // range the walls were cut at before.
-    let flown = v * (f64::from(s.replanner.period_ms) / 1000.0 + spec.lag_s);
-    assert!(
-        range >= reach + flown - 1e-9,
-        "{range} m against {reach} + {flown} m"
-    );
-    assert!(range > s.radio.sensing_range_m, "{range} m");
+    let sensing = s.radio.sensing_range_m;
+    // A block whose west face is 32 m east of a hovering vehicle: beyond the sensing range,
+    // within the braking barrier's reach at the speed limit plus a period and the lag.
+    let mut spec = s.map.clone();
+    spec.buildings.clear();
+    spec.buildings.push(config::scenario::BuildingSpec {
+        name: "ahead".into(),
+        height_m: 10.0,
+        footprint_m: None,
+        center_m: Some([37.0, 0.0]),
+        size_m: Some([10.0, 10.0]),
+    });
+    let map = Map::from_spec(&spec);
+    let hold = ReferencePath {
+        start_time_s: 0.0,
+        step_s: 100.0,
+        positions_m: vec![[0.0, 0.0, 4.0]; 2],
+        velocities_mps: vec![[0.0; 3]; 2],
+    };
+    let walls_at_start = |r: &mut Replanner| {
+        r.prepare(
+            0.0,
+            Vector3::new(0.0, 0.0, 4.0),
+            Vector3::zeros(),
+            Vector3::zeros(),
+            &hold,
+            &map,
+            None,
+            &crate::neighbours::NeighbourTable::default(),
+        );
+        r.problem().walls.counts[0]
+    };
+    let mut r = Replanner::new(&s).expect("replanner");
+    assert!(r.ranges.walls_m > 32.0 && sensing < 32.0, "{:?}", r.ranges);
+    assert_eq!(walls_at_start(&mut r), 1, "the face 32 m ahead is in the problem");
+    r.ranges.walls_m = sensing;
+    assert_eq!(walls_at_start(&mut r), 0, "cut at the sensing range, it was not");
     // A slower vehicle reaches less far, and the sensing range is the least.
+    let v = s.vehicles.max_speed_mps;
     s.vehicles.max_speed_mps = 4.0;
-    assert_eq!(wall_range_m(&s, &set), s.radio.sensing_range_m);
+    assert_eq!(wall_range_m(&s, &set), sensing);
     // With penalties only there is no braking barrier.
     s.vehicles.max_speed_mps = v;
     s.replanner.constraints = config::scenario::PlanConstraints::Penalties;
-    assert_eq!(wall_range_m(&s, &set), s.radio.sensing_range_m);
+    assert_eq!(wall_range_m(&s, &set), sensing);
 }

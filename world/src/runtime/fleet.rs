@@ -38,6 +38,7 @@ pub(super) struct Fleet {
     solve_ms: Vec<f64>,
     /// CPU time of every solve reported (ms).
     solve_cpu_ms: Vec<f64>,
+    /// Iterations of every solve reported.
     solve_iterations: Vec<u32>,
     /// A pidfd per local vehicle process, polled before anything reads the node list, and the
     /// departures of the vehicles of other hosts.
@@ -217,11 +218,10 @@ impl Fleet {
             return SolveIterations::default();
         }
         values.sort_unstable();
-        let at = |q: f64| values[((values.len() - 1) as f64 * q).round() as usize];
         let total: u64 = values.iter().map(|&i| u64::from(i)).sum();
         SolveIterations {
-            p50: at(0.5),
-            p99: at(0.99),
+            p50: nearest_rank(values, 0.5),
+            p99: nearest_rank(values, 0.99),
             max: values[values.len() - 1],
             mean: total as f64 / values.len() as f64,
         }
@@ -261,16 +261,20 @@ impl Fleet {
     }
 }
 
+/// The value at quantile `q` of the non-empty, sorted `values` (nearest rank).
+fn nearest_rank<T: Copy>(values: &[T], q: f64) -> T {
+    values[((values.len() - 1) as f64 * q).round() as usize]
+}
+
 /// The p50, p99 and maximum of `values` (sorted in place).
 fn percentiles(values: &mut [f64]) -> SolveTimes {
     if values.is_empty() {
         return SolveTimes::default();
     }
     values.sort_by(f64::total_cmp);
-    let at = |q: f64| values[((values.len() - 1) as f64 * q).round() as usize];
     SolveTimes {
-        p50: at(0.5),
-        p99: at(0.99),
+        p50: nearest_rank(values, 0.5),
+        p99: nearest_rank(values, 0.99),
         max: values[values.len() - 1],
     }
 }
