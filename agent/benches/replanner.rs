@@ -2,6 +2,10 @@
 //! vehicle at the mouth of the Fort Benning 5 m alley), each through the barrier constraints'
 //! augmented Lagrangian loop as the replanner solves (docs/REPLANNER.md §7). Run:
 //! `cargo bench -p agent --bench replanner`.
+//!
+//! The problems are built from rest and bound what a capped solve costs: with 15 neighbours
+//! filling the alley head-on, they have no feasible answer. Problems met in flight, the
+//! formation's 15-neighbour crowd among them, are `gauss_newton_cost`'s.
 
 use std::hint::black_box;
 use std::path::PathBuf;

@@ -1,5 +1,7 @@
 //! Solves met in closed-loop flights, recorded just before they were solved, for the benches
-//! that solve them again (`solve_gap`, `newton_probe`).
+//! that solve them again (`solve_gap`, `newton_probe`, `gauss_newton_cost`).
+// Each bench uses part of it.
+#![allow(dead_code)]
 
 use std::time::Duration;
 
@@ -24,19 +26,21 @@ pub struct Flown {
     pub report: SolveReport,
 }
 
-/// Every solve of the vehicles over `seconds` of a flight.
+/// Every solve of the vehicles over `seconds` of a flight, each vehicle hearing the others
+/// within `range_m` every 40 ms.
 fn record(
     m: &config::Map,
     flyers: &mut [common::Flyer],
     band: Option<(f64, f64)>,
     seconds: f64,
+    range_m: f64,
 ) -> Vec<Flown> {
     let dt = 0.02;
     let mut out = Vec::new();
     for tick in 0..(seconds / dt) as usize {
         let t = tick as f64 * dt;
         if tick % 2 == 0 {
-            common::exchange_states(flyers, t, f64::INFINITY);
+            common::exchange_states(flyers, t, range_m);
         }
         for f in flyers.iter_mut() {
             let mut given = None;
@@ -92,10 +96,42 @@ pub fn solves_of_two_flights(s: &Scenario) -> Vec<Flown> {
         flyer(s, 0, polyline_reference(0.0, &[a, b], speed)),
         flyer(s, 1, polyline_reference(0.0, &[b, a], speed)),
     ];
-    let mut problems = record(&m, &mut alley, Some((3.0, 5.0)), 8.0);
+    let mut problems = record(&m, &mut alley, Some((3.0, 5.0)), 8.0, f64::INFINITY);
     let mut crowd = common::crowd_at_the_warehouse(s);
-    problems.extend(record(&m, &mut crowd, Some((3.0, 5.0)), 8.0));
+    problems.extend(record(&m, &mut crowd, Some((3.0, 5.0)), 8.0, f64::INFINITY));
     problems
+}
+
+/// Every solve of the first 12 s of the scenario's formation (`[vehicles.formation]`, heading
+/// east), hearing within the radio's sensing range: the loose formation flies 40 m east, then
+/// each vehicle turns towards its team's split point (`[[teams]]` `split_m`), the members in
+/// lanes 5 m apart at the team's altitude, as the default mission's teams part. Interior
+/// vehicles of a 4 × 4 formation 10 m apart hear all fifteen others.
+pub fn solves_of_the_formation(s: &Scenario) -> Vec<Flown> {
+    let speed = s.vehicles.formation.speed_mps;
+    let mut flyers = Vec::new();
+    for team in &s.teams {
+        let lanes = team.members.len() as f64;
+        for (i, &id) in team.members.iter().enumerate() {
+            let slot = s.start_state(id).position_m;
+            let lane_y = team.split_m[1] + 5.0 * (0.5 * (lanes - 1.0) - i as f64);
+            let turn = [slot[0] + 40.0, slot[1], slot[2]];
+            let split = [team.split_m[0], lane_y, team.split_m[2]];
+            flyers.push(common::flyer(
+                s,
+                id,
+                polyline_reference(0.0, &[slot, turn, split], speed),
+            ));
+        }
+    }
+    flyers.sort_by_key(|f| f.vehicle.id);
+    record(
+        &common::open_air(s),
+        &mut flyers,
+        None,
+        12.0,
+        s.radio.sensing_range_m,
+    )
 }
 
 /// The replanner's limits of the scenario `s` without its time budget: every exit is the
