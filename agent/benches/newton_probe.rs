@@ -168,7 +168,7 @@ fn riccati_direction(problem: &HorizonProblem, u: &[f64], g: &[f64], set: &Input
     problem.rollout(u, &mut rollout);
     let mut stages = riccati::Stages::default();
     stages.reset(problem);
-    agent::replanner::newton::terms::add_terms(problem, u, &rollout, &mut stages);
+    agent::replanner::newton::terms::add_terms(problem, u, &rollout, None, &mut stages);
     let at = |v: &[f64], k: usize| Vector3::new(v[3 * k], v[3 * k + 1], v[3 * k + 2]);
     let free: Vec<_> = (0..problem.horizon)
         .map(|k| free_projector(&at(u, k), &at(g, k), set))

@@ -56,6 +56,6 @@ pub fn hessian(pr: &HorizonProblem, u: &[f64], rollout: &mut Rollout) -> DMatrix
     for i in 0..n {
         a.h[(i, i)] += pr.weights.r_accel[i % 3];
     }
-    add_terms(pr, u, rollout, &mut a);
+    add_terms(pr, u, rollout, None, &mut a);
     a.h
 }

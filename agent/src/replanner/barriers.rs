@@ -100,7 +100,12 @@ impl Barrier {
     /// h(x, a) of this plane with reaction lag `lag_s`.
     #[inline]
     pub fn value(&self, node: Node<'_>, lag_s: f64) -> f64 {
-        let (a_t, _) = self.toward(&node.accel_mps2);
+        self.value_toward(node, lag_s, self.toward(&node.accel_mps2).0)
+    }
+
+    /// [`Self::value`], given the node's a_t (n·a as the barrier counts it).
+    #[inline]
+    fn value_toward(&self, node: Node<'_>, lag_s: f64, a_t: f64) -> f64 {
         let vn = self.normal.dot(&node.x.velocity_mps);
         let closing = (-(vn + lag_s * a_t)).max(0.0);
         self.normal.dot(&node.x.position_m) - self.offset_m + lag_s * vn + 0.5 * lag_s * lag_s * a_t
@@ -130,7 +135,12 @@ impl Barrier {
     /// g_k from h at the nodes of steps k − 1 and k, with the node of step k.
     #[inline]
     pub fn constraint_of(&self, h_before: f64, h_at: f64, at: Node<'_>) -> f64 {
-        let (a_t, _) = self.toward(&at.accel_mps2);
+        self.constraint_toward(h_before, h_at, self.toward(&at.accel_mps2).0)
+    }
+
+    /// [`Self::constraint_of`], given step k's a_t.
+    #[inline]
+    fn constraint_toward(&self, h_before: f64, h_at: f64, a_t: f64) -> f64 {
         h_at - self.keep * h_before + self.lead_s2 * a_t
     }
 
@@ -326,7 +336,9 @@ impl Barriers {
         };
         let planes = self.planes[k][..self.counts[k]].iter().zip(&self.multipliers[k]);
         for (j, (b, &mu)) in planes.enumerate() {
-            let h_at = b.value(at, self.lag_s);
+            // a_t at step k serves both h there and the condition's lead term.
+            let a_t = b.toward(&at.accel_mps2).0;
+            let h_at = b.value_toward(at, self.lag_s, a_t);
             let id = usize::from(self.plane_ids[k][j]);
             let shared = carried && id < self.counts[k - 1] && b.same_value_as(&self.planes[k - 1][id]);
             let h_before = if shared {
@@ -335,7 +347,7 @@ impl Barriers {
                 b.value(before, self.lag_s)
             };
             h_now[j] = h_at;
-            let g = b.constraint_of(h_before, h_at, at);
+            let g = b.constraint_toward(h_before, h_at, a_t);
             if let Some(r) = record.as_deref_mut() {
                 r.planes[k][j] = g;
             }

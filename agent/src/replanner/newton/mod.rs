@@ -124,8 +124,8 @@ pub fn free_projector(a: &Vector3<f64>, g: &Vector3<f64>, set: &InputSet) -> Mat
 }
 
 impl Scratch {
-    /// The Gauss-Newton direction at `u` into `direction`; `rollout` holds `u`'s states and
-    /// `gradient` its gradient.
+    /// The Gauss-Newton direction at `u` into `direction`; `rollout` holds `u`'s states,
+    /// `gradient` its gradient and `values` its constraint values.
     fn direction(&mut self, problem: &HorizonProblem, u: &[f64], set: &InputSet) {
         let n = problem.horizon;
         for k in 0..n {
@@ -133,7 +133,7 @@ impl Scratch {
             self.free[k] = free_projector(&at(u), &at(&self.gradient), set);
         }
         self.stages.reset(problem);
-        terms::add_terms(problem, u, &self.rollout, &mut self.stages);
+        terms::add_terms(problem, u, &self.rollout, Some(&self.values), &mut self.stages);
         self.riccati.step(
             &self.stages,
             &self.gradient[..3 * n],
@@ -230,7 +230,10 @@ impl Solver for GaussNewton {
         let set = &limits.input_set;
         set.project_inputs(u);
         let s = &mut *self.scratch;
-        let mut cost = problem.gradient(u, &mut s.gradient[..n], &mut s.rollout);
+        // The constraint values kept here, and by every accepted line-search candidate, are
+        // those of `u` when the curvature's terms are built.
+        let mut cost = problem.cost_recording(u, &mut s.values);
+        problem.gradient_with(u, &mut s.gradient[..n], &mut s.rollout, Some(&s.values));
         super::solver::check_finite(cost)?;
         let mut iterations = 0;
         let exit = loop {

@@ -20,7 +20,6 @@ use super::super::model::MAX_HORIZON;
 use super::super::problem::HorizonProblem;
 use super::terms::{NodeVector, Terms};
 
-type Mat9 = SMatrix<f64, 9, 9>;
 type Mat3x9 = SMatrix<f64, 3, 9>;
 type Mat12 = SMatrix<f64, 12, 12>;
 type Vec9 = SVector<f64, 9>;
@@ -57,7 +56,8 @@ impl Stages {
         self.dt_s = pr.dt_s;
         self.position[..pr.horizon].fill(Matrix3::zeros());
         for stage in &mut self.h[..pr.horizon] {
-            stage.fill(0.0);
+            // A whole-matrix store, which becomes a memset; `fill` wrote element by element.
+            *stage = Mat12::zeros();
             for axis in 0..3 {
                 stage[(9 + axis, 9 + axis)] = pr.weights.r_accel[axis];
             }
@@ -76,7 +76,20 @@ impl Terms for Stages {
         e.fixed_rows_mut::<3>(6).copy_from(&ba);
         e.fixed_rows_mut::<3>(9)
             .copy_from(&(cp * (0.5 * dt * dt) + cv * dt + ca));
-        self.h[k - 1].ger(weight, &e, &e, 1.0);
+        if ba == ZERO {
+            // No term of the acceleration flown on arriving at node k − 1 (all but the
+            // surfaces' barriers): its rows and columns would only add zeros.
+            let h = &mut self.h[k - 1];
+            for c in (0..6).chain(9..12) {
+                let wc = weight * e[c];
+                for r in (0..6).chain(9..12) {
+                    // As `ger` computes it, (w e_c) e_r + h, to the bit.
+                    h[(r, c)] += wc * e[r];
+                }
+            }
+        } else {
+            self.h[k - 1].ger(weight, &e, &e, 1.0);
+        }
     }
 
     fn add_position(&mut self, weight: f64, k: usize, dir: Vector3<f64>) {
@@ -117,31 +130,6 @@ impl Terms for Stages {
     }
 }
 
-/// M F, with F z = (p + Δt v, v, 0): F's columns are those of p, Δt p + v, and zero.
-fn times_f(m: &Mat9, dt: f64) -> Mat9 {
-    let mut out = Mat9::zeros();
-    let (p, v) = (m.fixed_view::<9, 3>(0, 0), m.fixed_view::<9, 3>(0, 3));
-    out.fixed_view_mut::<9, 3>(0, 0).copy_from(&p);
-    out.fixed_view_mut::<9, 3>(0, 3).copy_from(&(p * dt + v));
-    out
-}
-
-/// Fᵀ M: its rows are those of p, Δt p + v, and zero.
-fn f_transpose_times(m: &Mat9, dt: f64) -> Mat9 {
-    let mut out = Mat9::zeros();
-    let (p, v) = (m.fixed_view::<3, 9>(0, 0), m.fixed_view::<3, 9>(3, 0));
-    out.fixed_view_mut::<3, 9>(0, 0).copy_from(&p);
-    out.fixed_view_mut::<3, 9>(3, 0).copy_from(&(p * dt + v));
-    out
-}
-
-/// Gᵀ M, with G u = (½Δt² u, Δt u, u).
-fn g_transpose_times(m: &Mat9, dt: f64) -> Mat3x9 {
-    m.fixed_view::<3, 9>(0, 0) * (0.5 * dt * dt)
-        + m.fixed_view::<3, 9>(3, 0) * dt
-        + m.fixed_view::<3, 9>(6, 0)
-}
-
 /// The recursion's feedback and feed-forward of every stage.
 #[derive(Debug, Clone)]
 pub struct Riccati {
@@ -156,34 +144,32 @@ impl Default for Riccati {
     }
 }
 
+/// A 9 × 9 matrix over the stage state z = (p, v, a), column by column: `m[c][r]`.
+type Columns9 = [[f64; 9]; 9];
+
 impl Riccati {
     /// The step `d` (length 3N) of the LQ problem of `stages` with the gradient `grad` on the
     /// inputs, input k restricted by the projector `free[k]`.
+    ///
+    /// Written out element by element over F's and G's blocks, skipping F's zero columns, in
+    /// the order of operations nalgebra's products had (each sum in the same order, from its
+    /// first product): the same steps bit for bit, at a fraction of the copies.
     pub fn step(&mut self, stages: &Stages, grad: &[f64], free: &[Matrix3<f64>], d: &mut [f64]) {
         let n = stages.horizon;
         let dt = stages.dt_s;
         let (gp, gv) = (0.5 * dt * dt, dt);
-        let mut p = Mat9::zeros();
-        let mut p_lin = Vec9::zeros();
+        let mut p: Columns9 = [[0.0; 9]; 9];
+        let mut p_lin = [0.0; 9];
         for k in (0..n).rev() {
             let h = &stages.h[k];
-            let pf = times_f(&p, dt);
-            let gt_p = g_transpose_times(&p, dt);
-            let qzz = h.fixed_view::<9, 9>(0, 0) + f_transpose_times(&pf, dt);
-            let quz = h.fixed_view::<3, 9>(9, 0) + g_transpose_times(&pf, dt);
-            let quu = h.fixed_view::<3, 3>(9, 9)
-                + gt_p.fixed_view::<3, 3>(0, 0) * gp
-                + gt_p.fixed_view::<3, 3>(0, 3) * gv
-                + gt_p.fixed_view::<3, 3>(0, 6);
-            let (lp, lv, la) = (
-                p_lin.fixed_rows::<3>(0).into_owned(),
-                p_lin.fixed_rows::<3>(3).into_owned(),
-                p_lin.fixed_rows::<3>(6).into_owned(),
-            );
-            let mut qz = Vec9::zeros();
-            qz.fixed_rows_mut::<3>(0).copy_from(&lp);
-            qz.fixed_rows_mut::<3>(3).copy_from(&(lp * dt + lv));
-            let qu = Vector3::new(grad[3 * k], grad[3 * k + 1], grad[3 * k + 2]) + lp * gp + lv * gv + la;
+            let (qzz, quz, quu) = stage_blocks(h, &p, dt);
+            let mut qz = [0.0; 9];
+            let mut qu = Vector3::zeros();
+            for i in 0..3 {
+                qz[i] = p_lin[i];
+                qz[3 + i] = p_lin[i] * dt + p_lin[3 + i];
+                qu[i] = grad[3 * k + i] + p_lin[i] * gp + p_lin[3 + i] * gv + p_lin[6 + i];
+            }
             // On the fixed directions the step is zero: identity there, and nothing coupled.
             let pk = &free[k];
             let reduced = pk * quu * pk + (Matrix3::identity() - pk);
@@ -193,12 +179,28 @@ impl Riccati {
             let (gain, feed) = match reduced.try_inverse() {
                 Some(inverse) => {
                     let solve = inverse * pk;
-                    (-(solve * quz), -(solve * qu))
+                    let mut gain = Mat3x9::zeros();
+                    for c in 0..9 {
+                        for r in 0..3 {
+                            gain[(r, c)] = -(solve[(r, 0)] * quz[c][0]
+                                + solve[(r, 1)] * quz[c][1]
+                                + solve[(r, 2)] * quz[c][2]);
+                        }
+                    }
+                    (gain, -(solve * qu))
                 }
                 None => (Mat3x9::zeros(), Vector3::zeros()),
             };
-            p = qzz + quz.transpose() * gain;
-            p_lin = qz + quz.transpose() * feed;
+            // P = Q_zz + Q_uzᵀ K and its linear term Q_z + Q_uzᵀ k.
+            for (c, column) in p.iter_mut().enumerate() {
+                let g = [gain[(0, c)], gain[(1, c)], gain[(2, c)]];
+                for (r, entry) in column.iter_mut().enumerate() {
+                    *entry = qzz[c][r] + (quz[r][0] * g[0] + quz[r][1] * g[1] + quz[r][2] * g[2]);
+                }
+            }
+            for (r, entry) in p_lin.iter_mut().enumerate() {
+                *entry = qz[r] + (quz[r][0] * feed[0] + quz[r][1] * feed[1] + quz[r][2] * feed[2]);
+            }
             self.gains[k] = (gain, feed);
         }
         let mut dz = Vec9::zeros();
@@ -214,4 +216,48 @@ impl Riccati {
             dz.fixed_rows_mut::<3>(6).copy_from(&du);
         }
     }
+}
+
+/// Q_zz = H_zz + Fᵀ P F, Q_uz = H_uz + Gᵀ P F (as `quz[c][m]`: column c, input m) and
+/// Q_uu = H_uu + Gᵀ P G of one stage, with F z = (p + Δt v, v, 0) and G u = (½Δt² u, Δt u, u).
+/// F's last three columns are zero, so P F's are, and Fᵀ P F and Gᵀ P F add nothing there.
+fn stage_blocks(h: &Mat12, p: &Columns9, dt: f64) -> (Columns9, [[f64; 3]; 9], Matrix3<f64>) {
+    let (gp, gv) = (0.5 * dt * dt, dt);
+    // P F: the columns of p, Δt p + v.
+    let mut pf = [[0.0; 9]; 6];
+    for c in 0..3 {
+        pf[c] = p[c];
+        for r in 0..9 {
+            pf[3 + c][r] = p[c][r] * dt + p[3 + c][r];
+        }
+    }
+    let mut qzz = [[0.0; 9]; 9];
+    for (c, column) in qzz.iter_mut().enumerate() {
+        for (r, entry) in column.iter_mut().enumerate() {
+            *entry = h[(r, c)];
+        }
+    }
+    let mut quz = [[0.0; 3]; 9];
+    for c in 0..9 {
+        for m in 0..3 {
+            quz[c][m] = h[(9 + m, c)];
+        }
+    }
+    for c in 0..6 {
+        for r in 0..3 {
+            // Fᵀ (P F): its rows are those of p, Δt p + v.
+            qzz[c][r] += pf[c][r];
+            qzz[c][3 + r] += pf[c][r] * dt + pf[c][3 + r];
+            quz[c][r] += pf[c][r] * gp + pf[c][3 + r] * gv + pf[c][6 + r];
+        }
+    }
+    // Gᵀ P G = (Gᵀ P) G.
+    let mut quu = h.fixed_view::<3, 3>(9, 9).into_owned();
+    for c in 0..3 {
+        for r in 0..3 {
+            let gt_p = |j: usize| p[j][r] * gp + p[j][3 + r] * gv + p[j][6 + r];
+            quu[(r, c)] = quu[(r, c)] + gt_p(c) * gp + gt_p(3 + c) * gv + gt_p(6 + c);
+        }
+    }
+    (qzz, quz, quu)
 }

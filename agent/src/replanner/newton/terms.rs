@@ -10,7 +10,7 @@
 
 use nalgebra::Vector3;
 
-use super::super::barriers::Node;
+use super::super::barriers::{ConstraintValues, Node};
 use super::super::cost::Gate;
 use super::super::problem::{HorizonProblem, Rollout};
 
@@ -127,15 +127,22 @@ fn add_node_terms(a: &mut impl Terms, pr: &HorizonProblem, k: usize, rollout: &R
 }
 
 /// ρ ∇g ∇gᵀ of every constraint of step k that the augmented Lagrangian holds active
-/// (g < μ/ρ: where its term is the quadratic, not zero).
-fn add_constraints(a: &mut impl Terms, pr: &HorizonProblem, k: usize, rollout: &Rollout, u: &[f64]) {
+/// (g < μ/ρ: where its term is the quadratic, not zero); `known` holds the constraint values
+/// at `u` when the cost evaluation kept them.
+fn add_constraints(
+    a: &mut impl Terms,
+    pr: &HorizonProblem,
+    (k, rollout, u): (usize, &Rollout, &[f64]),
+    known: Option<&ConstraintValues>,
+) {
     let b = &pr.barriers;
     let rho = b.penalty;
     let (before, at): (Node<'_>, Node<'_>) =
         (b.node(&rollout.states, u, k - 1), b.node(&rollout.states, u, k));
     for j in 0..b.counts[k] {
         let plane = &b.planes[k][j];
-        if plane.constraint(before, at, b.lag_s) < b.multipliers[k][j] / rho {
+        let g = known.map_or_else(|| plane.constraint(before, at, b.lag_s), |v| v.planes[k][j]);
+        if g < b.multipliers[k][j] / rho {
             let (gp, gv, ga) = plane.gradient(before, b.lag_s);
             let back = (gp * -plane.keep, gv * -plane.keep, ga * -plane.keep);
             a.add(rho, k, plane.constraint_gradient_at(at, b.lag_s), Some(back));
@@ -143,7 +150,8 @@ fn add_constraints(a: &mut impl Terms, pr: &HorizonProblem, k: usize, rollout: &
     }
     for j in 0..b.neighbour_counts[k] {
         let nb = &b.neighbours[k][j];
-        if nb.constraint(before.x, at.x, b.lag_s) < b.neighbour_multipliers[k][j] / rho {
+        let g = known.map_or_else(|| nb.constraint(before.x, at.x, b.lag_s), |v| v.neighbours[k][j]);
+        if g < b.neighbour_multipliers[k][j] / rho {
             let (ap, av) = nb.gradient(at.x, 1, b.lag_s);
             let (bp, bv) = nb.gradient(before.x, 0, b.lag_s);
             a.add(rho, k, (ap, av, ZERO), Some((bp * -nb.keep, bv * -nb.keep, ZERO)));
@@ -152,12 +160,19 @@ fn add_constraints(a: &mut impl Terms, pr: &HorizonProblem, k: usize, rollout: &
 }
 
 /// Every term of the Gauss-Newton curvature of `pr`'s augmented cost at `u`, into `terms`
-/// (`rollout` must hold `u`'s states).
-pub fn add_terms(pr: &HorizonProblem, u: &[f64], rollout: &Rollout, terms: &mut impl Terms) {
+/// (`rollout` must hold `u`'s states, and `known`, if given, its constraint values as
+/// [`HorizonProblem::cost_recording`] kept them).
+pub fn add_terms(
+    pr: &HorizonProblem,
+    u: &[f64],
+    rollout: &Rollout,
+    known: Option<&ConstraintValues>,
+    terms: &mut impl Terms,
+) {
     for k in 1..=pr.horizon {
         add_node_terms(terms, pr, k, rollout);
         if pr.barriers.enabled {
-            add_constraints(terms, pr, k, rollout, u);
+            add_constraints(terms, pr, (k, rollout, u), known);
         }
     }
     terms.finish();
