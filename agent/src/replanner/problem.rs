@@ -236,12 +236,60 @@ impl HorizonProblem {
         self.total(u, self.barriers.enabled, Some(values))
     }
 
+    /// [`Self::cost_recording`] for a line search that rejects any cost above `limit`: the
+    /// evaluation stops, returning infinity, once the steps so far with the least the later
+    /// steps can add (`floors`, from [`Self::cost_floors`]) already exceed it. Every cost it
+    /// returns that is not infinite is the cost, bit for bit.
+    pub fn cost_recording_within(
+        &self,
+        u: &[f64],
+        values: &mut ConstraintValues,
+        (limit, floors): (f64, &[f64]),
+    ) -> f64 {
+        self.total_within(u, self.barriers.enabled, Some(values), Some((limit, floors)))
+    }
+
+    /// The least the steps after k can add to the cost, into `floors[k]` (k = 0..=N): every
+    /// term of V is nonnegative, and a barrier's augmented term is at least −ρ(μ/ρ)²/2.
+    pub fn cost_floors(&self, floors: &mut [f64]) {
+        let b = &self.barriers;
+        let floor = |mu: f64| {
+            let ratio = mu / b.penalty;
+            -0.5 * b.penalty * ratio * ratio
+        };
+        let mut after = 0.0;
+        for k in (0..=self.horizon).rev() {
+            floors[k] = after;
+            if b.enabled && k > 0 {
+                after += b.multipliers[k][..b.counts[k]]
+                    .iter()
+                    .map(|&mu| floor(mu))
+                    .sum::<f64>();
+                let m = b.neighbour_counts[k];
+                after += b.neighbour_multipliers[k][..m]
+                    .iter()
+                    .map(|&mu| floor(mu))
+                    .sum::<f64>();
+            }
+        }
+    }
+
     /// V(u) alone, Eq. 4: the plan's cost as reported.
     pub fn objective(&self, u: &[f64]) -> f64 {
         self.total(u, false, None)
     }
 
-    fn total(&self, u: &[f64], with_barriers: bool, mut record: Option<&mut ConstraintValues>) -> f64 {
+    fn total(&self, u: &[f64], with_barriers: bool, record: Option<&mut ConstraintValues>) -> f64 {
+        self.total_within(u, with_barriers, record, None)
+    }
+
+    fn total_within(
+        &self,
+        u: &[f64],
+        with_barriers: bool,
+        mut record: Option<&mut ConstraintValues>,
+        stop: Option<(f64, &[f64])>,
+    ) -> f64 {
         let w = &self.weights;
         let mut x = self.initial;
         let mut before = x;
@@ -276,6 +324,14 @@ impl HorizonProblem {
                 before = x;
                 (accel_before, accel_at) = (accel_at, uk);
                 x = model::step(&x, &uk, self.dt_s);
+            }
+            if let Some((limit, floors)) = stop {
+                // Far beyond what the rounding of the remaining sums could take back.
+                let least = total + floors[k];
+                let margin = 1e-8 * (total.abs() + floors[k].abs() + limit.abs()) + 1e-9;
+                if least > limit + margin {
+                    return f64::INFINITY;
+                }
             }
         }
         total

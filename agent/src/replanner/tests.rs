@@ -182,3 +182,83 @@ fn the_plan_takes_walls_from_beyond_where_its_braking_barrier_reaches() {
     s.replanner.constraints = config::scenario::PlanConstraints::Penalties;
     assert_eq!(wall_range_m(&s, &set), sensing);
 }
+
+#[test]
+fn a_cost_cut_short_for_a_line_search_is_the_cost_or_above_its_limit() {
+    let path =
+        std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../config/scenarios/fort_benning.toml");
+    let s = config::load_scenario(&path).expect("fort_benning.toml loads");
+    // Flying east at 10 m/s at a block 15 m ahead: the walls' barriers bind.
+    let mut spec = s.map.clone();
+    spec.buildings.clear();
+    spec.buildings.push(config::scenario::BuildingSpec {
+        name: "ahead".into(),
+        height_m: 10.0,
+        footprint_m: None,
+        center_m: Some([20.0, 0.0]),
+        size_m: Some([10.0, 10.0]),
+    });
+    let map = Map::from_spec(&spec);
+    let east = ReferencePath {
+        start_time_s: 0.0,
+        step_s: 0.1,
+        positions_m: (0..80).map(|k| [k as f64, 0.0, 4.0]).collect(),
+        velocities_mps: vec![[10.0, 0.0, 0.0]; 80],
+    };
+    let mut r = Replanner::new(&s).expect("replanner");
+    let neighbours = crate::neighbours::NeighbourTable::default();
+    let (p, v) = (Vector3::new(0.0, 0.0, 4.0), Vector3::new(10.0, 0.0, 0.0));
+    r.prepare(0.0, p, v, Vector3::zeros(), &east, &map, None, &neighbours);
+    let mut pr = r.problem().clone();
+    assert!(pr.barriers.any(), "the block is guarded");
+    // Multipliers from a solve, so that the augmented terms can be negative.
+    let mut u = vec![0.0; pr.decision_len()];
+    let limits = SolveLimits {
+        max_iterations: 50,
+        time_budget: std::time::Duration::from_secs(10),
+        input_set: input_set_for(&s),
+        tolerance: 1e-4,
+    };
+    let solved = solver::solve_constrained(
+        &mut GaussNewton::default(),
+        &mut pr,
+        &mut u,
+        &limits,
+        &mut Rollout::default(),
+    );
+    assert!(solved.is_ok());
+    assert!(
+        pr.barriers.multipliers.iter().flatten().any(|&mu| mu > 0.0),
+        "some plane is active"
+    );
+    let mut floors = [0.0; MAX_HORIZON + 1];
+    pr.cost_floors(&mut floors);
+    let mut values = barriers::ConstraintValues::default();
+    let mut seed = 7u64;
+    let mut draw = || {
+        seed = seed
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    let mut cut = 0;
+    for trial in 0..200 {
+        let scale = [0.1, 1.0, 4.0][trial % 3];
+        let candidate: Vec<f64> = u.iter().map(|x| x + scale * draw()).collect();
+        let full = pr.cost_recording(&candidate, &mut values);
+        assert_eq!(
+            pr.cost_recording_within(&candidate, &mut values, (full, &floors)),
+            full
+        );
+        for limit in [full - 1.0, 0.5 * full, full - 1e-3 * full.abs()] {
+            let within = pr.cost_recording_within(&candidate, &mut values, (limit, &floors));
+            if within == f64::INFINITY {
+                cut += 1;
+                assert!(full > limit, "cut short at {limit} with a cost of {full}");
+            } else {
+                assert_eq!(within.to_bits(), full.to_bits());
+            }
+        }
+    }
+    assert!(cut > 0, "some evaluation was cut short");
+}

@@ -67,6 +67,7 @@ struct Scratch {
     stages: riccati::Stages,
     riccati: riccati::Riccati,
     values: ConstraintValues,
+    floors: [f64; MAX_HORIZON + 1],
 }
 
 impl Default for Scratch {
@@ -80,6 +81,7 @@ impl Default for Scratch {
             stages: riccati::Stages::default(),
             riccati: riccati::Riccati::default(),
             values: ConstraintValues::default(),
+            floors: [0.0; MAX_HORIZON + 1],
         }
     }
 }
@@ -159,12 +161,15 @@ impl Scratch {
             gradient: &self.gradient[..n],
             candidate: &mut self.candidate[..n],
             values: &mut self.values,
+            floors: &self.floors,
         };
         let d = &self.direction[..n];
         let mut t = 1.0;
         let mut accepted = None;
         for _ in 0..BACKTRACKS {
-            let armijo = |decrease: f64, new: f64| decrease <= 0.0 && new <= cost + ARMIJO * decrease;
+            // Armijo: new ≤ cost + ARMIJO · decrease, for a step that decreases to first order.
+            let armijo =
+                |decrease: f64| (decrease <= 0.0).then_some((cost + ARMIJO * decrease, Bound::AtMost));
             accepted = trial.at(|i| t * d[i], armijo);
             if accepted.is_some() {
                 break;
@@ -177,7 +182,7 @@ impl Scratch {
                 break;
             }
             let g = trial.gradient;
-            accepted = trial.at(|i| -step * g[i], |_, new| new < cost);
+            accepted = trial.at(|i| -step * g[i], |_| Some((cost, Bound::Below)));
             step *= 0.5;
         }
         if accepted.is_some() {
@@ -185,6 +190,15 @@ impl Scratch {
         }
         accepted
     }
+}
+
+/// How a candidate's cost must compare with the line search's limit.
+#[derive(Clone, Copy)]
+enum Bound {
+    /// At most the limit.
+    AtMost,
+    /// Strictly below it.
+    Below,
 }
 
 /// One line search's candidates Π(u + step) and what they are judged by.
@@ -195,12 +209,18 @@ struct Trial<'a> {
     gradient: &'a [f64],
     candidate: &'a mut [f64],
     values: &'a mut ConstraintValues,
+    floors: &'a [f64],
 }
 
 impl Trial<'_> {
-    /// Fills the candidate Π(u + step); its cost if `accept(decrease, cost)` holds of its
-    /// first-order decrease and cost (the constraint values are then the candidate's).
-    fn at(&mut self, step: impl Fn(usize) -> f64, accept: impl Fn(f64, f64) -> bool) -> Option<f64> {
+    /// Fills the candidate Π(u + step); its cost if it keeps the limit that `limit` sets from
+    /// its first-order decrease (none: rejected without a cost). The constraint values are
+    /// then the candidate's. A cost sure to break the limit is not computed to its end.
+    fn at(
+        &mut self,
+        step: impl Fn(usize) -> f64,
+        limit: impl Fn(f64) -> Option<(f64, Bound)>,
+    ) -> Option<f64> {
         for (i, c) in self.candidate.iter_mut().enumerate() {
             *c = self.u[i] + step(i);
         }
@@ -212,8 +232,15 @@ impl Trial<'_> {
             .zip(self.gradient)
             .map(|((c, ui), gi)| gi * (c - ui))
             .sum();
-        let new = self.problem.cost_recording(self.candidate, self.values);
-        (new.is_finite() && accept(decrease, new)).then_some(new)
+        let (limit, bound) = limit(decrease)?;
+        let new = self
+            .problem
+            .cost_recording_within(self.candidate, self.values, (limit, self.floors));
+        let kept = match bound {
+            Bound::AtMost => new <= limit,
+            Bound::Below => new < limit,
+        };
+        (new.is_finite() && kept).then_some(new)
     }
 }
 
@@ -230,6 +257,7 @@ impl Solver for GaussNewton {
         let set = &limits.input_set;
         set.project_inputs(u);
         let s = &mut *self.scratch;
+        problem.cost_floors(&mut s.floors);
         // The constraint values kept here, and by every accepted line-search candidate, are
         // those of `u` when the curvature's terms are built.
         let mut cost = problem.cost_recording(u, &mut s.values);
