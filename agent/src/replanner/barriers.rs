@@ -115,7 +115,12 @@ impl Barrier {
     /// ∂h/∂p, ∂h/∂v and ∂h/∂a.
     #[inline]
     pub fn gradient(&self, node: Node<'_>, lag_s: f64) -> NodeGradient {
-        let (a_t, slope) = self.toward(&node.accel_mps2);
+        self.gradient_toward(node, lag_s, self.toward(&node.accel_mps2))
+    }
+
+    /// [`Self::gradient`], given the node's a_t and its slope.
+    #[inline]
+    fn gradient_toward(&self, node: Node<'_>, lag_s: f64, (a_t, slope): (f64, f64)) -> NodeGradient {
         let vn = self.normal.dot(&node.x.velocity_mps);
         let closing = (-(vn + lag_s * a_t)).max(0.0);
         let dh_da_t = 0.5 * lag_s * lag_s + lag_s * closing / self.braking_mps2;
@@ -161,9 +166,9 @@ impl Barrier {
     /// ∂g_k/∂ of the node of step k (∂/∂ of step k − 1 is −keep × [`Self::gradient`]).
     #[inline]
     pub fn constraint_gradient_at(&self, at: Node<'_>, lag_s: f64) -> NodeGradient {
-        let (gp, gv, ga) = self.gradient(at, lag_s);
-        let (_, slope) = self.toward(&at.accel_mps2);
-        (gp, gv, ga + self.normal * (self.lead_s2 * slope))
+        let toward = self.toward(&at.accel_mps2);
+        let (gp, gv, ga) = self.gradient_toward(at, lag_s, toward);
+        (gp, gv, ga + self.normal * (self.lead_s2 * toward.1))
     }
 }
 
