@@ -130,6 +130,21 @@ fn a_vehicle_behind_its_reference_catches_up_at_most_the_catch_up_speed_faster()
     assert!(free > 6.5, "{free} m/s without the limit");
 }
 
+/// The scenario's map with its buildings replaced by one 10 m block centred `east_m` east of
+/// the origin.
+fn block_ahead(s: &config::Scenario, east_m: f64) -> Map {
+    let mut spec = s.map.clone();
+    spec.buildings.clear();
+    spec.buildings.push(config::scenario::BuildingSpec {
+        name: "ahead".into(),
+        height_m: 10.0,
+        footprint_m: None,
+        center_m: Some([east_m, 0.0]),
+        size_m: Some([10.0, 10.0]),
+    });
+    Map::from_spec(&spec)
+}
+
 #[test]
 fn the_plan_takes_walls_from_beyond_where_its_braking_barrier_reaches() {
     let path =
@@ -139,16 +154,7 @@ fn the_plan_takes_walls_from_beyond_where_its_braking_barrier_reaches() {
     let sensing = s.radio.sensing_range_m;
     // A block whose west face is 32 m east of a hovering vehicle: beyond the sensing range,
     // within the braking barrier's reach at the speed limit plus a period and the lag.
-    let mut spec = s.map.clone();
-    spec.buildings.clear();
-    spec.buildings.push(config::scenario::BuildingSpec {
-        name: "ahead".into(),
-        height_m: 10.0,
-        footprint_m: None,
-        center_m: Some([37.0, 0.0]),
-        size_m: Some([10.0, 10.0]),
-    });
-    let map = Map::from_spec(&spec);
+    let map = block_ahead(&s, 37.0);
     let hold = ReferencePath {
         start_time_s: 0.0,
         step_s: 100.0,
@@ -189,16 +195,7 @@ fn a_cost_cut_short_for_a_line_search_is_the_cost_or_above_its_limit() {
         std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../config/scenarios/fort_benning.toml");
     let s = config::load_scenario(&path).expect("fort_benning.toml loads");
     // Flying east at 10 m/s at a block 15 m ahead: the walls' barriers bind.
-    let mut spec = s.map.clone();
-    spec.buildings.clear();
-    spec.buildings.push(config::scenario::BuildingSpec {
-        name: "ahead".into(),
-        height_m: 10.0,
-        footprint_m: None,
-        center_m: Some([20.0, 0.0]),
-        size_m: Some([10.0, 10.0]),
-    });
-    let map = Map::from_spec(&spec);
+    let map = block_ahead(&s, 20.0);
     let east = ReferencePath {
         start_time_s: 0.0,
         step_s: 0.1,
