@@ -383,6 +383,22 @@ impl Barriers {
         total
     }
 
+    /// The least [`Self::augmented`] can be at step k, whatever the nodes: each constraint's
+    /// term ½ρ[max(0, μ/ρ − g)² − (μ/ρ)²] is at least −½ρ(μ/ρ)².
+    pub fn augmented_floor(&self, k: usize) -> f64 {
+        let rho = self.penalty;
+        let floor = |mu: &f64| {
+            let ratio = multiplier_ratio(*mu, rho);
+            -0.5 * rho * ratio * ratio
+        };
+        let m = self.neighbour_counts[k];
+        self.multipliers[k][..self.counts[k]]
+            .iter()
+            .map(floor)
+            .sum::<f64>()
+            + self.neighbour_multipliers[k][..m].iter().map(floor).sum::<f64>()
+    }
+
     /// Adds the gradient of the augmented term of step k to the node gradients (∂/∂p, ∂/∂v,
     /// ∂/∂a) of steps k − 1 (`before`) and k (`at`); `known` holds the constraint values at
     /// these nodes where a cost evaluation at the same inputs recorded them.

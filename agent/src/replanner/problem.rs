@@ -250,26 +250,15 @@ impl HorizonProblem {
     }
 
     /// The least the steps after k can add to the cost, into `floors[k]` (k = 0..=N): every
-    /// term of V is nonnegative, and a barrier's augmented term is at least −ρ(μ/ρ)²/2.
+    /// term of V is nonnegative, and the barriers' augmented terms are bounded below
+    /// ([`super::barriers::Barriers::augmented_floor`]).
     pub fn cost_floors(&self, floors: &mut [f64]) {
         let b = &self.barriers;
-        let floor = |mu: f64| {
-            let ratio = mu / b.penalty;
-            -0.5 * b.penalty * ratio * ratio
-        };
         let mut after = 0.0;
         for k in (0..=self.horizon).rev() {
             floors[k] = after;
             if b.enabled && k > 0 {
-                after += b.multipliers[k][..b.counts[k]]
-                    .iter()
-                    .map(|&mu| floor(mu))
-                    .sum::<f64>();
-                let m = b.neighbour_counts[k];
-                after += b.neighbour_multipliers[k][..m]
-                    .iter()
-                    .map(|&mu| floor(mu))
-                    .sum::<f64>();
+                after += b.augmented_floor(k);
             }
         }
     }
